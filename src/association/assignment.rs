@@ -1,0 +1,1 @@
+//! Min-cost rectangular assignment.

@@ -1,0 +1,2 @@
+//! Association: the shared assignment solver (and, later, cost builders and stages).
+pub mod assignment;

@@ -1,0 +1,12 @@
+//! crowdsort: multi-object tracking for crowded scenes.
+//!
+//! The crate is organised along the data flow of a tracking-by-detection pipeline:
+//! [`io`] reads and writes MOTChallenge files, [`association`] holds the shared assignment
+//! solver, and [`eval`] scores tracker output exactly as TrackEval does.
+
+pub mod association;
+pub mod error;
+pub mod eval;
+pub mod io;
+
+pub use error::{Error, Result};
