@@ -1,1 +1,11 @@
-//! MOTChallenge I/O.
+//! MOTChallenge input and output: `seqinfo.ini`, ground truth, public detections and tracker
+//! results (the text layouts of the MOTChallenge benchmark, Dendorfer et al. 2021, as read by
+//! TrackEval), with errors that name the file and line of bad input.
+
+pub mod atomic;
+pub mod mot;
+pub mod seqinfo;
+
+pub use atomic::write_atomic;
+pub use mot::{MotRecord, read_detections, read_gt, read_results, write_results};
+pub use seqinfo::{SeqInfo, read_seqinfo};

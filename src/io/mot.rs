@@ -1,0 +1,340 @@
+//! MOTChallenge text files: ground truth (`frame,id,x,y,w,h,flag,class,visibility`), public
+//! detections (7 columns `frame,-1,x,y,w,h,conf` or the 10-column layout) and tracker results
+//! (`frame,id,x,y,w,h,conf,-1,-1,-1`). Values are separated by commas (or whitespace, as
+//! TrackEval also accepts); every error names the file and the 1-based line.
+
+use std::collections::HashSet;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use crate::{Error, Result};
+
+/// One row of a MOTChallenge file. Columns missing from the file are -1 (`class`, `visibility`)
+/// or 1 (`conf`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotRecord {
+    /// 1-based frame number.
+    pub frame: u32,
+    /// Object id (-1 for detections).
+    pub id: i64,
+    /// Left edge of the box.
+    pub x: f64,
+    /// Top edge of the box.
+    pub y: f64,
+    /// Box width.
+    pub w: f64,
+    /// Box height.
+    pub h: f64,
+    /// Column 7: detection score, or the gt "consider" flag (0 = ignore).
+    pub conf: f64,
+    /// Column 8: gt class (MOT16/17/20), or a world coordinate in MOT15 files.
+    pub class: i64,
+    /// Column 9: gt visibility ratio.
+    pub visibility: f64,
+}
+
+impl MotRecord {
+    /// The box as `[x, y, w, h]`.
+    pub fn tlwh(&self) -> [f64; 4] {
+        [self.x, self.y, self.w, self.h]
+    }
+}
+
+/// Which kind of file is being read: decides the minimum column count and the checks.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Gt,
+    Detections,
+    Results,
+}
+
+fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Parses the numeric fields of one line into `out`; returns the number of fields.
+fn split_numbers(line: &str, out: &mut Vec<f64>) -> std::result::Result<(), String> {
+    out.clear();
+    let sep: &[char] = if line.contains(',') {
+        &[',']
+    } else {
+        &[' ', '\t']
+    };
+    for (col, field) in line
+        .split(sep)
+        .map(str::trim)
+        .filter(|f| sep.len() == 1 || !f.is_empty())
+        .enumerate()
+    {
+        let v: f64 = field
+            .parse()
+            .map_err(|_| format!("column {}: not a number: {field:?}", col + 1))?;
+        if !v.is_finite() {
+            return Err(format!(
+                "column {}: value must be finite, got {field}",
+                col + 1
+            ));
+        }
+        out.push(v);
+    }
+    Ok(())
+}
+
+fn parse(text: &str, path: &Path, kind: Kind, seq_length: Option<u32>) -> Result<Vec<MotRecord>> {
+    let min_cols = match kind {
+        Kind::Gt | Kind::Detections => 7,
+        Kind::Results => 6,
+    };
+    let mut rows = Vec::with_capacity(text.len() / 40);
+    let mut vals = Vec::with_capacity(10);
+    for (n, raw) in text.lines().enumerate() {
+        let line = raw.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let err = |msg: String| Error::Parse {
+            path: path.to_path_buf(),
+            line: n + 1,
+            msg,
+        };
+        split_numbers(line, &mut vals).map_err(err)?;
+        if vals.len() < min_cols {
+            return Err(err(format!(
+                "expected at least {min_cols} columns, found {}",
+                vals.len()
+            )));
+        }
+        let (frame, id) = (vals[0], vals[1]);
+        if frame.fract() != 0.0 || frame < 1.0 || frame > u32::MAX as f64 {
+            return Err(err(format!(
+                "frame must be a positive integer, got {frame}"
+            )));
+        }
+        if let Some(len) = seq_length
+            && frame > len as f64
+        {
+            return Err(err(format!(
+                "frame {frame} is outside the sequence (1..={len})"
+            )));
+        }
+        if id.fract() != 0.0 {
+            return Err(err(format!("id must be an integer, got {id}")));
+        }
+        let (w, h) = (vals[4], vals[5]);
+        if kind != Kind::Gt && (w <= 0.0 || h <= 0.0) {
+            return Err(err(format!(
+                "box width and height must be > 0, got w={w} h={h}"
+            )));
+        }
+        if kind == Kind::Gt && (w < 0.0 || h < 0.0) {
+            return Err(err(format!(
+                "box width and height must be >= 0, got w={w} h={h}"
+            )));
+        }
+        rows.push(MotRecord {
+            frame: frame as u32,
+            id: id as i64,
+            x: vals[2],
+            y: vals[3],
+            w,
+            h,
+            conf: vals.get(6).copied().unwrap_or(1.0),
+            class: vals.get(7).map_or(-1, |&c| c as i64),
+            visibility: vals.get(8).copied().unwrap_or(-1.0),
+        });
+    }
+    if kind != Kind::Detections {
+        check_unique_ids(&rows, text, path)?;
+    }
+    Ok(rows)
+}
+
+/// TrackEval rejects a file in which one id appears twice in the same frame; so do we.
+fn check_unique_ids(rows: &[MotRecord], text: &str, path: &Path) -> Result<()> {
+    let mut seen = HashSet::with_capacity(rows.len());
+    for r in rows {
+        if !seen.insert((r.frame, r.id)) {
+            let line = text
+                .lines()
+                .enumerate()
+                .filter(|(_, l)| !l.trim().is_empty())
+                .filter_map(|(n, l)| {
+                    let mut v = Vec::new();
+                    split_numbers(l.trim(), &mut v).ok()?;
+                    (v[0] as u32 == r.frame && v[1] as i64 == r.id).then_some(n + 1)
+                })
+                .nth(1)
+                .unwrap_or(0);
+            return Err(Error::Parse {
+                path: path.to_path_buf(),
+                line,
+                msg: format!("id {} appears more than once in frame {}", r.id, r.frame),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Reads a ground-truth file (`gt/gt.txt`); frames must lie in `1..=seq_length`.
+pub fn read_gt(path: &Path, seq_length: u32) -> Result<Vec<MotRecord>> {
+    parse(&read_text(path)?, path, Kind::Gt, Some(seq_length))
+}
+
+/// Reads a tracker result file; frames must lie in `1..=seq_length`, boxes must have positive
+/// size and no id may repeat within a frame.
+pub fn read_results(path: &Path, seq_length: u32) -> Result<Vec<MotRecord>> {
+    parse(&read_text(path)?, path, Kind::Results, Some(seq_length))
+}
+
+/// Reads a detection file (7 or 10 columns, rows in any order), keeping the file order.
+/// Scores may be any finite number (DPM margins are negative); boxes must have positive size.
+pub fn read_detections(path: &Path) -> Result<Vec<MotRecord>> {
+    parse(&read_text(path)?, path, Kind::Detections, None)
+}
+
+/// Formats tracker results as MOTChallenge text, `frame,id,x,y,w,h,conf,-1,-1,-1`, sorted by
+/// frame then id.
+pub fn format_results(rows: &[MotRecord]) -> String {
+    let mut sorted: Vec<&MotRecord> = rows.iter().collect();
+    sorted.sort_by_key(|r| (r.frame, r.id));
+    let mut s = String::with_capacity(rows.len() * 48);
+    for r in sorted {
+        let _ = writeln!(
+            s,
+            "{},{},{:.3},{:.3},{:.3},{:.3},{:.6},-1,-1,-1",
+            r.frame, r.id, r.x, r.y, r.w, r.h, r.conf
+        );
+    }
+    s
+}
+
+/// Writes tracker results atomically (temporary file + rename).
+pub fn write_results(path: &Path, rows: &[MotRecord]) -> Result<()> {
+    super::write_atomic(path, format_results(rows).as_bytes())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p() -> &'static Path {
+        Path::new("t.txt")
+    }
+
+    #[test]
+    fn reads_seven_and_ten_column_detections() {
+        let seven = parse(
+            "2,-1,1,2,3,4,0.9\n1,-1,5,6,7,8,1\n",
+            p(),
+            Kind::Detections,
+            None,
+        );
+        let seven = seven.unwrap();
+        assert_eq!(seven.len(), 2);
+        assert_eq!(seven[0].frame, 2, "file order is kept");
+        assert_eq!(seven[1].class, -1);
+        let ten = parse("1,-1,1,2,3,4,-0.5,-1,-1,-1\n", p(), Kind::Detections, None).unwrap();
+        assert_eq!(ten[0].conf, -0.5);
+    }
+
+    #[test]
+    fn gt_columns() {
+        let r = parse("3,7,10,20,30,40,0,7,0.25\n", p(), Kind::Gt, Some(5)).unwrap();
+        assert_eq!((r[0].frame, r[0].id, r[0].class), (3, 7, 7));
+        assert_eq!((r[0].conf, r[0].visibility), (0.0, 0.25));
+    }
+
+    #[test]
+    fn errors_name_file_and_line() {
+        let cases = [
+            (
+                "1,1,1,2,3,4,1\n1,2,1,2\n",
+                Kind::Results,
+                "t.txt:2: expected at least 6",
+            ),
+            (
+                "1,1,1,2,3,4,1\n1,2,x,2,3,4,1\n",
+                Kind::Results,
+                "t.txt:2: column 3: not a number",
+            ),
+            (
+                "1,1,NaN,2,3,4,1\n",
+                Kind::Results,
+                "t.txt:1: column 3: value must be finite",
+            ),
+            ("1,1,1,2,0,4,1\n", Kind::Results, "t.txt:1: box width"),
+            ("1,1,1,2,-3,4,1\n", Kind::Detections, "t.txt:1: box width"),
+            (
+                "9,1,1,2,3,4,1\n",
+                Kind::Results,
+                "t.txt:1: frame 9 is outside",
+            ),
+            ("0,1,1,2,3,4,1\n", Kind::Results, "t.txt:1: frame must be"),
+            (
+                "1,1,1,2,3,4,1\n\n1,1,5,5,3,4,1\n",
+                Kind::Results,
+                "t.txt:3: id 1 appears",
+            ),
+            (
+                "1,1.5,1,2,3,4,1\n",
+                Kind::Gt,
+                "t.txt:1: id must be an integer",
+            ),
+        ];
+        for (text, kind, want) in cases {
+            let e = parse(text, p(), kind, Some(5)).unwrap_err().to_string();
+            assert!(e.starts_with(want), "{e:?} should start with {want:?}");
+        }
+    }
+
+    #[test]
+    fn missing_file_names_the_path() {
+        let e = read_gt(Path::new("/nonexistent/gt.txt"), 10).unwrap_err();
+        assert!(e.to_string().contains("/nonexistent/gt.txt"));
+    }
+
+    #[test]
+    fn results_round_trip() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("S.txt");
+        let rows = vec![
+            MotRecord {
+                frame: 2,
+                id: 1,
+                x: 1.5,
+                y: 2.0,
+                w: 3.0,
+                h: 4.0,
+                conf: 0.5,
+                class: -1,
+                visibility: -1.0,
+            },
+            MotRecord {
+                frame: 1,
+                id: 3,
+                x: -1.0,
+                y: 0.0,
+                w: 10.25,
+                h: 4.0,
+                conf: 1.0,
+                class: -1,
+                visibility: -1.0,
+            },
+        ];
+        write_results(&path, &rows).unwrap();
+        let back = read_results(&path, 2).unwrap();
+        assert_eq!(back.len(), 2);
+        assert_eq!(back[0].frame, 1);
+        assert_eq!(back[0].w, 10.25);
+        assert_eq!(back[1].tlwh(), [1.5, 2.0, 3.0, 4.0]);
+    }
+
+    #[test]
+    fn whitespace_separated() {
+        let r = parse("1 1 1 2 3 4 1\n", p(), Kind::Results, None).unwrap();
+        assert_eq!(r[0].h, 4.0);
+    }
+}
