@@ -8,5 +8,6 @@ pub mod association;
 pub mod error;
 pub mod eval;
 pub mod io;
+pub mod trackers;
 
 pub use error::{Error, Result};

@@ -1,0 +1,85 @@
+//! Trackers of the SORT family, each a short composition of the shared motion, appearance and
+//! association parts. Every tracker implements [`Tracker`] and declares its association stages.
+
+use crate::Result;
+
+/// The detections of one frame, as a tracker receives them.
+#[derive(Debug, Clone, Copy)]
+pub struct Detections<'a> {
+    /// Boxes as `[x, y, w, h]` in pixels.
+    pub tlwh: &'a [[f32; 4]],
+    /// Detection scores (any finite number; DPM margins may be negative).
+    pub scores: &'a [f32],
+    /// Appearance embeddings, `tlwh.len()` rows of `embedding_dim` values, when available.
+    pub embeddings: Option<&'a [f32]>,
+    /// Length of one embedding row (0 when there are none).
+    pub embedding_dim: usize,
+}
+
+impl Detections<'_> {
+    /// Number of detections.
+    pub fn len(&self) -> usize {
+        self.tlwh.len()
+    }
+
+    /// True when the frame has no detections.
+    pub fn is_empty(&self) -> bool {
+        self.tlwh.is_empty()
+    }
+
+    /// The embedding of detection `i`, when embeddings are present.
+    pub fn embedding(&self, i: usize) -> Option<&[f32]> {
+        self.embeddings
+            .map(|e| &e[i * self.embedding_dim..(i + 1) * self.embedding_dim])
+    }
+}
+
+/// Everything a tracker gets for one frame.
+#[derive(Debug, Clone, Copy)]
+pub struct FrameInput<'a> {
+    /// 1-based frame number.
+    pub frame: u32,
+    /// The frame's detections.
+    pub detections: Detections<'a>,
+    /// Camera-motion warp from the previous frame to this one (3x3, StrongSORT's convention),
+    /// when camera-motion compensation is in use.
+    pub warp: Option<[[f32; 3]; 3]>,
+}
+
+/// One track reported for a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackOutput {
+    /// Track id, unique within a tracker's lifetime (since the last reset), starting at 1.
+    pub id: u64,
+    /// Box as `[x, y, w, h]`.
+    pub tlwh: [f32; 4],
+    /// Score of the detection last associated with the track.
+    pub score: f32,
+}
+
+/// What a tracker matches against what in one association stage, in the order it runs them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StageSpec {
+    /// Short name, e.g. "high-score IoU".
+    pub name: &'static str,
+    /// Which tracks take part, e.g. "confirmed + lost".
+    pub tracks: &'static str,
+    /// Which detections take part, e.g. "score >= track_thresh".
+    pub detections: &'static str,
+    /// The cost, e.g. "1 - IoU fused with score".
+    pub cost: &'static str,
+    /// Cost above which a pair is never matched.
+    pub threshold: f32,
+}
+
+/// A multi-object tracker that consumes one frame at a time.
+pub trait Tracker {
+    /// The tracker's name, e.g. "bytetrack".
+    fn name(&self) -> &'static str;
+    /// The association stages the tracker runs each frame, in order.
+    fn stages(&self) -> Vec<StageSpec>;
+    /// Advances by one frame and returns the tracks to report for it.
+    fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>>;
+    /// Forgets every track and restarts ids at 1.
+    fn reset(&mut self);
+}
