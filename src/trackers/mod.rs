@@ -3,6 +3,9 @@
 
 use crate::Result;
 
+pub mod runner;
+pub use runner::{SequenceDetections, run_sequence};
+
 /// The detections of one frame, as a tracker receives them.
 #[derive(Debug, Clone, Copy)]
 pub struct Detections<'a> {

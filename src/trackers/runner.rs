@@ -1,0 +1,108 @@
+//! Drives a [`Tracker`] over a whole sequence of MOTChallenge detections: groups the rows by
+//! frame (keeping file order inside a frame), feeds every frame `1..=seq_length` (empty ones
+//! too) and collects the outputs as MOTChallenge result rows.
+
+use super::{Detections, FrameInput, Tracker};
+use crate::io::MotRecord;
+use crate::{Error, Result};
+
+/// Detections of a sequence, grouped by frame, with optional embeddings and warps.
+#[derive(Debug, Clone, Default)]
+pub struct SequenceDetections {
+    /// Number of frames (`seqLength`).
+    pub seq_length: u32,
+    /// Per frame (index `frame - 1`): indices into the detection rows, in file order.
+    pub frames: Vec<Vec<usize>>,
+    /// Boxes `[x, y, w, h]` per detection row.
+    pub tlwh: Vec<[f32; 4]>,
+    /// Score per detection row.
+    pub scores: Vec<f32>,
+    /// Embeddings, one row of `embedding_dim` per detection row, when available.
+    pub embeddings: Option<Vec<f32>>,
+    /// Embedding length (0 without embeddings).
+    pub embedding_dim: usize,
+    /// Per frame (index `frame - 1`): the camera warp from the previous frame, when available.
+    pub warps: Option<Vec<Option<[[f32; 3]; 3]>>>,
+}
+
+impl SequenceDetections {
+    /// Groups detection rows by frame; rows scoring below `min_score` are dropped. Errors when a
+    /// row lies outside `1..=seq_length`.
+    pub fn from_records(
+        records: &[MotRecord],
+        seq_length: u32,
+        min_score: Option<f32>,
+    ) -> Result<Self> {
+        let mut frames = vec![Vec::new(); seq_length as usize];
+        let mut tlwh = Vec::with_capacity(records.len());
+        let mut scores = Vec::with_capacity(records.len());
+        for (row, r) in records.iter().enumerate() {
+            if r.frame == 0 || r.frame > seq_length {
+                return Err(Error::Invalid(format!(
+                    "detection row {} is in frame {}, outside the sequence (1..={seq_length})",
+                    row + 1,
+                    r.frame
+                )));
+            }
+            let s = r.conf as f32;
+            if min_score.is_some_and(|m| s < m) {
+                continue;
+            }
+            frames[r.frame as usize - 1].push(tlwh.len());
+            tlwh.push([r.x as f32, r.y as f32, r.w as f32, r.h as f32]);
+            scores.push(s);
+        }
+        Ok(Self {
+            seq_length,
+            frames,
+            tlwh,
+            scores,
+            embeddings: None,
+            embedding_dim: 0,
+            warps: None,
+        })
+    }
+}
+
+/// Runs `tracker` over every frame of `seq` (after a reset) and returns MOTChallenge rows.
+pub fn run_sequence(tracker: &mut dyn Tracker, seq: &SequenceDetections) -> Result<Vec<MotRecord>> {
+    tracker.reset();
+    let mut out = Vec::new();
+    let (mut boxes, mut scores, mut emb) = (Vec::new(), Vec::new(), Vec::new());
+    for (f, rows) in seq.frames.iter().enumerate() {
+        boxes.clear();
+        scores.clear();
+        emb.clear();
+        for &i in rows {
+            boxes.push(seq.tlwh[i]);
+            scores.push(seq.scores[i]);
+            if let Some(e) = &seq.embeddings {
+                emb.extend_from_slice(&e[i * seq.embedding_dim..(i + 1) * seq.embedding_dim]);
+            }
+        }
+        let input = FrameInput {
+            frame: f as u32 + 1,
+            detections: Detections {
+                tlwh: &boxes,
+                scores: &scores,
+                embeddings: seq.embeddings.as_ref().map(|_| emb.as_slice()),
+                embedding_dim: seq.embedding_dim,
+            },
+            warp: seq.warps.as_ref().and_then(|w| w[f]),
+        };
+        for t in tracker.update(&input)? {
+            out.push(MotRecord {
+                frame: input.frame,
+                id: t.id as i64,
+                x: t.tlwh[0] as f64,
+                y: t.tlwh[1] as f64,
+                w: t.tlwh[2] as f64,
+                h: t.tlwh[3] as f64,
+                conf: t.score as f64,
+                class: -1,
+                visibility: -1.0,
+            });
+        }
+    }
+    Ok(out)
+}
