@@ -1,12 +1,15 @@
 //! crowdsort: multi-object tracking for crowded scenes.
 //!
 //! The crate is organised along the data flow of a tracking-by-detection pipeline:
-//! [`io`] reads and writes MOTChallenge files, [`association`] holds the shared assignment
-//! solver, and [`eval`] scores tracker output exactly as TrackEval does.
+//! [`io`] reads and writes MOTChallenge files, [`geometry`] converts and overlaps boxes,
+//! [`motion`] runs the batched Kalman filters, [`association`] holds the cost builders and
+//! the shared assignment solver, and [`eval`] scores tracker output exactly as TrackEval does.
 
 pub mod association;
 pub mod error;
 pub mod eval;
+pub mod geometry;
 pub mod io;
+pub mod motion;
 
 pub use error::{Error, Result};

@@ -1,2 +1,3 @@
-//! Association: the shared assignment solver (and, later, cost builders and stages).
+//! Association: the shared assignment solver and the cost builders feeding it.
 pub mod assignment;
+pub mod cost;

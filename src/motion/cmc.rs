@@ -1,0 +1,116 @@
+//! Camera-motion compensation of track states, following the `camera_update` step of
+//! Du 2023 (StrongSORT), which warps Kalman means with a per-frame ECC matrix.
+//!
+//! The top-left and bottom-right corners of the current box are mapped with the first two
+//! rows of the 3x3 warp (no perspective divide, as in the official code; exact for affine
+//! warps), and `mean[:4]` is rebuilt from the warped corners. Velocities and covariance are
+//! unchanged.
+
+use super::{MotionModel, TrackBatch};
+use crate::geometry::{tlwh_to_xyxy, xyxy_to_xysr};
+
+/// Map `(x, y, 1)` with rows 0 and 1 of `warp`.
+fn warp_point(warp: &[[f32; 3]; 3], x: f32, y: f32) -> (f32, f32) {
+    (
+        warp[0][0] * x + warp[0][1] * y + warp[0][2],
+        warp[1][0] * x + warp[1][1] * y + warp[1][2],
+    )
+}
+
+/// StrongSORT `get_matrix`: `warp` if its Frobenius distance to the identity is below
+/// `max_dist` (official: `100`) and all entries are finite, otherwise the identity.
+pub fn warp_or_identity(warp: &[[f32; 3]; 3], max_dist: f32) -> [[f32; 3]; 3] {
+    let mut d2 = 0.0f32;
+    for (r, row) in warp.iter().enumerate() {
+        for (c, v) in row.iter().enumerate() {
+            let e = v - if r == c { 1.0 } else { 0.0 };
+            d2 += e * e;
+        }
+    }
+    if d2.sqrt() < max_dist {
+        *warp
+    } else {
+        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    }
+}
+
+/// Warp slot `i`'s current box by `warp` and rebuild `mean[:4]`: `[cx, cy, w/h, h]` for
+/// xyah (aspect `0` when the warped height is not positive), `[cx, cy, w*h, w/h]` for
+/// xysr. Does nothing for an out-of-range `i` or when the result would not be finite.
+pub fn apply_warp(batch: &mut TrackBatch, i: usize, warp: &[[f32; 3]; 3]) {
+    if i >= batch.len() {
+        return;
+    }
+    let b = tlwh_to_xyxy(batch.tlwh(i));
+    let (x1, y1) = warp_point(warp, b[0], b[1]);
+    let (x2, y2) = warp_point(warp, b[2], b[3]);
+    let (w, h) = (x2 - x1, y2 - y1);
+    let state = match batch.model() {
+        MotionModel::Xyah(_) => {
+            let a = if h > 0.0 { w / h } else { 0.0 };
+            [x1 + w / 2.0, y1 + h / 2.0, a, h]
+        }
+        MotionModel::Xysr => xyxy_to_xysr([x1, y1, x2, y2]),
+    };
+    if state.iter().all(|v| v.is_finite()) {
+        batch.mean_mut(i)[..4].copy_from_slice(&state);
+    }
+}
+
+/// [`apply_warp`] on every track of the batch.
+pub fn apply_warp_all(batch: &mut TrackBatch, warp: &[[f32; 3]; 3]) {
+    for i in 0..batch.len() {
+        apply_warp(batch, i, warp);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SHIFT: [[f32; 3]; 3] = [[1.0, 0.0, 5.0], [0.0, 1.0, -3.0], [0.0, 0.0, 1.0]];
+
+    #[test]
+    fn translation_moves_box_and_keeps_velocity() {
+        for model in [MotionModel::Xyah(Default::default()), MotionModel::Xysr] {
+            let mut b = TrackBatch::new(model);
+            b.push([10.0, 20.0, 30.0, 60.0]);
+            b.mean_mut(0)[4] = 2.0;
+            apply_warp(&mut b, 0, &SHIFT);
+            let t = b.tlwh(0);
+            for (v, e) in t.iter().zip([15.0, 17.0, 30.0, 60.0]) {
+                assert!((v - e).abs() < 1e-4, "{t:?}");
+            }
+            assert_eq!(b.mean(0)[4], 2.0);
+        }
+    }
+
+    #[test]
+    fn scaling_matches_hand_computation() {
+        let mut b = TrackBatch::new(MotionModel::Xyah(Default::default()));
+        b.push([10.0, 20.0, 30.0, 60.0]);
+        let s = [[2.0, 0.0, 1.0], [0.0, 0.5, 0.0], [0.0, 0.0, 1.0]];
+        apply_warp_all(&mut b, &s);
+        // corners (10,20),(40,80) -> (21,10),(81,40): w 60, h 30
+        let m = b.mean(0);
+        assert_eq!(m[..4], [51.0, 25.0, 2.0, 30.0]);
+    }
+
+    #[test]
+    fn degenerate_warps_are_harmless() {
+        let mut b = TrackBatch::new(MotionModel::Xyah(Default::default()));
+        b.push([10.0, 20.0, 30.0, 60.0]);
+        let before = *b.mean(0);
+        apply_warp(&mut b, 0, &[[f32::NAN; 3]; 3]);
+        assert_eq!(*b.mean(0), before);
+        apply_warp(&mut b, 7, &SHIFT);
+        apply_warp(&mut b, 0, &[[0.0; 3]; 3]);
+        assert!(b.mean(0).iter().all(|v| v.is_finite()));
+        assert_eq!(warp_or_identity(&[[1e3; 3]; 3], 100.0)[0], [1.0, 0.0, 0.0]);
+        assert_eq!(
+            warp_or_identity(&[[f32::NAN; 3]; 3], 100.0)[0],
+            [1.0, 0.0, 0.0]
+        );
+        assert_eq!(warp_or_identity(&SHIFT, 100.0), SHIFT);
+    }
+}

@@ -1,0 +1,320 @@
+//! Constant-velocity Kalman kernels on an 8-dimensional state, `f32`, fixed-size loops.
+//!
+//! One kernel serves both filters: the xyah filter of Wojke 2017 (DeepSORT), Zhang 2022
+//! (ByteTrack) and Du 2023 (StrongSORT), and the 7-dimensional xysr filter of Bewley 2016
+//! (SORT) / Cao 2023 (OC-SORT), which is stored padded to 8 with a zero last dimension.
+//! Both use `F = [[I4, I4], [0, I4]]` (the padding makes `x[3] += x[7]` a no-op) and
+//! `H = [I4, 0]`, so products with `F` and `H` are written as index arithmetic.
+//!
+//! Operation order (a WGSL twin must follow it exactly):
+//! * predict: `mean[j] += mean[j + 4]` (j < 4); `A = F P` (rows j < 4: `P[j] + P[j + 4]`);
+//!   `P' = A F^T` (columns j < 4: `A[:, j] + A[:, j + 4]`); `P'[i][i] += q[i]`.
+//! * update: `S = P[:4, :4] + diag(r)`; `L = chol(S)` (lower); for each state row `i`,
+//!   `K[i] = chol_solve(L, P[i, :4])`; `mean += K (z - mean[:4])`; then either
+//!   `P -= K S K^T` (`(K S) K^T`, DeepSORT form) or the Joseph form
+//!   `P = (I - K H) P (I - K H)^T + K diag(r) K^T` (filterpy, used by SORT).
+//!
+//! Guards: a Cholesky pivot that is not above [`PIVOT_FLOOR`] (zero-height boxes, NaN)
+//! is replaced by the floor, and an update whose result is not finite is discarded,
+//! leaving the predicted state untouched. No NaN is ever written into a state.
+
+/// Smallest Cholesky pivot (before the square root) accepted by the solver.
+pub const PIVOT_FLOOR: f32 = 1e-12;
+
+/// Lower Cholesky factor of the leading `n x n` block (`n <= 4`) of a row-major 4x4
+/// symmetric matrix. Pivots not above [`PIVOT_FLOOR`] are clamped to it.
+pub fn cholesky4(s: &[f32; 16], n: usize) -> [f32; 16] {
+    let n = n.min(4);
+    let mut l = [0.0f32; 16];
+    for j in 0..n {
+        let mut d = s[j * 4 + j];
+        for k in 0..j {
+            d -= l[j * 4 + k] * l[j * 4 + k];
+        }
+        let d = if d > PIVOT_FLOOR { d } else { PIVOT_FLOOR };
+        let ljj = d.sqrt();
+        l[j * 4 + j] = ljj;
+        for i in (j + 1)..n {
+            let mut v = s[i * 4 + j];
+            for k in 0..j {
+                v -= l[i * 4 + k] * l[j * 4 + k];
+            }
+            l[i * 4 + j] = v / ljj;
+        }
+    }
+    l
+}
+
+/// Forward substitution `L y = b` on the leading `n` entries (`n <= 4`).
+pub fn forward_solve4(l: &[f32; 16], b: [f32; 4], n: usize) -> [f32; 4] {
+    let n = n.min(4);
+    let mut y = [0.0f32; 4];
+    for i in 0..n {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= l[i * 4 + k] * y[k];
+        }
+        y[i] = v / l[i * 4 + i];
+    }
+    y
+}
+
+/// Solve `L L^T x = b` for the full 4x4 factor: forward then backward substitution.
+fn chol_solve4(l: &[f32; 16], b: [f32; 4]) -> [f32; 4] {
+    let y = forward_solve4(l, b, 4);
+    let mut x = [0.0f32; 4];
+    for i in (0..4).rev() {
+        let mut v = y[i];
+        for k in (i + 1)..4 {
+            v -= l[k * 4 + i] * x[k];
+        }
+        x[i] = v / l[i * 4 + i];
+    }
+    x
+}
+
+/// Diagonal covariance (row-major 8x8) from variances: `P[i][i] = var[i]`.
+pub fn diag_from_var(var: [f32; 8]) -> [f32; 64] {
+    let mut p = [0.0f32; 64];
+    for i in 0..8 {
+        p[i * 8 + i] = var[i];
+    }
+    p
+}
+
+/// Diagonal covariance (row-major 8x8) from standard deviations: `P[i][i] = std[i]^2`.
+pub fn diag_from_std(std: [f32; 8]) -> [f32; 64] {
+    diag_from_var(std.map(|v| v * v))
+}
+
+/// Constant-velocity predict in place: `x = F x`, `P = F P F^T + diag(q)`.
+pub fn propagate(mean: &mut [f32; 8], cov: &mut [f32; 64], q: [f32; 8]) {
+    for j in 0..4 {
+        mean[j] += mean[j + 4];
+    }
+    let mut a = *cov;
+    for i in 0..4 {
+        for k in 0..8 {
+            a[i * 8 + k] = cov[i * 8 + k] + cov[(i + 4) * 8 + k];
+        }
+    }
+    for i in 0..8 {
+        for j in 0..4 {
+            cov[i * 8 + j] = a[i * 8 + j] + a[i * 8 + j + 4];
+        }
+        for j in 4..8 {
+            cov[i * 8 + j] = a[i * 8 + j];
+        }
+    }
+    for i in 0..8 {
+        cov[i * 8 + i] += q[i];
+    }
+}
+
+/// Projected innovation covariance `S = H P H^T + diag(r) = P[:4, :4] + diag(r)`, row-major 4x4.
+pub fn innovation_cov(cov: &[f32; 64], r: [f32; 4]) -> [f32; 16] {
+    let mut s = [0.0f32; 16];
+    for i in 0..4 {
+        for j in 0..4 {
+            s[i * 4 + j] = cov[i * 8 + j];
+        }
+        s[i * 4 + i] += r[i];
+    }
+    s
+}
+
+/// Covariance form of the measurement update.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CovUpdate {
+    /// `P - K S K^T` (DeepSORT / ByteTrack / StrongSORT).
+    Simple,
+    /// `(I - K H) P (I - K H)^T + K R K^T` (filterpy, SORT / OC-SORT).
+    Joseph,
+}
+
+/// Kalman measurement update in place with measurement `z` and diagonal noise `r`.
+/// Leaves the state unchanged if the result would not be finite.
+pub fn correct(
+    mean: &mut [f32; 8],
+    cov: &mut [f32; 64],
+    z: [f32; 4],
+    r: [f32; 4],
+    form: CovUpdate,
+) {
+    let s = innovation_cov(cov, r);
+    let l = cholesky4(&s, 4);
+    // Kalman gain K (8x4): row i solves S k = P[i, :4] (S symmetric).
+    let mut k = [0.0f32; 32];
+    for i in 0..8 {
+        let b = [cov[i * 8], cov[i * 8 + 1], cov[i * 8 + 2], cov[i * 8 + 3]];
+        let row = chol_solve4(&l, b);
+        k[i * 4..i * 4 + 4].copy_from_slice(&row);
+    }
+    let mut y = [0.0f32; 4];
+    for j in 0..4 {
+        y[j] = z[j] - mean[j];
+    }
+    let mut new_mean = *mean;
+    for i in 0..8 {
+        for j in 0..4 {
+            new_mean[i] += k[i * 4 + j] * y[j];
+        }
+    }
+    let new_cov = match form {
+        CovUpdate::Simple => simple_cov(cov, &k, &s),
+        CovUpdate::Joseph => joseph_cov(cov, &k, r),
+    };
+    if new_mean.iter().chain(new_cov.iter()).all(|v| v.is_finite()) {
+        *mean = new_mean;
+        *cov = new_cov;
+    }
+}
+
+/// `P - (K S) K^T`.
+fn simple_cov(cov: &[f32; 64], k: &[f32; 32], s: &[f32; 16]) -> [f32; 64] {
+    let mut ks = [0.0f32; 32];
+    for i in 0..8 {
+        for j in 0..4 {
+            let mut v = 0.0f32;
+            for m in 0..4 {
+                v += k[i * 4 + m] * s[m * 4 + j];
+            }
+            ks[i * 4 + j] = v;
+        }
+    }
+    let mut out = *cov;
+    for i in 0..8 {
+        for j in 0..8 {
+            let mut v = 0.0f32;
+            for m in 0..4 {
+                v += ks[i * 4 + m] * k[j * 4 + m];
+            }
+            out[i * 8 + j] -= v;
+        }
+    }
+    out
+}
+
+/// `(I - K H) P (I - K H)^T + K diag(r) K^T`, with `(I - K H)[i][j] = delta_ij - K[i][j]` for `j < 4`.
+fn joseph_cov(cov: &[f32; 64], k: &[f32; 32], r: [f32; 4]) -> [f32; 64] {
+    let mut ikh = [0.0f32; 64];
+    for i in 0..8 {
+        ikh[i * 8 + i] = 1.0;
+        for j in 0..4 {
+            ikh[i * 8 + j] -= k[i * 4 + j];
+        }
+    }
+    let mut m = [0.0f32; 64];
+    for i in 0..8 {
+        for j in 0..8 {
+            let mut v = 0.0f32;
+            for t in 0..8 {
+                v += ikh[i * 8 + t] * cov[t * 8 + j];
+            }
+            m[i * 8 + j] = v;
+        }
+    }
+    let mut out = [0.0f32; 64];
+    for i in 0..8 {
+        for j in 0..8 {
+            let mut v = 0.0f32;
+            for t in 0..8 {
+                v += m[i * 8 + t] * ikh[j * 8 + t];
+            }
+            let mut krk = 0.0f32;
+            for t in 0..4 {
+                krk += k[i * 4 + t] * r[t] * k[j * 4 + t];
+            }
+            out[i * 8 + j] = v + krk;
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cholesky_reconstructs_and_solves() {
+        let s = [
+            4.0, 2.0, 0.4, 0.0, 2.0, 5.0, 0.0, 1.0, 0.4, 0.0, 3.0, 0.5, 0.0, 1.0, 0.5, 2.0,
+        ];
+        let l = cholesky4(&s, 4);
+        for i in 0..4 {
+            for j in 0..4 {
+                let v: f32 = (0..4).map(|k| l[i * 4 + k] * l[j * 4 + k]).sum();
+                assert!((v - s[i * 4 + j]).abs() < 1e-5);
+            }
+        }
+        let x = chol_solve4(&l, [1.0, 2.0, 3.0, 4.0]);
+        for i in 0..4 {
+            let v: f32 = (0..4).map(|k| s[i * 4 + k] * x[k]).sum();
+            assert!((v - [1.0, 2.0, 3.0, 4.0][i]).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn singular_matrix_is_floored_not_nan() {
+        let l = cholesky4(&[0.0; 16], 4);
+        assert!(l.iter().all(|v| v.is_finite()));
+        let mut mean = [1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let mut cov = [0.0f32; 64];
+        correct(
+            &mut mean,
+            &mut cov,
+            [3.0, 4.0, 0.0, 0.0],
+            [0.0; 4],
+            CovUpdate::Simple,
+        );
+        assert!(mean.iter().chain(cov.iter()).all(|v| v.is_finite()));
+    }
+
+    #[test]
+    fn non_finite_update_is_discarded() {
+        let mut mean = [1.0; 8];
+        let mut cov = diag_from_std([1.0; 8]);
+        let before = (mean, cov);
+        correct(
+            &mut mean,
+            &mut cov,
+            [f32::NAN; 4],
+            [1.0; 4],
+            CovUpdate::Joseph,
+        );
+        assert_eq!((mean, cov), before);
+    }
+
+    #[test]
+    fn propagate_matches_dense_product() {
+        let mut cov = [0.0f32; 64];
+        for i in 0..8 {
+            for j in 0..8 {
+                cov[i * 8 + j] =
+                    1.0 / (1.0 + (i as f32 - j as f32).abs()) + if i == j { 1.0 } else { 0.0 };
+            }
+        }
+        let mut f = [0.0f32; 64];
+        for i in 0..8 {
+            f[i * 8 + i] = 1.0;
+            if i < 4 {
+                f[i * 8 + i + 4] = 1.0;
+            }
+        }
+        let mut dense = [0.0f32; 64];
+        for i in 0..8 {
+            for j in 0..8 {
+                dense[i * 8 + j] = (0..8)
+                    .flat_map(|a| (0..8).map(move |b| (a, b)))
+                    .map(|(a, b)| f[i * 8 + a] * cov[a * 8 + b] * f[j * 8 + b])
+                    .sum();
+            }
+        }
+        let mut mean = [1.0, 2.0, 3.0, 4.0, 0.5, 0.5, 0.5, 0.5];
+        propagate(&mut mean, &mut cov, [0.0; 8]);
+        assert_eq!(mean[..4], [1.5, 2.5, 3.5, 4.5]);
+        for (a, b) in cov.iter().zip(dense.iter()) {
+            assert!((a - b).abs() < 1e-5);
+        }
+    }
+}

@@ -1,0 +1,200 @@
+//! Kalman parity tests against float64 reference numbers.
+//!
+//! References were produced outside the repository with numpy/scipy (the DeepSORT /
+//! StrongSORT filter equations, Wojke 2017; Du 2023) and filterpy configured as
+//! abewley/sort's `KalmanBoxTracker` (Bewley 2016). Sequence: initiate from tlwh
+//! `[100, 200, 50, 120]`, predict, then twice {update, predict} with the detections
+//! below. Tolerance: `1e-3` relative, plus an absolute floor of `1e-5 * max|reference|`
+//! for entries that are zero or tiny in the reference.
+
+use crowdsort::geometry::tlwh_to_xyxy;
+use crowdsort::motion::{CHI2INV95, MotionModel, TrackBatch, XyahParams};
+
+const INIT: [f32; 4] = [100.0, 200.0, 50.0, 120.0];
+const SEQ: [([f32; 4], f32); 2] = [
+    ([104.0, 203.0, 52.0, 118.0], 0.9),
+    ([109.0, 205.0, 51.0, 121.0], 0.6),
+];
+
+/// Reference numbers (float64), printed by the generator script described above.
+#[rustfmt::skip]
+mod reference {
+    pub const XYAH_MEAN: [f64; 8] = [135.99219754730092, 266.28595816903004, 0.4172625715822057, 120.93699152256588, 2.3825185169972665, 1.5087312485333162, 3.613274181771356e-10, 0.6160952051570734];
+    pub const XYAH_COV: [f64; 64] = [114.66043197252246, 0.0, 0.0, 0.0, 39.88343209656287, 0.0, 0.0, 0.0, 0.0, 114.66043197252246, 0.0, 0.0, 0.0, 39.88343209656287, 0.0, 0.0, 0.0, 0.0, 0.0003875656167037623, 0.0, 0.0, 0.0, 5.894686473025585e-10, 0.0, 0.0, 0.0, 0.0, 114.66043197252246, 0.0, 0.0, 0.0, 39.88343209656287, 39.88343209656287, 0.0, 0.0, 0.0, 29.09835477205403, 0.0, 0.0, 0.0, 0.0, 39.88343209656287, 0.0, 0.0, 0.0, 29.09835477205403, 0.0, 0.0, 0.0, 0.0, 5.894686473025585e-10, 0.0, 0.0, 0.0, 3.999999903923068e-10, 0.0, 0.0, 0.0, 0.0, 39.88343209656287, 0.0, 0.0, 0.0, 29.09835477205403];
+    pub const XYAH_GATE4: [f64; 2] = [0.01572119226026674, 11.678690849756094];
+    pub const XYAH_GATE2: [f64; 2] = [0.009881391769990129, 5.565270319033064];
+    pub const NSA_MEAN: [f64; 8] = [137.18463467652302, 267.34010655066015, 0.4316188749463544, 122.08968310835812, 2.902141526391743, 2.038518764462231, 6.526287929346043e-09, 1.317248294588294];
+    pub const NSA_COV: [f64; 64] = [68.84576780015294, 0.0, 0.0, 0.0, 24.3653598050191, 0.0, 0.0, 0.0, 0.0, 68.84576780015294, 0.0, 0.0, 0.0, 24.3653598050191, 0.0, 0.0, 0.0, 0.0, 0.00025094434670671766, 0.0, 0.0, 0.0, 5.113206170879915e-10, 0.0, 0.0, 0.0, 0.0, 68.84576780015294, 0.0, 0.0, 0.0, 24.3653598050191, 24.3653598050191, 0.0, 0.0, 0.0, 22.082674909893857, 0.0, 0.0, 0.0, 0.0, 24.3653598050191, 0.0, 0.0, 0.0, 22.082674909893857, 0.0, 0.0, 0.0, 0.0, 5.113206170879915e-10, 0.0, 0.0, 0.0, 3.999999358490844e-10, 0.0, 0.0, 0.0, 0.0, 24.3653598050191, 0.0, 0.0, 0.0, 22.082674909893857];
+    pub const XYSR_MEAN: [f64; 7] = [139.14566980644562, 268.55819539199206, 6272.700489400893, 0.42626427850707027, 4.616628183528492, 3.146619228293426, 85.45291956702766];
+    pub const XYSR_COV: [f64; 49] = [5.539480509374052, 0.0, 0.0, 0.0, 2.833640821483608, 0.0, 0.0, 0.0, 5.539480509374052, 0.0, 0.0, 0.0, 2.833640821483608, 0.0, 0.0, 0.0, 24.87622163445325, 0.0, 0.0, 0.0, 10.494361283391967, 0.0, 0.0, 0.0, 4.841642228739003, 0.0, 0.0, 0.0, 2.833640821483608, 0.0, 0.0, 0.0, 2.0789537892000767, 0.0, 0.0, 0.0, 2.833640821483608, 0.0, 0.0, 0.0, 2.0789537892000767, 0.0, 0.0, 0.0, 10.494361283391967, 0.0, 0.0, 0.0, 5.497201690287312];
+    pub const SHRINK_MEAN: [f64; 7] = [-69.98201899760615, -69.98201899760615, 917.959446421954, 1.0, -19.995886798680957, -19.995886798680957, 0.0];
+    pub const SHRINK_COV: [f64; 49] = [44.301909541076384, 0.0, 0.0, 0.0, 9.100502189083837, 0.0, 0.0, 0.0, 44.301909541076384, 0.0, 0.0, 0.0, 9.100502189083837, 0.0, 0.0, 0.0, 140.31770454739086, 0.0, 0.0, 0.0, 26.986266354253903, 0.0, 0.0, 0.0, 7.841642228739003, 0.0, 0.0, 0.0, 9.100502189083837, 0.0, 0.0, 0.0, 2.108953789200076, 0.0, 0.0, 0.0, 9.100502189083837, 0.0, 0.0, 0.0, 2.108953789200076, 0.0, 0.0, 0.0, 26.986266354253903, 0.0, 0.0, 0.0, 5.4975016902873115];
+}
+use reference::*;
+
+fn assert_close(got: &[f32], want: &[f64], what: &str) {
+    assert_eq!(got.len(), want.len(), "{what}: length");
+    let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (k, (g, w)) in got.iter().zip(want).enumerate() {
+        let tol = 1e-3 * w.abs() + 1e-5 * scale;
+        assert!(
+            (*g as f64 - w).abs() <= tol,
+            "{what}[{k}]: got {g}, want {w}"
+        );
+    }
+}
+
+/// Embed a 7-dim reference (SORT) into the padded 8-dim layout.
+fn pad7(mean: &[f64; 7], cov: &[f64; 49]) -> ([f64; 8], [f64; 64]) {
+    let mut m = [0.0; 8];
+    m[..7].copy_from_slice(mean);
+    let mut c = [0.0; 64];
+    for i in 0..7 {
+        for j in 0..7 {
+            c[i * 8 + j] = cov[i * 7 + j];
+        }
+    }
+    (m, c)
+}
+
+fn run(model: MotionModel, seq: &[([f32; 4], f32)]) -> TrackBatch {
+    let mut b = TrackBatch::new(model);
+    let i = b.push(INIT);
+    b.predict(i);
+    for &(t, c) in seq {
+        b.update(i, t, c);
+        b.predict(i);
+    }
+    b
+}
+
+#[test]
+fn xyah_matches_reference() {
+    let b = run(MotionModel::Xyah(XyahParams::default()), &SEQ);
+    assert_close(b.mean(0), &XYAH_MEAN, "mean");
+    assert_close(b.cov(0), &XYAH_COV, "cov");
+}
+
+#[test]
+fn xyah_gating_matches_reference() {
+    let b = run(MotionModel::Xyah(XyahParams::default()), &SEQ);
+    let dets = [[110.0, 207.0, 50.0, 120.0], [130.0, 200.0, 60.0, 100.0]];
+    let g4 = b.gating_distance(0, &dets, false);
+    let g2 = b.gating_distance(0, &dets, true);
+    assert_close(&g4, &XYAH_GATE4, "gate4");
+    assert_close(&g2, &XYAH_GATE2, "gate2");
+    assert!(g4[0] < CHI2INV95[3] && g4[1] > CHI2INV95[3]);
+}
+
+#[test]
+fn nsa_matches_reference() {
+    let params = XyahParams {
+        nsa: true,
+        ..XyahParams::default()
+    };
+    let b = run(MotionModel::Xyah(params), &SEQ);
+    assert_close(b.mean(0), &NSA_MEAN, "mean");
+    assert_close(b.cov(0), &NSA_COV, "cov");
+}
+
+#[test]
+fn xysr_matches_filterpy() {
+    let b = run(MotionModel::Xysr, &SEQ);
+    let (m, c) = pad7(&XYSR_MEAN, &XYSR_COV);
+    assert_close(b.mean(0), &m, "mean");
+    assert_close(b.cov(0), &c, "cov");
+}
+
+#[test]
+fn xysr_area_velocity_guard_matches_filterpy() {
+    let mut b = TrackBatch::new(MotionModel::Xysr);
+    b.push([0.0, 0.0, 100.0, 100.0]);
+    b.predict_all();
+    for t in [[0.0, 0.0, 60.0, 60.0], [0.0, 0.0, 20.0, 20.0]] {
+        b.update(0, t, 1.0);
+        b.predict_all();
+    }
+    for _ in 0..3 {
+        b.predict_all();
+    }
+    let (m, c) = pad7(&SHRINK_MEAN, &SHRINK_COV);
+    assert_close(b.mean(0), &m, "mean");
+    assert_close(b.cov(0), &c, "cov");
+    assert!(b.tlwh(0).iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn predict_all_equals_per_track_predict_and_swap_remove_moves_last() {
+    for model in [MotionModel::Xyah(XyahParams::default()), MotionModel::Xysr] {
+        let boxes = [INIT, [10.0, 10.0, 20.0, 40.0], [300.0, 50.0, 30.0, 90.0]];
+        let mut all = TrackBatch::new(model);
+        let mut one = TrackBatch::new(model);
+        for t in boxes {
+            all.push(t);
+            one.push(t);
+        }
+        all.predict_all();
+        for i in 0..one.len() {
+            one.predict(i);
+        }
+        assert_eq!(all.means(), one.means());
+        assert_eq!(all.covs(), one.covs());
+        let last = *all.mean(2);
+        all.swap_remove(0);
+        assert_eq!(all.len(), 2);
+        assert_eq!(*all.mean(0), last);
+        all.swap_remove(9);
+        assert_eq!(all.len(), 2);
+    }
+}
+
+#[test]
+fn tracks_follow_a_moving_box_without_nan() {
+    for model in [MotionModel::Xyah(XyahParams::default()), MotionModel::Xysr] {
+        let mut b = TrackBatch::new(model);
+        b.push([0.0, 0.0, 40.0, 80.0]);
+        for k in 1..30 {
+            b.predict_all();
+            b.update(0, [3.0 * k as f32, 0.0, 40.0, 80.0], 0.8);
+        }
+        b.predict_all();
+        let t = b.tlwh(0);
+        assert!((t[0] - 90.0).abs() < 1.0, "{model:?}: {t:?}");
+        let xy = tlwh_to_xyxy(t);
+        assert!((xy[2] - 130.0).abs() < 1.0);
+    }
+}
+
+#[test]
+fn degenerate_detections_never_produce_nan() {
+    for model in [
+        MotionModel::Xyah(XyahParams::default()),
+        MotionModel::Xyah(XyahParams {
+            nsa: true,
+            ..XyahParams::default()
+        }),
+        MotionModel::Xysr,
+    ] {
+        let mut b = TrackBatch::new(model);
+        b.push([5.0, 5.0, 0.0, 0.0]);
+        b.push([5.0, 5.0, 10.0, 10.0]);
+        for _ in 0..3 {
+            b.predict_all();
+            b.update(0, [5.0, 5.0, 0.0, 0.0], 1.0);
+            b.update(1, [f32::NAN, 5.0, -3.0, 0.0], 2.0);
+            b.update(1, [5.0, 5.0, 0.0, 0.0], 1.0);
+        }
+        for i in 0..2 {
+            assert!(
+                b.mean(i).iter().chain(b.cov(i)).all(|v| !v.is_nan()),
+                "{model:?}"
+            );
+            assert!(b.tlwh(i).iter().all(|v| !v.is_nan()));
+            let g = b.gating_distance(i, &[[5.0, 5.0, 0.0, 0.0]], false);
+            assert!(!g[0].is_nan());
+        }
+        b.update(7, INIT, 0.5);
+        b.predict(7);
+        assert_eq!(b.tlwh(7), [0.0; 4]);
+    }
+}
