@@ -198,3 +198,43 @@ fn degenerate_detections_never_produce_nan() {
         assert_eq!(b.tlwh(7), [0.0; 4]);
     }
 }
+
+mod prop {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn arb_tlwh() -> impl Strategy<Value = [f32; 4]> {
+        (-50f32..500.0, -50f32..500.0, -2f32..200.0, -2f32..300.0)
+            .prop_map(|(x, y, w, h)| [x, y, w, h])
+    }
+
+    proptest! {
+        #[test]
+        fn random_sequences_never_produce_nan(
+            init in arb_tlwh(),
+            dets in proptest::collection::vec((arb_tlwh(), -0.5f32..1.5), 1..12),
+            nsa in any::<bool>(),
+            sort in any::<bool>(),
+        ) {
+            let model = if sort {
+                MotionModel::Xysr
+            } else {
+                MotionModel::Xyah(XyahParams { nsa, ..XyahParams::default() })
+            };
+            let mut b = TrackBatch::new(model);
+            b.push(init);
+            for (t, c) in dets {
+                b.predict_all();
+                b.update(0, t, c);
+                let g = b.gating_distance(0, &[t], false);
+                prop_assert!(!g[0].is_nan());
+            }
+            prop_assert!(b.mean(0).iter().chain(b.cov(0)).all(|v| !v.is_nan()));
+            prop_assert!(b.tlwh(0).iter().all(|v| !v.is_nan()));
+            if sort {
+                prop_assert_eq!(b.mean(0)[7], 0.0);
+                prop_assert!((0..8).all(|k| b.cov(0)[56 + k] == 0.0 && b.cov(0)[k * 8 + 7] == 0.0));
+            }
+        }
+    }
+}
