@@ -1,1 +1,139 @@
-//! Evaluation metrics.
+//! Evaluation metrics equal to TrackEval's (Luiten & Hoffhues, JonathonLuiten/TrackEval) for the
+//! MOTChallenge 2D box benchmarks: HOTA (Luiten et al. 2021), CLEAR MOT (Bernardin &
+//! Stiefelhagen 2008), Identity / IDF1 (Ristani et al. 2016) and Count, per sequence and
+//! combined over sequences.
+//!
+//! Flow: [`prepare_sequence`] (or [`load_sequence`]) turns gt and tracker records into a
+//! preprocessed [`SeqData`]; [`evaluate`] / [`evaluate_all`] compute [`Metrics`];
+//! [`Metrics::combine`] merges sequences; [`Metrics::summary`] and [`Metrics::detailed`] list the
+//! fields under TrackEval's names.
+
+mod clear;
+mod data;
+mod hota;
+mod identity;
+mod pairs;
+mod results;
+
+use std::path::Path;
+use std::str::FromStr;
+
+pub use clear::{Clear, ClearCounts};
+pub use data::{Frame, SeqData, prepare_sequence};
+pub use hota::{Alphas, Hota, NUM_ALPHAS, alphas};
+pub use identity::Identity;
+pub use results::{Count, Metrics, SUMMARY_FIELDS, Value};
+
+use crate::association::assignment::Solver;
+use crate::{Error, Result};
+
+/// The MOTChallenge benchmark whose evaluation rules apply.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Benchmark {
+    /// 2D MOT 2015: no classes, no distractor preprocessing.
+    Mot15,
+    /// MOT16.
+    Mot16,
+    /// MOT17.
+    Mot17,
+    /// MOT20 (also treats non-MOT vehicles as distractors).
+    Mot20,
+}
+
+impl FromStr for Benchmark {
+    type Err = Error;
+
+    /// Parses `MOT15`, `MOT16`, `MOT17` or `MOT20`, case-insensitively.
+    fn from_str(s: &str) -> Result<Self> {
+        match s.to_ascii_uppercase().as_str() {
+            "MOT15" => Ok(Benchmark::Mot15),
+            "MOT16" => Ok(Benchmark::Mot16),
+            "MOT17" => Ok(Benchmark::Mot17),
+            "MOT20" => Ok(Benchmark::Mot20),
+            _ => Err(Error::Invalid(format!(
+                "unknown benchmark {s:?} (expected MOT15, MOT16, MOT17 or MOT20)"
+            ))),
+        }
+    }
+}
+
+/// Which frames of each sequence are evaluated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Split {
+    /// All frames.
+    #[default]
+    Full,
+    /// ByteTrack's MOT17 validation half: with `N = seqLength`, 1-based frames
+    /// `N/2 + 2 ..= N` of both gt and tracker, renumbered so that the first is frame 1.
+    ValHalf,
+}
+
+/// Reads `seqinfo.ini`, the ground truth and the tracker file of one sequence (through
+/// [`crate::io`]) and prepares them with [`prepare_sequence`].
+pub fn load_sequence(
+    seqinfo: &Path,
+    gt: &Path,
+    tracker: &Path,
+    benchmark: Benchmark,
+    split: Split,
+) -> Result<SeqData> {
+    let info = crate::io::read_seqinfo(seqinfo)?;
+    let gt = crate::io::read_gt(gt, info.seq_length)?;
+    let tracker = crate::io::read_results(tracker, info.seq_length)?;
+    prepare_sequence(&info, &gt, &tracker, benchmark, split)
+}
+
+/// Computes all metrics of one sequence.
+pub fn evaluate(data: &SeqData) -> Result<Metrics> {
+    let mut solver = Solver::new();
+    Ok(Metrics {
+        hota: hota::eval_hota(data, &mut solver)?,
+        clear: clear::eval_clear(data, &mut solver)?,
+        identity: identity::eval_identity(data, &mut solver)?,
+        count: Count {
+            dets: data.num_tracker_dets() as u64,
+            gt_dets: data.num_gt_dets() as u64,
+            ids: data.num_tracker_ids as u64,
+            gt_ids: data.num_gt_ids as u64,
+        },
+    })
+}
+
+/// Computes the metrics of several sequences in parallel (one scoped thread per available
+/// core); results are in input order.
+pub fn evaluate_all(seqs: &[SeqData]) -> Result<Vec<Metrics>> {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let workers = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(seqs.len());
+    if workers <= 1 {
+        return seqs.iter().map(evaluate).collect();
+    }
+    let next = AtomicUsize::new(0);
+    let mut slots: Vec<Option<Result<Metrics>>> = (0..seqs.len()).map(|_| None).collect();
+    let done: Vec<Vec<(usize, Result<Metrics>)>> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                s.spawn(|| {
+                    let mut out = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(seq) = seqs.get(i) else { break out };
+                        out.push((i, evaluate(seq)));
+                    }
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_default())
+            .collect()
+    });
+    for (i, r) in done.into_iter().flatten() {
+        slots[i] = Some(r);
+    }
+    slots
+        .into_iter()
+        .map(|r| r.unwrap_or_else(|| Err(Error::Invalid("evaluation worker panicked".into()))))
+        .collect()
+}
