@@ -4,7 +4,7 @@
 use crate::Result;
 
 pub mod runner;
-pub use runner::{SequenceDetections, run_sequence};
+pub use runner::{SequenceDetections, run_sequence, run_sequence_with};
 
 /// The detections of one frame, as a tracker receives them.
 #[derive(Debug, Clone, Copy)]

@@ -66,6 +66,16 @@ impl SequenceDetections {
 
 /// Runs `tracker` over every frame of `seq` (after a reset) and returns MOTChallenge rows.
 pub fn run_sequence(tracker: &mut dyn Tracker, seq: &SequenceDetections) -> Result<Vec<MotRecord>> {
+    run_sequence_with(tracker, seq, &mut |_| {})
+}
+
+/// As [`run_sequence`], calling `on_frame(frame)` after each frame (for progress reporting).
+/// Tracks whose box is not finite or has no area are not reported.
+pub fn run_sequence_with(
+    tracker: &mut dyn Tracker,
+    seq: &SequenceDetections,
+    on_frame: &mut dyn FnMut(u32),
+) -> Result<Vec<MotRecord>> {
     tracker.reset();
     let mut out = Vec::new();
     let (mut boxes, mut scores, mut emb) = (Vec::new(), Vec::new(), Vec::new());
@@ -91,6 +101,10 @@ pub fn run_sequence(tracker: &mut dyn Tracker, seq: &SequenceDetections) -> Resu
             warp: seq.warps.as_ref().and_then(|w| w[f]),
         };
         for t in tracker.update(&input)? {
+            let [_, _, w, h] = t.tlwh;
+            if !(t.tlwh.iter().all(|v| v.is_finite()) && w > 0.0 && h > 0.0) {
+                continue;
+            }
             out.push(MotRecord {
                 frame: input.frame,
                 id: t.id as i64,
@@ -103,6 +117,7 @@ pub fn run_sequence(tracker: &mut dyn Tracker, seq: &SequenceDetections) -> Resu
                 visibility: -1.0,
             });
         }
+        on_frame(input.frame);
     }
     Ok(out)
 }
