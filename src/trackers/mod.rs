@@ -3,6 +3,9 @@
 
 use crate::Result;
 
+pub mod bytetrack;
+pub mod filter;
+pub mod lifecycle;
 pub mod runner;
 pub use runner::{SequenceDetections, run_sequence};
 

@@ -1,0 +1,313 @@
+//! ByteTrack (Zhang et al., "ByteTrack: Multi-Object Tracking by Associating Every Detection
+//! Box", ECCV 2022), following the official `BYTETracker.update` of ifzhang/ByteTrack
+//! (`yolox/tracker/byte_tracker.py`, `matching.py`) step by step:
+//!
+//! 1. split detections into high (`score > track_thresh`) and low
+//!    (`low_thresh < score < track_thresh`);
+//! 2. predict the confirmed and lost tracks (a lost track's height velocity is zeroed first;
+//!    tentative tracks are not predicted), match them to the high detections on
+//!    `1 - IoU * score` (`fuse_score`; plain `1 - IoU` in MOT20 mode); matched lost tracks are
+//!    re-found;
+//! 3. match the still unmatched confirmed tracks to the low detections on `1 - IoU`; those left
+//!    become lost;
+//! 4. match the tentative tracks to the high detections left over; unmatched tentative tracks
+//!    are removed;
+//! 5. start a track from every remaining high detection scoring at least
+//!    `track_thresh + new_track_margin` (confirmed at once only in the first frame);
+//! 6. remove lost tracks older than the buffer, rebuild the lists in the official order and
+//!    drop duplicate tracked/lost pairs.
+//!
+//! Every assignment is `lap.lapjv(extend_cost=True, cost_limit)`
+//! ([`assign_with_limit`]); reported are the confirmed tracked tracks with their Kalman box.
+
+mod config;
+mod track;
+
+pub use config::ByteTrackConfig;
+
+use config::ScoreThresholds;
+use track::{Store, Track};
+
+use crate::association::assignment::{LimitedAssignment, assign_with_limit};
+use crate::association::cost::{fuse_score, iou_cost};
+use crate::geometry::tlwh_to_xyxy;
+use crate::motion::{MotionModel, XyahParams};
+use crate::trackers::lifecycle::{Lifecycle, TrackState, max_frames_lost};
+use crate::trackers::{Detections, FrameInput, StageSpec, TrackOutput, Tracker};
+use crate::{Error, Result};
+
+/// The ByteTrack tracker. Frame arithmetic (first-frame activation, the lost-track buffer) runs
+/// on its own count of `update` calls since the last reset, like the official `frame_id`.
+#[derive(Debug, Clone)]
+pub struct ByteTrack {
+    config: ByteTrackConfig,
+    thresholds: ScoreThresholds,
+    max_lost: u32,
+    frame: u32,
+    next_id: u64,
+    store: Store,
+}
+
+impl ByteTrack {
+    /// A tracker for a video at `frame_rate` frames per second (which scales the lost-track
+    /// buffer). Errors on an invalid configuration or a non-positive frame rate.
+    pub fn new(config: ByteTrackConfig, frame_rate: f64) -> Result<Self> {
+        config.validate()?;
+        if !(frame_rate.is_finite() && frame_rate > 0.0) {
+            return Err(Error::Invalid(format!(
+                "bytetrack: frame rate must be positive, got {frame_rate}"
+            )));
+        }
+        let model = MotionModel::Xyah(XyahParams {
+            std_weight_position: config.std_weight_position,
+            std_weight_velocity: config.std_weight_velocity,
+            nsa: false,
+        });
+        Ok(Self {
+            thresholds: config.score_thresholds(),
+            max_lost: max_frames_lost(config.track_buffer, frame_rate),
+            frame: 0,
+            next_id: 1,
+            store: Store::new(model),
+            config,
+        })
+    }
+
+    /// The configuration in use.
+    pub fn config(&self) -> &ByteTrackConfig {
+        &self.config
+    }
+
+    /// How many frames a lost track is kept (`int(frame_rate / 30 * track_buffer)`).
+    pub fn max_frames_lost(&self) -> u32 {
+        self.max_lost
+    }
+
+    /// Assignment of the tracks in `slots` to the detections `dets` (indices into the frame).
+    fn associate(
+        &self,
+        slots: &[usize],
+        dets: &[usize],
+        frame: &FrameDets,
+        fuse: bool,
+        limit: f64,
+    ) -> Result<LimitedAssignment> {
+        let det_xyxy: Vec<[f32; 4]> = dets.iter().map(|&i| frame.xyxy[i]).collect();
+        let mut cost = iou_cost(&self.store.xyxy(slots), &det_xyxy, self.config.iou_plus_one);
+        if fuse && !self.config.mot20 {
+            let scores: Vec<f32> = dets.iter().map(|&i| frame.scores[i]).collect();
+            fuse_score(&mut cost, dets.len(), &scores);
+        }
+        let cost: Vec<f64> = cost.into_iter().map(f64::from).collect();
+        assign_with_limit(&cost, slots.len(), dets.len(), limit)
+    }
+
+    fn state(&self, slot: usize) -> TrackState {
+        self.store.tracks[slot].life.state()
+    }
+
+    fn hit(&mut self, slot: usize, frame: &FrameDets, det: usize) {
+        self.store
+            .hit(slot, self.frame, frame.tlwh[det], frame.scores[det]);
+    }
+}
+
+/// One frame's detections, with their `xyxy` boxes.
+struct FrameDets<'a> {
+    tlwh: &'a [[f32; 4]],
+    scores: &'a [f32],
+    xyxy: Vec<[f32; 4]>,
+}
+
+impl<'a> FrameDets<'a> {
+    /// Checks and converts the detections of frame `frame`.
+    fn new(d: &Detections<'a>, frame: u32) -> Result<Self> {
+        if d.tlwh.len() != d.scores.len() {
+            return Err(Error::Invalid(format!(
+                "bytetrack: frame {frame}: {} boxes but {} scores",
+                d.tlwh.len(),
+                d.scores.len()
+            )));
+        }
+        let bad = (0..d.len())
+            .find(|&i| !(d.scores[i].is_finite() && d.tlwh[i].iter().all(|v| v.is_finite())));
+        if let Some(i) = bad {
+            return Err(Error::Invalid(format!(
+                "bytetrack: frame {frame}: detection {i} is not finite ({:?}, score {})",
+                d.tlwh[i], d.scores[i]
+            )));
+        }
+        Ok(Self {
+            tlwh: d.tlwh,
+            scores: d.scores,
+            xyxy: d.tlwh.iter().map(|&b| tlwh_to_xyxy(b)).collect(),
+        })
+    }
+}
+
+impl Tracker for ByteTrack {
+    fn name(&self) -> &'static str {
+        "bytetrack"
+    }
+
+    fn stages(&self) -> Vec<StageSpec> {
+        let fused = if self.config.mot20 {
+            "1 - IoU"
+        } else {
+            "1 - IoU * score"
+        };
+        vec![
+            StageSpec {
+                name: "high-score IoU",
+                tracks: "confirmed + lost (predicted)",
+                detections: "score > track_thresh",
+                cost: fused,
+                threshold: self.config.match_thresh as f32,
+            },
+            StageSpec {
+                name: "low-score IoU",
+                tracks: "confirmed left by stage 1",
+                detections: "low_thresh < score < track_thresh",
+                cost: "1 - IoU",
+                threshold: self.config.second_match_thresh as f32,
+            },
+            StageSpec {
+                name: "unconfirmed IoU",
+                tracks: "tentative (started last frame)",
+                detections: "score > track_thresh, left by stage 1",
+                cost: fused,
+                threshold: self.config.unconfirmed_match_thresh as f32,
+            },
+        ]
+    }
+
+    fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>> {
+        let dets = FrameDets::new(&input.detections, input.frame)?;
+        self.frame += 1;
+        let f = self.frame;
+        let th = self.thresholds;
+        let high: Vec<usize> = (0..dets.scores.len())
+            .filter(|&i| dets.scores[i] > th.high)
+            .collect();
+        let low: Vec<usize> = (0..dets.scores.len())
+            .filter(|&i| dets.scores[i] > th.low && dets.scores[i] < th.high)
+            .collect();
+
+        // Stage 1: confirmed + lost tracks vs high detections.
+        let (unconfirmed, mut pool): (Vec<usize>, Vec<usize>) = self
+            .store
+            .tracked
+            .iter()
+            .partition(|&&s| self.state(s) == TrackState::Tentative);
+        pool.extend_from_slice(&self.store.lost);
+        for &s in &pool {
+            if self.state(s) != TrackState::Confirmed {
+                self.store.batch.mean_mut(s)[7] = 0.0;
+            }
+            self.store.batch.predict(s);
+        }
+        let (matches, pool_left, high_left) =
+            self.associate(&pool, &high, &dets, true, self.config.match_thresh)?;
+        let mut refound = Vec::new();
+        for (r, c) in matches {
+            if self.state(pool[r]) != TrackState::Confirmed {
+                refound.push(pool[r]);
+            }
+            self.hit(pool[r], &dets, high[c]);
+        }
+
+        // Stage 2: confirmed tracks left vs low detections.
+        let rest: Vec<usize> = pool_left
+            .into_iter()
+            .map(|r| pool[r])
+            .filter(|&s| self.state(s) == TrackState::Confirmed)
+            .collect();
+        let (matches, rest_left, _) =
+            self.associate(&rest, &low, &dets, false, self.config.second_match_thresh)?;
+        for (r, c) in matches {
+            self.hit(rest[r], &dets, low[c]);
+        }
+        let newly_lost: Vec<usize> = rest_left.into_iter().map(|r| rest[r]).collect();
+        for &s in &newly_lost {
+            self.store.tracks[s].life.miss(f);
+        }
+
+        // Stage 3: tentative tracks vs the high detections left.
+        let left: Vec<usize> = high_left.into_iter().map(|c| high[c]).collect();
+        let (matches, unconfirmed_left, left_left) = self.associate(
+            &unconfirmed,
+            &left,
+            &dets,
+            true,
+            self.config.unconfirmed_match_thresh,
+        )?;
+        for (r, c) in matches {
+            self.hit(unconfirmed[r], &dets, left[c]);
+        }
+        for r in unconfirmed_left {
+            self.store.tracks[unconfirmed[r]].life.miss(f);
+        }
+
+        // New tracks.
+        let mut born = Vec::new();
+        for c in left_left {
+            let i = left[c];
+            if dets.scores[i] < th.new_track {
+                continue;
+            }
+            let track = Track {
+                id: self.next_id,
+                life: Lifecycle::new(f, f == 1),
+                score: dets.scores[i],
+            };
+            self.next_id += 1;
+            born.push(self.store.push(dets.tlwh[i], track));
+        }
+
+        // Expiry and the official list bookkeeping.
+        let st = &mut self.store;
+        for &s in &st.lost {
+            st.tracks[s].life.expire(f, self.max_lost);
+        }
+        let tracks = &st.tracks;
+        st.tracked.retain(|&s| {
+            matches!(
+                tracks[s].life.state(),
+                TrackState::Tentative | TrackState::Confirmed
+            )
+        });
+        st.tracked.extend(born);
+        st.tracked.extend(refound);
+        st.lost
+            .retain(|&s| tracks[s].life.state() != TrackState::Confirmed);
+        st.lost.extend(newly_lost);
+        // Tracks marked removed in an earlier frame leave the lost list now (the official
+        // `sub_stracks(lost, removed)` runs before this frame's removals are added).
+        st.lost
+            .retain(|&s| tracks[s].life.first_removed().is_none_or(|r| r >= f));
+        st.remove_duplicates(self.config.duplicate_thresh, self.config.iou_plus_one);
+        st.compact();
+
+        let mut out: Vec<TrackOutput> = st
+            .tracked
+            .iter()
+            .filter(|&&s| st.tracks[s].life.state() == TrackState::Confirmed)
+            .map(|&s| TrackOutput {
+                id: st.tracks[s].id,
+                tlwh: st.batch.tlwh(s),
+                score: st.tracks[s].score,
+            })
+            .collect();
+        self.config.filter.apply(&mut out);
+        Ok(out)
+    }
+
+    fn reset(&mut self) {
+        self.frame = 0;
+        self.next_id = 1;
+        self.store.clear();
+    }
+}
+
+#[cfg(test)]
+mod tests;
