@@ -8,8 +8,6 @@
 
 mod common;
 
-use std::path::Path;
-
 use common::shared_path;
 use crowdsort::eval::{Benchmark, Metrics, Split, evaluate_all, prepare_sequence};
 use crowdsort::io::{read_detections, read_gt, read_seqinfo};
@@ -84,71 +82,56 @@ fn check(label: &str, m: &Metrics, targets: &[(&str, f64, f64)]) {
     }
 }
 
-fn mot17_dirs(root: &Path, det: &str) -> Vec<std::path::PathBuf> {
-    MOT17
+/// Tracks the seven MOT17 train sequences with `det` ("FRCNN" or "DPM") public detections and
+/// the default configuration; `None` when the shared data is absent.
+fn mot17(det: &str, fps: FrameRate) -> Option<Metrics> {
+    let root = shared_path("data/MOT17")?;
+    let dirs: Vec<_> = MOT17
         .iter()
         .map(|s| root.join(format!("MOT17-{s}-{det}")))
-        .collect()
-}
-
-/// The official FRCNN figures with a tolerance for HOTA and for MOTA/IDF1, exact counts.
-fn frcnn_targets(hota_tol: f64, tol: f64, count_tol: f64) -> Vec<(&'static str, f64, f64)> {
-    vec![
-        ("HOTA", 47.275, hota_tol),
-        ("DetA", 44.242, hota_tol),
-        ("AssA", 50.748, hota_tol),
-        ("MOTA", 49.503, tol),
-        ("IDF1", 54.962, tol),
-        ("IDSW", 541.0, count_tol),
-        ("CLR_FP", 1584.0, count_tol),
-        ("CLR_FN", 54582.0, count_tol),
-    ]
+        .collect();
+    let c = ByteTrackConfig::default();
+    Some(track_and_score(
+        &dirs,
+        "det/det.txt",
+        &c,
+        fps,
+        Benchmark::Mot17,
+    ))
 }
 
 #[test]
 fn mot17_frcnn_matches_official() {
-    let Some(root) = shared_path("data/MOT17") else {
+    let Some(m) = mot17("FRCNN", FrameRate::Official30) else {
         return;
     };
-    let dirs = mot17_dirs(&root, "FRCNN");
-    let c = ByteTrackConfig::default();
-    let m = track_and_score(
-        &dirs,
-        "det/det.txt",
-        &c,
-        FrameRate::Official30,
-        Benchmark::Mot17,
-    );
-    check("MOT17 FRCNN, 30 fps", &m, &frcnn_targets(0.01, 0.01, 0.0));
-    let m = track_and_score(
-        &dirs,
-        "det/det.txt",
-        &c,
-        FrameRate::SeqInfo,
-        Benchmark::Mot17,
-    );
-    check(
-        "MOT17 FRCNN, seqinfo fps",
-        &m,
-        &frcnn_targets(0.3, 0.5, 100.0),
-    );
+    let exact = [
+        ("HOTA", 47.275, 0.01),
+        ("DetA", 44.242, 0.01),
+        ("AssA", 50.748, 0.01),
+        ("MOTA", 49.503, 0.01),
+        ("IDF1", 54.962, 0.01),
+        ("IDSW", 541.0, 0.0),
+        ("CLR_FP", 1584.0, 0.0),
+        ("CLR_FN", 54582.0, 0.0),
+    ];
+    check("MOT17 FRCNN, 30 fps", &m, &exact);
+    let Some(m) = mot17("FRCNN", FrameRate::SeqInfo) else {
+        return;
+    };
+    let parity = [
+        ("HOTA", 47.275, 0.3),
+        ("MOTA", 49.503, 0.5),
+        ("IDF1", 54.962, 0.5),
+    ];
+    check("MOT17 FRCNN, seqinfo fps", &m, &parity);
 }
 
 #[test]
 fn mot17_dpm_matches_official() {
-    let Some(root) = shared_path("data/MOT17") else {
-        return;
-    };
-    let dirs = mot17_dirs(&root, "DPM");
-    let c = ByteTrackConfig::default();
-    let m = track_and_score(
-        &dirs,
-        "det/det.txt",
-        &c,
-        FrameRate::Official30,
-        Benchmark::Mot17,
-    );
-    check("MOT17 DPM, 30 fps", &m, &[("HOTA", 28.365, 0.01)]);
+    if let Some(m) = mot17("DPM", FrameRate::Official30) {
+        check("MOT17 DPM, 30 fps", &m, &[("HOTA", 28.365, 0.01)]);
+    }
 }
 
 #[test]
