@@ -3,7 +3,10 @@
 
 use crate::Result;
 
+pub mod ocsort;
+pub mod postprocess;
 pub mod runner;
+pub mod sort;
 pub use runner::{SequenceDetections, run_sequence};
 
 /// The detections of one frame, as a tracker receives them.

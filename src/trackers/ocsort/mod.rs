@@ -1,0 +1,284 @@
+//! OC-SORT (Cao et al. 2023, "Observation-Centric SORT: Rethinking SORT for Robust
+//! Multi-Object Tracking"), following `noahcao/OC_SORT` `trackers/ocsort_tracker/ocsort.py`
+//! (`OCSort.update`), `association.py` and `kalmanfilter.py`.
+//!
+//! Per frame: detections scoring above `det_thresh` are matched to the Kalman predictions on
+//! IoU plus the observation-centric momentum term (OCM); optionally (BYTE) the low-score ones
+//! are matched to the remaining predictions; the remaining high-score detections are then
+//! matched to the remaining tracks' last observations (observation-centric recovery, OCR).
+//! A track observed again after a gap re-updates its filter along a virtual trajectory (ORU).
+//! Reported boxes are the tracks' last observations.
+//!
+//! Deviation: the predicts inside ORU use the SORT predict of [`crate::motion`], which zeroes an
+//! area velocity that would make the area non-positive; the official filter's plain predict
+//! never meets that case on a box it has just been updated with.
+
+mod association;
+mod observations;
+
+pub use association::AssoFunc;
+
+use serde::{Deserialize, Serialize};
+
+use super::sort::{associate, check_detections, predicted_xyxy, retain_slots, state_is_valid};
+use super::{FrameInput, StageSpec, TrackOutput, Tracker};
+use crate::association::assignment::linear_sum_assignment;
+use crate::geometry::{iou_matrix, tlwh_to_xyxy};
+use crate::motion::{MotionModel, TrackBatch};
+use crate::{Error, Result};
+use association::direction_cost;
+use observations::{OcTrack, Observation};
+
+/// OC-SORT parameters; `Default` gives the official defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OcSortConfig {
+    /// Detections scoring strictly above this take part in the first and OCR rounds and may
+    /// start tracks. Default 0.6.
+    pub det_thresh: f32,
+    /// Lower bound (exclusive) of the scores the BYTE round uses; its upper bound (exclusive)
+    /// is `det_thresh`. Default 0.1.
+    pub low_thresh: f32,
+    /// Frames a track may go unmatched before it is deleted. Default 30.
+    pub max_age: u32,
+    /// Consecutive matches a track needs before it is reported (every track is reported during
+    /// the first `min_hits` frames). Default 3.
+    pub min_hits: u32,
+    /// Smallest similarity (IoU in the first round, `asso_func` in the others) for a match.
+    /// Default 0.3.
+    pub iou_threshold: f32,
+    /// How many frames back the OCM direction is measured. Default 3.
+    pub delta_t: u32,
+    /// Weight of the OCM direction-consistency term (`inertia`, `vdc_weight`). Default 0.2.
+    pub inertia: f32,
+    /// Similarity of the BYTE and OCR rounds. Default `iou`.
+    pub asso_func: AssoFunc,
+    /// Whether to run the BYTE round on low-score detections. Default false.
+    pub use_byte: bool,
+}
+
+impl Default for OcSortConfig {
+    fn default() -> Self {
+        Self {
+            det_thresh: 0.6,
+            low_thresh: 0.1,
+            max_age: 30,
+            min_hits: 3,
+            iou_threshold: 0.3,
+            delta_t: 3,
+            inertia: 0.2,
+            asso_func: AssoFunc::Iou,
+            use_byte: false,
+        }
+    }
+}
+
+/// The OC-SORT tracker.
+#[derive(Debug, Clone)]
+pub struct OcSort {
+    cfg: OcSortConfig,
+    batch: TrackBatch,
+    tracks: Vec<OcTrack>,
+    frame_count: u32,
+    next_id: u64,
+}
+
+impl OcSort {
+    /// A tracker with the given parameters; errors when a parameter is out of range.
+    pub fn new(cfg: OcSortConfig) -> Result<Self> {
+        let finite = [cfg.det_thresh, cfg.low_thresh, cfg.inertia];
+        if !finite.iter().all(|v| v.is_finite()) || !(0.0..=1.0).contains(&cfg.iou_threshold) {
+            return Err(Error::Invalid(format!(
+                "ocsort: thresholds must be finite and iou_threshold in [0, 1]: {cfg:?}"
+            )));
+        }
+        Ok(Self {
+            cfg,
+            batch: TrackBatch::new(MotionModel::Xysr),
+            tracks: Vec::new(),
+            frame_count: 0,
+            next_id: 1,
+        })
+    }
+
+    /// The tracker's parameters.
+    pub fn config(&self) -> &OcSortConfig {
+        &self.cfg
+    }
+
+    /// The official second rounds on `sim`, a row-major `dets x trks` similarity: `None` unless
+    /// some pair exceeds the threshold, else a min-cost assignment on `-sim` keeping the pairs at
+    /// or above it.
+    fn rematch(&self, sim: &[f32], dets: usize, trks: usize) -> Result<Option<Vec<(usize, usize)>>> {
+        let thr = self.cfg.iou_threshold;
+        if !sim.iter().any(|&v| v > thr) {
+            return Ok(None);
+        }
+        let cost: Vec<f64> = sim.iter().map(|&v| -f64::from(v)).collect();
+        let pairs = linear_sum_assignment(&cost, dets, trks)?;
+        Ok(Some(
+            pairs
+                .into_iter()
+                .filter(|&(d, t)| sim[d * trks + t] >= thr)
+                .collect(),
+        ))
+    }
+}
+
+/// Sorted `a` without the elements of `b` (numpy's `setdiff1d`).
+fn setdiff(a: &[usize], b: &[usize]) -> Vec<usize> {
+    let mut v: Vec<usize> = a.iter().copied().filter(|x| !b.contains(x)).collect();
+    v.sort_unstable();
+    v.dedup();
+    v
+}
+
+impl Tracker for OcSort {
+    fn name(&self) -> &'static str {
+        "ocsort"
+    }
+
+    fn stages(&self) -> Vec<StageSpec> {
+        let thr = 1.0 - self.cfg.iou_threshold;
+        let mut stages = vec![StageSpec {
+            name: "IoU + OCM",
+            tracks: "all (Kalman prediction)",
+            detections: "score > det_thresh",
+            cost: "1 - IoU - inertia * score * direction consistency (gated on IoU)",
+            threshold: thr,
+        }];
+        if self.cfg.use_byte {
+            stages.push(StageSpec {
+                name: "BYTE",
+                tracks: "unmatched (Kalman prediction)",
+                detections: "low_thresh < score < det_thresh",
+                cost: "1 - asso_func",
+                threshold: thr,
+            });
+        }
+        stages.push(StageSpec {
+            name: "OCR",
+            tracks: "unmatched (last observation)",
+            detections: "unmatched, score > det_thresh",
+            cost: "1 - asso_func",
+            threshold: thr,
+        });
+        stages
+    }
+
+    fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>> {
+        let dets = &input.detections;
+        check_detections(dets)?;
+        self.frame_count += 1;
+        let obs = |i: usize| Observation {
+            tlwh: dets.tlwh[i],
+            score: dets.scores[i],
+        };
+        let (hi, lo) = (self.cfg.det_thresh, self.cfg.low_thresh);
+        let high: Vec<usize> = (0..dets.len()).filter(|&i| dets.scores[i] > hi).collect();
+        let low: Vec<usize> = (0..dets.len())
+            .filter(|&i| dets.scores[i] > lo && dets.scores[i] < hi)
+            .collect();
+
+        let mut keep = Vec::with_capacity(self.tracks.len());
+        for (i, t) in self.tracks.iter_mut().enumerate() {
+            t.predict(&mut self.batch, i);
+            keep.push(state_is_valid(self.batch.mean(i)));
+        }
+        retain_slots(&mut self.batch, &mut self.tracks, &keep);
+        let trk_xyxy = predicted_xyxy(&self.batch);
+        let last_xyxy: Vec<[f32; 4]> = self.tracks.iter().map(|t| t.last_xyxy()).collect();
+        let velocities: Vec<[f32; 2]> = self.tracks.iter().map(|t| t.velocity()).collect();
+        let previous: Vec<_> = self.tracks.iter().map(|t| t.previous_observation()).collect();
+
+        // First round: IoU + OCM against the Kalman predictions.
+        let det_xyxy: Vec<[f32; 4]> = high.iter().map(|&i| tlwh_to_xyxy(dets.tlwh[i])).collect();
+        let det_scores: Vec<f32> = high.iter().map(|&i| dets.scores[i]).collect();
+        let iou = iou_matrix(&det_xyxy, &trk_xyxy, false);
+        let angle = direction_cost(&det_xyxy, &det_scores, &velocities, &previous, self.cfg.inertia);
+        let cost: Vec<f64> = iou
+            .iter()
+            .zip(&angle)
+            .map(|(&a, &b)| -(f64::from(a) + f64::from(b)))
+            .collect();
+        let first = associate(&iou, &cost, high.len(), trk_xyxy.len(), self.cfg.iou_threshold)?;
+        for &(d, t) in &first.matches {
+            self.tracks[t].observe(&mut self.batch, t, obs(high[d]));
+        }
+        let mut u_dets = first.unmatched_dets;
+        let mut u_trks = first.unmatched_tracks;
+
+        // BYTE round: low-score detections against the remaining predictions.
+        if self.cfg.use_byte && !low.is_empty() && !u_trks.is_empty() {
+            let low_xyxy: Vec<[f32; 4]> = low.iter().map(|&i| tlwh_to_xyxy(dets.tlwh[i])).collect();
+            let boxes: Vec<[f32; 4]> = u_trks.iter().map(|&t| trk_xyxy[t]).collect();
+            let sim = self.cfg.asso_func.matrix(&low_xyxy, &boxes);
+            if let Some(pairs) = self.rematch(&sim, low.len(), boxes.len())? {
+                let mut done = Vec::new();
+                for (d, j) in pairs {
+                    let t = u_trks[j];
+                    self.tracks[t].observe(&mut self.batch, t, obs(low[d]));
+                    done.push(t);
+                }
+                u_trks = setdiff(&u_trks, &done);
+            }
+        }
+
+        // OCR round: remaining high-score detections against the last observations.
+        if !u_dets.is_empty() && !u_trks.is_empty() {
+            let left: Vec<[f32; 4]> = u_dets.iter().map(|&d| det_xyxy[d]).collect();
+            let boxes: Vec<[f32; 4]> = u_trks.iter().map(|&t| last_xyxy[t]).collect();
+            let sim = self.cfg.asso_func.matrix(&left, &boxes);
+            if let Some(pairs) = self.rematch(&sim, left.len(), boxes.len())? {
+                let (mut done_d, mut done_t) = (Vec::new(), Vec::new());
+                for (i, j) in pairs {
+                    let (d, t) = (u_dets[i], u_trks[j]);
+                    self.tracks[t].observe(&mut self.batch, t, obs(high[d]));
+                    done_d.push(d);
+                    done_t.push(t);
+                }
+                u_dets = setdiff(&u_dets, &done_d);
+                u_trks = setdiff(&u_trks, &done_t);
+            }
+        }
+
+        for &t in &u_trks {
+            self.tracks[t].miss(&self.batch, t);
+        }
+        for &d in &u_dets {
+            self.batch.push(dets.tlwh[high[d]]);
+            let track = OcTrack::new(self.next_id, obs(high[d]), self.cfg.delta_t);
+            self.tracks.push(track);
+            self.next_id += 1;
+        }
+
+        // Reported and deleted walking the tracks backwards, as the official loop does.
+        let mut out = Vec::new();
+        let mut keep = vec![true; self.tracks.len()];
+        for i in (0..self.tracks.len()).rev() {
+            let t = &self.tracks[i];
+            if t.time_since_update < 1
+                && (t.hit_streak >= self.cfg.min_hits || self.frame_count <= self.cfg.min_hits)
+            {
+                out.push(TrackOutput {
+                    id: t.id,
+                    tlwh: t.output_tlwh(&self.batch, i),
+                    score: t.score,
+                });
+            }
+            keep[i] = t.time_since_update <= self.cfg.max_age;
+        }
+        retain_slots(&mut self.batch, &mut self.tracks, &keep);
+        Ok(out)
+    }
+
+    fn reset(&mut self) {
+        self.batch = TrackBatch::new(MotionModel::Xysr);
+        self.tracks.clear();
+        self.frame_count = 0;
+        self.next_id = 1;
+    }
+}
+
+#[cfg(test)]
+mod tests;

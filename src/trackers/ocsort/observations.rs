@@ -1,0 +1,243 @@
+//! Per-track observation state of OC-SORT (Cao et al. 2023, "Observation-Centric SORT"),
+//! following `noahcao/OC_SORT` `trackers/ocsort_tracker/ocsort.py` (`KalmanBoxTracker`) and
+//! `kalmanfilter.py` (`KalmanFilterNew.freeze` / `unfreeze`):
+//!
+//! * the last observation and the observations by track age, from which the
+//!   observation-centric momentum (OCM) direction is measured `delta_t` frames back;
+//! * observation-centric re-update (ORU): when a track is observed again after missing frames,
+//!   its filter goes back to the state saved at the first missed frame and is re-updated along
+//!   a linear virtual trajectory between the two real observations.
+
+use std::collections::VecDeque;
+
+use crate::geometry::{tlwh_to_xysr, tlwh_to_xyxy};
+use crate::motion::kalman::{CovUpdate, correct};
+use crate::motion::{TrackBatch, XYSR_R_VAR};
+
+/// The official code's stand-in for "no observation": the box `[-1, -1, -1, -1]`, score -1.
+pub(crate) const PLACEHOLDER_XYXY: [f32; 4] = [-1.0; 4];
+
+/// One detection as a track saw it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Observation {
+    /// Box `[x, y, w, h]`.
+    pub tlwh: [f32; 4],
+    /// Detection score.
+    pub score: f32,
+}
+
+impl Observation {
+    /// The box as `xyxy`.
+    pub fn xyxy(&self) -> [f32; 4] {
+        tlwh_to_xyxy(self.tlwh)
+    }
+
+    /// The official test for a real observation, `sum(x1, y1, x2, y2, score) >= 0`: a box whose
+    /// coordinates and score add up to a negative number is treated like the placeholder.
+    fn counts(&self) -> bool {
+        let b = self.xyxy();
+        b[0] + b[1] + b[2] + b[3] + self.score >= 0.0
+    }
+}
+
+/// Unit direction `[dy, dx]` from the centre of `from` to the centre of `to` (`xyxy`), with the
+/// official `1e-6` added to the norm.
+pub(crate) fn speed_direction(from: [f32; 4], to: [f32; 4]) -> [f32; 2] {
+    let dx = (to[0] + to[2]) / 2.0 - (from[0] + from[2]) / 2.0;
+    let dy = (to[1] + to[3]) / 2.0 - (from[1] + from[3]) / 2.0;
+    let norm = (dx * dx + dy * dy).sqrt() + 1e-6;
+    [dy / norm, dx / norm]
+}
+
+/// Filter state saved at the first missed frame (`KalmanFilterNew.freeze`).
+#[derive(Debug, Clone)]
+struct Frozen {
+    mean: [f32; 8],
+    cov: [f32; 64],
+    /// Length of the measurement history at the freeze (it ends with that frame's miss).
+    history_len: usize,
+}
+
+/// The ORU bookkeeping of `KalmanFilterNew`: its measurement history is reduced to its length
+/// and its last real (or virtual) measurement.
+#[derive(Debug, Clone, Default)]
+struct ReUpdate {
+    observed: bool,
+    history_len: usize,
+    /// Last non-missing measurement (xysr) and its index in the history.
+    last: Option<([f32; 4], usize)>,
+    frozen: Option<Frozen>,
+}
+
+impl ReUpdate {
+    /// `update(None)`: remember a missed frame, freezing the filter at the first one.
+    fn miss(&mut self, batch: &TrackBatch, slot: usize) {
+        self.history_len += 1;
+        if self.observed {
+            self.frozen = Some(Frozen {
+                mean: *batch.mean(slot),
+                cov: *batch.cov(slot),
+                history_len: self.history_len,
+            });
+        }
+        self.observed = false;
+    }
+
+    /// `update(z)`: after a gap, restore the frozen state and re-update it along the virtual
+    /// trajectory (one update per frame, predicts in between), then apply the real update.
+    fn observe(&mut self, batch: &mut TrackBatch, slot: usize, tlwh: [f32; 4], score: f32) {
+        let z = tlwh_to_xysr(tlwh);
+        let index2 = self.history_len;
+        self.history_len += 1;
+        self.last = match (self.observed, self.frozen.take(), self.last) {
+            (false, Some(f), Some((z1, index1))) => {
+                *batch.mean_mut(slot) = f.mean;
+                *batch.cov_mut(slot) = f.cov;
+                self.history_len = f.history_len - 1;
+                self.virtual_updates(batch, slot, (z1, index1), (z, index2))
+            }
+            _ => Some((z, index2)),
+        };
+        self.observed = true;
+        batch.update(slot, tlwh, score);
+    }
+
+    /// Linear interpolation of centre, width and height between two measurements; returns the
+    /// last virtual measurement, which ends the history.
+    fn virtual_updates(
+        &mut self,
+        batch: &mut TrackBatch,
+        slot: usize,
+        (z1, index1): ([f32; 4], usize),
+        (z2, index2): ([f32; 4], usize),
+    ) -> Option<([f32; 4], usize)> {
+        let (w1, h1) = ((z1[2] * z1[3]).sqrt(), (z1[2] / z1[3]).sqrt());
+        let (w2, h2) = ((z2[2] * z2[3]).sqrt(), (z2[2] / z2[3]).sqrt());
+        let gap = index2.saturating_sub(index1);
+        let g = gap as f32;
+        let step = [
+            (z2[0] - z1[0]) / g,
+            (z2[1] - z1[1]) / g,
+            (w2 - w1) / g,
+            (h2 - h1) / g,
+        ];
+        let mut last = None;
+        for i in 0..gap {
+            let k = (i + 1) as f32;
+            let (w, h) = (w1 + k * step[2], h1 + k * step[3]);
+            let vz = [z1[0] + k * step[0], z1[1] + k * step[1], w * h, w / h];
+            let (mut mean, mut cov) = (*batch.mean(slot), *batch.cov(slot));
+            correct(&mut mean, &mut cov, vz, XYSR_R_VAR, CovUpdate::Joseph);
+            *batch.mean_mut(slot) = mean;
+            *batch.cov_mut(slot) = cov;
+            last = Some((vz, self.history_len));
+            self.history_len += 1;
+            if i + 1 != gap {
+                batch.predict(slot);
+            }
+        }
+        last
+    }
+}
+
+/// One OC-SORT track (its Kalman state lives in the tracker's [`TrackBatch`]).
+#[derive(Debug, Clone)]
+pub(crate) struct OcTrack {
+    /// Track id.
+    pub id: u64,
+    /// Frames since the last match (0 right after one).
+    pub time_since_update: u32,
+    /// Consecutive matched frames.
+    pub hit_streak: u32,
+    /// Score of the last matched detection.
+    pub score: f32,
+    /// Number of predicts so far; observations are keyed by it.
+    age: u32,
+    last: Option<Observation>,
+    /// Recent observations by age, ascending; the most recent one is never dropped.
+    recent: VecDeque<(u32, Observation)>,
+    velocity: Option<[f32; 2]>,
+    delta_t: u32,
+    oru: ReUpdate,
+}
+
+impl OcTrack {
+    /// A track started from `det` (its filter is initialised, but the detection is not yet an
+    /// observation, as in the official code).
+    pub fn new(id: u64, det: Observation, delta_t: u32) -> Self {
+        Self {
+            id,
+            time_since_update: 0,
+            hit_streak: 0,
+            score: det.score,
+            age: 0,
+            last: None,
+            recent: VecDeque::new(),
+            velocity: None,
+            delta_t,
+            oru: ReUpdate::default(),
+        }
+    }
+
+    /// Kalman predict plus the per-frame counters.
+    pub fn predict(&mut self, batch: &mut TrackBatch, slot: usize) {
+        batch.predict(slot);
+        self.age += 1;
+        if self.time_since_update > 0 {
+            self.hit_streak = 0;
+        }
+        self.time_since_update += 1;
+    }
+
+    /// The OCM direction `[dy, dx]`, zero before two observations.
+    pub fn velocity(&self) -> [f32; 2] {
+        self.velocity.unwrap_or([0.0, 0.0])
+    }
+
+    /// The last observation's box (`xyxy`), or the placeholder.
+    pub fn last_xyxy(&self) -> [f32; 4] {
+        self.last.map_or(PLACEHOLDER_XYXY, |o| o.xyxy())
+    }
+
+    /// `k_previous_obs`: the oldest observation among the last `delta_t` ages, else the most
+    /// recent one; `None` without observations.
+    pub fn previous_observation(&self) -> Option<Observation> {
+        (1..=self.delta_t)
+            .rev()
+            .filter_map(|dt| self.age.checked_sub(dt))
+            .find_map(|a| self.recent.iter().find(|(k, _)| *k == a).map(|(_, o)| *o))
+            .or_else(|| self.recent.back().map(|(_, o)| *o))
+    }
+
+    /// Associates `det` with the track this frame.
+    pub fn observe(&mut self, batch: &mut TrackBatch, slot: usize, det: Observation) {
+        if let Some(last) = self.last.filter(Observation::counts) {
+            let from = self.previous_observation().unwrap_or(last);
+            self.velocity = Some(speed_direction(from.xyxy(), det.xyxy()));
+        }
+        self.last = Some(det);
+        self.recent.push_back((self.age, det));
+        while self.recent.len() > 1
+            && self.recent.front().is_some_and(|(k, _)| k + self.delta_t < self.age)
+        {
+            self.recent.pop_front();
+        }
+        self.time_since_update = 0;
+        self.hit_streak += 1;
+        self.score = det.score;
+        self.oru.observe(batch, slot, det.tlwh, det.score);
+    }
+
+    /// Records that the track went unmatched this frame.
+    pub fn miss(&mut self, batch: &TrackBatch, slot: usize) {
+        self.oru.miss(batch, slot);
+    }
+
+    /// The reported box: the last observation, or the Kalman box before there is one.
+    pub fn output_tlwh(&self, batch: &TrackBatch, slot: usize) -> [f32; 4] {
+        match self.last.filter(Observation::counts) {
+            Some(o) => o.tlwh,
+            None => batch.tlwh(slot),
+        }
+    }
+}

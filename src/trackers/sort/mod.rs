@@ -1,0 +1,300 @@
+//! SORT (Bewley et al. 2016, "Simple Online and Realtime Tracking"), following the official
+//! `abewley/sort` `sort.py`: an xysr constant-velocity Kalman filter per track, one IoU
+//! association per frame (taken directly when it is already one-to-one, otherwise solved as a
+//! min-cost assignment on `-IoU`), new tracks from unmatched detections, and output of the
+//! updated Kalman boxes of tracks that were matched this frame and have a long enough hit streak.
+//!
+//! The association helper and the order-preserving slot removal are shared with OC-SORT.
+
+use serde::{Deserialize, Serialize};
+
+use super::{Detections, FrameInput, StageSpec, TrackOutput, Tracker};
+use crate::association::assignment::linear_sum_assignment;
+use crate::geometry::{iou_matrix, tlwh_to_xyxy, xysr_to_xyxy};
+use crate::motion::{MotionModel, TrackBatch};
+use crate::{Error, Result};
+
+/// SORT parameters; `Default` gives the official defaults.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SortConfig {
+    /// Frames a track may go unmatched before it is deleted (it is deleted once its frames
+    /// since the last match exceed this). Default 1.
+    pub max_age: u32,
+    /// Consecutive matches a track needs before it is reported (every track is reported during
+    /// the first `min_hits` frames of a sequence). Default 3.
+    pub min_hits: u32,
+    /// Smallest IoU between a detection and a predicted track box for them to be matched.
+    /// Default 0.3.
+    pub iou_threshold: f32,
+}
+
+impl Default for SortConfig {
+    fn default() -> Self {
+        Self {
+            max_age: 1,
+            min_hits: 3,
+            iou_threshold: 0.3,
+        }
+    }
+}
+
+/// Bookkeeping of one SORT track (its Kalman state lives in the tracker's [`TrackBatch`]).
+#[derive(Debug, Clone)]
+struct SortTrack {
+    id: u64,
+    time_since_update: u32,
+    hit_streak: u32,
+    score: f32,
+}
+
+/// The SORT tracker.
+#[derive(Debug, Clone)]
+pub struct Sort {
+    cfg: SortConfig,
+    batch: TrackBatch,
+    tracks: Vec<SortTrack>,
+    frame_count: u32,
+    next_id: u64,
+}
+
+impl Sort {
+    /// A tracker with the given parameters; errors when a parameter is out of range.
+    pub fn new(cfg: SortConfig) -> Result<Self> {
+        if !(0.0..=1.0).contains(&cfg.iou_threshold) {
+            return Err(Error::Invalid(format!(
+                "sort: iou_threshold {} is not in [0, 1]",
+                cfg.iou_threshold
+            )));
+        }
+        Ok(Self {
+            cfg,
+            batch: TrackBatch::new(MotionModel::Xysr),
+            tracks: Vec::new(),
+            frame_count: 0,
+            next_id: 1,
+        })
+    }
+
+    /// The tracker's parameters.
+    pub fn config(&self) -> &SortConfig {
+        &self.cfg
+    }
+}
+
+impl Tracker for Sort {
+    fn name(&self) -> &'static str {
+        "sort"
+    }
+
+    fn stages(&self) -> Vec<StageSpec> {
+        vec![StageSpec {
+            name: "IoU",
+            tracks: "all (Kalman prediction)",
+            detections: "all",
+            cost: "1 - IoU",
+            threshold: 1.0 - self.cfg.iou_threshold,
+        }]
+    }
+
+    fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>> {
+        let dets = &input.detections;
+        check_detections(dets)?;
+        self.frame_count += 1;
+
+        let mut keep = Vec::with_capacity(self.tracks.len());
+        for (i, t) in self.tracks.iter_mut().enumerate() {
+            self.batch.predict(i);
+            if t.time_since_update > 0 {
+                t.hit_streak = 0;
+            }
+            t.time_since_update += 1;
+            keep.push(state_is_valid(self.batch.mean(i)));
+        }
+        retain_slots(&mut self.batch, &mut self.tracks, &keep);
+
+        let det_xyxy: Vec<[f32; 4]> = dets.tlwh.iter().map(|&b| tlwh_to_xyxy(b)).collect();
+        let trk_xyxy = predicted_xyxy(&self.batch);
+        let iou = iou_matrix(&det_xyxy, &trk_xyxy, false);
+        let cost: Vec<f64> = iou.iter().map(|&v| -f64::from(v)).collect();
+        let a = associate(
+            &iou,
+            &cost,
+            det_xyxy.len(),
+            trk_xyxy.len(),
+            self.cfg.iou_threshold,
+        )?;
+
+        for &(d, t) in &a.matches {
+            self.batch.update(t, dets.tlwh[d], dets.scores[d]);
+            let trk = &mut self.tracks[t];
+            trk.time_since_update = 0;
+            trk.hit_streak += 1;
+            trk.score = dets.scores[d];
+        }
+        for &d in &a.unmatched_dets {
+            self.batch.push(dets.tlwh[d]);
+            self.tracks.push(SortTrack {
+                id: self.next_id,
+                time_since_update: 0,
+                hit_streak: 0,
+                score: dets.scores[d],
+            });
+            self.next_id += 1;
+        }
+
+        // The official loop walks the tracks backwards, reporting and deleting as it goes.
+        let mut out = Vec::new();
+        let mut keep = vec![true; self.tracks.len()];
+        for i in (0..self.tracks.len()).rev() {
+            let t = &self.tracks[i];
+            if t.time_since_update < 1
+                && (t.hit_streak >= self.cfg.min_hits || self.frame_count <= self.cfg.min_hits)
+            {
+                out.push(TrackOutput {
+                    id: t.id,
+                    tlwh: self.batch.tlwh(i),
+                    score: t.score,
+                });
+            }
+            keep[i] = t.time_since_update <= self.cfg.max_age;
+        }
+        retain_slots(&mut self.batch, &mut self.tracks, &keep);
+        Ok(out)
+    }
+
+    fn reset(&mut self) {
+        self.batch = TrackBatch::new(MotionModel::Xysr);
+        self.tracks.clear();
+        self.frame_count = 0;
+        self.next_id = 1;
+    }
+}
+
+/// Errors unless every detection has a score (and, when present, a full embedding row).
+pub(crate) fn check_detections(dets: &Detections<'_>) -> Result<()> {
+    if dets.scores.len() != dets.tlwh.len() {
+        return Err(Error::Invalid(format!(
+            "{} detection boxes but {} scores",
+            dets.tlwh.len(),
+            dets.scores.len()
+        )));
+    }
+    Ok(())
+}
+
+/// False when the official code would find NaN in the predicted box: `sqrt(s * r)` of a
+/// non-positive product, or a non-finite state.
+pub(crate) fn state_is_valid(mean: &[f32; 8]) -> bool {
+    mean[..4].iter().all(|v| v.is_finite()) && mean[2] * mean[3] > 0.0
+}
+
+/// The current Kalman box of every slot, `xyxy`.
+pub(crate) fn predicted_xyxy(batch: &TrackBatch) -> Vec<[f32; 4]> {
+    batch
+        .means()
+        .iter()
+        .map(|m| xysr_to_xyxy([m[0], m[1], m[2], m[3]]))
+        .collect()
+}
+
+/// Keeps the slots whose `keep` flag is true (missing flags keep), in their original order,
+/// in both the Kalman batch and the parallel track list.
+pub(crate) fn retain_slots<T>(batch: &mut TrackBatch, tracks: &mut Vec<T>, keep: &[bool]) {
+    let mut w = 0;
+    for r in 0..tracks.len() {
+        if keep.get(r).copied().unwrap_or(true) {
+            if w != r {
+                *batch.mean_mut(w) = *batch.mean(r);
+                *batch.cov_mut(w) = *batch.cov(r);
+                tracks.swap(w, r);
+            }
+            w += 1;
+        }
+    }
+    tracks.truncate(w);
+    while batch.len() > w {
+        batch.swap_remove(batch.len() - 1);
+    }
+}
+
+/// Outcome of one SORT-style association between detections (rows) and tracks (columns).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub(crate) struct Association {
+    /// `(detection, track)` pairs, in row order.
+    pub matches: Vec<(usize, usize)>,
+    /// Unmatched detections: never-assigned ones ascending, then rejected pairs' rows.
+    pub unmatched_dets: Vec<usize>,
+    /// Unmatched tracks, in the same order convention.
+    pub unmatched_tracks: Vec<usize>,
+}
+
+/// The official `associate_detections_to_trackers` logic. `iou` and `cost` are row-major
+/// `dets x tracks`; when the pairs with `IoU > threshold` are already one-to-one they are
+/// taken as they are, otherwise `cost` is minimised; pairs with `IoU < threshold` are then
+/// rejected.
+pub(crate) fn associate(
+    iou: &[f32],
+    cost: &[f64],
+    dets: usize,
+    tracks: usize,
+    threshold: f32,
+) -> Result<Association> {
+    if tracks == 0 {
+        return Ok(Association {
+            unmatched_dets: (0..dets).collect(),
+            ..Association::default()
+        });
+    }
+    let pairs = if dets == 0 {
+        Vec::new()
+    } else if let Some(p) = one_to_one(iou, dets, tracks, threshold) {
+        p
+    } else {
+        linear_sum_assignment(cost, dets, tracks)?
+    };
+    let mut det_used = vec![false; dets];
+    let mut trk_used = vec![false; tracks];
+    for &(d, t) in &pairs {
+        det_used[d] = true;
+        trk_used[t] = true;
+    }
+    let mut a = Association {
+        unmatched_dets: (0..dets).filter(|&d| !det_used[d]).collect(),
+        unmatched_tracks: (0..tracks).filter(|&t| !trk_used[t]).collect(),
+        ..Association::default()
+    };
+    for (d, t) in pairs {
+        if iou[d * tracks + t] < threshold {
+            a.unmatched_dets.push(d);
+            a.unmatched_tracks.push(t);
+        } else {
+            a.matches.push((d, t));
+        }
+    }
+    Ok(a)
+}
+
+/// The candidate pairs `IoU > threshold` in row-major order, if every row and every column
+/// holds at most one and some row holds exactly one (the official shortcut); `None` otherwise.
+fn one_to_one(iou: &[f32], dets: usize, tracks: usize, threshold: f32) -> Option<Vec<(usize, usize)>> {
+    let mut col_count = vec![0u32; tracks];
+    let mut pairs = Vec::new();
+    for d in 0..dets {
+        let mut row_count = 0;
+        for t in 0..tracks {
+            if iou[d * tracks + t] > threshold {
+                row_count += 1;
+                col_count[t] += 1;
+                if row_count > 1 || col_count[t] > 1 {
+                    return None;
+                }
+                pairs.push((d, t));
+            }
+        }
+    }
+    (!pairs.is_empty()).then_some(pairs)
+}
+
+#[cfg(test)]
+mod tests;
