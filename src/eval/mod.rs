@@ -14,6 +14,8 @@ mod hota;
 mod identity;
 mod pairs;
 mod results;
+#[cfg(test)]
+mod tests;
 
 use std::path::Path;
 use std::str::FromStr;
