@@ -90,7 +90,7 @@ pub(crate) fn direction_cost(
     for (d, (&det, &score)) in dets_xyxy.iter().zip(det_scores).enumerate() {
         let (cx, cy) = ((det[0] + det[2]) / 2.0, (det[1] + det[3]) / 2.0);
         for t in 0..tracks {
-            let Some(prev) = previous[t].filter(|o| !(o.score < 0.0)) else {
+            let Some(prev) = previous[t].filter(|o| o.score >= 0.0 || o.score.is_nan()) else {
                 continue;
             };
             let p = prev.xyxy();

@@ -27,7 +27,7 @@ use crate::geometry::{iou_matrix, tlwh_to_xyxy};
 use crate::motion::{MotionModel, TrackBatch};
 use crate::{Error, Result};
 use association::direction_cost;
-use observations::{OcTrack, Observation};
+use observations::{Observation, OcTrack};
 
 /// OC-SORT parameters; `Default` gives the official defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -109,7 +109,12 @@ impl OcSort {
     /// The official second rounds on `sim`, a row-major `dets x trks` similarity: `None` unless
     /// some pair exceeds the threshold, else a min-cost assignment on `-sim` keeping the pairs at
     /// or above it.
-    fn rematch(&self, sim: &[f32], dets: usize, trks: usize) -> Result<Option<Vec<(usize, usize)>>> {
+    fn rematch(
+        &self,
+        sim: &[f32],
+        dets: usize,
+        trks: usize,
+    ) -> Result<Option<Vec<(usize, usize)>>> {
         let thr = self.cfg.iou_threshold;
         if !sim.iter().any(|&v| v > thr) {
             return Ok(None);
@@ -189,19 +194,35 @@ impl Tracker for OcSort {
         let trk_xyxy = predicted_xyxy(&self.batch);
         let last_xyxy: Vec<[f32; 4]> = self.tracks.iter().map(|t| t.last_xyxy()).collect();
         let velocities: Vec<[f32; 2]> = self.tracks.iter().map(|t| t.velocity()).collect();
-        let previous: Vec<_> = self.tracks.iter().map(|t| t.previous_observation()).collect();
+        let previous: Vec<_> = self
+            .tracks
+            .iter()
+            .map(|t| t.previous_observation())
+            .collect();
 
         // First round: IoU + OCM against the Kalman predictions.
         let det_xyxy: Vec<[f32; 4]> = high.iter().map(|&i| tlwh_to_xyxy(dets.tlwh[i])).collect();
         let det_scores: Vec<f32> = high.iter().map(|&i| dets.scores[i]).collect();
         let iou = iou_matrix(&det_xyxy, &trk_xyxy, false);
-        let angle = direction_cost(&det_xyxy, &det_scores, &velocities, &previous, self.cfg.inertia);
+        let angle = direction_cost(
+            &det_xyxy,
+            &det_scores,
+            &velocities,
+            &previous,
+            self.cfg.inertia,
+        );
         let cost: Vec<f64> = iou
             .iter()
             .zip(&angle)
             .map(|(&a, &b)| -(f64::from(a) + f64::from(b)))
             .collect();
-        let first = associate(&iou, &cost, high.len(), trk_xyxy.len(), self.cfg.iou_threshold)?;
+        let first = associate(
+            &iou,
+            &cost,
+            high.len(),
+            trk_xyxy.len(),
+            self.cfg.iou_threshold,
+        )?;
         for &(d, t) in &first.matches {
             self.tracks[t].observe(&mut self.batch, t, obs(high[d]));
         }

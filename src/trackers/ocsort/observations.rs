@@ -93,7 +93,7 @@ impl ReUpdate {
             (false, Some(f), Some((z1, index1))) => {
                 *batch.mean_mut(slot) = f.mean;
                 *batch.cov_mut(slot) = f.cov;
-                self.history_len = f.history_len - 1;
+                self.history_len = f.history_len.saturating_sub(1);
                 self.virtual_updates(batch, slot, (z1, index1), (z, index2))
             }
             _ => Some((z, index2)),
@@ -218,7 +218,10 @@ impl OcTrack {
         self.last = Some(det);
         self.recent.push_back((self.age, det));
         while self.recent.len() > 1
-            && self.recent.front().is_some_and(|(k, _)| k + self.delta_t < self.age)
+            && self
+                .recent
+                .front()
+                .is_some_and(|(k, _)| k + self.delta_t < self.age)
         {
             self.recent.pop_front();
         }

@@ -61,7 +61,8 @@ fn fill_gap(left: &MotRecord, right: &MotRecord, id: i64, max_gap: u32, out: &mu
     }
     let (l, r) = (left.tlwh(), right.tlwh());
     for j in 1..gap {
-        let b: [f64; 4] = std::array::from_fn(|k| f64::from(j) * (r[k] - l[k]) / f64::from(gap) + l[k]);
+        let b: [f64; 4] =
+            std::array::from_fn(|k| f64::from(j) * (r[k] - l[k]) / f64::from(gap) + l[k]);
         out.push(MotRecord {
             frame: left.frame + j,
             id,

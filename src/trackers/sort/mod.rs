@@ -277,7 +277,12 @@ pub(crate) fn associate(
 
 /// The candidate pairs `IoU > threshold` in row-major order, if every row and every column
 /// holds at most one and some row holds exactly one (the official shortcut); `None` otherwise.
-fn one_to_one(iou: &[f32], dets: usize, tracks: usize, threshold: f32) -> Option<Vec<(usize, usize)>> {
+fn one_to_one(
+    iou: &[f32],
+    dets: usize,
+    tracks: usize,
+    threshold: f32,
+) -> Option<Vec<(usize, usize)>> {
     let mut col_count = vec![0u32; tracks];
     let mut pairs = Vec::new();
     for d in 0..dets {

@@ -35,7 +35,10 @@ fn empty_frames_give_nothing() {
         assert!(step(&mut t, &[]).is_empty());
     }
     let out = step(&mut t, &[[1.0, 2.0, 30.0, 60.0]]);
-    assert!(out.is_empty(), "frame 6 > min_hits: a new track is unconfirmed");
+    assert!(
+        out.is_empty(),
+        "frame 6 > min_hits: a new track is unconfirmed"
+    );
 }
 
 #[test]
@@ -68,7 +71,10 @@ fn reset_restarts_ids() {
 fn runs_are_deterministic() {
     let run = || {
         let mut t = Sort::new(SortConfig::default()).unwrap();
-        scene(40).iter().map(|f| step(&mut t, f)).collect::<Vec<_>>()
+        scene(40)
+            .iter()
+            .map(|f| step(&mut t, f))
+            .collect::<Vec<_>>()
     };
     assert_eq!(run(), run());
 }
