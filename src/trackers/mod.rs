@@ -6,7 +6,11 @@ use crate::Result;
 pub mod bytetrack;
 pub mod filter;
 pub mod lifecycle;
+pub mod ocsort;
+pub mod postprocess;
 pub mod runner;
+pub mod sort;
+
 pub use runner::{SequenceDetections, run_sequence, run_sequence_with};
 
 /// The detections of one frame, as a tracker receives them.
