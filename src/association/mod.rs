@@ -1,2 +1,4 @@
-//! Association: the shared assignment solver (and, later, cost builders and stages).
+//! Association: the shared assignment solver, DeepSORT's gated stage and matching cascade.
 pub mod assignment;
+pub mod cascade;
+pub mod stage;

@@ -4,7 +4,9 @@
 
 pub mod atomic;
 pub mod mot;
+pub mod npy;
 pub mod seqinfo;
+pub mod warps;
 
 pub use atomic::write_atomic;
 pub use mot::{MotRecord, read_detections, read_gt, read_results, write_results};

@@ -3,6 +3,7 @@
 
 use crate::Result;
 
+pub mod postprocess;
 pub mod runner;
 pub use runner::{SequenceDetections, run_sequence};
 

@@ -1,0 +1,134 @@
+//! DeepSORT's matching cascade (Wojke et al. 2017, official `matching_cascade` in
+//! `deep_sort/linear_assignment.py`): tracks are matched in order of their age since the last
+//! update, `time_since_update = 1, 2, ..., cascade_depth`, each level seeing only the
+//! detections the earlier levels left. StrongSORT's `--woC` replaces it with a single
+//! [`global_matching`] over all tracks (Du et al. 2023).
+
+use super::assignment::Solver;
+use super::stage::{StageResult, min_cost_matching};
+use crate::Result;
+
+/// The matching cascade. `time_since_update(k)` gives the age of track `k`; tracks older than
+/// `cascade_depth` take no part. Unmatched tracks come back in the order of `tracks`.
+pub fn matching_cascade(
+    solver: &mut Solver,
+    cascade_depth: u32,
+    tracks: &[usize],
+    time_since_update: impl Fn(usize) -> u32,
+    detections: &[usize],
+    max_distance: f32,
+    mut cost: impl FnMut(&[usize], &[usize]) -> Result<Vec<f32>>,
+) -> Result<StageResult> {
+    let mut unmatched_detections = detections.to_vec();
+    let mut matches = Vec::new();
+    for level in 1..=cascade_depth {
+        if unmatched_detections.is_empty() {
+            break;
+        }
+        let level_tracks: Vec<usize> = tracks
+            .iter()
+            .copied()
+            .filter(|&k| time_since_update(k) == level)
+            .collect();
+        if level_tracks.is_empty() {
+            continue;
+        }
+        let r = min_cost_matching(
+            solver,
+            &level_tracks,
+            &unmatched_detections,
+            max_distance,
+            &mut cost,
+        )?;
+        matches.extend(r.matches);
+        unmatched_detections = r.unmatched_detections;
+    }
+    Ok(finish(tracks, matches, unmatched_detections))
+}
+
+/// One stage over all `tracks` at once (StrongSORT `--woC`). Unmatched tracks come back in the
+/// order of `tracks`.
+pub fn global_matching(
+    solver: &mut Solver,
+    tracks: &[usize],
+    detections: &[usize],
+    max_distance: f32,
+    cost: impl FnOnce(&[usize], &[usize]) -> Result<Vec<f32>>,
+) -> Result<StageResult> {
+    let r = min_cost_matching(solver, tracks, detections, max_distance, cost)?;
+    Ok(finish(tracks, r.matches, r.unmatched_detections))
+}
+
+fn finish(
+    tracks: &[usize],
+    matches: Vec<(usize, usize)>,
+    unmatched_detections: Vec<usize>,
+) -> StageResult {
+    let unmatched_tracks = tracks
+        .iter()
+        .copied()
+        .filter(|k| !matches.iter().any(|(t, _)| t == k))
+        .collect();
+    StageResult {
+        matches,
+        unmatched_tracks,
+        unmatched_detections,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Cost of track `t` to detection `d` in a hand example: tracks 0 (age 1) and 1 (age 2)
+    /// both fit detection 0 best; track 1 also fits detection 1 a little worse.
+    fn cost(t: &[usize], d: &[usize]) -> Result<Vec<f32>> {
+        let table = [[0.30, 0.90], [0.10, 0.25]];
+        Ok(t.iter()
+            .flat_map(|&i| d.iter().map(move |&j| table[i][j]))
+            .collect())
+    }
+
+    #[test]
+    fn cascade_gives_younger_tracks_priority() {
+        let ages = [1, 2];
+        let mut solver = Solver::new();
+        let r =
+            matching_cascade(&mut solver, 30, &[0, 1], |k| ages[k], &[0, 1], 0.5, cost).unwrap();
+        // Level 1: track 0 takes detection 0; level 2: track 1 gets detection 1.
+        assert_eq!(r.matches, vec![(0, 0), (1, 1)]);
+        assert!(r.unmatched_tracks.is_empty() && r.unmatched_detections.is_empty());
+        // Global matching minimises the clipped total (0.55 < 0.50001 + 0.10): the same pairs
+        // here. With depth 1 the older track takes no part.
+        let r = global_matching(&mut solver, &[0, 1], &[0, 1], 0.5, cost).unwrap();
+        assert_eq!(r.matches, vec![(0, 0), (1, 1)]);
+        let r = matching_cascade(&mut solver, 1, &[0, 1], |k| ages[k], &[0, 1], 0.5, cost).unwrap();
+        assert_eq!(r.matches, vec![(0, 0)]);
+        assert_eq!(
+            (r.unmatched_tracks, r.unmatched_detections),
+            (vec![1], vec![1])
+        );
+    }
+
+    #[test]
+    fn cascade_and_global_differ_when_priority_matters() {
+        // Track 1 (age 2) is a near-perfect fit for detection 0, track 0 (age 1) a weak one.
+        let table = [[0.40, 0.60], [0.05, 0.45]];
+        let cost = |t: &[usize], d: &[usize]| -> Result<Vec<f32>> {
+            Ok(t.iter()
+                .flat_map(|&i| d.iter().map(move |&j| table[i][j]))
+                .collect())
+        };
+        let ages = [1, 2];
+        let mut solver = Solver::new();
+        let c =
+            matching_cascade(&mut solver, 30, &[0, 1], |k| ages[k], &[0, 1], 0.5, cost).unwrap();
+        assert_eq!(c.matches, vec![(0, 0), (1, 1)]);
+        let g = global_matching(&mut solver, &[0, 1], &[0, 1], 0.5, cost).unwrap();
+        assert_eq!(g.matches, vec![(1, 0)]);
+        assert_eq!(
+            (g.unmatched_tracks, g.unmatched_detections),
+            (vec![0], vec![1])
+        );
+    }
+}

@@ -1,0 +1,2 @@
+//! Offline post-processing of whole-sequence tracker results.
+pub mod gsi;
