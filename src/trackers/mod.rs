@@ -3,8 +3,10 @@
 
 use crate::Result;
 
+pub mod deepsort;
 pub mod postprocess;
 pub mod runner;
+pub mod strongsort;
 pub use runner::{SequenceDetections, run_sequence};
 
 /// The detections of one frame, as a tracker receives them.

@@ -1,0 +1,323 @@
+//! The tracking core shared by DeepSORT (Wojke et al. 2017, official `deep_sort/tracker.py`,
+//! `track.py` and `deep_sort_app.py`) and StrongSORT (Du et al. 2023, the same files in its
+//! repository), which differ only in the switches of [`EngineParams`].
+//!
+//! Per frame, in the official order: keep detections with `score >= min_confidence` and
+//! height `>= min_detection_height`, sorted by the app's non-maximum suppression (best score
+//! first); warp every track by the frame's camera motion (StrongSORT ECC); Kalman predict;
+//! match confirmed tracks by gated appearance (cascade or global); match unconfirmed tracks
+//! and the unmatched confirmed tracks last seen one frame ago by IoU; update matched tracks
+//! (Kalman, gallery, confirmation after `n_init` hits); delete missed tentative tracks and
+//! tracks missed more than `max_age` times; start a tentative track per unmatched detection.
+//! Confirmed tracks updated this frame or the frame before are reported with their Kalman box.
+
+use super::nms::nms_order;
+use crate::appearance::{Gallery, GalleryKind, appearance_cost};
+use crate::association::assignment::Solver;
+use crate::association::cascade::{global_matching, matching_cascade};
+use crate::association::cost::{fuse_motion, gate_cost, iou_cost, l2_normalize};
+use crate::association::stage::{StageResult, min_cost_matching};
+use crate::geometry::tlwh_to_xyxy;
+use crate::motion::cmc::warp_or_identity;
+use crate::motion::{CHI2INV95, MotionModel, TrackBatch, XyahParams, apply_warp};
+use crate::trackers::{FrameInput, TrackOutput};
+use crate::{Error, Result};
+
+/// Cost given to pairs outside the Mahalanobis gate (official `INFTY_COST`).
+const INFTY_COST: f32 = 1e5;
+
+/// The switches and thresholds of one DeepSORT-family tracker.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct EngineParams {
+    pub min_confidence: f32,
+    pub min_detection_height: f32,
+    pub nms_max_overlap: f32,
+    pub max_cosine_distance: f32,
+    pub gallery: GalleryKind,
+    pub max_iou_distance: f32,
+    pub max_age: u32,
+    pub n_init: u32,
+    /// NSA Kalman filter (measurement noise scaled by `1 - score`).
+    pub nsa: bool,
+    /// Appearance/motion blend weight `lambda` of StrongSORT's MC cost; `None`: appearance only.
+    pub mc_lambda: Option<f32>,
+    /// DeepSORT's matching cascade; `false` is StrongSORT's `--woC` global matching.
+    pub cascade: bool,
+    /// Apply the frame's camera warp to the tracks (StrongSORT `--ECC`), when given; warps
+    /// farther than `max_warp_distance` (Frobenius) from the identity are ignored.
+    pub max_warp_distance: Option<f32>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum State {
+    Tentative,
+    Confirmed,
+    Deleted,
+}
+
+#[derive(Debug, Clone)]
+struct Track {
+    id: u64,
+    slot: usize,
+    state: State,
+    hits: u32,
+    time_since_update: u32,
+    score: f32,
+    gallery: Gallery,
+}
+
+/// The kept detections of one frame, in the app's order.
+struct FrameDets {
+    tlwh: Vec<[f32; 4]>,
+    scores: Vec<f32>,
+    features: Vec<f32>,
+    dim: usize,
+}
+
+/// Tracks, Kalman states and solver of a DeepSORT-family tracker.
+#[derive(Debug, Clone)]
+pub(crate) struct Engine {
+    params: EngineParams,
+    tracks: Vec<Track>,
+    batch: TrackBatch,
+    solver: Solver,
+    next_id: u64,
+}
+
+impl Engine {
+    /// An empty tracker.
+    pub fn new(params: EngineParams) -> Self {
+        let batch = TrackBatch::new(Self::model(&params));
+        Self {
+            params,
+            tracks: Vec::new(),
+            batch,
+            solver: Solver::new(),
+            next_id: 1,
+        }
+    }
+
+    fn model(params: &EngineParams) -> MotionModel {
+        MotionModel::Xyah(XyahParams {
+            nsa: params.nsa,
+            ..XyahParams::default()
+        })
+    }
+
+    /// The tracker's settings.
+    pub fn params(&self) -> &EngineParams {
+        &self.params
+    }
+
+    /// Forgets every track and restarts ids at 1.
+    pub fn reset(&mut self) {
+        self.tracks.clear();
+        self.batch = TrackBatch::new(Self::model(&self.params));
+        self.next_id = 1;
+    }
+
+    /// Advances by one frame.
+    pub fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>> {
+        let dets = self.select(input)?;
+        if let (Some(max), Some(warp)) = (self.params.max_warp_distance, input.warp) {
+            let warp = warp_or_identity(&warp, max);
+            for t in &self.tracks {
+                apply_warp(&mut self.batch, t.slot, &warp);
+            }
+        }
+        self.batch.predict_all();
+        for t in &mut self.tracks {
+            t.time_since_update += 1;
+        }
+        let (matches, unmatched_tracks, unmatched_dets) = self.associate(&dets)?;
+        for (k, d) in matches {
+            let t = &mut self.tracks[k];
+            self.batch.update(t.slot, dets.tlwh[d], dets.scores[d]);
+            t.gallery.add(&dets.features[d * dets.dim..(d + 1) * dets.dim]);
+            t.score = dets.scores[d];
+            t.hits += 1;
+            t.time_since_update = 0;
+            if t.state == State::Tentative && t.hits >= self.params.n_init {
+                t.state = State::Confirmed;
+            }
+        }
+        for k in unmatched_tracks {
+            let t = &mut self.tracks[k];
+            if t.state == State::Tentative || t.time_since_update > self.params.max_age {
+                t.state = State::Deleted;
+            }
+        }
+        for d in unmatched_dets {
+            let slot = self.batch.push(dets.tlwh[d]);
+            self.tracks.push(Track {
+                id: self.next_id,
+                slot,
+                state: State::Tentative,
+                hits: 1,
+                time_since_update: 0,
+                score: dets.scores[d],
+                gallery: Gallery::new(
+                    self.params.gallery,
+                    &dets.features[d * dets.dim..(d + 1) * dets.dim],
+                ),
+            });
+            self.next_id += 1;
+        }
+        self.remove_deleted();
+        Ok(self
+            .tracks
+            .iter()
+            .filter(|t| t.state == State::Confirmed && t.time_since_update <= 1)
+            .map(|t| TrackOutput {
+                id: t.id,
+                tlwh: self.batch.tlwh(t.slot),
+                score: t.score,
+            })
+            .collect())
+    }
+
+    /// Checks the frame and keeps the detections the official app passes to its tracker.
+    fn select(&self, input: &FrameInput<'_>) -> Result<FrameDets> {
+        let d = &input.detections;
+        if d.scores.len() != d.tlwh.len() {
+            return Err(Error::Invalid(format!(
+                "frame {}: {} boxes but {} scores",
+                input.frame,
+                d.tlwh.len(),
+                d.scores.len()
+            )));
+        }
+        let dim = d.embedding_dim;
+        let emb = match d.embeddings {
+            Some(e) if dim > 0 && e.len() == d.len() * dim => e,
+            _ if d.is_empty() => &[],
+            _ => {
+                return Err(Error::Invalid(format!(
+                    "frame {}: appearance trackers need one embedding per detection \
+                     ({} detections, embedding dim {dim})",
+                    input.frame,
+                    d.len()
+                )));
+            }
+        };
+        let p = &self.params;
+        let kept: Vec<usize> = (0..d.len())
+            .filter(|&i| d.scores[i] >= p.min_confidence && d.tlwh[i][3] >= p.min_detection_height)
+            .collect();
+        let boxes: Vec<[f32; 4]> = kept.iter().map(|&i| d.tlwh[i]).collect();
+        let scores: Vec<f32> = kept.iter().map(|&i| d.scores[i]).collect();
+        let order = nms_order(&boxes, &scores, p.nms_max_overlap);
+        let mut features: Vec<f32> = order
+            .iter()
+            .flat_map(|&o| &emb[kept[o] * dim..(kept[o] + 1) * dim])
+            .copied()
+            .collect();
+        l2_normalize(&mut features, dim);
+        Ok(FrameDets {
+            tlwh: order.iter().map(|&o| boxes[o]).collect(),
+            scores: order.iter().map(|&o| scores[o]).collect(),
+            features,
+            dim,
+        })
+    }
+
+    /// Appearance stage for confirmed tracks, then the IoU stage. Returns matches, unmatched
+    /// tracks and unmatched detections (positions in `tracks` and in `dets`).
+    #[allow(clippy::type_complexity)]
+    fn associate(
+        &mut self,
+        dets: &FrameDets,
+    ) -> Result<(Vec<(usize, usize)>, Vec<usize>, Vec<usize>)> {
+        let Self {
+            params: p,
+            tracks,
+            batch,
+            solver,
+            ..
+        } = self;
+        let (confirmed, unconfirmed): (Vec<usize>, Vec<usize>) =
+            (0..tracks.len()).partition(|&k| tracks[k].state == State::Confirmed);
+        let all_dets: Vec<usize> = (0..dets.tlwh.len()).collect();
+        let gated = |rows: &[usize], cols: &[usize]| -> Result<Vec<f32>> {
+            let feats: Vec<f32> = cols
+                .iter()
+                .flat_map(|&d| &dets.features[d * dets.dim..(d + 1) * dets.dim])
+                .copied()
+                .collect();
+            let galleries: Vec<&Gallery> = rows.iter().map(|&k| &tracks[k].gallery).collect();
+            let mut cost = appearance_cost(&galleries, &feats, dets.dim);
+            let boxes: Vec<[f32; 4]> = cols.iter().map(|&d| dets.tlwh[d]).collect();
+            let n = cols.len();
+            for (r, &k) in rows.iter().enumerate() {
+                let gating = batch.gating_distance(tracks[k].slot, &boxes, false);
+                let row = &mut cost[r * n..(r + 1) * n];
+                match p.mc_lambda {
+                    Some(l) => fuse_motion(row, &gating, l, CHI2INV95[3], INFTY_COST),
+                    None => gate_cost(row, n, 0, &gating, CHI2INV95[3], INFTY_COST),
+                }
+            }
+            Ok(cost)
+        };
+        let a: StageResult = if p.cascade {
+            let age = |k: usize| tracks[k].time_since_update;
+            matching_cascade(
+                solver,
+                p.max_age,
+                &confirmed,
+                age,
+                &all_dets,
+                p.max_cosine_distance,
+                gated,
+            )?
+        } else {
+            global_matching(solver, &confirmed, &all_dets, p.max_cosine_distance, gated)?
+        };
+        let (recent, old): (Vec<usize>, Vec<usize>) = a
+            .unmatched_tracks
+            .iter()
+            .partition(|&&k| tracks[k].time_since_update == 1);
+        let candidates: Vec<usize> = unconfirmed.into_iter().chain(recent).collect();
+        let iou = |rows: &[usize], cols: &[usize]| -> Result<Vec<f32>> {
+            let t: Vec<[f32; 4]> = rows
+                .iter()
+                .map(|&k| tlwh_to_xyxy(batch.tlwh(tracks[k].slot)))
+                .collect();
+            let d: Vec<[f32; 4]> = cols.iter().map(|&j| tlwh_to_xyxy(dets.tlwh[j])).collect();
+            let mut cost = iou_cost(&t, &d, false);
+            for (r, &k) in rows.iter().enumerate() {
+                if tracks[k].time_since_update > 1 {
+                    cost[r * cols.len()..(r + 1) * cols.len()].fill(INFTY_COST);
+                }
+            }
+            Ok(cost)
+        };
+        let b = min_cost_matching(
+            solver,
+            &candidates,
+            &a.unmatched_detections,
+            p.max_iou_distance,
+            iou,
+        )?;
+        let mut matches = a.matches;
+        matches.extend(b.matches);
+        let mut unmatched = old;
+        unmatched.extend(b.unmatched_tracks);
+        Ok((matches, unmatched, b.unmatched_detections))
+    }
+
+    /// Drops deleted tracks, keeping the order of the others and their Kalman slots in sync.
+    fn remove_deleted(&mut self) {
+        for k in 0..self.tracks.len() {
+            if self.tracks[k].state != State::Deleted {
+                continue;
+            }
+            let (slot, last) = (self.tracks[k].slot, self.batch.len() - 1);
+            self.batch.swap_remove(slot);
+            self.tracks[k].slot = usize::MAX;
+            if let Some(moved) = self.tracks.iter_mut().find(|t| t.slot == last) {
+                moved.slot = slot;
+            }
+        }
+        self.tracks.retain(|t| t.state != State::Deleted);
+    }
+}
