@@ -159,7 +159,7 @@ mod tests {
         out.extend([version, 0]);
         let mut h = header.to_string();
         let fixed = if version == 1 { 10 } else { 12 };
-        while (fixed + h.len() + 1) % 64 != 0 {
+        while !(fixed + h.len() + 1).is_multiple_of(64) {
             h.push(' ');
         }
         h.push('\n');

@@ -129,11 +129,12 @@ impl Engine {
         for t in &mut self.tracks {
             t.time_since_update += 1;
         }
-        let (matches, unmatched_tracks, unmatched_dets) = self.associate(&dets)?;
-        for (k, d) in matches {
+        let assoc = self.associate(&dets)?;
+        for (k, d) in assoc.matches {
             let t = &mut self.tracks[k];
             self.batch.update(t.slot, dets.tlwh[d], dets.scores[d]);
-            t.gallery.add(&dets.features[d * dets.dim..(d + 1) * dets.dim]);
+            t.gallery
+                .add(&dets.features[d * dets.dim..(d + 1) * dets.dim]);
             t.score = dets.scores[d];
             t.hits += 1;
             t.time_since_update = 0;
@@ -141,13 +142,13 @@ impl Engine {
                 t.state = State::Confirmed;
             }
         }
-        for k in unmatched_tracks {
+        for k in assoc.unmatched_tracks {
             let t = &mut self.tracks[k];
             if t.state == State::Tentative || t.time_since_update > self.params.max_age {
                 t.state = State::Deleted;
             }
         }
-        for d in unmatched_dets {
+        for d in assoc.unmatched_detections {
             let slot = self.batch.push(dets.tlwh[d]);
             self.tracks.push(Track {
                 id: self.next_id,
@@ -221,13 +222,9 @@ impl Engine {
         })
     }
 
-    /// Appearance stage for confirmed tracks, then the IoU stage. Returns matches, unmatched
-    /// tracks and unmatched detections (positions in `tracks` and in `dets`).
-    #[allow(clippy::type_complexity)]
-    fn associate(
-        &mut self,
-        dets: &FrameDets,
-    ) -> Result<(Vec<(usize, usize)>, Vec<usize>, Vec<usize>)> {
+    /// Appearance stage for confirmed tracks, then the IoU stage; indices are positions in
+    /// `tracks` and in `dets`.
+    fn associate(&mut self, dets: &FrameDets) -> Result<StageResult> {
         let Self {
             params: p,
             tracks,
@@ -258,7 +255,7 @@ impl Engine {
             }
             Ok(cost)
         };
-        let a: StageResult = if p.cascade {
+        let a = if p.cascade {
             let age = |k: usize| tracks[k].time_since_update;
             matching_cascade(
                 solver,
@@ -302,7 +299,11 @@ impl Engine {
         matches.extend(b.matches);
         let mut unmatched = old;
         unmatched.extend(b.unmatched_tracks);
-        Ok((matches, unmatched, b.unmatched_detections))
+        Ok(StageResult {
+            matches,
+            unmatched_tracks: unmatched,
+            unmatched_detections: b.unmatched_detections,
+        })
     }
 
     /// Drops deleted tracks, keeping the order of the others and their Kalman slots in sync.

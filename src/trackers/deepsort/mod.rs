@@ -145,3 +145,6 @@ impl Tracker for DeepSort {
         self.engine.reset();
     }
 }
+
+#[cfg(test)]
+mod tests;

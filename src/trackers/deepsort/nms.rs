@@ -23,7 +23,7 @@ pub fn nms_order(tlwh: &[[f32; 4]], scores: &[f32], max_overlap: f32) -> Vec<usi
             let w = (x2.min(a2) - x1.max(a1) + 1.0).max(0.0);
             let h = (y2.min(b2) - y1.max(b1) + 1.0).max(0.0);
             let area = (a2 - a1 + 1.0) * (b2 - b1 + 1.0);
-            !(w * h / area > max_overlap)
+            w * h / area <= max_overlap || (w * h / area).is_nan()
         });
     }
     pick

@@ -130,7 +130,7 @@ pub fn gaussian_smooth(rows: &[MotRecord], tau: f64) -> Result<Vec<MotRecord>> {
 fn cholesky_in_place(a: &mut [f64], n: usize) -> Option<()> {
     for j in 0..n {
         let d = a[j * n + j] - (0..j).map(|k| a[j * n + k].powi(2)).sum::<f64>();
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return None;
         }
         let ljj = d.sqrt();

@@ -141,7 +141,10 @@ impl Tracker for StrongSort {
     fn stages(&self) -> Vec<StageSpec> {
         let p = self.engine.params();
         let (name, tracks) = if p.cascade {
-            ("appearance cascade", "confirmed, by time_since_update = 1..=max_age")
+            (
+                "appearance cascade",
+                "confirmed, by time_since_update = 1..=max_age",
+            )
         } else {
             ("appearance", "confirmed")
         };

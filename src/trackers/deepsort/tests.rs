@@ -1,0 +1,216 @@
+//! Behaviour tests of DeepSORT and StrongSORT on small synthetic scenes.
+
+use super::{DeepSort, DeepSortConfig};
+use crate::trackers::strongsort::{StrongSort, StrongSortConfig};
+use crate::trackers::{Detections, FrameInput, TrackOutput, Tracker};
+
+/// Two people walking right, 40x100 boxes, with orthogonal embeddings.
+fn scene(frame: u32, shift: f32) -> (Vec<[f32; 4]>, Vec<f32>, Vec<f32>) {
+    let x = 3.0 * frame as f32 + shift;
+    let boxes = vec![
+        [100.0 + x, 50.0, 40.0, 100.0],
+        [400.0 + x, 60.0, 40.0, 100.0],
+    ];
+    (boxes, vec![0.9, 0.85], vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
+}
+
+fn step(
+    t: &mut dyn Tracker,
+    frame: u32,
+    dets: &(Vec<[f32; 4]>, Vec<f32>, Vec<f32>),
+    warp: Option<[[f32; 3]; 3]>,
+) -> Vec<TrackOutput> {
+    let input = FrameInput {
+        frame,
+        detections: Detections {
+            tlwh: &dets.0,
+            scores: &dets.1,
+            embeddings: Some(&dets.2),
+            embedding_dim: 3,
+        },
+        warp,
+    };
+    t.update(&input).unwrap()
+}
+
+fn ids(out: &[TrackOutput]) -> Vec<u64> {
+    let mut v: Vec<u64> = out.iter().map(|o| o.id).collect();
+    v.sort_unstable();
+    v
+}
+
+fn trackers() -> Vec<Box<dyn Tracker>> {
+    vec![
+        Box::new(DeepSort::new(&DeepSortConfig::default()).unwrap()),
+        Box::new(StrongSort::new(&StrongSortConfig::default()).unwrap()),
+    ]
+}
+
+#[test]
+fn confirms_after_n_init_and_keeps_ids() {
+    for mut t in trackers() {
+        let mut seen = Vec::new();
+        for f in 1..=12 {
+            seen.push(ids(&step(t.as_mut(), f, &scene(f, 0.0), None)));
+        }
+        assert!(seen[0].is_empty() && seen[1].is_empty(), "{}", t.name());
+        for s in &seen[2..] {
+            assert_eq!(s, &[1, 2], "{}", t.name());
+        }
+    }
+}
+
+#[test]
+fn empty_frames_coast_then_stop_reporting() {
+    for mut t in trackers() {
+        for f in 1..=5 {
+            step(t.as_mut(), f, &scene(f, 0.0), None);
+        }
+        let empty = FrameInput {
+            frame: 6,
+            detections: Detections {
+                tlwh: &[],
+                scores: &[],
+                embeddings: None,
+                embedding_dim: 0,
+            },
+            warp: None,
+        };
+        // One missed frame is still reported (predicted box), the next is not.
+        assert_eq!(ids(&t.update(&empty).unwrap()), [1, 2]);
+        assert!(
+            t.update(&FrameInput { frame: 7, ..empty })
+                .unwrap()
+                .is_empty()
+        );
+        // The tracks survive the gap and pick their detections up again.
+        for f in 8..=9 {
+            assert_eq!(ids(&step(t.as_mut(), f, &scene(f, 0.0), None)), [1, 2]);
+        }
+    }
+}
+
+#[test]
+fn reset_restarts_ids_and_runs_are_deterministic() {
+    for mut t in trackers() {
+        let run = |t: &mut dyn Tracker| -> Vec<Vec<TrackOutput>> {
+            (1..=8).map(|f| step(t, f, &scene(f, 0.0), None)).collect()
+        };
+        let first = run(t.as_mut());
+        t.reset();
+        assert_eq!(run(t.as_mut()), first, "{}", t.name());
+    }
+}
+
+#[test]
+fn missing_embeddings_are_an_error() {
+    for mut t in trackers() {
+        let input = FrameInput {
+            frame: 1,
+            detections: Detections {
+                tlwh: &[[0.0, 0.0, 10.0, 20.0]],
+                scores: &[0.9],
+                embeddings: None,
+                embedding_dim: 0,
+            },
+            warp: None,
+        };
+        let err = t.update(&input).unwrap_err().to_string();
+        assert!(err.contains("embedding"), "{err}");
+    }
+}
+
+#[test]
+fn camera_warp_keeps_ids_through_a_camera_jump() {
+    const JUMP: f32 = 60.0;
+    let shift = [[1.0, 0.0, JUMP], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for ecc in [true, false] {
+        let cfg = StrongSortConfig {
+            ecc,
+            ..Default::default()
+        };
+        let mut t = StrongSort::new(&cfg).unwrap();
+        for f in 1..=6 {
+            step(&mut t, f, &scene(f, 0.0), None);
+        }
+        let after = ids(&step(&mut t, 7, &scene(7, JUMP), Some(shift)));
+        let after = [after, ids(&step(&mut t, 8, &scene(8, JUMP), None))];
+        if ecc {
+            assert_eq!(after, [vec![1, 2], vec![1, 2]]);
+        } else {
+            // Without compensation the jump breaks the Mahalanobis gate and the IoU match.
+            assert_ne!(after[1], vec![1, 2]);
+        }
+    }
+}
+
+#[test]
+fn low_scores_are_ignored() {
+    let mut t = DeepSort::new(&DeepSortConfig::default()).unwrap();
+    let (boxes, _, emb) = scene(1, 0.0);
+    for f in 1..=5 {
+        let dets = (boxes.clone(), vec![0.5, 0.79], emb.clone());
+        assert!(step(&mut t, f, &dets, None).is_empty());
+    }
+}
+
+#[test]
+fn stages_and_configs() {
+    for t in trackers() {
+        let s = t.stages();
+        assert_eq!(s.len(), 2, "{}", t.name());
+        assert_eq!(s[1].threshold, 0.7);
+    }
+    let ds = DeepSort::new(&DeepSortConfig::default()).unwrap();
+    assert_eq!(ds.stages()[0].threshold, 0.2);
+    let ss = StrongSort::new(&StrongSortConfig::default()).unwrap();
+    assert_eq!(ss.stages()[0].name, "appearance");
+    let cfg: StrongSortConfig = toml::from_str("max_age = 10\ncascade = true").unwrap();
+    assert_eq!((cfg.max_age, cfg.cascade, cfg.n_init), (10, true, 3));
+    assert!(toml::from_str::<DeepSortConfig>("max_agee = 1").is_err());
+    let bad = StrongSortConfig {
+        mc_lambda: 1.5,
+        ..Default::default()
+    };
+    assert!(StrongSort::new(&bad).is_err());
+    let bad = DeepSortConfig {
+        max_cosine_distance: f32::NAN,
+        ..Default::default()
+    };
+    assert!(DeepSort::new(&bad).is_err());
+}
+
+#[test]
+fn deleting_a_track_keeps_the_others_boxes() {
+    let cfg = DeepSortConfig {
+        max_age: 2,
+        ..Default::default()
+    };
+    let mut t = DeepSort::new(&cfg).unwrap();
+    let three = |f: u32, keep_first: bool| {
+        let (mut b, mut s, mut e) = scene(f, 0.0);
+        b.push([700.0 + 3.0 * f as f32, 40.0, 50.0, 120.0]);
+        s.push(0.95);
+        e.extend([0.0, 0.0, 1.0]);
+        if !keep_first {
+            b.remove(0);
+            s.remove(0);
+            e.drain(..3);
+        }
+        (b, s, e)
+    };
+    for f in 1..=5 {
+        step(&mut t, f, &three(f, true), None);
+    }
+    for f in 6..=12 {
+        let dets = three(f, false);
+        let out = step(&mut t, f, &dets, None);
+        // Ids follow the score order of frame 1: the removed box (0.9) is track 2. It coasts
+        // for one frame and is deleted once missed more than max_age times.
+        assert_eq!(ids(&out), if f == 6 { vec![1, 2, 3] } else { vec![1, 3] });
+        for o in out.iter().filter(|o| o.id != 2) {
+            let near = dets.0.iter().any(|b| (b[0] - o.tlwh[0]).abs() < 5.0);
+            assert!(near, "frame {f}: {o:?}");
+        }
+    }
+}

@@ -1,0 +1,140 @@
+//! Parity of the appearance trackers with the official code on the shared reference inputs
+//! (yolov8n detections, OSNet x0.25 embeddings and ECC warps of three MOT15 sequences,
+//! scored combined with benchmark MOT15): StrongSORT (dyhBUPT/StrongSORT with
+//! `--BoT --ECC --NSA --EMA --MC --woC`) reaches 46.38 HOTA / 63.30 IDF1, and 50.35 / 67.49
+//! after GSI (interval 20, tau 10). DeepSORT (nwojke/deep_sort settings) has no target and is
+//! only checked to run.
+
+use std::path::{Path, PathBuf};
+
+use crowdsort::eval::{self, Benchmark, Metrics, Split};
+use crowdsort::io::npy::{attach_embeddings, read_npy_f32};
+use crowdsort::io::warps::read_warps;
+use crowdsort::io::{MotRecord, SeqInfo, read_detections, read_gt, read_seqinfo};
+use crowdsort::trackers::deepsort::{DeepSort, DeepSortConfig};
+use crowdsort::trackers::postprocess::gsi::{GsiConfig, gsi};
+use crowdsort::trackers::strongsort::{StrongSort, StrongSortConfig};
+use crowdsort::trackers::{SequenceDetections, Tracker, run_sequence};
+
+const SEQUENCES: [&str; 3] = ["ADL-Rundle-6", "TUD-Campus", "PETS09-S3MF1"];
+
+/// The shared data folder (`CROWDSORT_SHARED`, default `../shared`), or `None` (after printing
+/// `SKIPPED`) when it is absent and `CROWDSORT_STRICT` is not `1`.
+fn shared(test: &str) -> Option<PathBuf> {
+    let root = std::env::var_os("CROWDSORT_SHARED").map_or_else(
+        || Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared"),
+        PathBuf::from,
+    );
+    let probe = root.join("data/frames/TUD-Campus/reference/osnet_x0_25.npy");
+    if probe.exists() {
+        return Some(root);
+    }
+    assert!(
+        std::env::var("CROWDSORT_STRICT").as_deref() != Ok("1"),
+        "{test}: shared data missing at {}",
+        probe.display()
+    );
+    eprintln!("SKIPPED: {test}: no shared data at {}", probe.display());
+    None
+}
+
+struct Sequence {
+    info: SeqInfo,
+    dets: SequenceDetections,
+    gt: Vec<MotRecord>,
+}
+
+/// Detections (every row, unfiltered), embeddings and warps of one reference sequence.
+fn load(root: &Path, name: &str) -> Sequence {
+    let dir = root.join("data/frames").join(name);
+    let reference = dir.join("reference");
+    let info = read_seqinfo(&dir.join("seqinfo.ini")).unwrap();
+    let records = read_detections(&reference.join("det_yolov8n_int8.txt")).unwrap();
+    let mut dets = SequenceDetections::from_records(&records, info.seq_length, None).unwrap();
+    let emb = read_npy_f32(&reference.join("osnet_x0_25.npy")).unwrap();
+    attach_embeddings(&mut dets, emb).unwrap();
+    dets.warps = Some(read_warps(&reference.join("ecc.json"), name, info.seq_length).unwrap());
+    let gt = read_gt(&dir.join("gt/gt.txt"), info.seq_length).unwrap();
+    Sequence { info, dets, gt }
+}
+
+/// The official apps write boxes with two decimals; GSI and TrackEval read those files.
+fn round2(rows: &mut [MotRecord]) {
+    for r in rows {
+        for v in [&mut r.x, &mut r.y, &mut r.w, &mut r.h] {
+            *v = (*v * 100.0).round() / 100.0;
+        }
+    }
+}
+
+/// Runs `tracker` on every sequence (then GSI when given) and scores them combined.
+fn score(root: &Path, tracker: &mut dyn Tracker, post: Option<&GsiConfig>) -> Metrics {
+    let parts: Vec<eval::SeqData> = SEQUENCES
+        .iter()
+        .map(|name| {
+            let seq = load(root, name);
+            let mut rows = run_sequence(tracker, &seq.dets).unwrap();
+            round2(&mut rows);
+            if let Some(cfg) = post {
+                rows = gsi(&rows, cfg).unwrap();
+                round2(&mut rows);
+            }
+            eval::prepare_sequence(&seq.info, &seq.gt, &rows, Benchmark::Mot15, Split::Full)
+                .unwrap()
+        })
+        .collect();
+    let m = Metrics::combine(&eval::evaluate_all(&parts).unwrap());
+    let fields: Vec<String> = m
+        .summary()
+        .into_iter()
+        .filter(|(k, _)| ["HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW"].contains(k))
+        .map(|(k, v)| format!("{k} {:.3}", v.as_f64()))
+        .collect();
+    eprintln!(
+        "{}{}: {}",
+        tracker.name(),
+        if post.is_some() { "+GSI" } else { "" },
+        fields.join(", ")
+    );
+    m
+}
+
+fn hota(m: &Metrics) -> f64 {
+    m.summary()[0].1.as_f64()
+}
+
+#[test]
+fn strongsort_matches_official_hota() {
+    let Some(root) = shared("strongsort_matches_official_hota") else {
+        return;
+    };
+    let mut t = StrongSort::new(&StrongSortConfig::default()).unwrap();
+    let h = hota(&score(&root, &mut t, None));
+    assert!(
+        (h - 46.38).abs() <= 0.3,
+        "StrongSORT HOTA {h:.3}, official 46.38"
+    );
+}
+
+#[test]
+fn strongsort_gsi_matches_official_hota() {
+    let Some(root) = shared("strongsort_gsi_matches_official_hota") else {
+        return;
+    };
+    let mut t = StrongSort::new(&StrongSortConfig::default()).unwrap();
+    let h = hota(&score(&root, &mut t, Some(&GsiConfig::default())));
+    assert!(
+        (h - 50.35).abs() <= 0.3,
+        "StrongSORT+GSI HOTA {h:.3}, official 50.35"
+    );
+}
+
+#[test]
+fn deepsort_runs_on_reference_inputs() {
+    let Some(root) = shared("deepsort_runs_on_reference_inputs") else {
+        return;
+    };
+    let mut t = DeepSort::new(&DeepSortConfig::default()).unwrap();
+    let m = score(&root, &mut t, None);
+    assert!(hota(&m) > 10.0 && m.count.ids > 0);
+}
