@@ -8,9 +8,8 @@
 use std::path::{Path, PathBuf};
 
 use crowdsort::eval::{self, Benchmark, Metrics, Split};
-use crowdsort::io::npy::{attach_embeddings, read_npy_f32};
-use crowdsort::io::warps::read_warps;
-use crowdsort::io::{MotRecord, SeqInfo, read_detections, read_gt, read_seqinfo};
+use crowdsort::io::npy::appearance_sequence;
+use crowdsort::io::{MotRecord, SeqInfo, read_gt, read_seqinfo};
 use crowdsort::trackers::deepsort::{DeepSort, DeepSortConfig};
 use crowdsort::trackers::postprocess::gsi::{GsiConfig, gsi};
 use crowdsort::trackers::strongsort::{StrongSort, StrongSortConfig};
@@ -49,11 +48,13 @@ fn load(root: &Path, name: &str) -> Sequence {
     let dir = root.join("data/frames").join(name);
     let reference = dir.join("reference");
     let info = read_seqinfo(&dir.join("seqinfo.ini")).unwrap();
-    let records = read_detections(&reference.join("det_yolov8n_int8.txt")).unwrap();
-    let mut dets = SequenceDetections::from_records(&records, info.seq_length, None).unwrap();
-    let emb = read_npy_f32(&reference.join("osnet_x0_25.npy")).unwrap();
-    attach_embeddings(&mut dets, emb).unwrap();
-    dets.warps = Some(read_warps(&reference.join("ecc.json"), name, info.seq_length).unwrap());
+    let dets = appearance_sequence(
+        &info,
+        &reference.join("det_yolov8n_int8.txt"),
+        &reference.join("osnet_x0_25.npy"),
+        Some(&reference.join("ecc.json")),
+    )
+    .unwrap();
     let gt = read_gt(&dir.join("gt/gt.txt"), info.seq_length).unwrap();
     Sequence { info, dets, gt }
 }
@@ -99,8 +100,16 @@ fn score(root: &Path, tracker: &mut dyn Tracker, post: Option<&GsiConfig>) -> Me
     m
 }
 
+/// A summary field of TrackEval's table, in percent.
+fn field(m: &Metrics, name: &str) -> f64 {
+    m.summary()
+        .into_iter()
+        .find(|(k, _)| *k == name)
+        .map_or(f64::NAN, |(_, v)| v.as_f64())
+}
+
 fn hota(m: &Metrics) -> f64 {
-    m.summary()[0].1.as_f64()
+    field(m, "HOTA")
 }
 
 #[test]

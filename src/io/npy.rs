@@ -5,6 +5,7 @@
 
 use std::path::Path;
 
+use super::{SeqInfo, read_detections};
 use crate::trackers::SequenceDetections;
 use crate::{Error, Result};
 
@@ -150,6 +151,30 @@ pub fn attach_embeddings(seq: &mut SequenceDetections, emb: NpyMatrix) -> Result
     Ok(())
 }
 
+/// The detections of sequence `info` from `det_file` (every row, file order) with the
+/// embeddings of `embeddings` (row `i` for line `i`) and, when `warps` is given, the camera
+/// warps of `info.name` from that `ecc.json` file: the input of DeepSORT and StrongSORT.
+pub fn appearance_sequence(
+    info: &SeqInfo,
+    det_file: &Path,
+    embeddings: &Path,
+    warps: Option<&Path>,
+) -> Result<SequenceDetections> {
+    let records = read_detections(det_file)?;
+    let mut seq = SequenceDetections::from_records(&records, info.seq_length, None)?;
+    attach_embeddings(&mut seq, read_npy_f32(embeddings)?).map_err(|e| {
+        Error::Invalid(format!(
+            "{} with {}: {e}",
+            embeddings.display(),
+            det_file.display()
+        ))
+    })?;
+    if let Some(path) = warps {
+        seq.warps = Some(super::warps::read_warps(path, &info.name, info.seq_length)?);
+    }
+    Ok(seq)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -245,5 +270,31 @@ mod tests {
         };
         attach_embeddings(&mut seq, m).unwrap();
         assert_eq!(seq.embedding_dim, 2);
+    }
+
+    #[test]
+    fn appearance_sequence_joins_the_three_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let det = dir.path().join("det.txt");
+        std::fs::write(&det, "1,-1,1,2,3,4,0.9\n2,-1,5,6,7,8,0.3\n").unwrap();
+        let emb = dir.path().join("emb.npy");
+        std::fs::write(&emb, npy(1, F4, &floats(&[1.0; 6]))).unwrap();
+        let ecc = dir.path().join("ecc.json");
+        std::fs::write(&ecc, r#"{"S": {"2": [[1, 0, 3], [0, 1, 0], [0, 0, 1]]}}"#).unwrap();
+        let info = SeqInfo {
+            name: "S".into(),
+            im_dir: "img1".into(),
+            frame_rate: 30.0,
+            seq_length: 3,
+            im_width: 64,
+            im_height: 64,
+            im_ext: ".jpg".into(),
+        };
+        let seq = appearance_sequence(&info, &det, &emb, Some(&ecc)).unwrap();
+        assert_eq!((seq.frames[1].clone(), seq.embedding_dim), (vec![1], 3));
+        assert_eq!(seq.warps.unwrap()[1].unwrap()[0][2], 3.0);
+        std::fs::write(&det, "1,-1,1,2,3,4,0.9\n").unwrap();
+        let err = appearance_sequence(&info, &det, &emb, None).unwrap_err();
+        assert!(err.to_string().contains("emb.npy"), "{err}");
     }
 }
