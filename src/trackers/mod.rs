@@ -4,6 +4,7 @@
 use crate::Result;
 
 pub mod deepsort;
+pub mod lifecycle;
 pub mod postprocess;
 pub mod runner;
 pub mod strongsort;

@@ -20,6 +20,7 @@ use crate::association::stage::{StageResult, min_cost_matching};
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::cmc::warp_or_identity;
 use crate::motion::{CHI2INV95, MotionModel, TrackBatch, XyahParams, apply_warp};
+use crate::trackers::lifecycle::{Lifecycle, TrackState};
 use crate::trackers::{FrameInput, TrackOutput};
 use crate::{Error, Result};
 
@@ -48,22 +49,21 @@ pub(crate) struct EngineParams {
     pub max_warp_distance: Option<f32>,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum State {
-    Tentative,
-    Confirmed,
-    Deleted,
-}
-
+/// One track. DeepSORT's `Confirmed` is `Confirmed` or `Lost` here (a confirmed track that
+/// missed frames), its `time_since_update` is the frames since the last hit.
 #[derive(Debug, Clone)]
 struct Track {
     id: u64,
     slot: usize,
-    state: State,
-    hits: u32,
-    time_since_update: u32,
+    life: Lifecycle,
     score: f32,
     gallery: Gallery,
+}
+
+impl Track {
+    fn is_confirmed(&self) -> bool {
+        matches!(self.life.state(), TrackState::Confirmed | TrackState::Lost)
+    }
 }
 
 /// The kept detections of one frame, in the app's order.
@@ -82,6 +82,8 @@ pub(crate) struct Engine {
     batch: TrackBatch,
     solver: Solver,
     next_id: u64,
+    /// Frames seen since the last reset (the life cycle's clock).
+    frame: u32,
 }
 
 impl Engine {
@@ -94,6 +96,7 @@ impl Engine {
             batch,
             solver: Solver::new(),
             next_id: 1,
+            frame: 0,
         }
     }
 
@@ -114,6 +117,7 @@ impl Engine {
         self.tracks.clear();
         self.batch = TrackBatch::new(Self::model(&self.params));
         self.next_id = 1;
+        self.frame = 0;
     }
 
     /// Advances by one frame.
@@ -126,41 +130,30 @@ impl Engine {
             }
         }
         self.batch.predict_all();
-        for t in &mut self.tracks {
-            t.time_since_update += 1;
-        }
+        self.frame += 1;
         let assoc = self.associate(&dets)?;
+        let (frame, p) = (self.frame, &self.params);
         for (k, d) in assoc.matches {
             let t = &mut self.tracks[k];
             self.batch.update(t.slot, dets.tlwh[d], dets.scores[d]);
             t.gallery
                 .add(&dets.features[d * dets.dim..(d + 1) * dets.dim]);
             t.score = dets.scores[d];
-            t.hits += 1;
-            t.time_since_update = 0;
-            if t.state == State::Tentative && t.hits >= self.params.n_init {
-                t.state = State::Confirmed;
-            }
+            t.life.hit(frame, p.n_init);
         }
         for k in assoc.unmatched_tracks {
-            let t = &mut self.tracks[k];
-            if t.state == State::Tentative || t.time_since_update > self.params.max_age {
-                t.state = State::Deleted;
-            }
+            let life = &mut self.tracks[k].life;
+            life.miss(frame);
+            life.expire(frame, p.max_age);
         }
         for d in assoc.unmatched_detections {
             let slot = self.batch.push(dets.tlwh[d]);
             self.tracks.push(Track {
                 id: self.next_id,
                 slot,
-                state: State::Tentative,
-                hits: 1,
-                time_since_update: 0,
+                life: Lifecycle::new(frame, false),
                 score: dets.scores[d],
-                gallery: Gallery::new(
-                    self.params.gallery,
-                    &dets.features[d * dets.dim..(d + 1) * dets.dim],
-                ),
+                gallery: Gallery::new(p.gallery, &dets.features[d * dets.dim..(d + 1) * dets.dim]),
             });
             self.next_id += 1;
         }
@@ -168,7 +161,7 @@ impl Engine {
         Ok(self
             .tracks
             .iter()
-            .filter(|t| t.state == State::Confirmed && t.time_since_update <= 1)
+            .filter(|t| t.is_confirmed() && t.life.frames_since_update(frame) <= 1)
             .map(|t| TrackOutput {
                 id: t.id,
                 tlwh: self.batch.tlwh(t.slot),
@@ -230,10 +223,12 @@ impl Engine {
             tracks,
             batch,
             solver,
+            frame,
             ..
         } = self;
+        let age = |k: usize| tracks[k].life.frames_since_update(*frame);
         let (confirmed, unconfirmed): (Vec<usize>, Vec<usize>) =
-            (0..tracks.len()).partition(|&k| tracks[k].state == State::Confirmed);
+            (0..tracks.len()).partition(|&k| tracks[k].is_confirmed());
         let all_dets: Vec<usize> = (0..dets.tlwh.len()).collect();
         let gated = |rows: &[usize], cols: &[usize]| -> Result<Vec<f32>> {
             let feats: Vec<f32> = cols
@@ -256,7 +251,6 @@ impl Engine {
             Ok(cost)
         };
         let a = if p.cascade {
-            let age = |k: usize| tracks[k].time_since_update;
             matching_cascade(
                 solver,
                 p.max_age,
@@ -269,10 +263,8 @@ impl Engine {
         } else {
             global_matching(solver, &confirmed, &all_dets, p.max_cosine_distance, gated)?
         };
-        let (recent, old): (Vec<usize>, Vec<usize>) = a
-            .unmatched_tracks
-            .iter()
-            .partition(|&&k| tracks[k].time_since_update == 1);
+        let (recent, old): (Vec<usize>, Vec<usize>) =
+            a.unmatched_tracks.iter().partition(|&&k| age(k) == 1);
         let candidates: Vec<usize> = unconfirmed.into_iter().chain(recent).collect();
         let iou = |rows: &[usize], cols: &[usize]| -> Result<Vec<f32>> {
             let t: Vec<[f32; 4]> = rows
@@ -282,7 +274,7 @@ impl Engine {
             let d: Vec<[f32; 4]> = cols.iter().map(|&j| tlwh_to_xyxy(dets.tlwh[j])).collect();
             let mut cost = iou_cost(&t, &d, false);
             for (r, &k) in rows.iter().enumerate() {
-                if tracks[k].time_since_update > 1 {
+                if age(k) > 1 {
                     cost[r * cols.len()..(r + 1) * cols.len()].fill(INFTY_COST);
                 }
             }
@@ -309,7 +301,7 @@ impl Engine {
     /// Drops deleted tracks, keeping the order of the others and their Kalman slots in sync.
     fn remove_deleted(&mut self) {
         for k in 0..self.tracks.len() {
-            if self.tracks[k].state != State::Deleted {
+            if self.tracks[k].life.state() != TrackState::Removed {
                 continue;
             }
             let (slot, last) = (self.tracks[k].slot, self.batch.len() - 1);
@@ -319,6 +311,7 @@ impl Engine {
                 moved.slot = slot;
             }
         }
-        self.tracks.retain(|t| t.state != State::Deleted);
+        self.tracks
+            .retain(|t| t.life.state() != TrackState::Removed);
     }
 }
