@@ -5,6 +5,7 @@
 //! [`motion`] runs the batched Kalman filters, [`association`] holds the cost builders and
 //! the shared assignment solver, and [`eval`] scores tracker output exactly as TrackEval does.
 
+pub mod appearance;
 pub mod association;
 pub mod error;
 pub mod eval;

@@ -1,3 +1,6 @@
-//! Association: the shared assignment solver and the cost builders feeding it.
+//! Association: the shared assignment solver, the cost builders feeding it, and DeepSORT's
+//! gated stage and matching cascade.
 pub mod assignment;
+pub mod cascade;
 pub mod cost;
+pub mod stage;

@@ -4,12 +4,14 @@
 use crate::Result;
 
 pub mod bytetrack;
+pub mod deepsort;
 pub mod filter;
 pub mod lifecycle;
 pub mod ocsort;
 pub mod postprocess;
 pub mod runner;
 pub mod sort;
+pub mod strongsort;
 
 pub use runner::{SequenceDetections, run_sequence, run_sequence_with};
 

@@ -1,0 +1,145 @@
+//! Per-track appearance galleries.
+//!
+//! * [`GalleryKind::Bank`]: DeepSORT's `NearestNeighborDistanceMetric("cosine", ..., budget)`
+//!   (Wojke et al. 2017): the track keeps the last `budget` embeddings it was associated with,
+//!   and its distance to a detection is the smallest cosine distance to any of them.
+//! * [`GalleryKind::Ema`]: StrongSORT's EMA update (Du et al. 2023): one embedding,
+//!   `e = alpha * e + (1 - alpha) * new` followed by L2 normalisation.
+//!
+//! All stored embeddings are L2-normalised; the cosine distance is `1 - dot`.
+
+use std::collections::VecDeque;
+
+use crate::association::cost::l2_normalize;
+
+/// How a track's gallery accumulates embeddings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GalleryKind {
+    /// Keep the most recent `budget` embeddings (`None`: keep all); distance = minimum.
+    Bank {
+        /// Maximum number of embeddings kept (DeepSORT `nn_budget`).
+        budget: Option<usize>,
+    },
+    /// One exponentially smoothed embedding with momentum `alpha` (StrongSORT: 0.9).
+    Ema {
+        /// Weight of the previous embedding.
+        alpha: f32,
+    },
+}
+
+/// The appearance memory of one track.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gallery {
+    kind: GalleryKind,
+    samples: VecDeque<Vec<f32>>,
+}
+
+fn normalized(feature: &[f32]) -> Vec<f32> {
+    let mut v = feature.to_vec();
+    l2_normalize(&mut v, feature.len());
+    v
+}
+
+impl Gallery {
+    /// A gallery holding the (normalised) embedding of the detection that started the track.
+    pub fn new(kind: GalleryKind, feature: &[f32]) -> Self {
+        let mut g = Self {
+            kind,
+            samples: VecDeque::new(),
+        };
+        g.samples.push_back(normalized(feature));
+        g
+    }
+
+    /// Adds the embedding of a newly associated detection.
+    pub fn add(&mut self, feature: &[f32]) {
+        let new = normalized(feature);
+        match self.kind {
+            GalleryKind::Bank { budget } => {
+                self.samples.push_back(new);
+                if let Some(b) = budget {
+                    while self.samples.len() > b.max(1) {
+                        self.samples.pop_front();
+                    }
+                }
+            }
+            GalleryKind::Ema { alpha } => match self.samples.back_mut() {
+                Some(e) if e.len() == new.len() => {
+                    for (x, n) in e.iter_mut().zip(&new) {
+                        *x = alpha * *x + (1.0 - alpha) * n;
+                    }
+                    let dim = e.len();
+                    l2_normalize(e, dim);
+                }
+                _ => self.samples = VecDeque::from([new]),
+            },
+        }
+    }
+
+    /// Smallest cosine distance `1 - dot` between the stored embeddings and `query` (which
+    /// must be L2-normalised); `f32::INFINITY` when no stored embedding has its length.
+    pub fn distance(&self, query: &[f32]) -> f32 {
+        self.samples
+            .iter()
+            .filter(|s| s.len() == query.len())
+            .map(|s| 1.0 - s.iter().zip(query).map(|(a, b)| a * b).sum::<f32>())
+            .fold(f32::INFINITY, f32::min)
+    }
+
+    /// Number of stored embeddings.
+    pub fn len(&self) -> usize {
+        self.samples.len()
+    }
+
+    /// True when nothing is stored (never the case for a gallery built with [`Gallery::new`]).
+    pub fn is_empty(&self) -> bool {
+        self.samples.is_empty()
+    }
+
+    /// The stored embeddings, oldest first.
+    pub fn samples(&self) -> impl Iterator<Item = &[f32]> {
+        self.samples.iter().map(Vec::as_slice)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bank_keeps_the_last_budget_samples_and_takes_the_minimum() {
+        let mut g = Gallery::new(GalleryKind::Bank { budget: Some(2) }, &[1.0, 0.0]);
+        g.add(&[0.0, 3.0]);
+        assert!(g.distance(&[1.0, 0.0]).abs() < 1e-6);
+        g.add(&[0.0, -1.0]);
+        assert_eq!(g.len(), 2);
+        // The first sample has been evicted: the best match is now orthogonal.
+        assert!((g.distance(&[1.0, 0.0]) - 1.0).abs() < 1e-6);
+        assert!(g.distance(&[0.0, 1.0]).abs() < 1e-6);
+        assert_eq!(g.samples().next().unwrap(), &[0.0, 1.0]);
+        let mut all = Gallery::new(GalleryKind::Bank { budget: None }, &[1.0, 0.0]);
+        for _ in 0..150 {
+            all.add(&[0.0, 1.0]);
+        }
+        assert_eq!(all.len(), 151);
+    }
+
+    #[test]
+    fn ema_blends_and_renormalises() {
+        let mut g = Gallery::new(GalleryKind::Ema { alpha: 0.9 }, &[2.0, 0.0]);
+        g.add(&[0.0, 5.0]);
+        assert_eq!(g.len(), 1);
+        let e = g.samples().next().unwrap();
+        let n = (0.81f32 + 0.01).sqrt();
+        assert!((e[0] - 0.9 / n).abs() < 1e-6 && (e[1] - 0.1 / n).abs() < 1e-6);
+        assert!((e.iter().map(|v| v * v).sum::<f32>() - 1.0).abs() < 1e-6);
+        assert!((g.distance(&[1.0, 0.0]) - (1.0 - 0.9 / n)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn mismatched_lengths_are_never_close() {
+        let g = Gallery::new(GalleryKind::Ema { alpha: 0.9 }, &[1.0, 0.0]);
+        assert_eq!(g.distance(&[1.0, 0.0, 0.0]), f32::INFINITY);
+        assert!(!g.is_empty());
+    }
+}
