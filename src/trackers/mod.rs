@@ -9,10 +9,12 @@ pub mod filter;
 pub mod lifecycle;
 pub mod ocsort;
 pub mod postprocess;
+pub mod registry;
 pub mod runner;
 pub mod sort;
 pub mod strongsort;
 
+pub use registry::{TrackerKind, build, parameters_help};
 pub use runner::{SequenceDetections, run_sequence, run_sequence_with};
 
 /// The detections of one frame, as a tracker receives them.

@@ -64,6 +64,35 @@ impl SequenceDetections {
     }
 }
 
+impl SequenceDetections {
+    /// Stops feeding detections scoring below `min_score` to the tracker (the rows, and any
+    /// embeddings attached to them, stay in place).
+    pub fn drop_below(&mut self, min_score: f32) {
+        let scores = &self.scores;
+        for rows in &mut self.frames {
+            rows.retain(|&i| scores[i] >= min_score);
+        }
+    }
+
+    /// Attaches seeded pseudo-random unit embeddings of length `dim` to every detection row:
+    /// the same work for an appearance tracker as real embeddings, for benchmarks and tests
+    /// without a ReID model.
+    pub fn set_synthetic_embeddings(&mut self, dim: usize, seed: u64) {
+        let mut state = seed | 1;
+        let mut next = move || {
+            // xorshift64*: deterministic and dependency-free.
+            state ^= state >> 12;
+            state ^= state << 25;
+            state ^= state >> 27;
+            (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+        };
+        let mut data: Vec<f32> = (0..self.tlwh.len() * dim).map(|_| next()).collect();
+        crate::association::cost::l2_normalize(&mut data, dim);
+        self.embeddings = Some(data);
+        self.embedding_dim = dim;
+    }
+}
+
 /// Runs `tracker` over every frame of `seq` (after a reset) and returns MOTChallenge rows.
 pub fn run_sequence(tracker: &mut dyn Tracker, seq: &SequenceDetections) -> Result<Vec<MotRecord>> {
     run_sequence_with(tracker, seq, &mut |_| {})

@@ -1,8 +1,10 @@
 //! The `crowdsort` command line: argument parsing, progress bars and printing. All the work is
 //! done by the library; see `crowdsort --help`.
 
+mod bench;
 mod eval;
 mod table;
+mod track;
 
 use clap::{Parser, Subcommand};
 
@@ -19,12 +21,19 @@ enum Command {
     /// Score tracker results against MOTChallenge ground truth (HOTA, CLEAR, Identity), exactly
     /// as TrackEval does.
     Eval(eval::EvalArgs),
+    /// Run a tracker over MOTChallenge detection files and write MOTChallenge results.
+    Track(Box<track::TrackArgs>),
+    /// Speed benchmarks.
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Eval(args) => eval::run(&args),
+        Command::Track(args) => track::run(&args),
+        Command::Bench(cmd) => bench::run(&cmd),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -30,6 +30,10 @@ pub struct ByteTrackConfig {
     pub unconfirmed_match_thresh: f64,
     /// Lost tracks are kept `int(frame_rate / 30 * track_buffer)` frames. Default 30.
     pub track_buffer: u32,
+    /// Frame rate that scales `track_buffer`. Default: none, i.e. the sequence's own
+    /// (`seqinfo.ini` frameRate). The official MOT17 evaluation builds every tracker at 30 fps;
+    /// set 30 to reproduce its figures exactly (HOTA 47.275 instead of 47.307 on MOT17 FRCNN).
+    pub frame_rate: Option<f64>,
     /// A tracked and a lost track whose `1 - IoU` is below this are duplicates; the one tracked
     /// for fewer frames is dropped. Default 0.15.
     pub duplicate_thresh: f64,
@@ -56,6 +60,7 @@ impl Default for ByteTrackConfig {
             second_match_thresh: 0.5,
             unconfirmed_match_thresh: 0.7,
             track_buffer: 30,
+            frame_rate: None,
             duplicate_thresh: 0.15,
             mot20: false,
             iou_plus_one: true,

@@ -50,9 +50,11 @@ pub struct ByteTrack {
 
 impl ByteTrack {
     /// A tracker for a video at `frame_rate` frames per second (which scales the lost-track
-    /// buffer). Errors on an invalid configuration or a non-positive frame rate.
+    /// buffer) unless the configuration fixes one. Errors on an invalid configuration or a
+    /// non-positive frame rate.
     pub fn new(config: ByteTrackConfig, frame_rate: f64) -> Result<Self> {
         config.validate()?;
+        let frame_rate = config.frame_rate.unwrap_or(frame_rate);
         if !(frame_rate.is_finite() && frame_rate > 0.0) {
             return Err(Error::Invalid(format!(
                 "bytetrack: frame rate must be positive, got {frame_rate}"

@@ -1,0 +1,164 @@
+//! Tracker registry: names, construction from an optional TOML configuration, and the
+//! parameter listing that `crowdsort track --help` prints.
+
+use std::str::FromStr;
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+
+use super::Tracker;
+use super::bytetrack::{ByteTrack, ByteTrackConfig};
+use super::deepsort::{DeepSort, DeepSortConfig};
+use super::ocsort::{OcSort, OcSortConfig};
+use super::sort::{Sort, SortConfig};
+use super::strongsort::{StrongSort, StrongSortConfig};
+use crate::{Error, Result};
+
+/// The trackers crowdsort provides.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum TrackerKind {
+    /// SORT (Bewley et al. 2016).
+    Sort,
+    /// DeepSORT (Wojke et al. 2017).
+    DeepSort,
+    /// ByteTrack (Zhang et al. 2022).
+    ByteTrack,
+    /// OC-SORT (Cao et al. 2023).
+    OcSort,
+    /// StrongSORT (Du et al. 2023).
+    StrongSort,
+}
+
+impl TrackerKind {
+    /// Every tracker, in a fixed order.
+    pub const ALL: [TrackerKind; 5] = [
+        TrackerKind::Sort,
+        TrackerKind::DeepSort,
+        TrackerKind::ByteTrack,
+        TrackerKind::OcSort,
+        TrackerKind::StrongSort,
+    ];
+
+    /// The command-line name, e.g. `bytetrack`.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrackerKind::Sort => "sort",
+            TrackerKind::DeepSort => "deepsort",
+            TrackerKind::ByteTrack => "bytetrack",
+            TrackerKind::OcSort => "ocsort",
+            TrackerKind::StrongSort => "strongsort",
+        }
+    }
+
+    /// True for the trackers that need appearance embeddings with their detections.
+    pub fn uses_embeddings(self) -> bool {
+        matches!(self, TrackerKind::DeepSort | TrackerKind::StrongSort)
+    }
+
+    /// The default configuration as TOML.
+    pub fn default_config_toml(self) -> String {
+        fn show<T: Serialize + Default>() -> String {
+            toml::to_string(&T::default()).unwrap_or_else(|e| format!("# unavailable: {e}\n"))
+        }
+        match self {
+            TrackerKind::Sort => show::<SortConfig>(),
+            TrackerKind::DeepSort => show::<DeepSortConfig>(),
+            TrackerKind::ByteTrack => show::<ByteTrackConfig>(),
+            TrackerKind::OcSort => show::<OcSortConfig>(),
+            TrackerKind::StrongSort => show::<StrongSortConfig>(),
+        }
+    }
+}
+
+impl FromStr for TrackerKind {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        let lower = s.to_ascii_lowercase();
+        TrackerKind::ALL
+            .into_iter()
+            .find(|k| k.name() == lower)
+            .ok_or_else(|| {
+                Error::Invalid(format!(
+                    "unknown tracker {s:?} (expected sort, deepsort, bytetrack, ocsort or strongsort)"
+                ))
+            })
+    }
+}
+
+fn parse<T: DeserializeOwned + Default>(kind: TrackerKind, toml_text: Option<&str>) -> Result<T> {
+    match toml_text {
+        None => Ok(T::default()),
+        Some(text) => toml::from_str(text)
+            .map_err(|e| Error::Invalid(format!("{} configuration: {e}", kind.name()))),
+    }
+}
+
+/// Builds a tracker from an optional TOML configuration (the tracker's fields at top level;
+/// missing fields keep their defaults, unknown ones are an error) for a video at `frame_rate`.
+pub fn build(
+    kind: TrackerKind,
+    toml_text: Option<&str>,
+    frame_rate: f64,
+) -> Result<Box<dyn Tracker>> {
+    Ok(match kind {
+        TrackerKind::Sort => Box::new(Sort::new(parse(kind, toml_text)?)?),
+        TrackerKind::DeepSort => Box::new(DeepSort::new(&parse(kind, toml_text)?)?),
+        TrackerKind::ByteTrack => Box::new(ByteTrack::new(parse(kind, toml_text)?, frame_rate)?),
+        TrackerKind::OcSort => Box::new(OcSort::new(parse(kind, toml_text)?)?),
+        TrackerKind::StrongSort => Box::new(StrongSort::new(&parse(kind, toml_text)?)?),
+    })
+}
+
+/// Every tracker's parameters with their defaults, as `crowdsort track --help` shows them.
+pub fn parameters_help() -> String {
+    let mut s = String::from(
+        "Tracker parameters (TOML for --config, shown with their defaults; see the docs of each \
+         tracker's config type for their meaning):\n",
+    );
+    for kind in TrackerKind::ALL {
+        s.push_str(&format!("\n[{}]\n", kind.name()));
+        for line in kind.default_config_toml().lines() {
+            s.push_str("  ");
+            s.push_str(line);
+            s.push('\n');
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_round_trip_and_defaults_parse_back() {
+        for kind in TrackerKind::ALL {
+            assert_eq!(kind.name().parse::<TrackerKind>().unwrap(), kind);
+            let toml = kind.default_config_toml();
+            assert!(
+                build(kind, Some(&toml), 30.0).is_ok(),
+                "{}: {toml}",
+                kind.name()
+            );
+        }
+        assert!("nope".parse::<TrackerKind>().is_err());
+    }
+
+    #[test]
+    fn unknown_keys_are_rejected() {
+        let e = build(TrackerKind::Sort, Some("max_agee = 3"), 30.0)
+            .err()
+            .unwrap();
+        assert!(e.to_string().contains("max_agee"), "{e}");
+    }
+
+    #[test]
+    fn help_lists_every_tracker() {
+        let h = parameters_help();
+        for kind in TrackerKind::ALL {
+            assert!(h.contains(&format!("[{}]", kind.name())));
+        }
+        assert!(h.contains("track_thresh"));
+    }
+}
