@@ -110,18 +110,82 @@ pub fn build(
     })
 }
 
-/// Every tracker's parameters with their defaults, as `crowdsort track --help` shows them.
+/// Source text of each configuration struct, for the field documentation in the help.
+fn config_source(kind: TrackerKind) -> (&'static str, &'static str) {
+    match kind {
+        TrackerKind::Sort => (include_str!("sort/mod.rs"), "SortConfig"),
+        TrackerKind::DeepSort => (include_str!("deepsort/mod.rs"), "DeepSortConfig"),
+        TrackerKind::ByteTrack => (include_str!("bytetrack/config.rs"), "ByteTrackConfig"),
+        TrackerKind::OcSort => (include_str!("ocsort/mod.rs"), "OcSortConfig"),
+        TrackerKind::StrongSort => (include_str!("strongsort/mod.rs"), "StrongSortConfig"),
+    }
+}
+
+/// The `///` documentation of each `pub` field of struct `name` in `source`.
+fn field_docs(source: &str, name: &str) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    let Some(start) = source.find(&format!("pub struct {name} {{")) else {
+        return out;
+    };
+    let mut doc = Vec::new();
+    for line in source[start..].lines().skip(1) {
+        let line = line.trim();
+        if line == "}" {
+            break;
+        }
+        if let Some(d) = line.strip_prefix("///") {
+            doc.push(d.trim().to_string());
+        } else if let Some(field) = line.strip_prefix("pub ") {
+            let field = field.split(':').next().unwrap_or("").trim().to_string();
+            out.push((field, doc.join(" ")));
+            doc.clear();
+        } else if !line.starts_with("#[") {
+            doc.clear();
+        }
+    }
+    out
+}
+
+/// A TOML value as a person would write it (f32 defaults without binary noise).
+fn show_value(v: &toml::Value) -> String {
+    match v {
+        toml::Value::Float(f) => {
+            let short = (*f as f32).to_string();
+            if short.contains('.') || short.contains('e') || short.contains("inf") {
+                short
+            } else {
+                format!("{short}.0")
+            }
+        }
+        other => other.to_string(),
+    }
+}
+
+/// Every tracker's parameters with their defaults and meaning, as `crowdsort track --help`
+/// shows them.
 pub fn parameters_help() -> String {
     let mut s = String::from(
-        "Tracker parameters (TOML for --config, shown with their defaults; see the docs of each \
-         tracker's config type for their meaning):\n",
+        "Tracker parameters (for --config FILE.toml: the chosen tracker's keys at top level; \
+         values shown are the defaults):\n",
     );
+    let filter_docs = field_docs(include_str!("filter.rs"), "OutputFilter");
     for kind in TrackerKind::ALL {
-        s.push_str(&format!("\n[{}]\n", kind.name()));
-        for line in kind.default_config_toml().lines() {
-            s.push_str("  ");
-            s.push_str(line);
-            s.push('\n');
+        s.push_str(&format!("\n{}:\n", kind.name()));
+        let (source, name) = config_source(kind);
+        let docs = field_docs(source, name);
+        let table: toml::Table = toml::from_str(&kind.default_config_toml()).unwrap_or_default();
+        for (field, doc) in &docs {
+            let value = match table.get(field) {
+                Some(toml::Value::Table(t)) if t.is_empty() => "{}  (a table)".to_string(),
+                Some(v) => show_value(v),
+                None => "unset".to_string(),
+            };
+            s.push_str(&format!("  {field} = {value}\n      {doc}\n"));
+            if field == "filter" {
+                for (sub, sub_doc) in &filter_docs {
+                    s.push_str(&format!("      filter.{sub}: {sub_doc}\n"));
+                }
+            }
         }
     }
     s
@@ -157,8 +221,22 @@ mod tests {
     fn help_lists_every_tracker() {
         let h = parameters_help();
         for kind in TrackerKind::ALL {
-            assert!(h.contains(&format!("[{}]", kind.name())));
+            assert!(h.contains(&format!("\n{}:\n", kind.name())));
         }
-        assert!(h.contains("track_thresh"));
+        assert!(h.contains("track_thresh = 0.6\n"), "{h}");
+        for kind in TrackerKind::ALL {
+            let (source, name) = config_source(kind);
+            let docs = field_docs(source, name);
+            let table: toml::Table = toml::from_str(&kind.default_config_toml()).unwrap();
+            assert!(!docs.is_empty(), "{}", kind.name());
+            for key in table.keys() {
+                let doc = docs.iter().find(|(f, _)| f == key);
+                assert!(
+                    doc.is_some_and(|(_, d)| !d.is_empty()),
+                    "{}.{key} has no doc",
+                    kind.name()
+                );
+            }
+        }
     }
 }
