@@ -6,14 +6,23 @@ A synthetic crowd walks across a 1280x720 view for 150 frames. Written out:
                                                      distractor-class and zero-flagged rows
   assets/demo/gt/DEMO-<n>/det/det.txt                noisy detections (misses, false positives,
                                                      jitter), 10-column layout, unsorted
+  assets/demo/gt/DEMO-<n>/reference/features.npy    float32 [N, 16] appearance embeddings (one
+                                                     per det.txt line: a unit vector per person
+                                                     plus noise; random for false positives)
+  assets/demo/gt/DEMO-<n>/reference/ecc.json        per-frame camera warps (a static camera: the
+                                                     identity with sub-pixel jitter)
   assets/demo/tracker/DEMO-<n>.txt                   an imperfect tracker's output (id switches,
                                                      fragments, jitter) to evaluate
 Run: python3 scripts/make_demo.py
 """
+import json
+import math
 import os
 import random
+import struct
 
 W, H, FRAMES = 1280, 720, 150
+DIM = 16
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "assets", "demo")
 
 
@@ -48,6 +57,21 @@ def boxes(person):
     return out
 
 
+def unit(v):
+    n = math.sqrt(sum(x * x for x in v)) or 1.0
+    return [x / n for x in v]
+
+
+def write_npy(path, rows):
+    """A float32 little-endian C-order .npy file (format version 1.0)."""
+    header = "{'descr': '<f4', 'fortran_order': False, 'shape': (%d, %d), }" % (len(rows), DIM)
+    header += " " * (63 - (10 + len(header)) % 64) + "\n"
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "wb") as fh:
+        fh.write(b"\x93NUMPY\x01\x00" + struct.pack("<H", len(header)) + header.encode())
+        fh.write(b"".join(struct.pack("<%df" % DIM, *r) for r in rows))
+
+
 def write(path, lines):
     os.makedirs(os.path.dirname(path), exist_ok=True)
     with open(path, "w") as fh:
@@ -59,6 +83,7 @@ def sequence(name, seed, n):
     people = walkers(rng, n)
     gt, det, trk = [], [], []
     next_tid = 1000
+    looks = {p["id"]: unit([rng.gauss(0, 1) for _ in range(DIM)]) for p in people}
     for p in people:
         tid = next_tid
         next_tid += 1
@@ -67,8 +92,10 @@ def sequence(name, seed, n):
             gt.append(f"{f},{p['id']},{x:.2f},{y:.2f},{w:.2f},{h:.2f},{p['flag']},{p['cls']},{vis}")
             if rng.random() < 0.85:
                 j = lambda s: rng.gauss(0, s)
-                det.append(f"{f},-1,{x + j(3):.2f},{y + j(3):.2f},{w * (1 + j(0.04)):.2f},"
-                           f"{h * (1 + j(0.04)):.2f},{rng.uniform(0.3, 1.0):.3f},-1,-1,-1")
+                score = 1.0 - 0.35 * rng.random() ** 2
+                emb = unit([a + rng.gauss(0, 0.25) for a in looks[p["id"]]])
+                det.append((f"{f},-1,{x + j(3):.2f},{y + j(3):.2f},{w * (1 + j(0.04)):.2f},"
+                            f"{h * (1 + j(0.04)):.2f},{score:.3f},-1,-1,-1", emb))
             if rng.random() < 0.01:  # id switch / fragment
                 tid = next_tid
                 next_tid += 1
@@ -79,7 +106,9 @@ def sequence(name, seed, n):
         for _ in range(rng.randint(0, 3)):
             w = rng.uniform(20, 80)
             x, y = rng.uniform(0, W - w), rng.uniform(0, H - 2 * w)
-            det.append(f"{f},-1,{x:.2f},{y:.2f},{w:.2f},{2 * w:.2f},{rng.uniform(0.1, 0.7):.3f},-1,-1,-1")
+            emb = unit([rng.gauss(0, 1) for _ in range(DIM)])
+            det.append((f"{f},-1,{x:.2f},{y:.2f},{w:.2f},{2 * w:.2f},{rng.uniform(0.1, 0.65):.3f},"
+                        "-1,-1,-1", emb))
         if rng.random() < 0.5:
             w = rng.uniform(20, 80)
             trk.append((f, next_tid, rng.uniform(0, W - w), rng.uniform(0, H - 2 * w), w, 2 * w))
@@ -87,7 +116,12 @@ def sequence(name, seed, n):
     rng.shuffle(det)
     seq = os.path.join(ROOT, "gt", name)
     write(os.path.join(seq, "gt", "gt.txt"), gt)
-    write(os.path.join(seq, "det", "det.txt"), det)
+    write(os.path.join(seq, "det", "det.txt"), [line for line, _ in det])
+    write_npy(os.path.join(seq, "reference", "features.npy"), [emb for _, emb in det])
+    warps = {str(f): [[1.0, 0.0, round(rng.gauss(0, 0.2), 3)], [0.0, 1.0, round(rng.gauss(0, 0.2), 3)],
+                      [0.0, 0.0, 1.0]] for f in range(2, FRAMES + 1)}
+    with open(os.path.join(seq, "reference", "ecc.json"), "w") as fh:
+        json.dump({name: warps}, fh)
     write(os.path.join(seq, "seqinfo.ini"), [
         "[Sequence]", f"name={name}", "imDir=img1", "frameRate=30", f"seqLength={FRAMES}",
         f"imWidth={W}", f"imHeight={H}", "imExt=.jpg"])

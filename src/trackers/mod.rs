@@ -1,7 +1,7 @@
 //! Trackers of the SORT family, each a short composition of the shared motion, appearance and
 //! association parts. Every tracker implements [`Tracker`] and declares its association stages.
 
-use crate::Result;
+use crate::{Error, Result};
 
 pub mod bytetrack;
 pub mod deepsort;
@@ -39,6 +39,39 @@ impl Detections<'_> {
     /// True when the frame has no detections.
     pub fn is_empty(&self) -> bool {
         self.tlwh.is_empty()
+    }
+
+    /// Errors (naming frame and detection) unless every detection has a score, a finite box
+    /// with positive width and height, a finite score and, when embeddings are given, a full
+    /// embedding row. Every tracker calls this before touching its state.
+    pub fn validate(&self, frame: u32) -> Result<()> {
+        let err = |msg: String| Err(Error::Invalid(format!("frame {frame}: {msg}")));
+        if self.scores.len() != self.tlwh.len() {
+            return err(format!(
+                "{} boxes but {} scores",
+                self.tlwh.len(),
+                self.scores.len()
+            ));
+        }
+        for (i, (b, s)) in self.tlwh.iter().zip(self.scores).enumerate() {
+            if !(b.iter().all(|v| v.is_finite()) && b[2] > 0.0 && b[3] > 0.0 && s.is_finite()) {
+                return err(format!(
+                    "detection {i} is invalid (box {b:?}, score {s}): boxes need finite \
+                     coordinates and positive width and height"
+                ));
+            }
+        }
+        if let Some(e) = self.embeddings
+            && e.len() != self.tlwh.len() * self.embedding_dim
+        {
+            return err(format!(
+                "{} embedding values for {} detections of dimension {}",
+                e.len(),
+                self.tlwh.len(),
+                self.embedding_dim
+            ));
+        }
+        Ok(())
     }
 
     /// The embedding of detection `i`, when embeddings are present.

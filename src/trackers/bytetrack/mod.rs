@@ -124,21 +124,7 @@ struct FrameDets<'a> {
 impl<'a> FrameDets<'a> {
     /// Checks and converts the detections of frame `frame`.
     fn new(d: &Detections<'a>, frame: u32) -> Result<Self> {
-        if d.tlwh.len() != d.scores.len() {
-            return Err(Error::Invalid(format!(
-                "bytetrack: frame {frame}: {} boxes but {} scores",
-                d.tlwh.len(),
-                d.scores.len()
-            )));
-        }
-        let bad = (0..d.len())
-            .find(|&i| !(d.scores[i].is_finite() && d.tlwh[i].iter().all(|v| v.is_finite())));
-        if let Some(i) = bad {
-            return Err(Error::Invalid(format!(
-                "bytetrack: frame {frame}: detection {i} is not finite ({:?}, score {})",
-                d.tlwh[i], d.scores[i]
-            )));
-        }
+        d.validate(frame)?;
         Ok(Self {
             tlwh: d.tlwh,
             scores: d.scores,

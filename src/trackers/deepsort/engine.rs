@@ -173,14 +173,7 @@ impl Engine {
     /// Checks the frame and keeps the detections the official app passes to its tracker.
     fn select(&self, input: &FrameInput<'_>) -> Result<FrameDets> {
         let d = &input.detections;
-        if d.scores.len() != d.tlwh.len() {
-            return Err(Error::Invalid(format!(
-                "frame {}: {} boxes but {} scores",
-                input.frame,
-                d.tlwh.len(),
-                d.scores.len()
-            )));
-        }
+        d.validate(input.frame)?;
         let dim = d.embedding_dim;
         let emb = match d.embeddings {
             Some(e) if dim > 0 && e.len() == d.len() * dim => e,

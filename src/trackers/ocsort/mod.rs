@@ -20,7 +20,7 @@ pub use association::AssoFunc;
 
 use serde::{Deserialize, Serialize};
 
-use super::sort::{associate, check_detections, predicted_xyxy, retain_slots, state_is_valid};
+use super::sort::{associate, predicted_xyxy, retain_slots, state_is_valid};
 use super::{FrameInput, StageSpec, TrackOutput, Tracker};
 use crate::association::assignment::linear_sum_assignment;
 use crate::geometry::{iou_matrix, tlwh_to_xyxy};
@@ -173,7 +173,7 @@ impl Tracker for OcSort {
 
     fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>> {
         let dets = &input.detections;
-        check_detections(dets)?;
+        dets.validate(input.frame)?;
         self.frame_count += 1;
         let obs = |i: usize| Observation {
             tlwh: dets.tlwh[i],

@@ -8,7 +8,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{Detections, FrameInput, StageSpec, TrackOutput, Tracker};
+use super::{FrameInput, StageSpec, TrackOutput, Tracker};
 use crate::association::assignment::linear_sum_assignment;
 use crate::geometry::{iou_matrix, tlwh_to_xyxy, xysr_to_xyxy};
 use crate::motion::{MotionModel, TrackBatch};
@@ -99,7 +99,7 @@ impl Tracker for Sort {
 
     fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>> {
         let dets = &input.detections;
-        check_detections(dets)?;
+        dets.validate(input.frame)?;
         self.frame_count += 1;
 
         let mut keep = Vec::with_capacity(self.tracks.len());
@@ -169,18 +169,6 @@ impl Tracker for Sort {
         self.frame_count = 0;
         self.next_id = 1;
     }
-}
-
-/// Errors unless every detection has a score (and, when present, a full embedding row).
-pub(crate) fn check_detections(dets: &Detections<'_>) -> Result<()> {
-    if dets.scores.len() != dets.tlwh.len() {
-        return Err(Error::Invalid(format!(
-            "{} detection boxes but {} scores",
-            dets.tlwh.len(),
-            dets.scores.len()
-        )));
-    }
-    Ok(())
 }
 
 /// False when the official code would find NaN in the predicted box: `sqrt(s * r)` of a
