@@ -1,4 +1,5 @@
 use super::*;
+use crate::trackers::Detections;
 
 fn step(t: &mut dyn Tracker, boxes: &[[f32; 4]]) -> Vec<TrackOutput> {
     let scores = vec![0.9; boxes.len()];
