@@ -93,7 +93,7 @@ def sequence(name, seed, n):
             if rng.random() < 0.85:
                 j = lambda s: rng.gauss(0, s)
                 score = 1.0 - 0.35 * rng.random() ** 2
-                emb = unit([a + rng.gauss(0, 0.25) for a in looks[p["id"]]])
+                emb = unit([a + rng.gauss(0, 0.08) for a in looks[p["id"]]])
                 det.append((f"{f},-1,{x + j(3):.2f},{y + j(3):.2f},{w * (1 + j(0.04)):.2f},"
                             f"{h * (1 + j(0.04)):.2f},{score:.3f},-1,-1,-1", emb))
             if rng.random() < 0.01:  # id switch / fragment

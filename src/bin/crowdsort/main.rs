@@ -2,6 +2,7 @@
 //! done by the library; see `crowdsort --help`.
 
 mod bench;
+mod demo;
 mod eval;
 mod table;
 mod track;
@@ -18,6 +19,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The built-in showcase: all trackers on the synthetic demo crowd, scored and charted.
+    Demo(demo::DemoArgs),
     /// Score tracker results against MOTChallenge ground truth (HOTA, CLEAR, Identity), exactly
     /// as TrackEval does.
     Eval(eval::EvalArgs),
@@ -31,6 +34,7 @@ enum Command {
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Track(args) => track::run(&args),
         Command::Bench(cmd) => bench::run(&cmd),
