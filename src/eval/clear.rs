@@ -3,8 +3,8 @@
 //! (per-frame Hungarian matching at IoU >= 0.5 that first keeps the previous frame's matches).
 
 use super::data::SeqData;
+use super::matching::Matcher;
 use crate::Result;
-use crate::association::assignment::Solver;
 
 const EPS: f64 = f64::EPSILON;
 const THRESHOLD: f64 = 0.5;
@@ -126,7 +126,7 @@ impl Clear {
 }
 
 /// Evaluates CLEAR on one sequence.
-pub fn eval_clear(data: &SeqData, solver: &mut Solver) -> Result<Clear> {
+pub fn eval_clear(data: &SeqData, matcher: &mut Matcher) -> Result<Clear> {
     let mut c = ClearCounts::default();
     // TrackEval returns early for an empty side: only the counts, MLR = 1, other ratios 0.
     if data.num_tracker_dets() == 0 || data.num_gt_dets() == 0 {
@@ -176,7 +176,7 @@ pub fn eval_clear(data: &SeqData, solver: &mut Solver) -> Result<Clear> {
                 }
             }));
         }
-        solver.solve_max(&scores, gt.len(), nt, &mut matches)?;
+        matcher.solve_max(&scores, gt.len(), nt, &mut matches)?;
         matched.clear();
         let mut frame_iou = 0.0;
         for &(r, col) in &matches {

@@ -7,9 +7,9 @@
 //! the (gt id, tracker id) pairs that ever overlap.
 
 use super::data::SeqData;
+use super::matching::Matcher;
 use super::pairs::PairTable;
 use crate::Result;
-use crate::association::assignment::Solver;
 
 const EPS: f64 = f64::EPSILON;
 /// Number of alpha thresholds.
@@ -146,7 +146,7 @@ pub(crate) fn pairwise_sum(a: &[f64]) -> f64 {
 }
 
 /// Evaluates HOTA on one sequence.
-pub fn eval_hota(data: &SeqData, solver: &mut Solver) -> Result<Hota> {
+pub fn eval_hota(data: &SeqData, matcher: &mut Matcher) -> Result<Hota> {
     let mut res = Hota::zeros();
     if data.num_tracker_dets() == 0 || data.num_gt_dets() == 0 {
         let n = data.num_gt_dets().max(data.num_tracker_dets()) as f64;
@@ -232,7 +232,7 @@ pub fn eval_hota(data: &SeqData, solver: &mut Solver) -> Result<Hota> {
                 alignment[p as usize] * s
             }
         }));
-        solver.solve_max(&scores, ng, nt, &mut matches)?;
+        matcher.solve_max(&scores, ng, nt, &mut matches)?;
         let mut frame_tp = [0u32; NUM_ALPHAS];
         let mut frame_loc = [0.0f64; NUM_ALPHAS];
         for &(r, c) in &matches {

@@ -12,7 +12,9 @@ mod clear;
 mod data;
 mod hota;
 mod identity;
+mod matching;
 mod pairs;
+mod preprocess;
 mod results;
 #[cfg(test)]
 mod tests;
@@ -21,9 +23,10 @@ use std::path::Path;
 use std::str::FromStr;
 
 pub use clear::{Clear, ClearCounts};
-pub use data::{Frame, SeqData, prepare_sequence};
+pub use data::{Frame, SeqData};
 pub use hota::{Alphas, Hota, NUM_ALPHAS, alphas};
 pub use identity::Identity;
+pub use preprocess::prepare_sequence;
 pub use results::{Count, Metrics, SUMMARY_FIELDS, Value};
 
 use crate::association::assignment::Solver;
@@ -87,10 +90,10 @@ pub fn load_sequence(
 
 /// Computes all metrics of one sequence.
 pub fn evaluate(data: &SeqData) -> Result<Metrics> {
-    let mut solver = Solver::new();
+    let (mut solver, mut matcher) = (Solver::new(), matching::Matcher::default());
     Ok(Metrics {
-        hota: hota::eval_hota(data, &mut solver)?,
-        clear: clear::eval_clear(data, &mut solver)?,
+        hota: hota::eval_hota(data, &mut matcher)?,
+        clear: clear::eval_clear(data, &mut matcher)?,
         identity: identity::eval_identity(data, &mut solver)?,
         count: Count {
             dets: data.num_tracker_dets() as u64,

@@ -297,3 +297,33 @@ fn sparse_identity_equals_dense() {
         assert_eq!(evaluate(&d).unwrap().identity.idtp, dense_idtp(&d));
     }
 }
+
+#[test]
+fn matcher_shortcut_keeps_scipy_positive_pairs() {
+    let mut state = 9u64;
+    let mut next = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 33) as f64 / (1u64 << 31) as f64
+    };
+    let mut matcher = matching::Matcher::default();
+    let mut out = Vec::new();
+    for case in 0..2000 {
+        let (rows, cols) = (1 + (next() * 7.0) as usize, 1 + (next() * 7.0) as usize);
+        let density = [0.05, 0.15, 0.4][case % 3];
+        let score: Vec<f64> = (0..rows * cols)
+            .map(|_| if next() < density { 0.5 + next() } else { 0.0 })
+            .collect();
+        let positive = |pairs: &[(usize, usize)]| -> Vec<(usize, usize)> {
+            pairs
+                .iter()
+                .copied()
+                .filter(|&(r, c)| score[r * cols + c] > 0.0)
+                .collect()
+        };
+        matcher.solve_max(&score, rows, cols, &mut out).unwrap();
+        let want = crate::association::assignment::linear_sum_assignment_max(&score, rows, cols);
+        assert_eq!(positive(&out), positive(&want.unwrap()), "case {case}");
+    }
+}
