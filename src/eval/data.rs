@@ -82,19 +82,19 @@ impl SeqData {
         });
     }
 
-    /// Frame `t` (0-based).
-    pub fn frame(&self, t: usize) -> Frame<'_> {
-        let (a, b) = (self.offsets[t], self.offsets[t + 1]);
-        Frame {
+    /// Frame `t` (0-based), or `None` past the last frame.
+    pub fn frame(&self, t: usize) -> Option<Frame<'_>> {
+        let (a, b) = (*self.offsets.get(t)?, *self.offsets.get(t + 1)?);
+        Some(Frame {
             gt_ids: &self.gt_ids[a.gt..b.gt],
             tracker_ids: &self.tracker_ids[a.tracker..b.tracker],
             similarity: &self.similarity[a.sim..b.sim],
-        }
+        })
     }
 
     /// All frames in order.
     pub fn frames(&self) -> impl Iterator<Item = Frame<'_>> + '_ {
-        (0..self.num_timesteps).map(|t| self.frame(t))
+        (0..self.num_timesteps).filter_map(|t| self.frame(t))
     }
 
     /// Total number of ground-truth boxes.

@@ -35,7 +35,7 @@ pub fn prepare_sequence(
     let (first, num_timesteps) = match split {
         Split::Full => (1, n),
         // ByteTrack's val half: 1-based frames n/2+2 ..= n, renumbered from 1.
-        Split::ValHalf => (n / 2 + 2, n - (n / 2 + 1)),
+        Split::ValHalf => (n / 2 + 2, n.saturating_sub(n / 2 + 1)),
     };
     let mut pre = Preprocessor::new(&info.name, benchmark);
     let (gt, gt_starts) = group_by_frame(gt, first, num_timesteps);

@@ -71,12 +71,15 @@ fn iou_and_relabelling() {
         (d.num_timesteps, d.num_gt_ids, d.num_tracker_ids),
         (3, 2, 1)
     );
-    let f = d.frame(0);
+    let f = d.frame(0).unwrap();
     assert_eq!((f.gt_ids, f.tracker_ids), (&[1, 0][..], &[0][..]));
     assert_eq!(f.similarity, &[50.0 / 150.0, 0.0]);
     // A zero-area gt box has IoU 0 with everything.
-    assert_eq!(d.frame(1).similarity, &[0.0]);
-    assert_eq!(d.frame(2).gt_ids.len() + d.frame(2).tracker_ids.len(), 0);
+    assert_eq!(d.frame(1).unwrap().similarity, &[0.0]);
+    assert_eq!(
+        d.frame(2).unwrap().gt_ids.len() + d.frame(2).unwrap().tracker_ids.len(),
+        0
+    );
 }
 
 #[test]
@@ -96,16 +99,22 @@ fn distractor_and_zero_marked_preprocessing() {
     let d = prep(&gt, &tr, Benchmark::Mot17).unwrap();
     // The box on the static person is removed; the one on the zero-marked gt stays (an FP).
     assert_eq!(
-        (d.frame(0).gt_ids.len(), d.frame(0).tracker_ids.len()),
+        (
+            d.frame(0).unwrap().gt_ids.len(),
+            d.frame(0).unwrap().tracker_ids.len()
+        ),
         (0, 1)
     );
-    assert_eq!(d.frame(1).tracker_ids.len(), 1);
+    assert_eq!(d.frame(1).unwrap().tracker_ids.len(), 1);
     let d = prep(&gt, &tr, Benchmark::Mot20).unwrap();
-    assert_eq!(d.frame(1).tracker_ids.len(), 0);
+    assert_eq!(d.frame(1).unwrap().tracker_ids.len(), 0);
     // MOT15: no class filtering, no distractor removal; only zero-marked gt dropped.
     let d = prep(&gt, &tr, Benchmark::Mot15).unwrap();
     assert_eq!(
-        (d.frame(0).gt_ids.len(), d.frame(0).tracker_ids.len()),
+        (
+            d.frame(0).unwrap().gt_ids.len(),
+            d.frame(0).unwrap().tracker_ids.len()
+        ),
         (1, 2)
     );
     // A zero-marked column of 0.9 truncates to 0, as in TrackEval.
