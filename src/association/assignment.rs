@@ -23,14 +23,25 @@ pub type Pairs = Vec<(usize, usize)>;
 pub struct Solver {
     work: Vec<f64>,
     u: Vec<f64>,
-    v: Vec<f64>,
-    shortest: Vec<f64>,
-    path: Vec<usize>,
     col4row: Vec<usize>,
-    row4col: Vec<usize>,
     visited_rows: Vec<bool>,
-    visited_cols: Vec<bool>,
+    cols: Vec<Col>,
     remaining: Vec<usize>,
+}
+
+/// Per-column state of the search, kept together for locality.
+#[derive(Debug, Clone, Copy)]
+struct Col {
+    /// Dual variable.
+    v: f64,
+    /// Shortest path cost found so far in the current search.
+    shortest: f64,
+    /// Predecessor row on that path.
+    path: usize,
+    /// Row assigned to the column, or `NONE`.
+    row4col: usize,
+    /// Reached by the current search.
+    visited: bool,
 }
 
 impl Solver {
@@ -109,37 +120,32 @@ impl Solver {
             return Err(Error::Invalid(format!("assignment: invalid cost {bad}")));
         }
         reset(&mut self.u, nr, 0.0);
-        reset(&mut self.v, nc, 0.0);
-        reset(&mut self.shortest, nc, f64::INFINITY);
-        for (buf, len) in [
-            (&mut self.path, nc),
-            (&mut self.col4row, nr),
-            (&mut self.row4col, nc),
-        ] {
-            reset(buf, len, NONE);
-        }
+        reset(&mut self.col4row, nr, NONE);
         reset(&mut self.visited_rows, nr, false);
-        reset(&mut self.visited_cols, nc, false);
         reset(&mut self.remaining, nc, 0);
+        let free = Col {
+            v: 0.0,
+            shortest: f64::INFINITY,
+            path: NONE,
+            row4col: NONE,
+            visited: false,
+        };
+        reset(&mut self.cols, nc, free);
         for cur in 0..nr {
             let (sink, min_val) = self.augmenting_path(cost, nc, cur)?;
             // Dual update.
             self.u[cur] += min_val;
-            for i in 0..nr {
-                if self.visited_rows[i] && i != cur {
-                    self.u[i] += min_val - self.shortest[self.col4row[i]];
-                }
+            for i in (0..nr).filter(|&i| self.visited_rows[i] && i != cur) {
+                self.u[i] += min_val - self.cols[self.col4row[i]].shortest;
             }
-            for j in 0..nc {
-                if self.visited_cols[j] {
-                    self.v[j] -= min_val - self.shortest[j];
-                }
+            for col in self.cols.iter_mut().filter(|c| c.visited) {
+                col.v -= min_val - col.shortest;
             }
             // Augment along the alternating path that ends at `sink`.
             let mut j = sink;
             loop {
-                let i = self.path[j];
-                self.row4col[j] = i;
+                let i = self.cols[j].path;
+                self.cols[j].row4col = i;
                 std::mem::swap(&mut self.col4row[i], &mut j);
                 if i == cur {
                     break;
@@ -159,8 +165,11 @@ impl Solver {
             *slot = nc - it - 1;
         }
         self.visited_rows.fill(false);
-        self.visited_cols.fill(false);
-        self.shortest.fill(f64::INFINITY);
+        for col in &mut self.cols {
+            col.visited = false;
+            col.shortest = f64::INFINITY;
+        }
+        let cols = &mut self.cols[..nc];
         let mut i = start;
         loop {
             let mut index = NONE;
@@ -168,15 +177,15 @@ impl Solver {
             self.visited_rows[i] = true;
             let row = &cost[i * nc..(i + 1) * nc];
             let ui = self.u[i];
-            for it in 0..num_remaining {
-                let j = self.remaining[it];
-                let r = min_val + row[j] - ui - self.v[j];
-                if r < self.shortest[j] {
-                    self.path[j] = i;
-                    self.shortest[j] = r;
+            for (it, &j) in self.remaining[..num_remaining].iter().enumerate() {
+                let col = &mut cols[j];
+                let r = min_val + row[j] - ui - col.v;
+                if r < col.shortest {
+                    col.path = i;
+                    col.shortest = r;
                 }
-                let s = self.shortest[j];
-                if s < lowest || (s == lowest && self.row4col[j] == NONE) {
+                let s = col.shortest;
+                if s < lowest || (s == lowest && col.row4col == NONE) {
                     lowest = s;
                     index = it;
                 }
@@ -188,13 +197,13 @@ impl Solver {
                 ));
             }
             let j = self.remaining[index];
-            self.visited_cols[j] = true;
+            cols[j].visited = true;
             num_remaining -= 1;
             self.remaining[index] = self.remaining[num_remaining];
-            if self.row4col[j] == NONE {
+            if cols[j].row4col == NONE {
                 return Ok((j, min_val));
             }
-            i = self.row4col[j];
+            i = cols[j].row4col;
         }
     }
 }
