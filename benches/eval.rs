@@ -2,10 +2,10 @@
 //! golden `det_uniqueid_FRCNN` tracker: metrics on preloaded data, and the whole run from the
 //! text files (reading, preprocessing, metrics, combination).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use crowdsort::eval::{Benchmark, Metrics, SeqData, Split, evaluate_all, load_sequence};
+use crowdsort::eval::{Benchmark, Metrics, SeqData, SeqFiles, Split, evaluate_all, load_sequences};
 
 const SEQS: [&str; 7] = ["02", "04", "05", "09", "10", "11", "13"];
 
@@ -19,17 +19,22 @@ fn shared() -> Option<PathBuf> {
         .then_some(base)
 }
 
-fn load_all(base: &std::path::Path) -> Vec<SeqData> {
+fn load_all(base: &Path) -> Vec<SeqData> {
     let tracker = base.join("data/golden/trackers/det_uniqueid_FRCNN/data");
-    SEQS.iter()
+    let files: Vec<SeqFiles> = SEQS
+        .iter()
         .map(|n| {
             let name = format!("MOT17-{n}-FRCNN");
             let seq = base.join("data/MOT17").join(&name);
-            let (ini, gt) = (seq.join("seqinfo.ini"), seq.join("gt/gt.txt"));
-            let tr = tracker.join(format!("{name}.txt"));
-            load_sequence(&ini, &gt, &tr, Benchmark::Mot17, Split::Full).expect("load sequence")
+            let (seqinfo, gt) = (seq.join("seqinfo.ini"), seq.join("gt/gt.txt"));
+            SeqFiles {
+                seqinfo,
+                gt,
+                tracker: tracker.join(format!("{name}.txt")),
+            }
         })
-        .collect()
+        .collect();
+    load_sequences(&files, Benchmark::Mot17, Split::Full).expect("load sequences")
 }
 
 fn bench(c: &mut Criterion) {

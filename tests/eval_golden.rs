@@ -4,10 +4,12 @@
 mod common;
 
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use common::shared_path;
-use crowdsort::eval::{Benchmark, Metrics, SUMMARY_FIELDS, Split, evaluate_all, load_sequence};
+use crowdsort::eval::{
+    Benchmark, Metrics, SUMMARY_FIELDS, SeqFiles, Split, evaluate_all, load_sequences,
+};
 
 /// Rows of a TrackEval detailed CSV: sequence (or `COMBINED`) -> column -> value.
 fn read_detailed(path: &Path) -> Vec<(String, HashMap<String, f64>)> {
@@ -33,21 +35,10 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * a.abs().max(b.abs()) + 1e-12
 }
 
-/// Evaluates `seqs` (name, seqinfo, gt, tracker) and compares with the golden files in `dir`.
-fn check(
-    dir: &Path,
-    seqs: &[(
-        String,
-        std::path::PathBuf,
-        std::path::PathBuf,
-        std::path::PathBuf,
-    )],
-    bench: Benchmark,
-) {
-    let data: Vec<_> = seqs
-        .iter()
-        .map(|(_, ini, gt, tr)| load_sequence(ini, gt, tr, bench, Split::Full).unwrap())
-        .collect();
+/// Evaluates `seqs` (name, files) and compares with the golden files in `dir`.
+fn check(dir: &Path, seqs: &[(String, SeqFiles)], bench: Benchmark) {
+    let files: Vec<SeqFiles> = seqs.iter().map(|s| s.1.clone()).collect();
+    let data = load_sequences(&files, bench, Split::Full).unwrap();
     let per_seq = evaluate_all(&data).unwrap();
     let combined = Metrics::combine(&per_seq);
     let mut ours: HashMap<String, &Metrics> =
@@ -108,6 +99,15 @@ fn check(
     );
 }
 
+/// The input files of sequence directory `seq` with tracker file `tracker`.
+fn files(seq: &Path, tracker: PathBuf) -> SeqFiles {
+    SeqFiles {
+        seqinfo: seq.join("seqinfo.ini"),
+        gt: seq.join("gt/gt.txt"),
+        tracker,
+    }
+}
+
 #[test]
 fn tud_reference_mot15() {
     let (Some(gt), Some(dir)) = (
@@ -119,12 +119,9 @@ fn tud_reference_mot15() {
     let seqs: Vec<_> = ["TUD-Campus", "TUD-Stadtmitte"]
         .iter()
         .map(|s| {
-            let seq = gt.join(s);
             (
                 s.to_string(),
-                seq.join("seqinfo.ini"),
-                seq.join("gt/gt.txt"),
-                dir.join(format!("{s}.txt")),
+                files(&gt.join(s), dir.join(format!("{s}.txt"))),
             )
         })
         .collect();
@@ -143,14 +140,8 @@ fn det_uniqueid_frcnn_mot17() {
         .iter()
         .map(|n| {
             let name = format!("MOT17-{n}-FRCNN");
-            let seq = gt.join(&name);
             let tracker = dir.join("data").join(format!("{name}.txt"));
-            (
-                name,
-                seq.join("seqinfo.ini"),
-                seq.join("gt/gt.txt"),
-                tracker,
-            )
+            (name.clone(), files(&gt.join(&name), tracker))
         })
         .collect();
     check(&dir, &seqs, Benchmark::Mot17);

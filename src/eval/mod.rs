@@ -19,7 +19,7 @@ mod results;
 #[cfg(test)]
 mod tests;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 pub use clear::{Clear, ClearCounts};
@@ -104,27 +104,52 @@ pub fn evaluate(data: &SeqData) -> Result<Metrics> {
     })
 }
 
-/// Computes the metrics of several sequences in parallel (one scoped thread per available
-/// core); results are in input order.
+/// The input files of one sequence.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SeqFiles {
+    /// `seqinfo.ini`.
+    pub seqinfo: PathBuf,
+    /// Ground truth (`gt/gt.txt`).
+    pub gt: PathBuf,
+    /// Tracker results.
+    pub tracker: PathBuf,
+}
+
+/// [`load_sequence`] for several sequences, in parallel; results are in input order.
+pub fn load_sequences(
+    files: &[SeqFiles],
+    benchmark: Benchmark,
+    split: Split,
+) -> Result<Vec<SeqData>> {
+    par_map(files, |f| {
+        load_sequence(&f.seqinfo, &f.gt, &f.tracker, benchmark, split)
+    })
+}
+
+/// Computes the metrics of several sequences in parallel; results are in input order.
 pub fn evaluate_all(seqs: &[SeqData]) -> Result<Vec<Metrics>> {
+    par_map(seqs, evaluate)
+}
+
+/// Maps `f` over `items` on scoped threads (one per available core), keeping input order.
+fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> Result<R> + Sync) -> Result<Vec<R>> {
     use std::sync::atomic::{AtomicUsize, Ordering};
     let workers = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
-        .min(seqs.len());
+        .min(items.len());
     if workers <= 1 {
-        return seqs.iter().map(evaluate).collect();
+        return items.iter().map(f).collect();
     }
     let next = AtomicUsize::new(0);
-    let mut slots: Vec<Option<Result<Metrics>>> = (0..seqs.len()).map(|_| None).collect();
-    let done: Vec<Vec<(usize, Result<Metrics>)>> = std::thread::scope(|s| {
+    let done: Vec<Vec<(usize, Result<R>)>> = std::thread::scope(|s| {
         let handles: Vec<_> = (0..workers)
             .map(|_| {
                 s.spawn(|| {
                     let mut out = Vec::new();
                     loop {
                         let i = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(seq) = seqs.get(i) else { break out };
-                        out.push((i, evaluate(seq)));
+                        let Some(item) = items.get(i) else { break out };
+                        out.push((i, f(item)));
                     }
                 })
             })
@@ -134,6 +159,7 @@ pub fn evaluate_all(seqs: &[SeqData]) -> Result<Vec<Metrics>> {
             .map(|h| h.join().unwrap_or_default())
             .collect()
     });
+    let mut slots: Vec<Option<Result<R>>> = (0..items.len()).map(|_| None).collect();
     for (i, r) in done.into_iter().flatten() {
         slots[i] = Some(r);
     }

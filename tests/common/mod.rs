@@ -17,6 +17,8 @@ pub fn shared_path(rel: &str) -> Option<PathBuf> {
     if std::env::var("CROWDSORT_STRICT").is_ok_and(|v| v == "1") {
         panic!("{msg} (CROWDSORT_STRICT=1)");
     }
-    eprintln!("\n*** SKIPPED: {msg} (set CROWDSORT_SHARED to the shared folder) ***\n");
+    // Written to the stderr handle directly: libtest captures `eprintln!` but not this.
+    let note = format!("\n*** SKIPPED: {msg} (set CROWDSORT_SHARED to the shared folder) ***\n");
+    let _ = std::io::Write::write_all(&mut std::io::stderr(), note.as_bytes());
     None
 }
