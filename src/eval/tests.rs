@@ -71,12 +71,15 @@ fn iou_and_relabelling() {
         (d.num_timesteps, d.num_gt_ids, d.num_tracker_ids),
         (3, 2, 1)
     );
-    let f = d.frame(0);
+    let f = d.frame(0).unwrap();
     assert_eq!((f.gt_ids, f.tracker_ids), (&[1, 0][..], &[0][..]));
     assert_eq!(f.similarity, &[50.0 / 150.0, 0.0]);
     // A zero-area gt box has IoU 0 with everything.
-    assert_eq!(d.frame(1).similarity, &[0.0]);
-    assert_eq!(d.frame(2).gt_ids.len() + d.frame(2).tracker_ids.len(), 0);
+    assert_eq!(d.frame(1).unwrap().similarity, &[0.0]);
+    assert_eq!(
+        d.frame(2).unwrap().gt_ids.len() + d.frame(2).unwrap().tracker_ids.len(),
+        0
+    );
 }
 
 #[test]
@@ -96,16 +99,22 @@ fn distractor_and_zero_marked_preprocessing() {
     let d = prep(&gt, &tr, Benchmark::Mot17).unwrap();
     // The box on the static person is removed; the one on the zero-marked gt stays (an FP).
     assert_eq!(
-        (d.frame(0).gt_ids.len(), d.frame(0).tracker_ids.len()),
+        (
+            d.frame(0).unwrap().gt_ids.len(),
+            d.frame(0).unwrap().tracker_ids.len()
+        ),
         (0, 1)
     );
-    assert_eq!(d.frame(1).tracker_ids.len(), 1);
+    assert_eq!(d.frame(1).unwrap().tracker_ids.len(), 1);
     let d = prep(&gt, &tr, Benchmark::Mot20).unwrap();
-    assert_eq!(d.frame(1).tracker_ids.len(), 0);
+    assert_eq!(d.frame(1).unwrap().tracker_ids.len(), 0);
     // MOT15: no class filtering, no distractor removal; only zero-marked gt dropped.
     let d = prep(&gt, &tr, Benchmark::Mot15).unwrap();
     assert_eq!(
-        (d.frame(0).gt_ids.len(), d.frame(0).tracker_ids.len()),
+        (
+            d.frame(0).unwrap().gt_ids.len(),
+            d.frame(0).unwrap().tracker_ids.len()
+        ),
         (1, 2)
     );
     // A zero-marked column of 0.9 truncates to 0, as in TrackEval.
@@ -295,5 +304,35 @@ fn sparse_identity_equals_dense() {
         tr.dedup_by_key(|r| (r.frame, r.id));
         let d = prepare_sequence(&info(6), &gt, &tr, Benchmark::Mot17, Split::Full).unwrap();
         assert_eq!(evaluate(&d).unwrap().identity.idtp, dense_idtp(&d));
+    }
+}
+
+#[test]
+fn matcher_shortcut_keeps_scipy_positive_pairs() {
+    let mut state = 9u64;
+    let mut next = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 33) as f64 / (1u64 << 31) as f64
+    };
+    let mut matcher = matching::Matcher::default();
+    let mut out = Vec::new();
+    for case in 0..2000 {
+        let (rows, cols) = (1 + (next() * 7.0) as usize, 1 + (next() * 7.0) as usize);
+        let density = [0.05, 0.15, 0.4][case % 3];
+        let score: Vec<f64> = (0..rows * cols)
+            .map(|_| if next() < density { 0.5 + next() } else { 0.0 })
+            .collect();
+        let positive = |pairs: &[(usize, usize)]| -> Vec<(usize, usize)> {
+            pairs
+                .iter()
+                .copied()
+                .filter(|&(r, c)| score[r * cols + c] > 0.0)
+                .collect()
+        };
+        matcher.solve_max(&score, rows, cols, &mut out).unwrap();
+        let want = crate::association::assignment::linear_sum_assignment_max(&score, rows, cols);
+        assert_eq!(positive(&out), positive(&want.unwrap()), "case {case}");
     }
 }
