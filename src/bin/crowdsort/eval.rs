@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use crowdsort::eval::{self, Benchmark, Metrics, SeqData, Split};
+use crowdsort::eval::{self, Benchmark, Metrics, SeqFiles, Split};
 
 use crate::table;
 
@@ -93,20 +93,15 @@ pub fn score(
     benchmark: Benchmark,
     split: Split,
 ) -> Result<(Vec<Metrics>, Metrics)> {
-    let data: Vec<SeqData> = seqs
+    let files: Vec<SeqFiles> = seqs
         .iter()
-        .map(|s| {
-            let dir = gt.join(s);
-            eval::load_sequence(
-                &dir.join("seqinfo.ini"),
-                &dir.join("gt").join("gt.txt"),
-                &tracker.join(format!("{s}.txt")),
-                benchmark,
-                split,
-            )
-            .with_context(|| format!("sequence {s}"))
+        .map(|s| SeqFiles {
+            seqinfo: gt.join(s).join("seqinfo.ini"),
+            gt: gt.join(s).join("gt").join("gt.txt"),
+            tracker: tracker.join(format!("{s}.txt")),
         })
-        .collect::<Result<_>>()?;
+        .collect();
+    let data = eval::load_sequences(&files, benchmark, split)?;
     let per_seq = eval::evaluate_all(&data)?;
     let combined = Metrics::combine(&per_seq);
     Ok((per_seq, combined))
