@@ -166,3 +166,115 @@ fn bad_detections_are_errors_not_panics() {
         assert!(t.update(&input).is_err(), "{} accepted a NaN box", t.name());
     }
 }
+
+/// A frame holding the given boxes, each with score 0.95 and its own fixed embedding.
+fn frame_with<'a>(
+    frame: u32,
+    boxes: &'a [[f32; 4]],
+    scores: &'a [f32],
+    emb: &'a [f32],
+) -> FrameInput<'a> {
+    FrameInput {
+        frame,
+        detections: Detections {
+            tlwh: boxes,
+            scores,
+            embeddings: Some(emb),
+            embedding_dim: 16,
+        },
+        warp: None,
+    }
+}
+
+fn unit_embedding(k: usize) -> Vec<f32> {
+    let mut e = vec![0.0f32; 16];
+    e[k % 16] = 1.0;
+    e
+}
+
+#[test]
+fn one_box_moving_steadily_keeps_one_id() {
+    let emb = unit_embedding(3);
+    for mut t in all_trackers(30.0) {
+        let mut ids = HashSet::new();
+        for f in 1..=40u32 {
+            let b = [[100.0 + 4.0 * f as f32, 200.0, 50.0, 120.0]];
+            for o in t.update(&frame_with(f, &b, &[0.95], &emb)).unwrap() {
+                ids.insert(o.id);
+            }
+        }
+        assert_eq!(ids.len(), 1, "{}: ids {ids:?}", t.name());
+    }
+}
+
+#[test]
+fn non_consecutive_frame_numbers_are_accepted() {
+    let emb = unit_embedding(5);
+    for mut t in all_trackers(30.0) {
+        let mut reported = 0;
+        for (k, f) in [1u32, 2, 3, 7, 8, 20, 21, 22, 23].into_iter().enumerate() {
+            let b = [[300.0 + 2.0 * k as f32, 100.0, 40.0, 100.0]];
+            reported += t.update(&frame_with(f, &b, &[0.95], &emb)).unwrap().len();
+        }
+        assert!(reported > 0, "{}", t.name());
+    }
+}
+
+#[test]
+fn ids_are_never_reused_after_a_track_ends() {
+    let (ea, eb) = (unit_embedding(1), unit_embedding(9));
+    for mut t in all_trackers(30.0) {
+        let mut first = HashSet::new();
+        for f in 1..=20u32 {
+            let b = [[100.0 + 3.0 * f as f32, 100.0, 50.0, 120.0]];
+            first.extend(
+                t.update(&frame_with(f, &b, &[0.95], &ea))
+                    .unwrap()
+                    .iter()
+                    .map(|o| o.id),
+            );
+        }
+        for f in 21..=120u32 {
+            t.update(&empty_frame(f)).unwrap();
+        }
+        let mut second = HashSet::new();
+        for f in 121..=140u32 {
+            let b = [[900.0 - 3.0 * f as f32, 400.0, 60.0, 140.0]];
+            second.extend(
+                t.update(&frame_with(f, &b, &[0.95], &eb))
+                    .unwrap()
+                    .iter()
+                    .map(|o| o.id),
+            );
+        }
+        assert!(!first.is_empty() && !second.is_empty(), "{}", t.name());
+        assert!(
+            first.is_disjoint(&second),
+            "{}: {first:?} reused in {second:?}",
+            t.name()
+        );
+    }
+}
+
+#[test]
+fn negative_boxes_and_mismatched_lengths_are_rejected() {
+    let emb = unit_embedding(0);
+    for mut t in all_trackers(30.0) {
+        let neg = [[10.0, 10.0, -5.0, 20.0]];
+        let e = t
+            .update(&frame_with(1, &neg, &[0.9], &emb))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("detection 0") && e.contains("frame 1"),
+            "{}: {e}",
+            t.name()
+        );
+        let ok = [[10.0, 10.0, 5.0, 20.0]];
+        assert!(
+            t.update(&frame_with(2, &ok, &[0.9, 0.8], &emb)).is_err(),
+            "{}",
+            t.name()
+        );
+    }
+}
