@@ -26,6 +26,32 @@ pub enum Error {
     /// Input that is well-formed but not acceptable (missing sequence, inconsistent data, ...).
     #[error("{0}")]
     Invalid(String),
+    /// A GPU compute backend failure (see [`GpuError`]).
+    #[error("gpu: {0}")]
+    Gpu(#[from] GpuError),
+}
+
+/// Failures of the wgpu compute backend ([`crate::compute::GpuBackend`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum GpuError {
+    /// No adapter of the requested backend (Vulkan) matched.
+    #[error("no adapter: {0}")]
+    NoAdapter(String),
+    /// The device could not be created or was lost.
+    #[error("device lost: {0}")]
+    DeviceLost(String),
+    /// An allocation failed on the device.
+    #[error("out of memory: {0}")]
+    OutOfMemory(String),
+    /// A shader or pipeline failed to compile or validate.
+    #[error("shader: {0}")]
+    Shader(String),
+    /// Any other wgpu validation or internal error, or a failed read-back.
+    #[error("{0}")]
+    Validation(String),
+    /// The work does not fit the device limits even after chunking.
+    #[error("exceeds device limits: {0}")]
+    Limits(String),
 }
 
 /// Shorthand for results carrying [`Error`].

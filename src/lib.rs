@@ -3,9 +3,11 @@
 //! The crate is organised along the data flow of a tracking-by-detection pipeline:
 //! [`io`] reads and writes MOTChallenge files, [`geometry`] converts and overlaps boxes,
 //! [`motion`] runs the batched Kalman filters, [`association`] holds the cost builders and
-//! the shared assignment solver, and [`eval`] scores tracker output exactly as TrackEval does.
+//! the shared assignment solver, [`compute`] runs the batched kernels on the CPU or on
+//! wgpu, and [`eval`] scores tracker output exactly as TrackEval does.
 
 pub mod association;
+pub mod compute;
 pub mod error;
 pub mod eval;
 pub mod geometry;
@@ -13,4 +15,4 @@ pub mod io;
 pub mod motion;
 pub mod trackers;
 
-pub use error::{Error, Result};
+pub use error::{Error, GpuError, Result};

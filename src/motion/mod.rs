@@ -255,6 +255,11 @@ impl TrackBatch {
         &self.covs
     }
 
+    /// All means and covariances, mutable (a compute backend writes results back here).
+    pub fn state_mut(&mut self) -> (&mut [[f32; 8]], &mut [[f32; 64]]) {
+        (&mut self.means, &mut self.covs)
+    }
+
     /// Kalman predict for every track.
     pub fn predict_all(&mut self) {
         for (m, c) in self.means.iter_mut().zip(self.covs.iter_mut()) {

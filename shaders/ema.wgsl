@@ -1,0 +1,40 @@
+// StrongSORT (Du 2023) appearance EMA: `g = alpha * g + (1 - alpha) * f`, then the row is
+// L2-normalised as in `crowdsort::association::l2_normalize`. One thread per gallery row.
+
+struct Params {
+    n: u32,
+    cols: u32,
+    base: u32,
+    flag: u32,
+    f0: f32,
+    f1: f32,
+    dim: u32,
+    nseg: u32,
+}
+
+@group(0) @binding(0) var<uniform> params: Params;
+@group(0) @binding(1) var<storage, read_write> gallery: array<f32>;
+@group(0) @binding(2) var<storage, read> feats: array<f32>;
+
+@compute @workgroup_size(64)
+fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let t = gid.x + gid.y * nwg.x * 64u;
+    if (t >= params.n) {
+        return;
+    }
+    let o = t * params.dim;
+    let alpha = params.f0;
+    let beta = 1.0 - alpha;
+    var n2 = 0.0;
+    for (var k = 0u; k < params.dim; k++) {
+        let v = alpha * gallery[o + k] + beta * feats[o + k];
+        gallery[o + k] = v;
+        n2 += v * v;
+    }
+    let n = sqrt(n2);
+    if (n > 0.0 && n <= 3.40282347e38) {
+        for (var k = 0u; k < params.dim; k++) {
+            gallery[o + k] = gallery[o + k] / n;
+        }
+    }
+}

@@ -1,0 +1,235 @@
+//! wgpu backend: every [`Backend`] method as a WGSL compute kernel (`shaders/`), with the
+//! structure of the wgpu `hello_compute` example split in three parts: `context`
+//! (instance / adapter / device), `pipelines` (compiled once per device) and
+//! `buffers` (persistent, doubling storage), plus `exec` (chunked dispatch) and
+//! `backend` (the trait implementation).
+//!
+//! Data flow per call: the host gathers the rows a kernel needs (all tracks for predict,
+//! the matched tracks for update, the requested tracks for gating, the touched gallery
+//! rows for EMA) into struct-of-arrays `f32` slices, uploads them into the persistent
+//! slots, dispatches, and reads back only the outputs, which are scattered into the
+//! caller's [`TrackBatch`] / slices. [`TrackBatch`] lives on the host, so predict
+//! uploads and downloads the whole state each frame (measured in `benches/kernels.rs`).
+//! Detections are converted to measurements on the host with the CPU's own
+//! `MotionModel::measurement` (a Vulkan compiler may simplify `(x + w) - x`). The kernels
+//! mirror the CPU operation order; results agree to f32 rounding (Vulkan
+//! allows a few ULP on `/` and `sqrt` and may contract to FMA).
+
+mod backend;
+mod buffers;
+mod context;
+mod exec;
+mod pipelines;
+
+pub use context::GpuOptions;
+
+use crate::motion::{MotionModel, TrackBatch};
+use crate::{GpuError, Result};
+use buffers::Buffers;
+use context::GpuContext;
+use exec::{Params, bind, run};
+use pipelines::Pipelines;
+
+/// One batch of a (multi-stream) predict dispatch, as `kalman_predict.wgsl` reads it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct PredictSeg {
+    start: u32,
+    end: u32,
+    model: u32,
+    pad0: u32,
+    wp: f32,
+    wv: f32,
+    pad1: f32,
+    pad2: f32,
+}
+
+/// One `(a, b)` pair of a segmented IoU dispatch, as `iou.wgsl` reads it.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct IouSeg {
+    a_off: u32,
+    b_off: u32,
+    cols: u32,
+    out_off: u32,
+}
+
+/// Kernel code of a motion model: `(xysr flag, position weight, velocity weight, nsa)`.
+fn model_code(m: &MotionModel) -> (u32, f32, f32, bool) {
+    match m {
+        MotionModel::Xyah(p) => (0, p.std_weight_position, p.std_weight_velocity, p.nsa),
+        MotionModel::Xysr => (1, 0.0, 0.0, false),
+    }
+}
+
+/// `x` as a shader index, or a typed limit error.
+fn idx(x: usize) -> Result<u32, GpuError> {
+    u32::try_from(x).map_err(|_| GpuError::Limits(format!("index {x} exceeds u32")))
+}
+
+/// The wgpu compute backend (Vulkan only; Mesa lavapipe works).
+pub struct GpuBackend {
+    ctx: GpuContext,
+    pipes: Pipelines,
+    bufs: Buffers,
+}
+
+impl GpuBackend {
+    /// Open an adapter chosen by `opts`, create the device and compile every pipeline.
+    /// Without a Vulkan adapter this is [`GpuError::NoAdapter`].
+    pub fn new(opts: &GpuOptions) -> Result<Self> {
+        let ctx = GpuContext::new(opts)?;
+        let pipes = Pipelines::new(&ctx.device)?;
+        let bufs = Buffers::new(&ctx);
+        Ok(Self { ctx, pipes, bufs })
+    }
+
+    /// The adapter in use (name, backend, device type).
+    pub fn adapter_info(&self) -> &wgpu::AdapterInfo {
+        &self.ctx.info
+    }
+
+    /// Upload `data` into slot `slot`.
+    fn up<T: bytemuck::Pod>(&mut self, slot: usize, data: &[T]) -> Result<(), GpuError> {
+        self.bufs
+            .upload(&self.ctx, slot, bytemuck::cast_slice(data))
+    }
+
+    /// Read slot `slot` back into `dst`.
+    fn down<T: bytemuck::Pod>(&mut self, slot: usize, dst: &mut [T]) -> Result<(), GpuError> {
+        self.bufs
+            .read(&self.ctx, slot, bytemuck::cast_slice_mut(dst))
+    }
+
+    /// Run a matrix kernel whose output (`items` floats) is slot `out_slot`, binding `out_binding`.
+    fn matrix(
+        &mut self,
+        pipe: fn(&Pipelines) -> &wgpu::ComputePipeline,
+        params: Params,
+        inputs: &[(u32, usize)],
+        (out_binding, out_slot): (u32, usize),
+        items: usize,
+        out: &mut Vec<f32>,
+    ) -> Result<(), GpuError> {
+        out.clear();
+        out.resize(items, 0.0);
+        if items == 0 {
+            return Ok(());
+        }
+        self.bufs.output(&self.ctx, out_slot, items as u64 * 4)?;
+        let mut binds: Vec<_> = inputs.iter().map(|&(b, s)| bind(b, s, 0)).collect();
+        binds.push(bind(out_binding, out_slot, 4));
+        run(
+            &self.ctx,
+            pipe(&self.pipes),
+            &self.bufs,
+            params,
+            &binds,
+            items as u64,
+        )?;
+        self.down(out_slot, out)
+    }
+
+    /// Predict of the concatenated batches in one dispatch.
+    fn predict_batches(&mut self, batches: &mut [TrackBatch]) -> Result<(), GpuError> {
+        let total: usize = batches.iter().map(TrackBatch::len).sum();
+        if total == 0 {
+            return Ok(());
+        }
+        let mut segs = Vec::with_capacity(batches.len());
+        let mut means = Vec::with_capacity(total);
+        let mut covs = Vec::with_capacity(total);
+        for b in batches.iter() {
+            let (model, wp, wv, _) = model_code(b.model());
+            let start = idx(means.len())?;
+            means.extend_from_slice(b.means());
+            covs.extend_from_slice(b.covs());
+            segs.push(PredictSeg {
+                start,
+                end: idx(means.len())?,
+                model,
+                wp,
+                wv,
+                ..Default::default()
+            });
+        }
+        self.up(0, &segs)?;
+        self.up(1, &means)?;
+        self.up(2, &covs)?;
+        let params = Params {
+            nseg: idx(segs.len())?,
+            ..Default::default()
+        };
+        let binds = [bind(1, 0, 0), bind(2, 1, 32), bind(3, 2, 256)];
+        run(
+            &self.ctx,
+            &self.pipes.predict,
+            &self.bufs,
+            params,
+            &binds,
+            total as u64,
+        )?;
+        self.down(1, &mut means)?;
+        self.down(2, &mut covs)?;
+        let mut off = 0;
+        for b in batches.iter_mut() {
+            let (m, c) = b.state_mut();
+            m.copy_from_slice(&means[off..off + m.len()]);
+            c.copy_from_slice(&covs[off..off + c.len()]);
+            off += m.len();
+        }
+        Ok(())
+    }
+
+    /// Segmented IoU of all non-empty pairs in one dispatch.
+    fn iou_pairs(
+        &mut self,
+        pairs: &[(&[[f32; 4]], &[[f32; 4]])],
+        plus_one: bool,
+        out: &mut Vec<Vec<f32>>,
+    ) -> Result<(), GpuError> {
+        let (mut segs, mut a_all, mut b_all) = (Vec::new(), Vec::new(), Vec::new());
+        let mut total = 0usize;
+        for &(a, b) in pairs {
+            if !a.is_empty() && !b.is_empty() {
+                segs.push(IouSeg {
+                    a_off: idx(a_all.len())?,
+                    b_off: idx(b_all.len())?,
+                    cols: idx(b.len())?,
+                    out_off: idx(total)?,
+                });
+                a_all.extend_from_slice(a);
+                b_all.extend_from_slice(b);
+                total += a.len() * b.len();
+            }
+        }
+        let mut flat = Vec::new();
+        if total > 0 {
+            self.up(0, &segs)?;
+            self.up(1, &a_all)?;
+            self.up(2, &b_all)?;
+            let params = Params {
+                flag: u32::from(plus_one),
+                nseg: idx(segs.len())?,
+                ..Default::default()
+            };
+            self.matrix(
+                |p| &p.iou,
+                params,
+                &[(1, 0), (2, 1), (3, 2)],
+                (4, 3),
+                total,
+                &mut flat,
+            )?;
+        }
+        out.resize_with(pairs.len(), Vec::new);
+        let mut off = 0;
+        for (&(a, b), o) in pairs.iter().zip(out.iter_mut()) {
+            let n = a.len() * b.len();
+            o.clear();
+            o.extend_from_slice(&flat[off..off + n]);
+            off += n;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,100 @@
+//! Compute pipelines of every WGSL kernel, created once per device and cached (wgpu
+//! `hello_compute` structure). Shaders are embedded at compile time from `shaders/`;
+//! layouts are derived from the shaders (`layout: None`), so each pipeline's bind group
+//! layout is `pipeline.get_bind_group_layout(0)`. Creation runs inside a validation error
+//! scope so that a broken shader becomes [`GpuError::Shader`].
+
+use crate::GpuError;
+
+/// One cached pipeline per kernel entry point.
+pub(crate) struct Pipelines {
+    /// `kalman_predict.wgsl`: xyah / xysr predict over all (concatenated) tracks.
+    pub predict: wgpu::ComputePipeline,
+    /// `kalman_update.wgsl`: matched-pair update (gathered states).
+    pub update: wgpu::ComputePipeline,
+    /// `gating.wgsl`: squared Mahalanobis matrix.
+    pub gating: wgpu::ComputePipeline,
+    /// `iou.wgsl`: segmented IoU matrices.
+    pub iou: wgpu::ComputePipeline,
+    /// `cosine.wgsl` `matrix`: `1 - a . b`.
+    pub cosine: wgpu::ComputePipeline,
+    /// `cosine.wgsl` `min_bank`: min over each track's bank rows.
+    pub min_bank: wgpu::ComputePipeline,
+    /// `l2norm.wgsl`: row normalisation.
+    pub l2norm: wgpu::ComputePipeline,
+    /// `ema.wgsl`: StrongSORT gallery EMA.
+    pub ema: wgpu::ComputePipeline,
+}
+
+/// Compile `source` and build a pipeline for `entry`.
+fn pipeline(
+    device: &wgpu::Device,
+    label: &str,
+    source: &str,
+    entry: &str,
+) -> wgpu::ComputePipeline {
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(label),
+        layout: None,
+        module: &module,
+        entry_point: Some(entry),
+        compilation_options: Default::default(),
+        cache: None,
+    })
+}
+
+impl Pipelines {
+    /// Build every pipeline on `device`.
+    pub fn new(device: &wgpu::Device) -> Result<Self, GpuError> {
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let cosine = include_str!("../../../shaders/cosine.wgsl");
+        let p = Self {
+            predict: pipeline(
+                device,
+                "kalman_predict",
+                include_str!("../../../shaders/kalman_predict.wgsl"),
+                "main",
+            ),
+            update: pipeline(
+                device,
+                "kalman_update",
+                include_str!("../../../shaders/kalman_update.wgsl"),
+                "main",
+            ),
+            gating: pipeline(
+                device,
+                "gating",
+                include_str!("../../../shaders/gating.wgsl"),
+                "main",
+            ),
+            iou: pipeline(
+                device,
+                "iou",
+                include_str!("../../../shaders/iou.wgsl"),
+                "main",
+            ),
+            cosine: pipeline(device, "cosine", cosine, "matrix"),
+            min_bank: pipeline(device, "min_bank", cosine, "min_bank"),
+            l2norm: pipeline(
+                device,
+                "l2norm",
+                include_str!("../../../shaders/l2norm.wgsl"),
+                "main",
+            ),
+            ema: pipeline(
+                device,
+                "ema",
+                include_str!("../../../shaders/ema.wgsl"),
+                "main",
+            ),
+        };
+        match pollster::block_on(scope.pop()) {
+            Some(e) => Err(GpuError::Shader(e.to_string())),
+            None => Ok(p),
+        }
+    }
+}

@@ -1,0 +1,182 @@
+//! Compute backends: the batched numeric kernels of the trackers behind one object-safe
+//! [`Backend`] trait, run either on the CPU ([`CpuBackend`], the reference, wrapping
+//! [`crate::motion`], [`crate::geometry::iou_matrix`] and [`crate::association`]) or as WGSL
+//! compute shaders on wgpu ([`GpuBackend`], structured like the wgpu `hello_compute`
+//! example: context, cached pipelines, persistent buffers).
+//!
+//! Every method works on all tracks (or all pairs) at once. Matrices are row-major
+//! `f32`, written into a caller-owned `Vec` so that it can be reused across frames.
+//! Both backends validate their inputs the same way, so a call that fails on one fails on
+//! the other with the same [`Error::Invalid`].
+//!
+//! [`MultiStream`] advances several independent track batches (one per camera / sequence)
+//! with a single predict dispatch and a single IoU dispatch on the GPU.
+
+pub mod cpu;
+pub mod gpu;
+mod multi;
+
+pub use cpu::{CpuBackend, cosine_min_bank, ema_update};
+pub use gpu::{GpuBackend, GpuOptions};
+pub use multi::MultiStream;
+
+use crate::motion::TrackBatch;
+use crate::{Error, Result};
+
+/// Batched tracker kernels; object-safe (`Box<dyn Backend>`).
+///
+/// Shapes follow the CPU reference functions: trailing partial embedding rows are ignored
+/// and `dim == 0` yields empty outputs. Index arguments are validated: an out-of-range
+/// or duplicated index is an [`Error::Invalid`] on every backend.
+pub trait Backend {
+    /// `"cpu"`, or the GPU adapter's name.
+    fn name(&self) -> String;
+
+    /// Kalman predict of every track (xyah or xysr according to `tracks.model()`).
+    fn predict(&mut self, tracks: &mut TrackBatch) -> Result<()>;
+
+    /// Kalman predict of several independent batches. The CPU loops; the GPU runs one
+    /// dispatch over the concatenated batches.
+    fn predict_many(&mut self, batches: &mut [TrackBatch]) -> Result<()> {
+        for b in batches.iter_mut() {
+            self.predict(b)?;
+        }
+        Ok(())
+    }
+
+    /// Kalman update of the matched `(track, detection)` pairs with `tlwh` detections.
+    /// `det_conf[d]` is the detection confidence used by NSA (StrongSORT); a missing
+    /// entry (e.g. an empty slice) counts as `0`. Track indices must be distinct.
+    fn update(
+        &mut self,
+        tracks: &mut TrackBatch,
+        matches: &[(usize, usize)],
+        dets_tlwh: &[[f32; 4]],
+        det_conf: &[f32],
+    ) -> Result<()>;
+
+    /// IoU of every `a` box against every `b` box (`xyxy`), row-major `a x b`, into `out`.
+    fn iou_matrix(
+        &mut self,
+        a_xyxy: &[[f32; 4]],
+        b_xyxy: &[[f32; 4]],
+        plus_one: bool,
+        out: &mut Vec<f32>,
+    ) -> Result<()>;
+
+    /// IoU matrices of several independent `(a, b)` pairs; `out[k]` is pair `k`'s matrix.
+    /// The GPU runs them all in one dispatch.
+    fn iou_many(
+        &mut self,
+        pairs: &[(&[[f32; 4]], &[[f32; 4]])],
+        plus_one: bool,
+        out: &mut Vec<Vec<f32>>,
+    ) -> Result<()> {
+        out.resize_with(pairs.len(), Vec::new);
+        for (&(a, b), o) in pairs.iter().zip(out.iter_mut()) {
+            self.iou_matrix(a, b, plus_one, o)?;
+        }
+        Ok(())
+    }
+
+    /// Squared Mahalanobis distances `track_idx x dets` (see
+    /// [`TrackBatch::gating_distance`]); an out-of-range track index gives a row of
+    /// `f32::INFINITY`.
+    fn gating_matrix(
+        &mut self,
+        tracks: &TrackBatch,
+        track_idx: &[usize],
+        dets_tlwh: &[[f32; 4]],
+        only_position: bool,
+        out: &mut Vec<f32>,
+    ) -> Result<()>;
+
+    /// Cosine distances `1 - a_i . b_j` between `dim`-long rows, row-major.
+    fn cosine_matrix(&mut self, a: &[f32], b: &[f32], dim: usize, out: &mut Vec<f32>)
+    -> Result<()>;
+
+    /// DeepSORT nearest-neighbour cosine distance: `out[t * n_dets + j]` is the minimum of
+    /// `1 - bank_r . det_j` over the bank rows `r` with `bank_owner[r] == t`
+    /// (`f32::INFINITY` for a track without rows). Owners `>= n_tracks` are ignored.
+    fn cosine_min_bank(
+        &mut self,
+        dets: &[f32],
+        bank: &[f32],
+        bank_owner: &[u32],
+        n_tracks: usize,
+        dim: usize,
+        out: &mut Vec<f32>,
+    ) -> Result<()>;
+
+    /// L2-normalise every `dim`-long row in place (zero rows unchanged).
+    fn l2_normalize(&mut self, rows: &mut [f32], dim: usize) -> Result<()>;
+
+    /// StrongSORT EMA: for each `k`, gallery row `rows[k]` becomes
+    /// `alpha * g + (1 - alpha) * feats[k]`, then L2-normalised. Rows must be distinct.
+    fn ema_update(
+        &mut self,
+        gallery: &mut [f32],
+        rows: &[usize],
+        feats: &[f32],
+        dim: usize,
+        alpha: f32,
+    ) -> Result<()>;
+}
+
+/// Check that `idx` values are `< len` and pairwise distinct (`what` names them).
+pub(crate) fn check_distinct(
+    idx: impl Iterator<Item = usize>,
+    len: usize,
+    what: &str,
+) -> Result<()> {
+    let mut seen = vec![false; len];
+    for i in idx {
+        match seen.get_mut(i) {
+            None => {
+                return Err(Error::Invalid(format!(
+                    "{what} index {i} out of range 0..{len}"
+                )));
+            }
+            Some(true) => return Err(Error::Invalid(format!("{what} index {i} given twice"))),
+            Some(s) => *s = true,
+        }
+    }
+    Ok(())
+}
+
+/// Validate update matches: tracks in range and distinct, detections in range.
+pub(crate) fn check_matches(
+    n_tracks: usize,
+    n_dets: usize,
+    matches: &[(usize, usize)],
+) -> Result<()> {
+    check_distinct(matches.iter().map(|m| m.0), n_tracks, "track")?;
+    match matches.iter().find(|m| m.1 >= n_dets) {
+        Some(m) => Err(Error::Invalid(format!(
+            "detection index {} out of range 0..{n_dets}",
+            m.1
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// Validate EMA arguments: distinct in-range rows and one feature row per entry.
+pub(crate) fn check_ema(
+    gallery_len: usize,
+    rows: &[usize],
+    feats_len: usize,
+    dim: usize,
+) -> Result<()> {
+    if dim == 0 {
+        return Ok(());
+    }
+    check_distinct(rows.iter().copied(), gallery_len / dim, "gallery row")?;
+    if feats_len / dim < rows.len() {
+        return Err(Error::Invalid(format!(
+            "{} feature rows for {} gallery rows",
+            feats_len / dim,
+            rows.len()
+        )));
+    }
+    Ok(())
+}

@@ -1,0 +1,69 @@
+//! Several independent tracking streams (cameras, sequences) advanced together: the track
+//! batches are concatenated with offsets so that the GPU runs one predict dispatch and one
+//! IoU dispatch for all streams (the same batching idea as the per-track SoA layout).
+
+use super::Backend;
+use crate::Result;
+use crate::geometry::tlwh_to_xyxy;
+use crate::motion::TrackBatch;
+
+/// `S` independent track batches advanced with one kernel launch per step.
+///
+/// Each stream keeps its own [`TrackBatch`] (and may use its own motion model); the
+/// backend concatenates them per call. Results are identical to running every stream
+/// on its own.
+#[derive(Clone, Debug, Default)]
+pub struct MultiStream {
+    /// The streams' track batches, in stream order.
+    pub streams: Vec<TrackBatch>,
+}
+
+impl MultiStream {
+    /// Wrap existing batches.
+    pub fn new(streams: Vec<TrackBatch>) -> Self {
+        Self { streams }
+    }
+
+    /// Number of streams.
+    pub fn len(&self) -> usize {
+        self.streams.len()
+    }
+
+    /// `true` when there are no streams.
+    pub fn is_empty(&self) -> bool {
+        self.streams.is_empty()
+    }
+
+    /// Kalman predict of every track of every stream (one dispatch on the GPU).
+    pub fn predict(&mut self, backend: &mut dyn Backend) -> Result<()> {
+        backend.predict_many(&mut self.streams)
+    }
+
+    /// Per-stream IoU of the tracks' current boxes against that stream's detections:
+    /// `out[s]` is `streams[s].len() x dets_xyxy[s].len()` (one dispatch on the GPU).
+    /// Streams without a detection list get an empty matrix.
+    pub fn iou(
+        &self,
+        backend: &mut dyn Backend,
+        dets_xyxy: &[Vec<[f32; 4]>],
+        plus_one: bool,
+        out: &mut Vec<Vec<f32>>,
+    ) -> Result<()> {
+        let boxes: Vec<Vec<[f32; 4]>> = self
+            .streams
+            .iter()
+            .map(|b| (0..b.len()).map(|i| tlwh_to_xyxy(b.tlwh(i))).collect())
+            .collect();
+        let pairs: Vec<(&[[f32; 4]], &[[f32; 4]])> = boxes
+            .iter()
+            .enumerate()
+            .map(|(s, t)| {
+                (
+                    t.as_slice(),
+                    dets_xyxy.get(s).map_or(&[][..], |d| d.as_slice()),
+                )
+            })
+            .collect();
+        backend.iou_many(&pairs, plus_one, out)
+    }
+}

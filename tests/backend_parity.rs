@@ -1,0 +1,327 @@
+//! CPU / GPU parity of every `Backend` kernel on seeded random inputs (degenerate,
+//! zero-area and far-apart boxes, 0 and 10,000 tracks). Each test is written once and
+//! run against every backend from `backends()`, comparing with the CPU reference.
+//!
+//! Tolerances: Kalman means and covariances `1e-4` relative (to `max(|a|, |b|, 1)`);
+//! gating distances `1e-4` relative (infinities must agree); IoU, cosine, L2 and EMA
+//! `1e-5` absolute. Without a Vulkan adapter the GPU half prints
+//! `SKIPPED: no Vulkan adapter` and passes, unless `CROWDSORT_STRICT=1`.
+
+use crowdsort::compute::{Backend, CpuBackend, GpuBackend, GpuOptions, MultiStream};
+use crowdsort::motion::{MotionModel, TrackBatch, XyahParams};
+use crowdsort::{Error, GpuError};
+
+/// The CPU reference and, when available, the Vulkan backend.
+fn backends() -> Vec<Box<dyn Backend>> {
+    let mut v: Vec<Box<dyn Backend>> = vec![Box::new(CpuBackend)];
+    match GpuBackend::new(&GpuOptions::default()) {
+        Ok(g) => {
+            assert_eq!(g.adapter_info().backend, wgpu::Backend::Vulkan);
+            v.push(Box::new(g));
+        }
+        Err(e) => {
+            assert!(
+                std::env::var("CROWDSORT_STRICT").as_deref() != Ok("1"),
+                "CROWDSORT_STRICT=1 but no GPU backend: {e}"
+            );
+            println!("SKIPPED: no Vulkan adapter ({e})");
+        }
+    }
+    v
+}
+
+/// xorshift64* PRNG.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        self.0.wrapping_mul(0x2545_F491_4F6C_DD1D)
+    }
+    fn f(&mut self, lo: f32, hi: f32) -> f32 {
+        lo + (hi - lo) * ((self.next() >> 40) as f32 / (1u64 << 24) as f32)
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n as u64) as usize
+    }
+    /// A `tlwh` box; every 7th is degenerate (zero or negative extent, far away).
+    fn tlwh(&mut self, k: usize) -> [f32; 4] {
+        let b = [
+            self.f(0.0, 1900.0),
+            self.f(0.0, 1000.0),
+            self.f(5.0, 300.0),
+            self.f(10.0, 400.0),
+        ];
+        match k % 7 {
+            1 => [b[0], b[1], 0.0, b[3]],
+            3 => [b[0], b[1], b[2], 0.0],
+            5 => [b[0] + 1e5, b[1] - 1e5, b[2], b[3]],
+            6 => [b[0], b[1], -b[2], b[3]],
+            _ => b,
+        }
+    }
+}
+
+fn models() -> [MotionModel; 3] {
+    let nsa = XyahParams {
+        nsa: true,
+        ..Default::default()
+    };
+    [
+        MotionModel::Xyah(Default::default()),
+        MotionModel::Xyah(nsa),
+        MotionModel::Xysr,
+    ]
+}
+
+/// `n` tracks with non-trivial covariances (two predict/update rounds on the CPU).
+fn batch(model: MotionModel, n: usize, rng: &mut Rng) -> TrackBatch {
+    let mut b = TrackBatch::new(model);
+    let boxes: Vec<[f32; 4]> = (0..n).map(|k| rng.tlwh(k)).collect();
+    for t in &boxes {
+        b.push(*t);
+    }
+    for _ in 0..2 {
+        b.predict_all();
+        for (i, t) in boxes.iter().enumerate() {
+            let j = [t[0] + rng.f(-5.0, 5.0), t[1] + rng.f(-5.0, 5.0), t[2], t[3]];
+            b.update(i, j, rng.f(0.0, 1.0));
+        }
+    }
+    b
+}
+
+fn close(a: f32, b: f32, rel: f32) -> bool {
+    a == b || (a - b).abs() <= rel * a.abs().max(b.abs()).max(1.0)
+}
+
+fn assert_close(what: &str, got: &[f32], want: &[f32], rel: f32, abs: f32) {
+    assert_eq!(got.len(), want.len(), "{what}: length");
+    for (k, (g, w)) in got.iter().zip(want).enumerate() {
+        let ok = g == w || (g - w).abs() <= abs || close(*g, *w, rel);
+        assert!(ok, "{what}[{k}]: got {g}, want {w}");
+    }
+}
+
+fn assert_state(what: &str, got: &TrackBatch, want: &TrackBatch) {
+    let flat = |b: &TrackBatch| -> (Vec<f32>, Vec<f32>) {
+        (
+            b.means().iter().flatten().copied().collect(),
+            b.covs().iter().flatten().copied().collect(),
+        )
+    };
+    let (gm, gc) = flat(got);
+    let (wm, wc) = flat(want);
+    assert_close(&format!("{what} means"), &gm, &wm, 1e-4, 0.0);
+    assert_close(&format!("{what} covs"), &gc, &wc, 1e-4, 0.0);
+}
+
+#[test]
+fn predict_and_update_match_cpu() {
+    let mut rng = Rng(0x1234_5678);
+    for mut be in backends() {
+        for model in models() {
+            for n in [0, 1, 37, 10_000] {
+                let mut state = batch(model, n, &mut rng);
+                for step in 0..3 {
+                    let what = format!("{} {model:?} n={n} step={step}", be.name());
+                    let mut want = state.clone();
+                    want.predict_all();
+                    let mut got = state.clone();
+                    be.predict(&mut got).expect("predict");
+                    assert_state(&format!("{what} predict"), &got, &want);
+                    // Update a random distinct subset with noisy / degenerate detections.
+                    let dets: Vec<[f32; 4]> = (0..n).map(|k| rng.tlwh(k + step)).collect();
+                    let conf: Vec<f32> = (0..n).map(|_| rng.f(-0.5, 1.5)).collect();
+                    let mut matches = Vec::new();
+                    for t in 0..n {
+                        if rng.below(3) != 0 {
+                            matches.push((t, rng.below(n)));
+                        }
+                    }
+                    let mut got = want.clone();
+                    be.update(&mut got, &matches, &dets, &conf).expect("update");
+                    for &(t, d) in &matches {
+                        want.update(t, dets[d], conf[d]);
+                    }
+                    assert_state(&format!("{what} update"), &got, &want);
+                    state = want;
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn invalid_matches_are_typed_errors_on_every_backend() {
+    let mut rng = Rng(7);
+    for mut be in backends() {
+        let mut b = batch(MotionModel::Xysr, 3, &mut rng);
+        let dets = [[0.0, 0.0, 10.0, 10.0]];
+        for bad in [vec![(0, 0), (0, 0)], vec![(3, 0)], vec![(0, 1)]] {
+            let r = be.update(&mut b, &bad, &dets, &[]);
+            assert!(
+                matches!(r, Err(Error::Invalid(_))),
+                "{}: {bad:?}",
+                be.name()
+            );
+        }
+        let mut g = vec![1.0; 4];
+        let r = be.ema_update(&mut g, &[0, 0], &[1.0; 4], 2, 0.9);
+        assert!(matches!(r, Err(Error::Invalid(_))));
+    }
+}
+
+#[test]
+fn gating_matches_cpu() {
+    let mut rng = Rng(99);
+    for mut be in backends() {
+        for model in models() {
+            for (n, m) in [(0, 5), (5, 0), (23, 41), (10_000, 3)] {
+                let b = batch(model, n, &mut rng);
+                let dets: Vec<[f32; 4]> = (0..m).map(|k| rng.tlwh(k)).collect();
+                let mut idx: Vec<usize> = (0..n).rev().collect();
+                idx.push(n + 3);
+                for only_position in [false, true] {
+                    let mut want = Vec::new();
+                    CpuBackend
+                        .gating_matrix(&b, &idx, &dets, only_position, &mut want)
+                        .expect("cpu gating");
+                    let mut got = Vec::new();
+                    be.gating_matrix(&b, &idx, &dets, only_position, &mut got)
+                        .expect("gating");
+                    let what = format!("{} {model:?} {n}x{m} pos={only_position}", be.name());
+                    assert_close(&what, &got, &want, 1e-4, 0.0);
+                }
+            }
+        }
+    }
+}
+
+fn xyxy(rng: &mut Rng, n: usize) -> Vec<[f32; 4]> {
+    (0..n)
+        .map(|k| {
+            let t = rng.tlwh(k);
+            [t[0], t[1], t[0] + t[2], t[1] + t[3]]
+        })
+        .collect()
+}
+
+#[test]
+fn iou_matches_cpu() {
+    let mut rng = Rng(4242);
+    for mut be in backends() {
+        for (n, m) in [(0, 5), (5, 0), (37, 53), (10_000, 20)] {
+            let mut a = xyxy(&mut rng, n);
+            let b = xyxy(&mut rng, m);
+            if let (Some(x), Some(y)) = (a.first_mut(), b.first()) {
+                *x = *y; // identical pair
+            }
+            for plus_one in [false, true] {
+                let mut want = Vec::new();
+                CpuBackend
+                    .iou_matrix(&a, &b, plus_one, &mut want)
+                    .expect("cpu iou");
+                let mut got = Vec::new();
+                be.iou_matrix(&a, &b, plus_one, &mut got).expect("iou");
+                let what = format!("{} iou {n}x{m} plus_one={plus_one}", be.name());
+                assert_close(&what, &got, &want, 0.0, 1e-5);
+            }
+        }
+    }
+}
+
+#[test]
+fn cosine_l2_and_ema_match_cpu() {
+    let mut rng = Rng(31337);
+    let dim = 128;
+    for mut be in backends() {
+        let name = be.name();
+        let mut rows: Vec<f32> = (0..50 * dim).map(|_| rng.f(-1.0, 1.0)).collect();
+        rows[dim..2 * dim].fill(0.0); // zero row stays zero
+        let mut want = rows.clone();
+        CpuBackend.l2_normalize(&mut want, dim).expect("cpu l2");
+        be.l2_normalize(&mut rows, dim).expect("l2");
+        assert_close(&format!("{name} l2"), &rows, &want, 0.0, 1e-5);
+        let (a, b) = (&want[..20 * dim], &want[20 * dim..]);
+        for (x, y) in [(a, b), (&a[..0], b), (a, &b[..0])] {
+            let (mut w, mut g) = (Vec::new(), Vec::new());
+            CpuBackend
+                .cosine_matrix(x, y, dim, &mut w)
+                .expect("cpu cos");
+            be.cosine_matrix(x, y, dim, &mut g).expect("cos");
+            assert_close(&format!("{name} cosine"), &g, &w, 0.0, 1e-5);
+        }
+        // Bank: 30 rows, owners among 6 tracks plus an ignored owner 9; track 5 has none.
+        let owners: Vec<u32> = (0..30).map(|k| [0, 1, 2, 3, 4, 9][k % 6]).collect();
+        let (mut w, mut g) = (Vec::new(), Vec::new());
+        CpuBackend
+            .cosine_min_bank(b, &want[..30 * dim], &owners, 6, dim, &mut w)
+            .expect("cpu bank");
+        be.cosine_min_bank(b, &want[..30 * dim], &owners, 6, dim, &mut g)
+            .expect("bank");
+        assert_close(&format!("{name} min_bank"), &g, &w, 0.0, 1e-5);
+        assert!(g[5 * 30..].iter().all(|v| v.is_infinite()));
+        let feats: Vec<f32> = (0..3 * dim).map(|_| rng.f(-1.0, 1.0)).collect();
+        let mut wg = want.clone();
+        CpuBackend
+            .ema_update(&mut wg, &[4, 0, 17], &feats, dim, 0.9)
+            .expect("cpu ema");
+        let mut gg = want.clone();
+        be.ema_update(&mut gg, &[4, 0, 17], &feats, dim, 0.9)
+            .expect("ema");
+        assert_close(&format!("{name} ema"), &gg, &wg, 0.0, 1e-5);
+    }
+}
+
+#[test]
+fn multistream_matches_single_streams() {
+    let mut rng = Rng(555);
+    for mut be in backends() {
+        let streams = vec![
+            batch(MotionModel::Xyah(Default::default()), 40, &mut rng),
+            batch(MotionModel::Xysr, 0, &mut rng),
+            batch(MotionModel::Xysr, 25, &mut rng),
+        ];
+        let mut want = streams.clone();
+        for s in &mut want {
+            s.predict_all();
+        }
+        let mut ms = MultiStream::new(streams);
+        ms.predict(be.as_mut()).expect("predict_many");
+        for (g, w) in ms.streams.iter().zip(&want) {
+            assert_state(&be.name(), g, w);
+        }
+        let dets = vec![xyxy(&mut rng, 7), xyxy(&mut rng, 3), Vec::new()];
+        let mut got = Vec::new();
+        ms.iou(be.as_mut(), &dets, false, &mut got)
+            .expect("iou_many");
+        assert_eq!(got.len(), 3);
+        for (s, g) in got.iter().enumerate() {
+            let boxes: Vec<[f32; 4]> = (0..ms.streams[s].len())
+                .map(|i| {
+                    let t = ms.streams[s].tlwh(i);
+                    [t[0], t[1], t[0] + t[2], t[1] + t[3]]
+                })
+                .collect();
+            let mut w = Vec::new();
+            CpuBackend
+                .iou_matrix(&boxes, &dets[s], false, &mut w)
+                .expect("cpu");
+            assert_close(&format!("{} stream {s}", be.name()), g, &w, 0.0, 1e-5);
+        }
+    }
+}
+
+#[test]
+fn unknown_adapter_name_is_a_typed_error() {
+    let opts = GpuOptions {
+        adapter_name: Some("no-such-adapter-xyz".to_string()),
+    };
+    assert!(matches!(
+        GpuBackend::new(&opts),
+        Err(Error::Gpu(GpuError::NoAdapter(_)))
+    ));
+}
