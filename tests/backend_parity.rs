@@ -319,9 +319,43 @@ fn multistream_matches_single_streams() {
 fn unknown_adapter_name_is_a_typed_error() {
     let opts = GpuOptions {
         adapter_name: Some("no-such-adapter-xyz".to_string()),
+        ..Default::default()
     };
     assert!(matches!(
         GpuBackend::new(&opts),
         Err(Error::Gpu(GpuError::NoAdapter(_)))
     ));
+}
+
+#[test]
+fn chunked_dispatch_matches_cpu() {
+    // 256 KiB bindings and 4 workgroups per dimension: predict runs in chunks of 1024
+    // tracks on a 2-D grid, IoU in chunks of 1024 outputs.
+    let opts = GpuOptions {
+        max_storage_binding_bytes: Some(256 * 1024),
+        max_workgroups_per_dimension: Some(4),
+        ..Default::default()
+    };
+    let Ok(mut gpu) = GpuBackend::new(&opts) else {
+        assert!(std::env::var("CROWDSORT_STRICT").as_deref() != Ok("1"));
+        println!("SKIPPED: no Vulkan adapter");
+        return;
+    };
+    let mut rng = Rng(2024);
+    let b = batch(MotionModel::Xysr, 5000, &mut rng);
+    let (mut want, mut got) = (b.clone(), b.clone());
+    want.predict_all();
+    gpu.predict(&mut got).expect("chunked predict");
+    assert_state("chunked predict", &got, &want);
+    let (a, d) = (xyxy(&mut rng, 3000), xyxy(&mut rng, 7));
+    let (mut w, mut g) = (Vec::new(), Vec::new());
+    CpuBackend
+        .iou_matrix(&a, &d, true, &mut w)
+        .expect("cpu iou");
+    gpu.iou_matrix(&a, &d, true, &mut g).expect("chunked iou");
+    assert_close("chunked iou", &g, &w, 0.0, 1e-5);
+    // Gating binds the gathered covariances whole: 5000 x 256 B exceeds the binding.
+    let idx: Vec<usize> = (0..5000).collect();
+    let r = gpu.gating_matrix(&b, &idx, &[[0.0, 0.0, 10.0, 10.0]], false, &mut g);
+    assert!(matches!(r, Err(Error::Gpu(GpuError::Limits(_)))), "{r:?}");
 }

@@ -72,7 +72,7 @@ impl GrowBuffer {
 /// The backend's persistent buffers.
 pub(crate) struct Buffers {
     /// Storage slots, bound by the kernels as inputs and outputs.
-    pub slots: Vec<GrowBuffer>,
+    slots: Vec<GrowBuffer>,
     staging: GrowBuffer,
     /// Per-dispatch parameters (one `Params` block).
     pub uniform: wgpu::Buffer,
@@ -98,6 +98,13 @@ impl Buffers {
                 mapped_at_creation: false,
             }),
         }
+    }
+
+    /// Slot `slot`, or a typed error for a bad index.
+    pub fn slot(&self, slot: usize) -> Result<&GrowBuffer, GpuError> {
+        self.slots
+            .get(slot)
+            .ok_or_else(|| GpuError::Validation(format!("no buffer slot {slot}")))
     }
 
     /// Upload `data` into slot `slot` (growing it); empty data only reserves.

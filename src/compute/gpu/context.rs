@@ -1,7 +1,8 @@
 //! wgpu instance, adapter and device setup, kept apart from the work (as in the wgpu
 //! `hello_compute` example). Vulkan only: `Backends::all()` would silently fall back to
 //! GL. Adapters are picked by a case-insensitive name substring, else by device type
-//! (discrete, integrated, virtual, CPU such as Mesa lavapipe). Validation errors and
+//! (discrete, integrated, virtual, CPU such as Mesa lavapipe). The device gets the
+//! adapter's own limits, optionally lowered (to exercise chunking). Validation errors and
 //! device loss are captured into typed [`GpuError`]s instead of panicking.
 
 use std::sync::{Arc, Mutex};
@@ -14,6 +15,10 @@ pub struct GpuOptions {
     /// Case-insensitive substring of the adapter name (e.g. `"llvmpipe"`). `None`: the
     /// environment variable `CROWDSORT_ADAPTER` if set, else the best device type.
     pub adapter_name: Option<String>,
+    /// Lower `max_storage_buffer_binding_size` to this many bytes (tests of chunking).
+    pub max_storage_binding_bytes: Option<u64>,
+    /// Lower `max_compute_workgroups_per_dimension` (tests of the 2-D dispatch grid).
+    pub max_workgroups_per_dimension: Option<u32>,
 }
 
 /// Shared slot for the first error reported asynchronously by wgpu.
@@ -92,7 +97,14 @@ impl GpuContext {
             })
         })?;
         let info = adapter.get_info();
-        let limits = adapter.limits();
+        let mut limits = adapter.limits();
+        if let Some(b) = opts.max_storage_binding_bytes {
+            limits.max_storage_buffer_binding_size = limits.max_storage_buffer_binding_size.min(b);
+        }
+        if let Some(w) = opts.max_workgroups_per_dimension {
+            limits.max_compute_workgroups_per_dimension =
+                limits.max_compute_workgroups_per_dimension.min(w);
+        }
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("crowdsort"),
             required_limits: limits.clone(),

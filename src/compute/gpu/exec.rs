@@ -42,7 +42,7 @@ pub(crate) struct Params {
 pub(crate) struct Bind {
     /// Shader binding number.
     pub binding: u32,
-    /// Buffer slot in [`Buffers::slots`].
+    /// Buffer slot (see [`Buffers::slot`]).
     pub slot: usize,
     /// Bytes per work item, or `0` for a whole-buffer binding.
     pub stride: u64,
@@ -78,7 +78,7 @@ pub(crate) fn run(
     let max_dim = u64::from(ctx.limits.max_compute_workgroups_per_dimension);
     let mut chunk = max_dim * max_dim * WORKGROUP;
     for b in binds {
-        let len = bufs.slots[b.slot].len;
+        let len = bufs.slot(b.slot)?.len;
         if b.stride == 0 && len > max_bind {
             return Err(GpuError::Limits(format!(
                 "input of {len} bytes exceeds max_storage_buffer_binding_size {max_bind}"
@@ -107,7 +107,7 @@ pub(crate) fn run(
             resource: bufs.uniform.as_entire_binding(),
         }];
         for b in binds {
-            let slot = &bufs.slots[b.slot];
+            let slot = bufs.slot(b.slot)?;
             let (offset, size) = if b.stride == 0 {
                 (0, slot.len.max(16))
             } else {
