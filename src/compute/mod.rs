@@ -23,6 +23,9 @@ pub use multi::MultiStream;
 use crate::motion::TrackBatch;
 use crate::{Error, Result};
 
+/// One `(a, b)` pair of `xyxy` box lists for [`Backend::iou_many`].
+pub type BoxPair<'a> = (&'a [[f32; 4]], &'a [[f32; 4]]);
+
 /// Batched tracker kernels; object-safe (`Box<dyn Backend>`).
 ///
 /// Shapes follow the CPU reference functions: trailing partial embedding rows are ignored
@@ -68,7 +71,7 @@ pub trait Backend {
     /// The GPU runs them all in one dispatch.
     fn iou_many(
         &mut self,
-        pairs: &[(&[[f32; 4]], &[[f32; 4]])],
+        pairs: &[BoxPair<'_>],
         plus_one: bool,
         out: &mut Vec<Vec<f32>>,
     ) -> Result<()> {

@@ -2,7 +2,7 @@
 //! batches are concatenated with offsets so that the GPU runs one predict dispatch and one
 //! IoU dispatch for all streams (the same batching idea as the per-track SoA layout).
 
-use super::Backend;
+use super::{Backend, BoxPair};
 use crate::Result;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::TrackBatch;
@@ -54,7 +54,7 @@ impl MultiStream {
             .iter()
             .map(|b| (0..b.len()).map(|i| tlwh_to_xyxy(b.tlwh(i))).collect())
             .collect();
-        let pairs: Vec<(&[[f32; 4]], &[[f32; 4]])> = boxes
+        let pairs: Vec<BoxPair<'_>> = boxes
             .iter()
             .enumerate()
             .map(|(s, t)| {

@@ -5,7 +5,7 @@
 use super::exec::{Params, bind, run};
 use super::{GpuBackend, idx, model_code};
 use crate::Result;
-use crate::compute::{Backend, check_ema, check_matches};
+use crate::compute::{Backend, BoxPair, check_ema, check_matches};
 use crate::motion::TrackBatch;
 
 impl Backend for GpuBackend {
@@ -92,7 +92,7 @@ impl Backend for GpuBackend {
 
     fn iou_many(
         &mut self,
-        pairs: &[(&[[f32; 4]], &[[f32; 4]])],
+        pairs: &[BoxPair<'_>],
         plus_one: bool,
         out: &mut Vec<Vec<f32>>,
     ) -> Result<()> {

@@ -84,8 +84,8 @@ pub(crate) fn run(
                 "input of {len} bytes exceeds max_storage_buffer_binding_size {max_bind}"
             )));
         }
-        if b.stride > 0 {
-            chunk = chunk.min(max_bind / b.stride);
+        if let Some(c) = max_bind.checked_div(b.stride) {
+            chunk = chunk.min(c);
         }
     }
     chunk = chunk / WORKGROUP * WORKGROUP;

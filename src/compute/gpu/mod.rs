@@ -23,6 +23,7 @@ mod pipelines;
 
 pub use context::GpuOptions;
 
+use super::BoxPair;
 use crate::motion::{MotionModel, TrackBatch};
 use crate::{GpuError, Result};
 use buffers::Buffers;
@@ -184,7 +185,7 @@ impl GpuBackend {
     /// Segmented IoU of all non-empty pairs in one dispatch.
     fn iou_pairs(
         &mut self,
-        pairs: &[(&[[f32; 4]], &[[f32; 4]])],
+        pairs: &[BoxPair<'_>],
         plus_one: bool,
         out: &mut Vec<Vec<f32>>,
     ) -> Result<(), GpuError> {
