@@ -1,7 +1,9 @@
 //! Criterion benchmarks of the compute kernels (predict, IoU, gating, cosine) at 100,
 //! 1,000 and 10,000 tracks against 200 detections, on the CPU reference and on the
 //! Vulkan backend (labelled `lavapipe` when the adapter is Mesa llvmpipe). GPU times
-//! include the per-call upload and read-back.
+//! include the per-call upload and read-back. `predict` starts every iteration from a
+//! fresh copy of the batch (full state upload); `predict_resident` predicts the same
+//! batch again and again, so the GPU uploads nothing and only reads back.
 
 use std::time::Duration;
 
@@ -76,6 +78,10 @@ fn kernels(c: &mut Criterion) {
                     |t| be.predict(t).expect("predict"),
                     BatchSize::LargeInput,
                 )
+            });
+            let mut resident = batch.clone();
+            g.bench_function(id("predict_resident"), |b| {
+                b.iter(|| be.predict(&mut resident).expect("predict"))
             });
             let mut out = Vec::new();
             g.bench_function(id("iou"), |b| {

@@ -359,3 +359,35 @@ fn chunked_dispatch_matches_cpu() {
     let r = gpu.gating_matrix(&b, &idx, &[[0.0, 0.0, 10.0, 10.0]], false, &mut g);
     assert!(matches!(r, Err(Error::Gpu(GpuError::Limits(_)))), "{r:?}");
 }
+
+#[test]
+fn predict_uploads_only_changed_tracks() {
+    let Ok(mut gpu) = GpuBackend::new(&GpuOptions::default()) else {
+        assert!(std::env::var("CROWDSORT_STRICT").as_deref() != Ok("1"));
+        println!("SKIPPED: no Vulkan adapter");
+        return;
+    };
+    let mut rng = Rng(8);
+    let mut b = batch(MotionModel::Xyah(Default::default()), 1000, &mut rng);
+    let mut want = b.clone();
+    gpu.predict(&mut b).expect("predict");
+    assert_eq!(gpu.predict_upload_bytes(), 1000 * 288);
+    gpu.predict(&mut b).expect("predict");
+    assert_eq!(gpu.predict_upload_bytes(), 0);
+    // Host-side changes to two far-apart tracks: only those go up.
+    b.update(10, [100.0, 100.0, 50.0, 120.0], 0.9);
+    b.update(900, [300.0, 100.0, 50.0, 120.0], 0.9);
+    gpu.predict(&mut b).expect("predict");
+    assert_eq!(gpu.predict_upload_bytes(), 2 * 288);
+    for _ in 0..2 {
+        want.predict_all();
+    }
+    want.update(10, [100.0, 100.0, 50.0, 120.0], 0.9);
+    want.update(900, [300.0, 100.0, 50.0, 120.0], 0.9);
+    want.predict_all();
+    assert_state("resident predict", &b, &want);
+    // A new track changes the layout: full upload.
+    b.push([0.0, 0.0, 10.0, 20.0]);
+    gpu.predict(&mut b).expect("predict");
+    assert_eq!(gpu.predict_upload_bytes(), 1001 * 288);
+}

@@ -7,8 +7,18 @@
 use super::context::GpuContext;
 use crate::GpuError;
 
-/// Number of storage slots (the most any kernel binds).
-pub(crate) const SLOTS: usize = 5;
+/// Number of storage slots: 5 scratch slots (the most any kernel binds) and the two
+/// resident track-state slots [`MEANS`] and [`COVS`].
+pub(crate) const SLOTS: usize = 7;
+
+/// Resident slot of the track means (predict only; its content mirrors the shadow).
+pub(crate) const MEANS: usize = 5;
+
+/// Resident slot of the track covariances (predict only).
+pub(crate) const COVS: usize = 6;
+
+/// Unchanged items tolerated inside one coalesced upload run.
+const GAP: usize = 8;
 
 /// Smallest allocation, so that even empty inputs can be bound.
 const MIN_BYTES: u64 = 256;
@@ -84,7 +94,8 @@ impl Buffers {
         let storage = wgpu::BufferUsages::STORAGE
             | wgpu::BufferUsages::COPY_DST
             | wgpu::BufferUsages::COPY_SRC;
-        const LABELS: [&str; SLOTS] = ["slot0", "slot1", "slot2", "slot3", "slot4"];
+        const LABELS: [&str; SLOTS] =
+            ["slot0", "slot1", "slot2", "slot3", "slot4", "means", "covs"];
         Self {
             slots: LABELS.iter().map(|l| GrowBuffer::new(l, storage)).collect(),
             staging: GrowBuffer::new(
@@ -116,6 +127,48 @@ impl Buffers {
         }
         s.len = data.len() as u64;
         Ok(())
+    }
+
+    /// Resident upload: write only the `item`-byte items of `data` that differ from
+    /// `shadow` (what the slot holds now), coalescing nearby runs; everything when the
+    /// length differs or the buffer had to grow. Returns the bytes written.
+    pub fn upload_changed(
+        &mut self,
+        ctx: &GpuContext,
+        slot: usize,
+        data: &[u8],
+        item: usize,
+        shadow: &[u8],
+    ) -> Result<u64, GpuError> {
+        let s = slot_mut(&mut self.slots, slot)?;
+        let before = s.buf.as_ref().map_or(0, |b| b.size());
+        s.len = data.len() as u64;
+        let buf = s.reserve(ctx, data.len() as u64)?;
+        if item == 0 || shadow.len() != data.len() || buf.size() != before {
+            if !data.is_empty() {
+                ctx.queue.write_buffer(buf, 0, data);
+            }
+            return Ok(data.len() as u64);
+        }
+        let n = data.len() / item;
+        let same = |i: usize| data[i * item..(i + 1) * item] == shadow[i * item..(i + 1) * item];
+        let (mut written, mut i) = (0u64, 0usize);
+        while i < n {
+            if same(i) {
+                i += 1;
+                continue;
+            }
+            // Extend the run while another changed item follows within GAP items.
+            let (start, mut end) = (i, i + 1);
+            while let Some(k) = (end..(end + GAP).min(n)).find(|&k| !same(k)) {
+                end = k + 1;
+            }
+            let bytes = &data[start * item..end * item];
+            ctx.queue.write_buffer(buf, (start * item) as u64, bytes);
+            written += bytes.len() as u64;
+            i = end;
+        }
+        Ok(written)
     }
 
     /// Reserve `bytes` of output in slot `slot` (contents undefined until a kernel writes).

@@ -8,8 +8,10 @@
 //! the matched tracks for update, the requested tracks for gating, the touched gallery
 //! rows for EMA) into struct-of-arrays `f32` slices, uploads them into the persistent
 //! slots, dispatches, and reads back only the outputs, which are scattered into the
-//! caller's [`TrackBatch`] / slices. [`TrackBatch`] lives on the host, so predict
-//! uploads and downloads the whole state each frame (measured in `benches/kernels.rs`).
+//! caller's [`TrackBatch`] / slices. [`TrackBatch`] lives on the host; predict keeps the
+//! concatenated state resident in two dedicated slots with a host shadow of their
+//! content, uploads only the tracks whose bytes changed since (host updates, new or moved
+//! slots; everything when the layout changed) and downloads the whole predicted state.
 //! Detections are converted to measurements on the host with the CPU's own
 //! `MotionModel::measurement` (a Vulkan compiler may simplify `(x + w) - x`). The kernels
 //! mirror the CPU operation order; results agree to f32 rounding (Vulkan
@@ -26,7 +28,7 @@ pub use context::GpuOptions;
 use super::BoxPair;
 use crate::motion::{MotionModel, TrackBatch};
 use crate::{GpuError, Result};
-use buffers::Buffers;
+use buffers::{Buffers, COVS, MEANS};
 use context::GpuContext;
 use exec::{Params, bind, run};
 use pipelines::Pipelines;
@@ -73,6 +75,10 @@ pub struct GpuBackend {
     ctx: GpuContext,
     pipes: Pipelines,
     bufs: Buffers,
+    /// Bytes of the means and covariances the resident slots hold (empty: unknown).
+    shadow: (Vec<u8>, Vec<u8>),
+    /// Track-state bytes uploaded by the last predict.
+    uploaded: u64,
 }
 
 impl GpuBackend {
@@ -82,12 +88,24 @@ impl GpuBackend {
         let ctx = GpuContext::new(opts)?;
         let pipes = Pipelines::new(&ctx.device)?;
         let bufs = Buffers::new(&ctx);
-        Ok(Self { ctx, pipes, bufs })
+        Ok(Self {
+            ctx,
+            pipes,
+            bufs,
+            shadow: Default::default(),
+            uploaded: 0,
+        })
     }
 
     /// The adapter in use (name, backend, device type).
     pub fn adapter_info(&self) -> &wgpu::AdapterInfo {
         &self.ctx.info
+    }
+
+    /// Bytes of track state (means and covariances) the last predict uploaded: only the
+    /// tracks whose state differs from what the device already holds go up.
+    pub fn predict_upload_bytes(&self) -> u64 {
+        self.uploaded
     }
 
     /// Upload `data` into slot `slot`.
@@ -134,6 +152,7 @@ impl GpuBackend {
     /// Predict of the concatenated batches in one dispatch.
     fn predict_batches(&mut self, batches: &mut [TrackBatch]) -> Result<(), GpuError> {
         let total: usize = batches.iter().map(TrackBatch::len).sum();
+        self.uploaded = 0;
         if total == 0 {
             return Ok(());
         }
@@ -155,13 +174,27 @@ impl GpuBackend {
             });
         }
         self.up(0, &segs)?;
-        self.up(1, &means)?;
-        self.up(2, &covs)?;
+        let shadow = std::mem::take(&mut self.shadow);
+        let mut sent = self.bufs.upload_changed(
+            &self.ctx,
+            MEANS,
+            bytemuck::cast_slice(&means),
+            32,
+            &shadow.0,
+        )?;
+        sent += self.bufs.upload_changed(
+            &self.ctx,
+            COVS,
+            bytemuck::cast_slice(&covs),
+            256,
+            &shadow.1,
+        )?;
+        self.uploaded = sent;
         let params = Params {
             nseg: idx(segs.len())?,
             ..Default::default()
         };
-        let binds = [bind(1, 0, 0), bind(2, 1, 32), bind(3, 2, 256)];
+        let binds = [bind(1, 0, 0), bind(2, MEANS, 32), bind(3, COVS, 256)];
         run(
             &self.ctx,
             &self.pipes.predict,
@@ -170,8 +203,15 @@ impl GpuBackend {
             &binds,
             total as u64,
         )?;
-        self.down(1, &mut means)?;
-        self.down(2, &mut covs)?;
+        self.down(MEANS, &mut means)?;
+        self.down(COVS, &mut covs)?;
+        // The device now holds exactly the predicted state: remember it.
+        let (mut sm, mut sc) = shadow;
+        sm.clear();
+        sm.extend_from_slice(bytemuck::cast_slice(&means));
+        sc.clear();
+        sc.extend_from_slice(bytemuck::cast_slice(&covs));
+        self.shadow = (sm, sc);
         let mut off = 0;
         for b in batches.iter_mut() {
             let (m, c) = b.state_mut();
