@@ -13,9 +13,10 @@
 //! content, uploads only the tracks whose bytes changed since (host updates, new or moved
 //! slots; everything when the layout changed) and downloads the whole predicted state.
 //! Detections are converted to measurements on the host with the CPU's own
-//! `MotionModel::measurement` (a Vulkan compiler may simplify `(x + w) - x`). The kernels
-//! mirror the CPU operation order; results agree to f32 rounding (Vulkan
-//! allows a few ULP on `/` and `sqrt` and may contract to FMA).
+//! `MotionModel::measurement`: computed in WGSL, xysr areas of far-away boxes differed from
+//! the CPU by 2e-4 relative on lavapipe (the shader compiler may treat `(x + w) - x` as
+//! `w`). The kernels mirror the CPU operation order; results agree to f32 rounding
+//! (Vulkan allows a few ULP on `/` and `sqrt` and may contract to FMA).
 
 mod backend;
 mod buffers;
