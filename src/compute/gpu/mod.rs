@@ -1,4 +1,4 @@
-//! wgpu backend: every [`Backend`] method as a WGSL compute kernel (`shaders/`), with the
+//! wgpu backend: every [`Backend`](super::Backend) method as a WGSL compute kernel (`shaders/`), with the
 //! structure of the wgpu `hello_compute` example split in three parts: `context`
 //! (instance / adapter / device), `pipelines` (compiled once per device) and
 //! `buffers` (persistent, doubling storage), plus `exec` (chunked dispatch) and
