@@ -1,5 +1,5 @@
-//! wgpu backend: every [`Backend`](super::Backend) method as a WGSL compute kernel (`shaders/`), with the
-//! structure of the wgpu `hello_compute` example split in three parts: `context`
+//! wgpu backend: every [`Backend`](super::Backend) method as a WGSL compute kernel
+//! (`shaders/`), with the structure of the wgpu `hello_compute` example: `context`
 //! (instance / adapter / device), `pipelines` (compiled once per device) and
 //! `buffers` (persistent, doubling storage), plus `exec` (chunked dispatch) and
 //! `backend` (the trait implementation).
