@@ -1,5 +1,6 @@
 // Squared Mahalanobis gating distances, tracks x detections (Wojke 2017 DeepSORT
-// `gating_distance`), one thread per pair. Mirrors `crowdsort::motion::gating`: project
+// `gating_distance`), one thread per track: its Cholesky factor once, then every
+// detection. Mirrors `crowdsort::motion::gating`: project
 // `S = P[:n, :n] + diag(R)` (R without NSA), Cholesky of the leading n = 4 (or 2 with
 // `only_position`) dims, forward substitution, sum of squares; non-finite gives infinity.
 // Detections arrive as measurements (xyah / xysr) from the host's
@@ -25,13 +26,10 @@ struct Params {
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let t = gid.x + gid.y * nwg.x * 64u;
-    if (t >= params.n) {
+    let i = gid.x + gid.y * nwg.x * 64u;
+    if (i >= params.n) {
         return;
     }
-    let g = params.base + t;
-    let i = g / params.cols;
-    let z = meas[g % params.cols];
     let xysr = (params.flag & 1u) != 0u;
     let n = select(4u, 2u, (params.flag & 2u) != 0u);
     var r: array<f32, 4>;
@@ -66,15 +64,18 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
             l[a * 4u + j] = v / ljj;
         }
     }
-    var y: array<f32, 4>;
-    var sq = 0.0;
-    for (var a = 0u; a < n; a++) {
-        var v = z[a] - means[i * 8u + a];
-        for (var k = 0u; k < a; k++) {
-            v -= l[a * 4u + k] * y[k];
+    for (var c = 0u; c < params.cols; c++) {
+        let z = meas[c];
+        var y: array<f32, 4>;
+        var sq = 0.0;
+        for (var a = 0u; a < n; a++) {
+            var v = z[a] - means[i * 8u + a];
+            for (var k = 0u; k < a; k++) {
+                v -= l[a * 4u + k] * y[k];
+            }
+            y[a] = v / l[a * 4u + a];
+            sq += y[a] * y[a];
         }
-        y[a] = v / l[a * 4u + a];
-        sq += y[a] * y[a];
+        out[i * params.cols + c] = select(bitcast<f32>(0x7f800000u), sq, abs(sq) <= 3.40282347e38);
     }
-    out[t] = select(bitcast<f32>(0x7f800000u), sq, abs(sq) <= 3.40282347e38);
 }

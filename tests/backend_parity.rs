@@ -330,7 +330,7 @@ fn unknown_adapter_name_is_a_typed_error() {
 #[test]
 fn chunked_dispatch_matches_cpu() {
     // 256 KiB bindings and 4 workgroups per dimension: predict runs in chunks of 1024
-    // tracks on a 2-D grid, IoU in chunks of 1024 outputs.
+    // tracks on a 2-D grid, IoU in chunks of 1024 outputs, gating in chunks of tracks.
     let opts = GpuOptions {
         max_storage_binding_bytes: Some(256 * 1024),
         max_workgroups_per_dimension: Some(4),
@@ -354,9 +354,18 @@ fn chunked_dispatch_matches_cpu() {
         .expect("cpu iou");
     gpu.iou_matrix(&a, &d, true, &mut g).expect("chunked iou");
     assert_close("chunked iou", &g, &w, 0.0, 1e-5);
-    // Gating binds the gathered covariances whole: 5000 x 256 B exceeds the binding.
+    // Gating chunks by track rows (5000 x 256 B of covariances exceed one binding).
     let idx: Vec<usize> = (0..5000).collect();
-    let r = gpu.gating_matrix(&b, &idx, &[[0.0, 0.0, 10.0, 10.0]], false, &mut g);
+    let dets: Vec<[f32; 4]> = (0..9).map(|k| rng.tlwh(k)).collect();
+    CpuBackend
+        .gating_matrix(&b, &idx, &dets, false, &mut w)
+        .expect("cpu gating");
+    gpu.gating_matrix(&b, &idx, &dets, false, &mut g)
+        .expect("chunked gating");
+    assert_close("chunked gating", &g, &w, 1e-4, 0.0);
+    // Detections are bound whole: 20,000 x 16 B exceed the 256 KiB binding.
+    let many = vec![[0.0, 0.0, 10.0, 10.0]; 20_000];
+    let r = gpu.gating_matrix(&b, &idx[..2], &many, false, &mut g);
     assert!(matches!(r, Err(Error::Gpu(GpuError::Limits(_)))), "{r:?}");
 }
 

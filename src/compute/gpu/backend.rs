@@ -131,15 +131,30 @@ impl Backend for GpuBackend {
             f0: wp,
             ..Default::default()
         };
-        let items = track_idx.len() * cols;
-        self.matrix(
-            |p| &p.gating,
+        // One thread per track row: means, covariances and output rows are chunked.
+        let rows = track_idx.len();
+        out.clear();
+        out.resize(rows * cols, 0.0);
+        if rows * cols == 0 {
+            return Ok(());
+        }
+        self.bufs.output(&self.ctx, 3, (rows * cols) as u64 * 4)?;
+        let row_bytes = cols as u64 * 4;
+        let binds = [
+            bind(1, 0, 32),
+            bind(2, 1, 256),
+            bind(3, 2, 0),
+            bind(4, 3, row_bytes),
+        ];
+        run(
+            &self.ctx,
+            &self.pipes.gating,
+            &self.bufs,
             params,
-            &[(1, 0), (2, 1), (3, 2)],
-            (4, 3),
-            items,
-            out,
+            &binds,
+            rows as u64,
         )?;
+        self.down(3, out)?;
         for (r, &i) in track_idx.iter().enumerate() {
             if !valid(i) {
                 out[r * cols..(r + 1) * cols].fill(f32::INFINITY);
