@@ -6,6 +6,7 @@
 use std::collections::HashSet;
 use std::path::PathBuf;
 
+use crowdsort::compute::SharedBackend;
 use crowdsort::io::{self, MotRecord};
 use crowdsort::trackers::{
     self, Detections, FrameInput, SequenceDetections, Tracker, TrackerKind, run_sequence,
@@ -29,7 +30,7 @@ fn demo(seq: &str) -> (f64, SequenceDetections) {
 fn all_trackers(fps: f64) -> Vec<Box<dyn Tracker>> {
     TrackerKind::ALL
         .into_iter()
-        .map(|k| trackers::build(k, None, fps).unwrap())
+        .map(|k| trackers::build(k, None, fps, &SharedBackend::cpu()).unwrap())
         .collect()
 }
 
@@ -89,7 +90,8 @@ fn runs_are_deterministic_and_reset_restarts_ids() {
         // run_sequence resets first: the same tracker object must give identical output.
         let b = run_sequence(t.as_mut(), &seq).unwrap();
         assert_eq!(a, b, "{}", t.name());
-        let mut fresh = trackers::build(t.name().parse().unwrap(), None, fps).unwrap();
+        let mut fresh =
+            trackers::build(t.name().parse().unwrap(), None, fps, &SharedBackend::cpu()).unwrap();
         let c = run_sequence(fresh.as_mut(), &seq).unwrap();
         assert_eq!(a, c, "{}", t.name());
     }

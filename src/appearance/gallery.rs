@@ -43,17 +43,25 @@ fn normalized(feature: &[f32]) -> Vec<f32> {
 impl Gallery {
     /// A gallery holding the (normalised) embedding of the detection that started the track.
     pub fn new(kind: GalleryKind, feature: &[f32]) -> Self {
-        let mut g = Self {
+        Self::from_normalized(kind, normalized(feature))
+    }
+
+    /// A gallery holding `feature`, which the caller has already L2-normalised (e.g. on a
+    /// compute backend).
+    pub fn from_normalized(kind: GalleryKind, feature: Vec<f32>) -> Self {
+        Self {
             kind,
-            samples: VecDeque::new(),
-        };
-        g.samples.push_back(normalized(feature));
-        g
+            samples: VecDeque::from([feature]),
+        }
     }
 
     /// Adds the embedding of a newly associated detection.
     pub fn add(&mut self, feature: &[f32]) {
-        let new = normalized(feature);
+        self.push_normalized(normalized(feature));
+    }
+
+    /// As [`Gallery::add`] for an embedding the caller has already L2-normalised.
+    pub fn push_normalized(&mut self, new: Vec<f32>) {
         match self.kind {
             GalleryKind::Bank { budget } => {
                 self.samples.push_back(new);

@@ -11,14 +11,19 @@
 //!
 //! [`MultiStream`] advances several independent track batches (one per camera / sequence)
 //! with a single predict dispatch and a single IoU dispatch on the GPU.
+//!
+//! [`SharedBackend`] is the handle the trackers hold: one backend (one GPU device) shared by
+//! any number of trackers, with the optional fallback to the CPU of `--backend auto`.
 
 pub mod cpu;
 pub mod gpu;
 mod multi;
+mod shared;
 
 pub use cpu::{CpuBackend, cosine_min_bank, ema_update};
-pub use gpu::{GpuBackend, GpuOptions};
+pub use gpu::{GpuBackend, GpuOptions, TransferTimes};
 pub use multi::MultiStream;
+pub use shared::{BackendChoice, SharedBackend, open_backend};
 
 use crate::motion::TrackBatch;
 use crate::{Error, Result};

@@ -12,6 +12,7 @@ use super::deepsort::{DeepSort, DeepSortConfig};
 use super::ocsort::{OcSort, OcSortConfig};
 use super::sort::{Sort, SortConfig};
 use super::strongsort::{StrongSort, StrongSortConfig};
+use crate::compute::SharedBackend;
 use crate::{Error, Result};
 
 /// The trackers crowdsort provides.
@@ -95,18 +96,25 @@ fn parse<T: DeserializeOwned + Default>(kind: TrackerKind, toml_text: Option<&st
 }
 
 /// Builds a tracker from an optional TOML configuration (the tracker's fields at top level;
-/// missing fields keep their defaults, unknown ones are an error) for a video at `frame_rate`.
+/// missing fields keep their defaults, unknown ones are an error) for a video at `frame_rate`,
+/// running its numeric kernels on (a clone of the handle to) `backend`.
 pub fn build(
     kind: TrackerKind,
     toml_text: Option<&str>,
     frame_rate: f64,
+    backend: &SharedBackend,
 ) -> Result<Box<dyn Tracker>> {
+    let backend = backend.clone();
     Ok(match kind {
         TrackerKind::Sort => Box::new(Sort::new(parse(kind, toml_text)?)?),
-        TrackerKind::DeepSort => Box::new(DeepSort::new(&parse(kind, toml_text)?)?),
+        TrackerKind::DeepSort => {
+            Box::new(DeepSort::with_backend(&parse(kind, toml_text)?, backend)?)
+        }
         TrackerKind::ByteTrack => Box::new(ByteTrack::new(parse(kind, toml_text)?, frame_rate)?),
         TrackerKind::OcSort => Box::new(OcSort::new(parse(kind, toml_text)?)?),
-        TrackerKind::StrongSort => Box::new(StrongSort::new(&parse(kind, toml_text)?)?),
+        TrackerKind::StrongSort => {
+            Box::new(StrongSort::with_backend(&parse(kind, toml_text)?, backend)?)
+        }
     })
 }
 
@@ -201,7 +209,7 @@ mod tests {
             assert_eq!(kind.name().parse::<TrackerKind>().unwrap(), kind);
             let toml = kind.default_config_toml();
             assert!(
-                build(kind, Some(&toml), 30.0).is_ok(),
+                build(kind, Some(&toml), 30.0, &SharedBackend::cpu()).is_ok(),
                 "{}: {toml}",
                 kind.name()
             );
@@ -211,9 +219,14 @@ mod tests {
 
     #[test]
     fn unknown_keys_are_rejected() {
-        let e = build(TrackerKind::Sort, Some("max_agee = 3"), 30.0)
-            .err()
-            .unwrap();
+        let e = build(
+            TrackerKind::Sort,
+            Some("max_agee = 3"),
+            30.0,
+            &SharedBackend::cpu(),
+        )
+        .err()
+        .unwrap();
         assert!(e.to_string().contains("max_agee"), "{e}");
     }
 

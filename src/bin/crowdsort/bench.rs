@@ -1,4 +1,4 @@
-//! `crowdsort bench trackers`: tracker-only speed with detections preloaded, printed as a table
+//! `crowdsort bench trackers` (and the dispatch to `bench kernels`): tracker-only speed with detections preloaded, printed as a table
 //! and optionally written as JSON `{"trackers": {NAME: {"fps", "frames", "seconds", "detections"}}}`.
 
 use std::path::PathBuf;
@@ -8,6 +8,8 @@ use anyhow::{Context, Result};
 use clap::{Args, Subcommand};
 use crowdsort::trackers::{self, SequenceDetections, TrackerKind};
 
+use crate::backend::BackendArgs;
+use crate::bench_kernels::{self, BenchKernelsArgs};
 use crate::{table, track};
 
 /// Benchmarks.
@@ -15,6 +17,8 @@ use crate::{table, track};
 pub enum BenchCommand {
     /// Tracker-only speed (detections preloaded, output not written).
     Trackers(BenchTrackersArgs),
+    /// Time per call of every compute kernel on the CPU and the GPU, per size.
+    Kernels(BenchKernelsArgs),
 }
 
 /// Arguments of `crowdsort bench trackers`.
@@ -45,6 +49,9 @@ pub struct BenchTrackersArgs {
     /// Write the results here as JSON.
     #[arg(long, value_name = "OUT.json")]
     pub json: Option<PathBuf>,
+    /// Compute backend.
+    #[command(flatten)]
+    pub compute: BackendArgs,
 }
 
 fn parse_kind(s: &str) -> Result<TrackerKind, String> {
@@ -53,7 +60,10 @@ fn parse_kind(s: &str) -> Result<TrackerKind, String> {
 
 /// Runs `crowdsort bench ...`.
 pub fn run(cmd: &BenchCommand) -> Result<()> {
-    let BenchCommand::Trackers(args) = cmd;
+    let args = match cmd {
+        BenchCommand::Trackers(args) => args,
+        BenchCommand::Kernels(args) => return bench_kernels::run(args),
+    };
     let names = track::select_sequences(&args.dets, &args.det_file, args.seqs.as_deref())?;
     let mut seqs: Vec<(f64, SequenceDetections)> = Vec::new();
     for name in &names {
@@ -70,6 +80,7 @@ pub fn run(cmd: &BenchCommand) -> Result<()> {
         }
         seqs.push((info.frame_rate, seq));
     }
+    let backend = args.compute.open()?;
     let frames: usize = seqs.iter().map(|(_, s)| s.frames.len()).sum();
     let detections: usize = seqs.iter().map(|(_, s)| s.tlwh.len()).sum();
     let mut rows = Vec::new();
@@ -79,7 +90,7 @@ pub fn run(cmd: &BenchCommand) -> Result<()> {
         for _ in 0..args.repeat.max(1) {
             let started = Instant::now();
             for (fps, seq) in &seqs {
-                let mut t = trackers::build(kind, None, *fps)?;
+                let mut t = trackers::build(kind, None, *fps, &backend)?;
                 std::hint::black_box(trackers::run_sequence(t.as_mut(), seq)?);
             }
             best = best.min(started.elapsed().as_secs_f64());
@@ -102,7 +113,7 @@ pub fn run(cmd: &BenchCommand) -> Result<()> {
     println!(
         "{}",
         table::render(
-            "tracker (CPU)",
+            &format!("tracker ({})", backend.name()),
             &["fps", "frames", "seconds", "detections"],
             &rows
         )

@@ -10,6 +10,7 @@ use clap::Args;
 use crowdsort::eval::{Benchmark, Metrics, Split};
 use crowdsort::trackers::{self, TrackerKind};
 
+use crate::backend::BackendArgs;
 use crate::{eval as eval_cmd, table, track};
 
 /// Arguments of `crowdsort demo`.
@@ -21,6 +22,9 @@ pub struct DemoArgs {
     /// Where results and the chart go.
     #[arg(long, value_name = "OUT_DIR", default_value = "target/demo")]
     pub out: PathBuf,
+    /// Compute backend.
+    #[command(flatten)]
+    pub compute: BackendArgs,
 }
 
 fn data_dir(args: &DemoArgs) -> Result<PathBuf> {
@@ -72,13 +76,14 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             .with_context(|| format!("demo sequence {name}"))?,
         );
     }
+    let backend = args.compute.open()?;
     let mut rows = Vec::new();
     for kind in TrackerKind::ALL {
         let out = args.out.join(kind.name());
         let started = Instant::now();
         let mut frames = 0usize;
         for (name, (info, seq)) in seqs.iter().zip(&loaded) {
-            let mut t = trackers::build(kind, None, info.frame_rate)?;
+            let mut t = trackers::build(kind, None, info.frame_rate, &backend)?;
             let res = trackers::run_sequence(t.as_mut(), seq)?;
             frames += seq.frames.len();
             crowdsort::io::write_results(&out.join(format!("{name}.txt")), &res)?;

@@ -1,9 +1,13 @@
 //! The `crowdsort` command line: argument parsing, progress bars and printing. All the work is
 //! done by the library; see `crowdsort --help`.
 
+mod backend;
 mod bench;
+mod bench_kernels;
 mod demo;
 mod eval;
+mod kernels;
+mod plot;
 mod table;
 mod track;
 

@@ -11,6 +11,7 @@ use crowdsort::io::{self, MotRecord};
 use crowdsort::trackers::{self, SequenceDetections, TrackerKind, postprocess};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use crate::backend::BackendArgs;
 use crate::eval as eval_cmd;
 
 /// Arguments of `crowdsort track`.
@@ -61,6 +62,9 @@ pub struct TrackArgs {
     /// Benchmark rules for `--eval`.
     #[arg(long, default_value = "MOT17", value_parser = eval_cmd::parse_benchmark)]
     pub benchmark: Benchmark,
+    /// Compute backend.
+    #[command(flatten)]
+    pub compute: BackendArgs,
 }
 
 fn parse_kind(s: &str) -> Result<TrackerKind, String> {
@@ -165,6 +169,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         );
     }
     let seqs = select_sequences(&args.dets, &args.det_file, args.seqs.as_deref())?;
+    let backend = args.compute.open()?;
     for name in &seqs {
         let dir = args.dets.join(name);
         let (info, seq) = load_sequence(
@@ -175,11 +180,12 @@ pub fn run(args: &TrackArgs) -> Result<()> {
             args.min_score,
         )
         .with_context(|| format!("sequence {name}"))?;
-        let mut tracker = trackers::build(args.tracker, config.as_deref(), info.frame_rate)
-            .with_context(|| match &args.config {
-                Some(p) => format!("config {}", p.display()),
-                None => "tracker configuration".into(),
-            })?;
+        let mut tracker =
+            trackers::build(args.tracker, config.as_deref(), info.frame_rate, &backend)
+                .with_context(|| match &args.config {
+                    Some(p) => format!("config {}", p.display()),
+                    None => "tracker configuration".into(),
+                })?;
         let bar = ProgressBar::new(u64::from(info.seq_length)).with_style(
             ProgressStyle::with_template("{prefix:>16} [{bar:30}] {pos}/{len} frames {per_sec}")
                 .unwrap_or_else(|_| ProgressStyle::default_bar())

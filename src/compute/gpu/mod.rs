@@ -26,6 +26,8 @@ mod pipelines;
 
 pub use context::GpuOptions;
 
+use std::time::Instant;
+
 use super::BoxPair;
 use crate::motion::{MotionModel, TrackBatch};
 use crate::{GpuError, Result};
@@ -71,6 +73,18 @@ fn idx(x: usize) -> Result<u32, GpuError> {
     u32::try_from(x).map_err(|_| GpuError::Limits(format!("index {x} exceeds u32")))
 }
 
+/// Host time spent moving data since the last [`GpuBackend::take_transfer_times`]:
+/// `upload` in `write_buffer` (the copy into wgpu's staging memory; the device-side copy
+/// runs with the next submit), `readback` in mapping the result buffers and copying them
+/// out. The rest of a call is dispatch (submit, kernel, wait) and host gathering.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TransferTimes {
+    /// Time in uploads.
+    pub upload: std::time::Duration,
+    /// Time in read-backs.
+    pub readback: std::time::Duration,
+}
+
 /// The wgpu compute backend (Vulkan only; Mesa lavapipe works).
 pub struct GpuBackend {
     ctx: GpuContext,
@@ -80,6 +94,8 @@ pub struct GpuBackend {
     shadow: (Vec<u8>, Vec<u8>),
     /// Track-state bytes uploaded by the last predict.
     uploaded: u64,
+    /// Transfer times accumulated since the last take.
+    transfers: TransferTimes,
 }
 
 impl GpuBackend {
@@ -95,6 +111,7 @@ impl GpuBackend {
             bufs,
             shadow: Default::default(),
             uploaded: 0,
+            transfers: TransferTimes::default(),
         })
     }
 
@@ -109,16 +126,29 @@ impl GpuBackend {
         self.uploaded
     }
 
+    /// The upload and read-back times accumulated since the last call (then reset).
+    pub fn take_transfer_times(&mut self) -> TransferTimes {
+        std::mem::take(&mut self.transfers)
+    }
+
     /// Upload `data` into slot `slot`.
     fn up<T: bytemuck::Pod>(&mut self, slot: usize, data: &[T]) -> Result<(), GpuError> {
-        self.bufs
-            .upload(&self.ctx, slot, bytemuck::cast_slice(data))
+        let t = Instant::now();
+        let r = self
+            .bufs
+            .upload(&self.ctx, slot, bytemuck::cast_slice(data));
+        self.transfers.upload += t.elapsed();
+        r
     }
 
     /// Read slot `slot` back into `dst`.
     fn down<T: bytemuck::Pod>(&mut self, slot: usize, dst: &mut [T]) -> Result<(), GpuError> {
-        self.bufs
-            .read(&self.ctx, slot, bytemuck::cast_slice_mut(dst))
+        let t = Instant::now();
+        let r = self
+            .bufs
+            .read(&self.ctx, slot, bytemuck::cast_slice_mut(dst));
+        self.transfers.readback += t.elapsed();
+        r
     }
 
     /// Run a matrix kernel whose output (`items` floats) is slot `out_slot`, binding `out_binding`.
@@ -176,6 +206,7 @@ impl GpuBackend {
         }
         self.up(0, &segs)?;
         let shadow = std::mem::take(&mut self.shadow);
+        let t = Instant::now();
         let mut sent = self.bufs.upload_changed(
             &self.ctx,
             MEANS,
@@ -191,6 +222,7 @@ impl GpuBackend {
             &shadow.1,
         )?;
         self.uploaded = sent;
+        self.transfers.upload += t.elapsed();
         let params = Params {
             nseg: idx(segs.len())?,
             ..Default::default()

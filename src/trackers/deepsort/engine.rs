@@ -10,13 +10,22 @@
 //! (Kalman, gallery, confirmation after `n_init` hits); delete missed tentative tracks and
 //! tracks missed more than `max_age` times; start a tentative track per unmatched detection.
 //! Confirmed tracks updated this frame or the frame before are reported with their Kalman box.
+//!
+//! The numeric work goes to the shared compute backend ([`SharedBackend`]): Kalman predict of
+//! all tracks, Kalman update (NSA) of the matched pairs, the Mahalanobis gating matrix, the
+//! cosine distances (minimum over the bank, or against the EMA embedding), the IoU matrix,
+//! the L2 normalisation of the detection embeddings and the EMA gallery update. The host
+//! keeps the per-track bookkeeping: the ECC warp of each track (StrongSORT, a 3x3 transform
+//! per track), gating thresholds and the motion blend on the returned matrices, the
+//! assignment and the life cycle.
 
 use super::nms::nms_order;
-use crate::appearance::{Gallery, GalleryKind, appearance_cost};
+use crate::appearance::{Gallery, GalleryKind};
 use crate::association::assignment::Solver;
 use crate::association::cascade::{global_matching, matching_cascade};
-use crate::association::cost::{fuse_motion, gate_cost, iou_cost, l2_normalize};
+use crate::association::cost::{fuse_motion, gate_cost};
 use crate::association::stage::{StageResult, min_cost_matching};
+use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::cmc::warp_or_identity;
 use crate::motion::{CHI2INV95, MotionModel, TrackBatch, XyahParams, apply_warp};
@@ -84,11 +93,13 @@ pub(crate) struct Engine {
     next_id: u64,
     /// Frames seen since the last reset (the life cycle's clock).
     frame: u32,
+    /// Where the numeric kernels run.
+    backend: SharedBackend,
 }
 
 impl Engine {
-    /// An empty tracker.
-    pub fn new(params: EngineParams) -> Self {
+    /// An empty tracker whose kernels run on `backend`.
+    pub fn new(params: EngineParams, backend: SharedBackend) -> Self {
         let batch = TrackBatch::new(Self::model(&params));
         Self {
             params,
@@ -97,6 +108,7 @@ impl Engine {
             solver: Solver::new(),
             next_id: 1,
             frame: 0,
+            backend,
         }
     }
 
@@ -129,15 +141,21 @@ impl Engine {
                 apply_warp(&mut self.batch, t.slot, &warp);
             }
         }
-        self.batch.predict_all();
+        self.backend.call(|b| b.predict(&mut self.batch))?;
         self.frame += 1;
         let assoc = self.associate(&dets)?;
+        let pairs: Vec<(usize, usize)> = assoc
+            .matches
+            .iter()
+            .map(|&(k, d)| (self.tracks[k].slot, d))
+            .collect();
+        self.backend
+            .call(|b| b.update(&mut self.batch, &pairs, &dets.tlwh, &dets.scores))?;
+        self.update_galleries(&dets, &assoc.matches)?;
+        let new_feats = self.gathered(&dets, assoc.unmatched_detections.iter().copied())?;
         let (frame, p) = (self.frame, &self.params);
-        for (k, d) in assoc.matches {
+        for &(k, d) in &assoc.matches {
             let t = &mut self.tracks[k];
-            self.batch.update(t.slot, dets.tlwh[d], dets.scores[d]);
-            t.gallery
-                .add(&dets.features[d * dets.dim..(d + 1) * dets.dim]);
             t.score = dets.scores[d];
             t.life.hit(frame, p.n_init);
         }
@@ -146,14 +164,18 @@ impl Engine {
             life.miss(frame);
             life.expire(frame, p.max_age);
         }
-        for d in assoc.unmatched_detections {
+        for (&d, f) in assoc
+            .unmatched_detections
+            .iter()
+            .zip(rows(&new_feats, dets.dim))
+        {
             let slot = self.batch.push(dets.tlwh[d]);
             self.tracks.push(Track {
                 id: self.next_id,
                 slot,
                 life: Lifecycle::new(frame, false),
                 score: dets.scores[d],
-                gallery: Gallery::new(p.gallery, &dets.features[d * dets.dim..(d + 1) * dets.dim]),
+                gallery: Gallery::from_normalized(p.gallery, f.to_vec()),
             });
             self.next_id += 1;
         }
@@ -199,13 +221,51 @@ impl Engine {
             .flat_map(|&o| &emb[kept[o] * dim..(kept[o] + 1) * dim])
             .copied()
             .collect();
-        l2_normalize(&mut features, dim);
+        self.backend.call(|b| b.l2_normalize(&mut features, dim))?;
         Ok(FrameDets {
             tlwh: order.iter().map(|&o| boxes[o]).collect(),
             scores: order.iter().map(|&o| scores[o]).collect(),
             features,
             dim,
         })
+    }
+
+    /// The embeddings of detections `ds`, L2-normalised again as each gallery stores them
+    /// (the official `Track` normalises every feature it keeps).
+    fn gathered(&self, dets: &FrameDets, ds: impl Iterator<Item = usize>) -> Result<Vec<f32>> {
+        let mut f: Vec<f32> = ds
+            .flat_map(|d| &dets.features[d * dets.dim..(d + 1) * dets.dim])
+            .copied()
+            .collect();
+        self.backend.call(|b| b.l2_normalize(&mut f, dets.dim))?;
+        Ok(f)
+    }
+
+    /// Adds the matched detections' embeddings to their tracks' galleries: appended to the
+    /// bank, or blended into the EMA embedding by the backend's EMA kernel.
+    fn update_galleries(&mut self, dets: &FrameDets, matches: &[(usize, usize)]) -> Result<()> {
+        let feats = self.gathered(dets, matches.iter().map(|m| m.1))?;
+        let dim = dets.dim;
+        match self.params.gallery {
+            GalleryKind::Bank { .. } => {
+                for (&(k, _), f) in matches.iter().zip(rows(&feats, dim)) {
+                    self.tracks[k].gallery.push_normalized(f.to_vec());
+                }
+            }
+            kind @ GalleryKind::Ema { alpha } => {
+                let mut g: Vec<f32> = matches
+                    .iter()
+                    .flat_map(|&(k, _)| ema_row(&self.tracks[k].gallery, dim))
+                    .collect();
+                let idx: Vec<usize> = (0..matches.len()).collect();
+                self.backend
+                    .call(|b| b.ema_update(&mut g, &idx, &feats, dim, alpha))?;
+                for (&(k, _), e) in matches.iter().zip(rows(&g, dim)) {
+                    self.tracks[k].gallery = Gallery::from_normalized(kind, e.to_vec());
+                }
+            }
+        }
+        Ok(())
     }
 
     /// Appearance stage for confirmed tracks, then the IoU stage; indices are positions in
@@ -217,6 +277,7 @@ impl Engine {
             batch,
             solver,
             frame,
+            backend,
             ..
         } = self;
         let age = |k: usize| tracks[k].life.frames_since_update(*frame);
@@ -230,15 +291,16 @@ impl Engine {
                 .copied()
                 .collect();
             let galleries: Vec<&Gallery> = rows.iter().map(|&k| &tracks[k].gallery).collect();
-            let mut cost = appearance_cost(&galleries, &feats, dets.dim);
+            let mut cost = appearance_cost(backend, p.gallery, &galleries, &feats, dets.dim)?;
             let boxes: Vec<[f32; 4]> = cols.iter().map(|&d| dets.tlwh[d]).collect();
+            let slots: Vec<usize> = rows.iter().map(|&k| tracks[k].slot).collect();
+            let mut gating = Vec::new();
+            backend.call(|b| b.gating_matrix(batch, &slots, &boxes, false, &mut gating))?;
             let n = cols.len();
-            for (r, &k) in rows.iter().enumerate() {
-                let gating = batch.gating_distance(tracks[k].slot, &boxes, false);
-                let row = &mut cost[r * n..(r + 1) * n];
+            for (row, g) in cost.chunks_mut(n.max(1)).zip(gating.chunks(n.max(1))) {
                 match p.mc_lambda {
-                    Some(l) => fuse_motion(row, &gating, l, CHI2INV95[3], INFTY_COST),
-                    None => gate_cost(row, n, 0, &gating, CHI2INV95[3], INFTY_COST),
+                    Some(l) => fuse_motion(row, g, l, CHI2INV95[3], INFTY_COST),
+                    None => gate_cost(row, n, 0, g, CHI2INV95[3], INFTY_COST),
                 }
             }
             Ok(cost)
@@ -265,7 +327,11 @@ impl Engine {
                 .map(|&k| tlwh_to_xyxy(batch.tlwh(tracks[k].slot)))
                 .collect();
             let d: Vec<[f32; 4]> = cols.iter().map(|&j| tlwh_to_xyxy(dets.tlwh[j])).collect();
-            let mut cost = iou_cost(&t, &d, false);
+            let mut cost = Vec::new();
+            backend.call(|b| b.iou_matrix(&t, &d, false, &mut cost))?;
+            for v in &mut cost {
+                *v = 1.0 - *v;
+            }
             for (r, &k) in rows.iter().enumerate() {
                 if age(k) > 1 {
                     cost[r * cols.len()..(r + 1) * cols.len()].fill(INFTY_COST);
@@ -307,4 +373,50 @@ impl Engine {
         self.tracks
             .retain(|t| t.life.state() != TrackState::Removed);
     }
+}
+
+/// The `dim`-long rows of `data`.
+fn rows(data: &[f32], dim: usize) -> std::slice::ChunksExact<'_, f32> {
+    data.chunks_exact(dim.max(1))
+}
+
+/// A track's EMA embedding, or zeros when it has none of length `dim` (never the case: the
+/// embedding dimension is fixed per sequence); the EMA kernel then starts it afresh.
+fn ema_row(g: &Gallery, dim: usize) -> Vec<f32> {
+    g.samples()
+        .next()
+        .filter(|s| s.len() == dim)
+        .map_or_else(|| vec![0.0; dim], <[f32]>::to_vec)
+}
+
+/// The appearance cost `galleries x dets` on the backend: the minimum cosine distance over
+/// each bank (DeepSORT), or the cosine distance to each EMA embedding (StrongSORT).
+fn appearance_cost(
+    backend: &SharedBackend,
+    kind: GalleryKind,
+    galleries: &[&Gallery],
+    dets: &[f32],
+    dim: usize,
+) -> Result<Vec<f32>> {
+    let mut out = Vec::new();
+    match kind {
+        GalleryKind::Bank { .. } => {
+            let (mut bank, mut owner) = (Vec::new(), Vec::new());
+            for (t, g) in galleries.iter().enumerate() {
+                for s in g.samples().filter(|s| s.len() == dim) {
+                    bank.extend_from_slice(s);
+                    owner.push(u32::try_from(t).map_err(|_| {
+                        Error::Invalid(format!("{} tracks exceed u32", galleries.len()))
+                    })?);
+                }
+            }
+            backend
+                .call(|b| b.cosine_min_bank(dets, &bank, &owner, galleries.len(), dim, &mut out))?;
+        }
+        GalleryKind::Ema { .. } => {
+            let g: Vec<f32> = galleries.iter().flat_map(|g| ema_row(g, dim)).collect();
+            backend.call(|b| b.cosine_matrix(&g, dets, dim, &mut out))?;
+        }
+    }
+    Ok(out)
 }

@@ -11,6 +11,7 @@ mod nms;
 use serde::{Deserialize, Serialize};
 
 use crate::appearance::GalleryKind;
+use crate::compute::SharedBackend;
 use crate::trackers::{FrameInput, StageSpec, TrackOutput, Tracker};
 use crate::{Error, Result};
 use engine::{Engine, EngineParams};
@@ -75,6 +76,11 @@ pub struct DeepSort {
 impl DeepSort {
     /// A tracker with the given settings; errors on non-finite thresholds.
     pub fn new(cfg: &DeepSortConfig) -> Result<Self> {
+        Self::with_backend(cfg, SharedBackend::cpu())
+    }
+
+    /// As [`Self::new`], running the numeric kernels on `backend`.
+    pub fn with_backend(cfg: &DeepSortConfig, backend: SharedBackend) -> Result<Self> {
         check_finite(
             "deepsort",
             &[
@@ -86,22 +92,25 @@ impl DeepSort {
             ],
         )?;
         Ok(Self {
-            engine: Engine::new(EngineParams {
-                min_confidence: cfg.min_confidence,
-                min_detection_height: cfg.min_detection_height,
-                nms_max_overlap: cfg.nms_max_overlap,
-                max_cosine_distance: cfg.max_cosine_distance,
-                gallery: GalleryKind::Bank {
-                    budget: (cfg.nn_budget > 0).then_some(cfg.nn_budget),
+            engine: Engine::new(
+                EngineParams {
+                    min_confidence: cfg.min_confidence,
+                    min_detection_height: cfg.min_detection_height,
+                    nms_max_overlap: cfg.nms_max_overlap,
+                    max_cosine_distance: cfg.max_cosine_distance,
+                    gallery: GalleryKind::Bank {
+                        budget: (cfg.nn_budget > 0).then_some(cfg.nn_budget),
+                    },
+                    max_iou_distance: cfg.max_iou_distance,
+                    max_age: cfg.max_age,
+                    n_init: cfg.n_init,
+                    nsa: false,
+                    mc_lambda: None,
+                    cascade: true,
+                    max_warp_distance: None,
                 },
-                max_iou_distance: cfg.max_iou_distance,
-                max_age: cfg.max_age,
-                n_init: cfg.n_init,
-                nsa: false,
-                mc_lambda: None,
-                cascade: true,
-                max_warp_distance: None,
-            }),
+                backend,
+            ),
         })
     }
 }

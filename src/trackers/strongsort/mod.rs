@@ -9,6 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::appearance::GalleryKind;
+use crate::compute::SharedBackend;
 use crate::trackers::deepsort::engine::{Engine, EngineParams};
 use crate::trackers::deepsort::{check_finite, iou_stage};
 use crate::trackers::{FrameInput, StageSpec, TrackOutput, Tracker};
@@ -87,6 +88,11 @@ impl StrongSort {
     /// A tracker with the given settings; errors on non-finite thresholds and on `ema_alpha`
     /// or `mc_lambda` outside `[0, 1]`.
     pub fn new(cfg: &StrongSortConfig) -> Result<Self> {
+        Self::with_backend(cfg, SharedBackend::cpu())
+    }
+
+    /// As [`Self::new`], running the numeric kernels on `backend`.
+    pub fn with_backend(cfg: &StrongSortConfig, backend: SharedBackend) -> Result<Self> {
         check_finite(
             "strongsort",
             &[
@@ -115,20 +121,23 @@ impl StrongSort {
             }
         };
         Ok(Self {
-            engine: Engine::new(EngineParams {
-                min_confidence: cfg.min_confidence,
-                min_detection_height: cfg.min_detection_height,
-                nms_max_overlap: cfg.nms_max_overlap,
-                max_cosine_distance: cfg.max_cosine_distance,
-                gallery,
-                max_iou_distance: cfg.max_iou_distance,
-                max_age: cfg.max_age,
-                n_init: cfg.n_init,
-                nsa: cfg.nsa,
-                mc_lambda: cfg.mc.then_some(cfg.mc_lambda),
-                cascade: cfg.cascade,
-                max_warp_distance: cfg.ecc.then_some(cfg.max_warp_distance),
-            }),
+            engine: Engine::new(
+                EngineParams {
+                    min_confidence: cfg.min_confidence,
+                    min_detection_height: cfg.min_detection_height,
+                    nms_max_overlap: cfg.nms_max_overlap,
+                    max_cosine_distance: cfg.max_cosine_distance,
+                    gallery,
+                    max_iou_distance: cfg.max_iou_distance,
+                    max_age: cfg.max_age,
+                    n_init: cfg.n_init,
+                    nsa: cfg.nsa,
+                    mc_lambda: cfg.mc.then_some(cfg.mc_lambda),
+                    cascade: cfg.cascade,
+                    max_warp_distance: cfg.ecc.then_some(cfg.max_warp_distance),
+                },
+                backend,
+            ),
         })
     }
 }

@@ -1,0 +1,286 @@
+//! `crowdsort bench kernels`: time per call of every compute kernel on the CPU reference and
+//! on the Vulkan backend for several sizes, with the GPU's upload and read-back shares,
+//! printed as a table (the adapter's name next to every GPU figure), written as JSON
+//! (atomically) and plotted log-log as SVG. A fitted `t(n) = overhead + n * per_item` per
+//! kernel and backend gives the size at which the GPU would catch up with the CPU.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Result, bail};
+use clap::Args;
+use crowdsort::compute::{Backend, CpuBackend, GpuBackend, GpuOptions};
+use serde_json::json;
+
+use crate::kernels::{KERNELS, Workload};
+use crate::{plot, table};
+
+/// Arguments of `crowdsort bench kernels`.
+#[derive(Args, Debug)]
+pub struct BenchKernelsArgs {
+    /// Comma-separated backends to time: cpu, gpu.
+    #[arg(long, value_delimiter = ',', default_value = "cpu,gpu", value_parser = ["cpu", "gpu"])]
+    pub backend: Vec<String>,
+    /// Case-insensitive substring of the Vulkan adapter's name.
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+    /// Comma-separated sizes: tracks (gallery or bank rows for cosine, min_bank and ema).
+    #[arg(long, value_delimiter = ',', default_value = "100,1000,10000,100000")]
+    pub tracks: Vec<usize>,
+    /// Comma-separated kernels (default: all).
+    #[arg(long, value_delimiter = ',')]
+    pub kernels: Option<Vec<String>>,
+    /// Detections per frame (the columns of every matrix kernel).
+    #[arg(long, default_value_t = 100)]
+    pub dets: usize,
+    /// Embedding length of the appearance kernels.
+    #[arg(long, default_value_t = 128)]
+    pub dim: usize,
+    /// Keep calling each kernel until this many seconds have passed (at least one call
+    /// after a warm-up call).
+    #[arg(long, default_value_t = 0.3)]
+    pub min_time: f64,
+    /// Write the results here as JSON.
+    #[arg(long, value_name = "OUT.json")]
+    pub json: Option<PathBuf>,
+    /// Draw the log-log plot (time per call against size) here as SVG.
+    #[arg(long, value_name = "F.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+/// One measured kernel, backend and size; times in microseconds per call.
+#[derive(Debug, Clone)]
+pub struct Sample {
+    pub kernel: String,
+    pub backend: &'static str,
+    pub n: usize,
+    pub calls: usize,
+    pub total_us: f64,
+    /// GPU only: upload and read-back shares of `total_us`.
+    pub transfers: Option<(f64, f64)>,
+}
+
+/// A backend under test; the GPU one is kept concrete to read its transfer times.
+enum Under {
+    Cpu(CpuBackend),
+    Gpu(Box<GpuBackend>),
+}
+
+impl Under {
+    fn backend(&mut self) -> &mut dyn Backend {
+        match self {
+            Under::Cpu(c) => c,
+            Under::Gpu(g) => g.as_mut(),
+        }
+    }
+}
+
+fn us(d: Duration) -> f64 {
+    d.as_secs_f64() * 1e6
+}
+
+/// Warm-up call, then calls until `min_time` seconds have passed.
+fn measure(w: &mut Workload, u: &mut Under, min_time: f64) -> Result<(usize, f64, (f64, f64))> {
+    w.call(u.backend())?;
+    if let Under::Gpu(g) = u {
+        g.take_transfer_times();
+    }
+    let (mut calls, mut busy) = (0usize, Duration::ZERO);
+    let started = Instant::now();
+    while calls == 0 || started.elapsed().as_secs_f64() < min_time {
+        busy += w.call(u.backend())?;
+        calls += 1;
+    }
+    let tr = match u {
+        Under::Gpu(g) => {
+            let t = g.take_transfer_times();
+            (us(t.upload) / calls as f64, us(t.readback) / calls as f64)
+        }
+        Under::Cpu(_) => (0.0, 0.0),
+    };
+    Ok((calls, us(busy) / calls as f64, tr))
+}
+
+/// Least-squares `t = a + b n` through the samples of one kernel and backend.
+fn fit(points: &[(f64, f64)]) -> Option<(f64, f64)> {
+    let k = points.len() as f64;
+    if points.len() < 2 {
+        return None;
+    }
+    let (sx, sy) = points
+        .iter()
+        .fold((0.0, 0.0), |(a, b), &(x, y)| (a + x, b + y));
+    let (mx, my) = (sx / k, sy / k);
+    let sxx: f64 = points.iter().map(|&(x, _)| (x - mx) * (x - mx)).sum();
+    let sxy: f64 = points.iter().map(|&(x, y)| (x - mx) * (y - my)).sum();
+    (sxx > 0.0).then(|| (my - sxy / sxx * mx, sxy / sxx))
+}
+
+/// Runs `crowdsort bench kernels`.
+pub fn run(args: &BenchKernelsArgs) -> Result<()> {
+    let kernels: Vec<String> = match &args.kernels {
+        Some(k) => k.clone(),
+        None => KERNELS.iter().map(|s| s.to_string()).collect(),
+    };
+    let mut under: Vec<(&'static str, Under)> = Vec::new();
+    let mut adapter = None;
+    for b in &args.backend {
+        if b == "cpu" {
+            under.push(("cpu", Under::Cpu(CpuBackend)));
+        } else {
+            let opts = GpuOptions {
+                adapter_name: args.adapter.clone(),
+                ..Default::default()
+            };
+            let g = GpuBackend::new(&opts)?;
+            eprintln!("crowdsort: GPU adapter: {}", g.adapter_info().name);
+            adapter = Some(g.adapter_info().name.clone());
+            under.push(("gpu", Under::Gpu(Box::new(g))));
+        }
+    }
+    let mut samples = Vec::new();
+    for kernel in &kernels {
+        for &n in &args.tracks {
+            for (name, u) in under.iter_mut() {
+                let Some(mut w) = Workload::new(kernel, n, args.dets, args.dim) else {
+                    bail!(
+                        "unknown kernel {kernel:?} (expected one of {})",
+                        KERNELS.join(", ")
+                    );
+                };
+                let (calls, total_us, tr) = measure(&mut w, u, args.min_time)?;
+                samples.push(Sample {
+                    kernel: kernel.clone(),
+                    backend: name,
+                    n,
+                    calls,
+                    total_us,
+                    transfers: matches!(u, Under::Gpu(_)).then_some(tr),
+                });
+            }
+        }
+    }
+    let gpu_label = adapter.clone().unwrap_or_default();
+    print_table(&samples, &gpu_label);
+    let (fits, notes) = crossovers(&kernels, &samples, &gpu_label);
+    for n in &notes {
+        println!("{n}");
+    }
+    if let Some(path) = &args.json {
+        let doc = json!({
+            "adapter": adapter,
+            "dets": args.dets,
+            "dim": args.dim,
+            "results": samples.iter().map(|s| json!({
+                "kernel": s.kernel,
+                "backend": s.backend,
+                "device": if s.backend == "gpu" { gpu_label.as_str() } else { "cpu" },
+                "n": s.n,
+                "calls": s.calls,
+                "us_per_call": s.total_us,
+                "upload_us": s.transfers.map(|t| t.0),
+                "readback_us": s.transfers.map(|t| t.1),
+                "dispatch_us": s.transfers.map(|t| (s.total_us - t.0 - t.1).max(0.0)),
+            })).collect::<Vec<_>>(),
+            "fits": fits,
+        });
+        crowdsort::io::write_atomic(path, serde_json::to_string_pretty(&doc)?.as_bytes())?;
+        eprintln!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.plot {
+        crowdsort::io::write_atomic(path, plot::svg(&samples, &gpu_label).as_bytes())?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn print_table(samples: &[Sample], gpu_label: &str) {
+    let rows: Vec<(String, Vec<String>)> = samples
+        .iter()
+        .map(|s| {
+            let dev = if s.backend == "gpu" { gpu_label } else { "cpu" };
+            let (up, rb, disp) = match s.transfers {
+                Some((u, r)) => (
+                    format!("{u:.1}"),
+                    format!("{r:.1}"),
+                    format!("{:.1}", (s.total_us - u - r).max(0.0)),
+                ),
+                None => ("-".into(), "-".into(), "-".into()),
+            };
+            (
+                format!("{} n={}", s.kernel, s.n),
+                vec![
+                    format!("{} ({dev})", s.backend),
+                    format!("{:.1}", s.total_us),
+                    up,
+                    disp,
+                    rb,
+                    s.calls.to_string(),
+                ],
+            )
+        })
+        .collect();
+    let header = [
+        "backend", "us/call", "upload", "dispatch", "readback", "calls",
+    ];
+    println!("{}", table::render("kernel", &header, &rows));
+}
+
+/// Per-kernel fits, GPU/CPU ratios and the extrapolated crossover, as JSON and as notes.
+fn crossovers(
+    kernels: &[String],
+    samples: &[Sample],
+    gpu_label: &str,
+) -> (Vec<serde_json::Value>, Vec<String>) {
+    let mut fits = Vec::new();
+    let mut notes = Vec::new();
+    if gpu_label.contains("llvmpipe") {
+        notes.push(
+            "note: the GPU adapter is Mesa lavapipe (llvmpipe), a software rasteriser on these \
+             same CPU cores: it is expected to lose at every size; the figures show the \
+             per-call overhead and per-item cost a real GPU would have to beat."
+                .to_string(),
+        );
+    }
+    for k in kernels {
+        let pts = |b: &str| -> Vec<(f64, f64)> {
+            samples
+                .iter()
+                .filter(|s| &s.kernel == k && s.backend == b)
+                .map(|s| (s.n as f64, s.total_us))
+                .collect()
+        };
+        let (cpu, gpu) = (pts("cpu"), pts("gpu"));
+        let ratios: Vec<String> = gpu
+            .iter()
+            .zip(&cpu)
+            .map(|(g, c)| format!("n={}: {:.2}x", g.0, g.1 / c.1.max(1e-9)))
+            .collect();
+        let (fc, fg) = (fit(&cpu), fit(&gpu));
+        for (b, f) in [("cpu", fc), ("gpu", fg)] {
+            if let Some((a, s)) = f {
+                fits.push(json!({"kernel": k, "backend": b, "overhead_us": a, "per_item_us": s}));
+            }
+        }
+        let (Some((ac, bc)), Some((ag, bg))) = (fc, fg) else {
+            continue;
+        };
+        let verdict = if bg < bc {
+            let n = (ag - ac) / (bc - bg);
+            format!("GPU time would equal CPU time at n ~ {:.0}", n.max(0.0))
+        } else {
+            format!(
+                "no crossover: the GPU's per-item cost ({bg:.4} us) is not below the CPU's \
+                 ({bc:.4} us); a device with per-call overhead {ag:.0} us would need a per-item \
+                 cost below {bc:.4} us, and would then win above n = ({ag:.0} - {ac:.0}) / \
+                 ({bc:.4} - its per-item cost)"
+            )
+        };
+        notes.push(format!(
+            "{k}: GPU/CPU time {} ({gpu_label}); fit cpu {ac:.1} us + {bc:.4} us/item, gpu \
+             {ag:.1} us + {bg:.4} us/item; {verdict}",
+            ratios.join(", ")
+        ));
+    }
+    (fits, notes)
+}

@@ -1,0 +1,153 @@
+//! One compute backend shared by many trackers, and the `cpu | gpu | auto` choice of the
+//! command line.
+//!
+//! Design: a [`SharedBackend`] is a cheap, clonable handle (`Arc<Mutex<..>>`) to one boxed
+//! `dyn Backend + Send`; every tracker built with a clone of it sends its kernels to the
+//! same device (one wgpu device and its pipelines serve all trackers and sequences). The
+//! mutex serialises calls, which the single device queue does anyway; `Arc` rather than
+//! `Rc` keeps trackers `Send`.
+//!
+//! Fallback (`auto`): when a call of the primary backend fails with [`Error::Gpu`], the
+//! handle prints the reason on stderr, replaces the primary backend by [`CpuBackend`] for
+//! every holder of the handle and runs the same call again on the CPU. Track state lives in
+//! the host's [`crate::motion::TrackBatch`] and the GPU backend writes its results back only
+//! after the whole call succeeded, so the retried call sees unchanged inputs and no track is
+//! lost. Non-GPU errors (invalid input) are returned unchanged.
+
+use std::fmt;
+use std::str::FromStr;
+use std::sync::{Arc, Mutex};
+
+use super::{Backend, CpuBackend, GpuBackend, GpuOptions};
+use crate::{Error, Result};
+
+/// The backend and what happens when it fails.
+struct Slot {
+    backend: Box<dyn Backend + Send>,
+    /// Switch to the CPU on a [`Error::Gpu`] failure (`auto`).
+    fallback: bool,
+}
+
+/// A clonable handle to one backend shared by many trackers (see the module docs).
+#[derive(Clone)]
+pub struct SharedBackend {
+    slot: Arc<Mutex<Slot>>,
+}
+
+impl fmt::Debug for SharedBackend {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("SharedBackend")
+            .field("name", &self.name())
+            .finish()
+    }
+}
+
+impl Default for SharedBackend {
+    /// The CPU reference backend.
+    fn default() -> Self {
+        Self::cpu()
+    }
+}
+
+impl SharedBackend {
+    /// Share `backend`; its errors are returned as they are.
+    pub fn new(backend: Box<dyn Backend + Send>) -> Self {
+        Self::with_slot(backend, false)
+    }
+
+    /// Share `backend`, switching to the CPU (and retrying) when a call fails with
+    /// [`Error::Gpu`].
+    pub fn with_cpu_fallback(backend: Box<dyn Backend + Send>) -> Self {
+        Self::with_slot(backend, true)
+    }
+
+    /// The CPU reference backend.
+    pub fn cpu() -> Self {
+        Self::new(Box::new(CpuBackend))
+    }
+
+    fn with_slot(backend: Box<dyn Backend + Send>, fallback: bool) -> Self {
+        Self {
+            slot: Arc::new(Mutex::new(Slot { backend, fallback })),
+        }
+    }
+
+    /// The name of the backend in use now (`"cpu"` or the adapter's name).
+    pub fn name(&self) -> String {
+        match self.slot.lock() {
+            Ok(s) => s.backend.name(),
+            Err(_) => "poisoned".to_string(),
+        }
+    }
+
+    /// Run `f` on the backend (see the module docs for the fallback).
+    pub fn call<T>(&self, mut f: impl FnMut(&mut dyn Backend) -> Result<T>) -> Result<T> {
+        let mut s = self
+            .slot
+            .lock()
+            .map_err(|_| Error::Invalid("compute backend lock poisoned".to_string()))?;
+        match f(s.backend.as_mut()) {
+            Err(Error::Gpu(e)) if s.fallback => {
+                eprintln!(
+                    "crowdsort: GPU backend {} failed ({e}); continuing on the CPU backend",
+                    s.backend.name()
+                );
+                s.backend = Box::new(CpuBackend);
+                s.fallback = false;
+                f(s.backend.as_mut())
+            }
+            r => r,
+        }
+    }
+}
+
+/// Which backend the command line asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum BackendChoice {
+    /// The CPU reference.
+    #[default]
+    Cpu,
+    /// The Vulkan backend; failing without an adapter.
+    Gpu,
+    /// The Vulkan backend when an adapter opens, else the CPU; falls back to the CPU if a
+    /// GPU call fails later.
+    Auto,
+}
+
+impl FromStr for BackendChoice {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        match s.to_ascii_lowercase().as_str() {
+            "cpu" => Ok(Self::Cpu),
+            "gpu" => Ok(Self::Gpu),
+            "auto" => Ok(Self::Auto),
+            _ => Err(Error::Invalid(format!(
+                "unknown backend {s:?} (expected cpu, gpu or auto)"
+            ))),
+        }
+    }
+}
+
+/// Open the backend `choice` asks for (`adapter`: case-insensitive adapter-name substring)
+/// and say on stderr which one was chosen. `Gpu` without a usable adapter is an
+/// [`Error::Gpu`]; `Auto` then falls back to the CPU with a message.
+pub fn open_backend(choice: BackendChoice, adapter: Option<&str>) -> Result<SharedBackend> {
+    let opts = GpuOptions {
+        adapter_name: adapter.map(str::to_string),
+        ..Default::default()
+    };
+    let shared = match choice {
+        BackendChoice::Cpu => SharedBackend::cpu(),
+        BackendChoice::Gpu => SharedBackend::new(Box::new(GpuBackend::new(&opts)?)),
+        BackendChoice::Auto => match GpuBackend::new(&opts) {
+            Ok(g) => SharedBackend::with_cpu_fallback(Box::new(g)),
+            Err(e) => {
+                eprintln!("crowdsort: backend auto: no usable GPU ({e}); using the CPU");
+                SharedBackend::cpu()
+            }
+        },
+    };
+    eprintln!("crowdsort: compute backend: {}", shared.name());
+    Ok(shared)
+}
