@@ -1,0 +1,225 @@
+//! The trackers on the CPU and on the Vulkan backend give the same tracks: same rows, same
+//! ids, boxes within 1e-3 px, on the seven MOT17 FRCNN training sequences with their public
+//! detections. SORT, ByteTrack and OC-SORT run every frame of every sequence; DeepSORT and
+//! StrongSORT (seeded synthetic 128-d embeddings, `set_synthetic_embeddings`) run the first
+//! 150 frames of each sequence, to keep the test within a few minutes on lavapipe.
+//!
+//! Also: `--backend auto`'s fallback. A backend that fails with a GPU error after `N` calls,
+//! shared with CPU fallback, must give exactly the CPU's tracks (no track lost at the switch);
+//! without fallback the typed error reaches the caller.
+//!
+//! Without a Vulkan adapter the GPU test prints `SKIPPED: no Vulkan adapter` and passes,
+//! unless `CROWDSORT_STRICT=1` (as `tests/backend_parity.rs` does).
+
+mod common;
+
+use std::path::Path;
+
+use crowdsort::compute::{Backend, CpuBackend, GpuBackend, GpuOptions, SharedBackend};
+use crowdsort::io::{self, MotRecord, read_detections, read_seqinfo};
+use crowdsort::motion::TrackBatch;
+use crowdsort::trackers::{self, SequenceDetections, TrackerKind, run_sequence};
+use crowdsort::{Error, GpuError, Result};
+
+const MOT17: [&str; 7] = ["02", "04", "05", "09", "10", "11", "13"];
+/// Frames of each sequence fed to the appearance trackers.
+const APPEARANCE_FRAMES: usize = 150;
+/// Largest allowed box difference, in pixels.
+const TOL: f64 = 1e-3;
+
+/// The Vulkan backend, or `None` after `SKIPPED: no Vulkan adapter` (a failure with
+/// `CROWDSORT_STRICT=1`).
+fn gpu() -> Option<GpuBackend> {
+    match GpuBackend::new(&GpuOptions::default()) {
+        Ok(g) => Some(g),
+        Err(e) => {
+            assert!(
+                std::env::var("CROWDSORT_STRICT").as_deref() != Ok("1"),
+                "CROWDSORT_STRICT=1 but no GPU backend: {e}"
+            );
+            println!("SKIPPED: no Vulkan adapter ({e})");
+            None
+        }
+    }
+}
+
+fn mot17(seq: &str, frames: Option<usize>) -> Option<(f64, SequenceDetections)> {
+    let dir = common::shared_path(&format!("data/MOT17/MOT17-{seq}-FRCNN"))?;
+    let info = read_seqinfo(&dir.join("seqinfo.ini")).unwrap();
+    let dets = read_detections(&dir.join("det/det.txt")).unwrap();
+    let mut s = SequenceDetections::from_records(&dets, info.seq_length, None).unwrap();
+    if let Some(n) = frames {
+        s.frames.truncate(n);
+    }
+    s.set_synthetic_embeddings(128, 0x5eed);
+    Some((info.frame_rate, s))
+}
+
+/// Same rows in the same order (frame, id), boxes within [`TOL`]; returns the largest
+/// box difference.
+fn compare(what: &str, cpu: &[MotRecord], gpu: &[MotRecord]) -> f64 {
+    assert_eq!(cpu.len(), gpu.len(), "{what}: number of rows");
+    let mut worst = 0.0f64;
+    for (c, g) in cpu.iter().zip(gpu) {
+        assert_eq!((c.frame, c.id), (g.frame, g.id), "{what}: row order / id");
+        for (a, b) in [(c.x, g.x), (c.y, g.y), (c.w, g.w), (c.h, g.h)] {
+            worst = worst.max((a - b).abs());
+        }
+        assert!(worst <= TOL, "{what}: frame {} id {}: {c:?} vs {g:?}", c.frame, c.id);
+    }
+    worst
+}
+
+#[test]
+fn gpu_tracks_equal_cpu_tracks_on_mot17() {
+    let Some(g) = gpu() else { return };
+    let gpu = SharedBackend::new(Box::new(g));
+    let cpu = SharedBackend::cpu();
+    for kind in TrackerKind::ALL {
+        let frames = kind.uses_embeddings().then_some(APPEARANCE_FRAMES);
+        let (mut worst, mut rows) = (0.0f64, 0usize);
+        for seq in MOT17 {
+            let Some((fps, s)) = mot17(seq, frames) else {
+                return;
+            };
+            let run = |b: &SharedBackend| {
+                let mut t = trackers::build(kind, None, fps, b).unwrap();
+                run_sequence(t.as_mut(), &s).unwrap()
+            };
+            let (c, g) = (run(&cpu), run(&gpu));
+            worst = worst.max(compare(&format!("{} MOT17-{seq}", kind.name()), &c, &g));
+            rows += c.len();
+        }
+        println!(
+            "{}: {rows} rows, ids equal, max box difference {worst:.2e} px",
+            kind.name()
+        );
+    }
+}
+
+/// [`CpuBackend`] that fails with a GPU error from its `fail_at`-th call on.
+struct FailAfter {
+    calls: usize,
+    fail_at: usize,
+}
+
+impl FailAfter {
+    fn tick(&mut self) -> Result<()> {
+        self.calls += 1;
+        if self.calls >= self.fail_at {
+            return Err(Error::Gpu(GpuError::DeviceLost("injected".to_string())));
+        }
+        Ok(())
+    }
+}
+
+impl Backend for FailAfter {
+    fn name(&self) -> String {
+        "fail-after".to_string()
+    }
+    fn predict(&mut self, tracks: &mut TrackBatch) -> Result<()> {
+        self.tick()?;
+        CpuBackend.predict(tracks)
+    }
+    fn update(
+        &mut self,
+        tracks: &mut TrackBatch,
+        matches: &[(usize, usize)],
+        dets_tlwh: &[[f32; 4]],
+        det_conf: &[f32],
+    ) -> Result<()> {
+        self.tick()?;
+        CpuBackend.update(tracks, matches, dets_tlwh, det_conf)
+    }
+    fn iou_matrix(
+        &mut self,
+        a: &[[f32; 4]],
+        b: &[[f32; 4]],
+        plus_one: bool,
+        out: &mut Vec<f32>,
+    ) -> Result<()> {
+        self.tick()?;
+        CpuBackend.iou_matrix(a, b, plus_one, out)
+    }
+    fn gating_matrix(
+        &mut self,
+        tracks: &TrackBatch,
+        idx: &[usize],
+        dets: &[[f32; 4]],
+        only_position: bool,
+        out: &mut Vec<f32>,
+    ) -> Result<()> {
+        self.tick()?;
+        CpuBackend.gating_matrix(tracks, idx, dets, only_position, out)
+    }
+    fn cosine_matrix(&mut self, a: &[f32], b: &[f32], dim: usize, out: &mut Vec<f32>) -> Result<()> {
+        self.tick()?;
+        CpuBackend.cosine_matrix(a, b, dim, out)
+    }
+    fn cosine_min_bank(
+        &mut self,
+        dets: &[f32],
+        bank: &[f32],
+        owner: &[u32],
+        n_tracks: usize,
+        dim: usize,
+        out: &mut Vec<f32>,
+    ) -> Result<()> {
+        self.tick()?;
+        CpuBackend.cosine_min_bank(dets, bank, owner, n_tracks, dim, out)
+    }
+    fn l2_normalize(&mut self, rows: &mut [f32], dim: usize) -> Result<()> {
+        self.tick()?;
+        CpuBackend.l2_normalize(rows, dim)
+    }
+    fn ema_update(
+        &mut self,
+        g: &mut [f32],
+        rows: &[usize],
+        feats: &[f32],
+        dim: usize,
+        alpha: f32,
+    ) -> Result<()> {
+        self.tick()?;
+        CpuBackend.ema_update(g, rows, feats, dim, alpha)
+    }
+}
+
+fn demo() -> (f64, SequenceDetections) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo/gt/DEMO-01");
+    let info = read_seqinfo(&dir.join("seqinfo.ini")).unwrap();
+    let recs = read_detections(&dir.join("det/det.txt")).unwrap();
+    let mut s = SequenceDetections::from_records(&recs, info.seq_length, None).unwrap();
+    let npy = io::npy::read_npy_f32(&dir.join("reference/features.npy")).unwrap();
+    io::npy::attach_embeddings(&mut s, npy).unwrap();
+    s.warps = Some(
+        io::warps::read_warps(&dir.join("reference/ecc.json"), "DEMO-01", info.seq_length)
+            .unwrap(),
+    );
+    (info.frame_rate, s)
+}
+
+#[test]
+fn failing_backend_falls_back_to_the_cpu_without_losing_tracks() {
+    let (fps, seq) = demo();
+    for kind in TrackerKind::ALL {
+        let mut t = trackers::build(kind, None, fps, &SharedBackend::cpu()).unwrap();
+        let want = run_sequence(t.as_mut(), &seq).unwrap();
+        assert!(!want.is_empty(), "{}", kind.name());
+        for fail_at in [1, 7, 100] {
+            let failing = FailAfter { calls: 0, fail_at };
+            let shared = SharedBackend::with_cpu_fallback(Box::new(failing));
+            let mut t = trackers::build(kind, None, fps, &shared).unwrap();
+            let got = run_sequence(t.as_mut(), &seq).unwrap();
+            assert_eq!(got, want, "{} failing at call {fail_at}", kind.name());
+            assert_eq!(shared.name(), "cpu");
+        }
+        let strict = SharedBackend::new(Box::new(FailAfter {
+            calls: 0,
+            fail_at: 7,
+        }));
+        let mut t = trackers::build(kind, None, fps, &strict).unwrap();
+        let e = run_sequence(t.as_mut(), &seq).unwrap_err();
+        assert!(matches!(e, Error::Gpu(GpuError::DeviceLost(_))), "{e}");
+    }
+}
