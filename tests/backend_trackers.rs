@@ -65,7 +65,12 @@ fn compare(what: &str, cpu: &[MotRecord], gpu: &[MotRecord]) -> f64 {
         for (a, b) in [(c.x, g.x), (c.y, g.y), (c.w, g.w), (c.h, g.h)] {
             worst = worst.max((a - b).abs());
         }
-        assert!(worst <= TOL, "{what}: frame {} id {}: {c:?} vs {g:?}", c.frame, c.id);
+        assert!(
+            worst <= TOL,
+            "{what}: frame {} id {}: {c:?} vs {g:?}",
+            c.frame,
+            c.id
+        );
     }
     worst
 }
@@ -152,7 +157,13 @@ impl Backend for FailAfter {
         self.tick()?;
         CpuBackend.gating_matrix(tracks, idx, dets, only_position, out)
     }
-    fn cosine_matrix(&mut self, a: &[f32], b: &[f32], dim: usize, out: &mut Vec<f32>) -> Result<()> {
+    fn cosine_matrix(
+        &mut self,
+        a: &[f32],
+        b: &[f32],
+        dim: usize,
+        out: &mut Vec<f32>,
+    ) -> Result<()> {
         self.tick()?;
         CpuBackend.cosine_matrix(a, b, dim, out)
     }
@@ -193,8 +204,7 @@ fn demo() -> (f64, SequenceDetections) {
     let npy = io::npy::read_npy_f32(&dir.join("reference/features.npy")).unwrap();
     io::npy::attach_embeddings(&mut s, npy).unwrap();
     s.warps = Some(
-        io::warps::read_warps(&dir.join("reference/ecc.json"), "DEMO-01", info.seq_length)
-            .unwrap(),
+        io::warps::read_warps(&dir.join("reference/ecc.json"), "DEMO-01", info.seq_length).unwrap(),
     );
     (info.frame_rate, s)
 }

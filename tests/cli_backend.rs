@@ -50,13 +50,16 @@ fn bench_kernels_writes_json_and_plot() {
             assert!(!r[key].is_null(), "{key} in {r}");
         }
         assert_eq!(r["backend"], "cpu");
-        assert!(r["upload_us"].is_null() && r["readback_us"].is_null());
+        assert!(r["upload_us"].is_null() && r["wait_readback_us"].is_null());
         assert!(r["us_per_call"].as_f64().unwrap() >= 0.0);
     }
     assert!(doc["adapter"].is_null());
     assert_eq!(doc["fits"].as_array().unwrap().len(), 8);
     let plot = std::fs::read_to_string(&svg).unwrap();
-    assert!(plot.starts_with("<svg") && plot.contains("polyline"), "{plot}");
+    assert!(
+        plot.starts_with("<svg") && plot.contains("polyline"),
+        "{plot}"
+    );
 }
 
 #[test]

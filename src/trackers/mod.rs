@@ -6,6 +6,7 @@ use crate::{Error, Result};
 pub mod bytetrack;
 pub mod deepsort;
 pub mod filter;
+mod kernels;
 pub mod lifecycle;
 pub mod ocsort;
 pub mod postprocess;

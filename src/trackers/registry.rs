@@ -106,12 +106,16 @@ pub fn build(
 ) -> Result<Box<dyn Tracker>> {
     let backend = backend.clone();
     Ok(match kind {
-        TrackerKind::Sort => Box::new(Sort::new(parse(kind, toml_text)?)?),
+        TrackerKind::Sort => Box::new(Sort::with_backend(parse(kind, toml_text)?, backend)?),
         TrackerKind::DeepSort => {
             Box::new(DeepSort::with_backend(&parse(kind, toml_text)?, backend)?)
         }
-        TrackerKind::ByteTrack => Box::new(ByteTrack::new(parse(kind, toml_text)?, frame_rate)?),
-        TrackerKind::OcSort => Box::new(OcSort::new(parse(kind, toml_text)?)?),
+        TrackerKind::ByteTrack => Box::new(ByteTrack::with_backend(
+            parse(kind, toml_text)?,
+            frame_rate,
+            backend,
+        )?),
+        TrackerKind::OcSort => Box::new(OcSort::with_backend(parse(kind, toml_text)?, backend)?),
         TrackerKind::StrongSort => {
             Box::new(StrongSort::with_backend(&parse(kind, toml_text)?, backend)?)
         }

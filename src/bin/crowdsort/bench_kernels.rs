@@ -40,6 +40,10 @@ pub struct BenchKernelsArgs {
     /// after a warm-up call).
     #[arg(long, default_value_t = 0.3)]
     pub min_time: f64,
+    /// Per-call overhead (microseconds) of a hypothetical GPU with negligible per-item cost,
+    /// for the printed crossover estimate.
+    #[arg(long, default_value_t = 50.0)]
+    pub overhead_us: f64,
     /// Write the results here as JSON.
     #[arg(long, value_name = "OUT.json")]
     pub json: Option<PathBuf>,
@@ -101,19 +105,18 @@ fn measure(w: &mut Workload, u: &mut Under, min_time: f64) -> Result<(usize, f64
     Ok((calls, us(busy) / calls as f64, tr))
 }
 
-/// Least-squares `t = a + b n` through the samples of one kernel and backend.
+/// `t(n) = overhead + n * per_item` from the measured points (ascending `n`): `per_item` is
+/// the slope between the two largest sizes (the marginal cost once overheads are amortised),
+/// `overhead` what remains of the smallest size's time (at least 0).
 fn fit(points: &[(f64, f64)]) -> Option<(f64, f64)> {
-    let k = points.len() as f64;
-    if points.len() < 2 {
+    let (Some(first), [.., p, q]) = (points.first(), points) else {
+        return None;
+    };
+    if q.0 <= p.0 {
         return None;
     }
-    let (sx, sy) = points
-        .iter()
-        .fold((0.0, 0.0), |(a, b), &(x, y)| (a + x, b + y));
-    let (mx, my) = (sx / k, sy / k);
-    let sxx: f64 = points.iter().map(|&(x, _)| (x - mx) * (x - mx)).sum();
-    let sxy: f64 = points.iter().map(|&(x, y)| (x - mx) * (y - my)).sum();
-    (sxx > 0.0).then(|| (my - sxy / sxx * mx, sxy / sxx))
+    let per_item = ((q.1 - p.1) / (q.0 - p.0)).max(0.0);
+    Some(((first.1 - per_item * first.0).max(0.0), per_item))
 }
 
 /// Runs `crowdsort bench kernels`.
@@ -162,7 +165,7 @@ pub fn run(args: &BenchKernelsArgs) -> Result<()> {
     }
     let gpu_label = adapter.clone().unwrap_or_default();
     print_table(&samples, &gpu_label);
-    let (fits, notes) = crossovers(&kernels, &samples, &gpu_label);
+    let (fits, notes) = crossovers(&kernels, &samples, &gpu_label, args.overhead_us);
     for n in &notes {
         println!("{n}");
     }
@@ -179,8 +182,8 @@ pub fn run(args: &BenchKernelsArgs) -> Result<()> {
                 "calls": s.calls,
                 "us_per_call": s.total_us,
                 "upload_us": s.transfers.map(|t| t.0),
-                "readback_us": s.transfers.map(|t| t.1),
-                "dispatch_us": s.transfers.map(|t| (s.total_us - t.0 - t.1).max(0.0)),
+                "submit_us": s.transfers.map(|t| (s.total_us - t.0 - t.1).max(0.0)),
+                "wait_readback_us": s.transfers.map(|t| t.1),
             })).collect::<Vec<_>>(),
             "fits": fits,
         });
@@ -221,7 +224,12 @@ fn print_table(samples: &[Sample], gpu_label: &str) {
         })
         .collect();
     let header = [
-        "backend", "us/call", "upload", "dispatch", "readback", "calls",
+        "backend",
+        "us/call",
+        "upload",
+        "submit",
+        "wait+read",
+        "calls",
     ];
     println!("{}", table::render("kernel", &header, &rows));
 }
@@ -231,6 +239,7 @@ fn crossovers(
     kernels: &[String],
     samples: &[Sample],
     gpu_label: &str,
+    overhead_us: f64,
 ) -> (Vec<serde_json::Value>, Vec<String>) {
     let mut fits = Vec::new();
     let mut notes = Vec::new();
@@ -265,20 +274,27 @@ fn crossovers(
         let (Some((ac, bc)), Some((ag, bg))) = (fc, fg) else {
             continue;
         };
-        let verdict = if bg < bc {
-            let n = (ag - ac) / (bc - bg);
-            format!("GPU time would equal CPU time at n ~ {:.0}", n.max(0.0))
+        let measured = if bg < bc {
+            let n = ((ag - ac) / (bc - bg)).max(0.0);
+            format!("the fitted lines cross at n ~ {n:.0}")
         } else {
             format!(
-                "no crossover: the GPU's per-item cost ({bg:.4} us) is not below the CPU's \
-                 ({bc:.4} us); a device with per-call overhead {ag:.0} us would need a per-item \
-                 cost below {bc:.4} us, and would then win above n = ({ag:.0} - {ac:.0}) / \
-                 ({bc:.4} - its per-item cost)"
+                "no crossover on this adapter (its per-item cost is {:.1}x the CPU's)",
+                bg / bc.max(1e-12)
             )
         };
+        let hypothetical = if bc > 0.0 {
+            format!(
+                "a GPU with {overhead_us:.0} us per call and negligible per-item cost would \
+                 match the CPU at n ~ {:.0}",
+                ((overhead_us - ac) / bc).max(0.0)
+            )
+        } else {
+            "the CPU's per-item cost is too small to measure".to_string()
+        };
         notes.push(format!(
-            "{k}: GPU/CPU time {} ({gpu_label}); fit cpu {ac:.1} us + {bc:.4} us/item, gpu \
-             {ag:.1} us + {bg:.4} us/item; {verdict}",
+            "{k}: GPU/CPU time {} ({gpu_label}); cpu {ac:.1} us + {bc:.4} us/item, gpu {ag:.1} \
+             us + {bg:.4} us/item; {measured}; {hypothetical}",
             ratios.join(", ")
         ));
     }

@@ -75,8 +75,10 @@ fn idx(x: usize) -> Result<u32, GpuError> {
 
 /// Host time spent moving data since the last [`GpuBackend::take_transfer_times`]:
 /// `upload` in `write_buffer` (the copy into wgpu's staging memory; the device-side copy
-/// runs with the next submit), `readback` in mapping the result buffers and copying them
-/// out. The rest of a call is dispatch (submit, kernel, wait) and host gathering.
+/// runs with the next submit), `readback` in copying the outputs back, which waits for the
+/// kernels submitted before it (so it includes their execution: without timestamp queries
+/// the kernel time cannot be separated from it). The rest of a call is host gathering,
+/// encoding and submission.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TransferTimes {
     /// Time in uploads.

@@ -19,6 +19,8 @@
 //!
 //! Every assignment is `lap.lapjv(extend_cost=True, cost_limit)`
 //! ([`assign_with_limit`]); reported are the confirmed tracked tracks with their Kalman box.
+//! Kalman predict (of the confirmed and lost tracks only), the IoU matrices and the Kalman
+//! updates of each stage's matches run on the shared compute backend.
 
 mod config;
 mod track;
@@ -29,11 +31,12 @@ use config::ScoreThresholds;
 use track::{Store, Track};
 
 use crate::association::assignment::{LimitedAssignment, assign_with_limit};
-use crate::association::cost::{fuse_score, iou_cost};
+use crate::association::cost::fuse_score;
+use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::{MotionModel, XyahParams};
 use crate::trackers::lifecycle::{Lifecycle, TrackState, max_frames_lost};
-use crate::trackers::{Detections, FrameInput, StageSpec, TrackOutput, Tracker};
+use crate::trackers::{Detections, FrameInput, StageSpec, TrackOutput, Tracker, kernels};
 use crate::{Error, Result};
 
 /// The ByteTrack tracker. Frame arithmetic (first-frame activation, the lost-track buffer) runs
@@ -46,6 +49,7 @@ pub struct ByteTrack {
     frame: u32,
     next_id: u64,
     store: Store,
+    backend: SharedBackend,
 }
 
 impl ByteTrack {
@@ -53,6 +57,15 @@ impl ByteTrack {
     /// buffer) unless the configuration fixes one. Errors on an invalid configuration or a
     /// non-positive frame rate.
     pub fn new(config: ByteTrackConfig, frame_rate: f64) -> Result<Self> {
+        Self::with_backend(config, frame_rate, SharedBackend::cpu())
+    }
+
+    /// As [`Self::new`], running the numeric kernels on `backend`.
+    pub fn with_backend(
+        config: ByteTrackConfig,
+        frame_rate: f64,
+        backend: SharedBackend,
+    ) -> Result<Self> {
         config.validate()?;
         let frame_rate = config.frame_rate.unwrap_or(frame_rate);
         if !(frame_rate.is_finite() && frame_rate > 0.0) {
@@ -72,6 +85,7 @@ impl ByteTrack {
             next_id: 1,
             store: Store::new(model),
             config,
+            backend,
         })
     }
 
@@ -95,7 +109,12 @@ impl ByteTrack {
         limit: f64,
     ) -> Result<LimitedAssignment> {
         let det_xyxy: Vec<[f32; 4]> = dets.iter().map(|&i| frame.xyxy[i]).collect();
-        let mut cost = iou_cost(&self.store.xyxy(slots), &det_xyxy, self.config.iou_plus_one);
+        let mut cost = kernels::iou_cost(
+            &self.backend,
+            &self.store.xyxy(slots),
+            &det_xyxy,
+            self.config.iou_plus_one,
+        )?;
         if fuse && !self.config.mot20 {
             let scores: Vec<f32> = dets.iter().map(|&i| frame.scores[i]).collect();
             fuse_score(&mut cost, dets.len(), &scores);
@@ -108,9 +127,15 @@ impl ByteTrack {
         self.store.tracks[slot].life.state()
     }
 
-    fn hit(&mut self, slot: usize, frame: &FrameDets, det: usize) {
-        self.store
-            .hit(slot, self.frame, frame.tlwh[det], frame.scores[det]);
+    /// Kalman update (on the backend) and bookkeeping of the matched `(slot, detection)` pairs.
+    fn hit(&mut self, pairs: &[(usize, usize)], frame: &FrameDets) -> Result<()> {
+        let batch = &mut self.store.batch;
+        self.backend
+            .call(|b| b.update(batch, pairs, frame.tlwh, frame.scores))?;
+        for &(slot, det) in pairs {
+            self.store.hit(slot, self.frame, frame.scores[det]);
+        }
+        Ok(())
     }
 }
 
@@ -192,17 +217,18 @@ impl Tracker for ByteTrack {
             if self.state(s) != TrackState::Confirmed {
                 self.store.batch.mean_mut(s)[7] = 0.0;
             }
-            self.store.batch.predict(s);
         }
+        kernels::predict_slots(&self.backend, &mut self.store.batch, &pool)?;
         let (matches, pool_left, high_left) =
             self.associate(&pool, &high, &dets, true, self.config.match_thresh)?;
         let mut refound = Vec::new();
-        for (r, c) in matches {
+        for &(r, _) in &matches {
             if self.state(pool[r]) != TrackState::Confirmed {
                 refound.push(pool[r]);
             }
-            self.hit(pool[r], &dets, high[c]);
         }
+        let pairs: Vec<(usize, usize)> = matches.iter().map(|&(r, c)| (pool[r], high[c])).collect();
+        self.hit(&pairs, &dets)?;
 
         // Stage 2: confirmed tracks left vs low detections.
         let rest: Vec<usize> = pool_left
@@ -212,9 +238,8 @@ impl Tracker for ByteTrack {
             .collect();
         let (matches, rest_left, _) =
             self.associate(&rest, &low, &dets, false, self.config.second_match_thresh)?;
-        for (r, c) in matches {
-            self.hit(rest[r], &dets, low[c]);
-        }
+        let pairs: Vec<(usize, usize)> = matches.iter().map(|&(r, c)| (rest[r], low[c])).collect();
+        self.hit(&pairs, &dets)?;
         let newly_lost: Vec<usize> = rest_left.into_iter().map(|r| rest[r]).collect();
         for &s in &newly_lost {
             self.store.tracks[s].life.miss(f);
@@ -229,9 +254,11 @@ impl Tracker for ByteTrack {
             true,
             self.config.unconfirmed_match_thresh,
         )?;
-        for (r, c) in matches {
-            self.hit(unconfirmed[r], &dets, left[c]);
-        }
+        let pairs: Vec<(usize, usize)> = matches
+            .iter()
+            .map(|&(r, c)| (unconfirmed[r], left[c]))
+            .collect();
+        self.hit(&pairs, &dets)?;
         for r in unconfirmed_left {
             self.store.tracks[unconfirmed[r]].life.miss(f);
         }
@@ -273,7 +300,11 @@ impl Tracker for ByteTrack {
         // `sub_stracks(lost, removed)` runs before this frame's removals are added).
         st.lost
             .retain(|&s| tracks[s].life.first_removed().is_none_or(|r| r >= f));
-        st.remove_duplicates(self.config.duplicate_thresh, self.config.iou_plus_one);
+        st.remove_duplicates(
+            &self.backend,
+            self.config.duplicate_thresh,
+            self.config.iou_plus_one,
+        )?;
         st.compact();
 
         let mut out: Vec<TrackOutput> = st

@@ -3,9 +3,11 @@
 //! `lost_stracks` lists kept as ordered slot lists, because the order of the rows of every cost
 //! matrix decides how the assignment breaks ties.
 
-use crate::association::cost::iou_cost;
+use crate::Result;
+use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::{MotionModel, TrackBatch};
+use crate::trackers::kernels;
 use crate::trackers::lifecycle::Lifecycle;
 
 /// Hits that confirm a tentative track: ByteTrack activates a track on its first match after
@@ -58,9 +60,9 @@ impl Store {
         slot
     }
 
-    /// Kalman update of `slot` with a matched detection at `frame`.
-    pub fn hit(&mut self, slot: usize, frame: u32, tlwh: [f32; 4], score: f32) {
-        self.batch.update(slot, tlwh, score);
+    /// Records a match of `slot` at `frame` (the caller runs the Kalman update, batched on
+    /// the compute backend).
+    pub fn hit(&mut self, slot: usize, frame: u32, score: f32) {
         let t = &mut self.tracks[slot];
         t.life.hit(frame, N_INIT);
         t.score = score;
@@ -77,11 +79,17 @@ impl Store {
     /// ByteTrack's `remove_duplicate_stracks`: of each tracked/lost pair with `1 - IoU` below
     /// `thresh`, the lost track leaves its list when the tracked one was tracked for strictly
     /// more frames, otherwise the tracked one leaves.
-    pub fn remove_duplicates(&mut self, thresh: f64, plus_one: bool) {
+    pub fn remove_duplicates(
+        &mut self,
+        backend: &SharedBackend,
+        thresh: f64,
+        plus_one: bool,
+    ) -> Result<()> {
         if self.tracked.is_empty() || self.lost.is_empty() {
-            return;
+            return Ok(());
         }
-        let cost = iou_cost(&self.xyxy(&self.tracked), &self.xyxy(&self.lost), plus_one);
+        let (a, b) = (self.xyxy(&self.tracked), self.xyxy(&self.lost));
+        let cost = kernels::iou_cost(backend, &a, &b, plus_one)?;
         let cols = self.lost.len();
         let mut drop_tracked = vec![false; self.tracked.len()];
         let mut drop_lost = vec![false; cols];
@@ -99,6 +107,7 @@ impl Store {
         }
         retain_unmarked(&mut self.tracked, &drop_tracked);
         retain_unmarked(&mut self.lost, &drop_lost);
+        Ok(())
     }
 
     /// Frees the slots that are in neither list, keeping both lists pointing at their tracks.
@@ -181,7 +190,8 @@ mod tests {
         st.tracks[1].life.hit(2, 2);
         st.tracked = vec![0];
         st.lost = vec![1];
-        st.remove_duplicates(0.15, true);
+        st.remove_duplicates(&SharedBackend::cpu(), 0.15, true)
+            .unwrap();
         assert!(st.tracked.is_empty());
         assert_eq!(st.lost, [1]);
     }

@@ -9,6 +9,12 @@
 //! A track observed again after a gap re-updates its filter along a virtual trajectory (ORU).
 //! Reported boxes are the tracks' last observations.
 //!
+//! On the shared compute backend: Kalman predict of all tracks, the IoU matrices (first
+//! round, and the BYTE / OCR rounds with `asso_func = iou`; GIoU, DIoU, CIoU and centre
+//! distance have no kernel and stay on the host) and the Kalman update of every match. ORU's
+//! re-update of one track along its virtual trajectory after a gap (a few predicts and
+//! updates of a single track) stays on the host `TrackBatch`: it is per-track bookkeeping.
+//!
 //! Deviation: the predicts inside ORU use the SORT predict of [`crate::motion`], which zeroes an
 //! area velocity that would make the area non-positive; the official filter's plain predict
 //! never meets that case on a box it has just been updated with.
@@ -21,9 +27,10 @@ pub use association::AssoFunc;
 use serde::{Deserialize, Serialize};
 
 use super::sort::{associate, predicted_xyxy, retain_slots, state_is_valid};
-use super::{FrameInput, StageSpec, TrackOutput, Tracker};
+use super::{FrameInput, StageSpec, TrackOutput, Tracker, kernels};
 use crate::association::assignment::linear_sum_assignment;
-use crate::geometry::{iou_matrix, tlwh_to_xyxy};
+use crate::compute::SharedBackend;
+use crate::geometry::tlwh_to_xyxy;
 use crate::motion::{MotionModel, TrackBatch};
 use crate::{Error, Result};
 use association::direction_cost;
@@ -81,11 +88,17 @@ pub struct OcSort {
     tracks: Vec<OcTrack>,
     frame_count: u32,
     next_id: u64,
+    backend: SharedBackend,
 }
 
 impl OcSort {
     /// A tracker with the given parameters; errors when a parameter is out of range.
     pub fn new(cfg: OcSortConfig) -> Result<Self> {
+        Self::with_backend(cfg, SharedBackend::cpu())
+    }
+
+    /// As [`Self::new`], running the numeric kernels on `backend`.
+    pub fn with_backend(cfg: OcSortConfig, backend: SharedBackend) -> Result<Self> {
         let finite = [cfg.det_thresh, cfg.low_thresh, cfg.inertia];
         if !finite.iter().all(|v| v.is_finite()) || !(0.0..=1.0).contains(&cfg.iou_threshold) {
             return Err(Error::Invalid(format!(
@@ -98,7 +111,16 @@ impl OcSort {
             tracks: Vec::new(),
             frame_count: 0,
             next_id: 1,
+            backend,
         })
+    }
+
+    /// `asso_func` similarity `dets x boxes`: IoU on the backend, the others on the host.
+    fn similarity(&self, dets: &[[f32; 4]], boxes: &[[f32; 4]]) -> Result<Vec<f32>> {
+        match self.cfg.asso_func {
+            AssoFunc::Iou => kernels::iou(&self.backend, dets, boxes, false),
+            f => Ok(f.matrix(dets, boxes)),
+        }
     }
 
     /// The tracker's parameters.
@@ -185,9 +207,10 @@ impl Tracker for OcSort {
             .filter(|&i| dets.scores[i] > lo && dets.scores[i] < hi)
             .collect();
 
+        self.backend.call(|b| b.predict(&mut self.batch))?;
         let mut keep = Vec::with_capacity(self.tracks.len());
         for (i, t) in self.tracks.iter_mut().enumerate() {
-            t.predict(&mut self.batch, i);
+            t.predict();
             keep.push(state_is_valid(self.batch.mean(i)));
         }
         retain_slots(&mut self.batch, &mut self.tracks, &keep);
@@ -203,7 +226,7 @@ impl Tracker for OcSort {
         // First round: IoU + OCM against the Kalman predictions.
         let det_xyxy: Vec<[f32; 4]> = high.iter().map(|&i| tlwh_to_xyxy(dets.tlwh[i])).collect();
         let det_scores: Vec<f32> = high.iter().map(|&i| dets.scores[i]).collect();
-        let iou = iou_matrix(&det_xyxy, &trk_xyxy, false);
+        let iou = kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)?;
         let angle = direction_cost(
             &det_xyxy,
             &det_scores,
@@ -223,8 +246,11 @@ impl Tracker for OcSort {
             trk_xyxy.len(),
             self.cfg.iou_threshold,
         )?;
+        // `(track, detection)` pairs whose Kalman update runs on the backend after the rounds.
+        let mut updates = Vec::new();
         for &(d, t) in &first.matches {
             self.tracks[t].observe(&mut self.batch, t, obs(high[d]));
+            updates.push((t, high[d]));
         }
         let mut u_dets = first.unmatched_dets;
         let mut u_trks = first.unmatched_tracks;
@@ -233,12 +259,13 @@ impl Tracker for OcSort {
         if self.cfg.use_byte && !low.is_empty() && !u_trks.is_empty() {
             let low_xyxy: Vec<[f32; 4]> = low.iter().map(|&i| tlwh_to_xyxy(dets.tlwh[i])).collect();
             let boxes: Vec<[f32; 4]> = u_trks.iter().map(|&t| trk_xyxy[t]).collect();
-            let sim = self.cfg.asso_func.matrix(&low_xyxy, &boxes);
+            let sim = self.similarity(&low_xyxy, &boxes)?;
             if let Some(pairs) = self.rematch(&sim, low.len(), boxes.len())? {
                 let mut done = Vec::new();
                 for (d, j) in pairs {
                     let t = u_trks[j];
                     self.tracks[t].observe(&mut self.batch, t, obs(low[d]));
+                    updates.push((t, low[d]));
                     done.push(t);
                 }
                 u_trks = setdiff(&u_trks, &done);
@@ -249,12 +276,13 @@ impl Tracker for OcSort {
         if !u_dets.is_empty() && !u_trks.is_empty() {
             let left: Vec<[f32; 4]> = u_dets.iter().map(|&d| det_xyxy[d]).collect();
             let boxes: Vec<[f32; 4]> = u_trks.iter().map(|&t| last_xyxy[t]).collect();
-            let sim = self.cfg.asso_func.matrix(&left, &boxes);
+            let sim = self.similarity(&left, &boxes)?;
             if let Some(pairs) = self.rematch(&sim, left.len(), boxes.len())? {
                 let (mut done_d, mut done_t) = (Vec::new(), Vec::new());
                 for (i, j) in pairs {
                     let (d, t) = (u_dets[i], u_trks[j]);
                     self.tracks[t].observe(&mut self.batch, t, obs(high[d]));
+                    updates.push((t, high[d]));
                     done_d.push(d);
                     done_t.push(t);
                 }
@@ -263,6 +291,8 @@ impl Tracker for OcSort {
             }
         }
 
+        self.backend
+            .call(|b| b.update(&mut self.batch, &updates, dets.tlwh, dets.scores))?;
         for &t in &u_trks {
             self.tracks[t].miss(&self.batch, t);
         }

@@ -84,8 +84,9 @@ impl ReUpdate {
     }
 
     /// `update(z)`: after a gap, restore the frozen state and re-update it along the virtual
-    /// trajectory (one update per frame, predicts in between), then apply the real update.
-    fn observe(&mut self, batch: &mut TrackBatch, slot: usize, tlwh: [f32; 4], score: f32) {
+    /// trajectory (one update per frame, predicts in between, on the host: a single track's
+    /// replay). The caller then applies the real update (batched on the compute backend).
+    fn observe(&mut self, batch: &mut TrackBatch, slot: usize, tlwh: [f32; 4]) {
         let z = tlwh_to_xysr(tlwh);
         let index2 = self.history_len;
         self.history_len += 1;
@@ -99,7 +100,6 @@ impl ReUpdate {
             _ => Some((z, index2)),
         };
         self.observed = true;
-        batch.update(slot, tlwh, score);
     }
 
     /// Linear interpolation of centre, width and height between two measurements; returns the
@@ -179,9 +179,8 @@ impl OcTrack {
         }
     }
 
-    /// Kalman predict plus the per-frame counters.
-    pub fn predict(&mut self, batch: &mut TrackBatch, slot: usize) {
-        batch.predict(slot);
+    /// The per-frame counters of a predict (the backend predicts every track's Kalman state).
+    pub fn predict(&mut self) {
         self.age += 1;
         if self.time_since_update > 0 {
             self.hit_streak = 0;
@@ -209,7 +208,8 @@ impl OcTrack {
             .or_else(|| self.recent.back().map(|(_, o)| *o))
     }
 
-    /// Associates `det` with the track this frame.
+    /// Associates `det` with the track this frame; the caller runs the Kalman update with it
+    /// (batched on the compute backend).
     pub fn observe(&mut self, batch: &mut TrackBatch, slot: usize, det: Observation) {
         if let Some(last) = self.last.filter(Observation::counts) {
             let from = self.previous_observation().unwrap_or(last);
@@ -228,7 +228,7 @@ impl OcTrack {
         self.time_since_update = 0;
         self.hit_streak += 1;
         self.score = det.score;
-        self.oru.observe(batch, slot, det.tlwh, det.score);
+        self.oru.observe(batch, slot, det.tlwh);
     }
 
     /// Records that the track went unmatched this frame.

@@ -5,12 +5,15 @@
 //! updated Kalman boxes of tracks that were matched this frame and have a long enough hit streak.
 //!
 //! The association helper and the order-preserving slot removal are shared with OC-SORT.
+//! Kalman predict, the IoU matrix and the Kalman update of the matches run on the shared
+//! compute backend.
 
 use serde::{Deserialize, Serialize};
 
-use super::{FrameInput, StageSpec, TrackOutput, Tracker};
+use super::{FrameInput, StageSpec, TrackOutput, Tracker, kernels};
 use crate::association::assignment::linear_sum_assignment;
-use crate::geometry::{iou_matrix, tlwh_to_xyxy, xysr_to_xyxy};
+use crate::compute::SharedBackend;
+use crate::geometry::{tlwh_to_xyxy, xysr_to_xyxy};
 use crate::motion::{MotionModel, TrackBatch};
 use crate::{Error, Result};
 
@@ -56,11 +59,17 @@ pub struct Sort {
     tracks: Vec<SortTrack>,
     frame_count: u32,
     next_id: u64,
+    backend: SharedBackend,
 }
 
 impl Sort {
     /// A tracker with the given parameters; errors when a parameter is out of range.
     pub fn new(cfg: SortConfig) -> Result<Self> {
+        Self::with_backend(cfg, SharedBackend::cpu())
+    }
+
+    /// As [`Self::new`], running the numeric kernels on `backend`.
+    pub fn with_backend(cfg: SortConfig, backend: SharedBackend) -> Result<Self> {
         if !(0.0..=1.0).contains(&cfg.iou_threshold) {
             return Err(Error::Invalid(format!(
                 "sort: iou_threshold {} is not in [0, 1]",
@@ -73,6 +82,7 @@ impl Sort {
             tracks: Vec::new(),
             frame_count: 0,
             next_id: 1,
+            backend,
         })
     }
 
@@ -102,9 +112,9 @@ impl Tracker for Sort {
         dets.validate(input.frame)?;
         self.frame_count += 1;
 
+        self.backend.call(|b| b.predict(&mut self.batch))?;
         let mut keep = Vec::with_capacity(self.tracks.len());
         for (i, t) in self.tracks.iter_mut().enumerate() {
-            self.batch.predict(i);
             if t.time_since_update > 0 {
                 t.hit_streak = 0;
             }
@@ -115,7 +125,7 @@ impl Tracker for Sort {
 
         let det_xyxy: Vec<[f32; 4]> = dets.tlwh.iter().map(|&b| tlwh_to_xyxy(b)).collect();
         let trk_xyxy = predicted_xyxy(&self.batch);
-        let iou = iou_matrix(&det_xyxy, &trk_xyxy, false);
+        let iou = kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)?;
         let cost: Vec<f64> = iou.iter().map(|&v| -f64::from(v)).collect();
         let a = associate(
             &iou,
@@ -125,8 +135,10 @@ impl Tracker for Sort {
             self.cfg.iou_threshold,
         )?;
 
+        let pairs: Vec<(usize, usize)> = a.matches.iter().map(|&(d, t)| (t, d)).collect();
+        self.backend
+            .call(|b| b.update(&mut self.batch, &pairs, dets.tlwh, dets.scores))?;
         for &(d, t) in &a.matches {
-            self.batch.update(t, dets.tlwh[d], dets.scores[d]);
             let trk = &mut self.tracks[t];
             trk.time_since_update = 0;
             trk.hit_streak += 1;

@@ -1,0 +1,54 @@
+//! Adapters between the trackers and the shared compute backend ([`SharedBackend`]): the
+//! IoU (and `1 - IoU`) matrix and the Kalman predict of a subset of a batch, which the
+//! [`crate::compute::Backend`] trait only offers for whole batches. The subset is gathered
+//! into a temporary batch on the host, predicted by the backend and scattered back.
+
+use crate::Result;
+use crate::compute::SharedBackend;
+use crate::motion::TrackBatch;
+
+/// IoU of every `a` box against every `b` box (`xyxy`), row-major, on the backend.
+pub(crate) fn iou(
+    backend: &SharedBackend,
+    a: &[[f32; 4]],
+    b: &[[f32; 4]],
+    plus_one: bool,
+) -> Result<Vec<f32>> {
+    let mut out = Vec::new();
+    backend.call(|k| k.iou_matrix(a, b, plus_one, &mut out))?;
+    Ok(out)
+}
+
+/// `1 - IoU` for every pair, as [`crate::association::cost::iou_cost`] computes it.
+pub(crate) fn iou_cost(
+    backend: &SharedBackend,
+    a: &[[f32; 4]],
+    b: &[[f32; 4]],
+    plus_one: bool,
+) -> Result<Vec<f32>> {
+    let mut m = iou(backend, a, b, plus_one)?;
+    for v in &mut m {
+        *v = 1.0 - *v;
+    }
+    Ok(m)
+}
+
+/// Kalman predict of the tracks in `slots` only (distinct, in range) on the backend.
+pub(crate) fn predict_slots(
+    backend: &SharedBackend,
+    batch: &mut TrackBatch,
+    slots: &[usize],
+) -> Result<()> {
+    let mut sub = TrackBatch::new(*batch.model());
+    for &s in slots {
+        let k = sub.push([0.0, 0.0, 1.0, 1.0]);
+        *sub.mean_mut(k) = *batch.mean(s);
+        *sub.cov_mut(k) = *batch.cov(s);
+    }
+    backend.call(|b| b.predict(&mut sub))?;
+    for (k, &s) in slots.iter().enumerate() {
+        *batch.mean_mut(s) = *sub.mean(k);
+        *batch.cov_mut(s) = *sub.cov(k);
+    }
+    Ok(())
+}
