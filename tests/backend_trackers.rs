@@ -79,6 +79,7 @@ fn compare(what: &str, cpu: &[MotRecord], gpu: &[MotRecord]) -> f64 {
 fn gpu_tracks_equal_cpu_tracks_on_mot17() {
     let Some(g) = gpu() else { return };
     let gpu = SharedBackend::new(Box::new(g));
+    let adapter = gpu.name();
     let cpu = SharedBackend::cpu();
     for kind in TrackerKind::ALL {
         let frames = kind.uses_embeddings().then_some(APPEARANCE_FRAMES);
@@ -96,7 +97,7 @@ fn gpu_tracks_equal_cpu_tracks_on_mot17() {
             rows += c.len();
         }
         println!(
-            "{}: {rows} rows, ids equal, max box difference {worst:.2e} px",
+            "{} on cpu vs {adapter}: {rows} rows, ids equal, max box difference {worst:.2e} px",
             kind.name()
         );
     }
