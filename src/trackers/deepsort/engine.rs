@@ -19,6 +19,7 @@
 //! per track), gating thresholds and the motion blend on the returned matrices, the
 //! assignment and the life cycle.
 
+use super::appearance::{appearance_cost, ema_row, rows};
 use super::nms::nms_order;
 use crate::appearance::{Gallery, GalleryKind};
 use crate::association::assignment::Solver;
@@ -373,50 +374,4 @@ impl Engine {
         self.tracks
             .retain(|t| t.life.state() != TrackState::Removed);
     }
-}
-
-/// The `dim`-long rows of `data`.
-fn rows(data: &[f32], dim: usize) -> std::slice::ChunksExact<'_, f32> {
-    data.chunks_exact(dim.max(1))
-}
-
-/// A track's EMA embedding, or zeros when it has none of length `dim` (never the case: the
-/// embedding dimension is fixed per sequence); the EMA kernel then starts it afresh.
-fn ema_row(g: &Gallery, dim: usize) -> Vec<f32> {
-    g.samples()
-        .next()
-        .filter(|s| s.len() == dim)
-        .map_or_else(|| vec![0.0; dim], <[f32]>::to_vec)
-}
-
-/// The appearance cost `galleries x dets` on the backend: the minimum cosine distance over
-/// each bank (DeepSORT), or the cosine distance to each EMA embedding (StrongSORT).
-fn appearance_cost(
-    backend: &SharedBackend,
-    kind: GalleryKind,
-    galleries: &[&Gallery],
-    dets: &[f32],
-    dim: usize,
-) -> Result<Vec<f32>> {
-    let mut out = Vec::new();
-    match kind {
-        GalleryKind::Bank { .. } => {
-            let (mut bank, mut owner) = (Vec::new(), Vec::new());
-            for (t, g) in galleries.iter().enumerate() {
-                for s in g.samples().filter(|s| s.len() == dim) {
-                    bank.extend_from_slice(s);
-                    owner.push(u32::try_from(t).map_err(|_| {
-                        Error::Invalid(format!("{} tracks exceed u32", galleries.len()))
-                    })?);
-                }
-            }
-            backend
-                .call(|b| b.cosine_min_bank(dets, &bank, &owner, galleries.len(), dim, &mut out))?;
-        }
-        GalleryKind::Ema { .. } => {
-            let g: Vec<f32> = galleries.iter().flat_map(|g| ema_row(g, dim)).collect();
-            backend.call(|b| b.cosine_matrix(&g, dets, dim, &mut out))?;
-        }
-    }
-    Ok(out)
 }

@@ -5,6 +5,7 @@
 //! a matching cascade on gated nearest-neighbour cosine distance over a bank of the last
 //! `nn_budget` embeddings per track, then IoU matching of young and just-lost tracks.
 
+mod appearance;
 pub(crate) mod engine;
 mod nms;
 
