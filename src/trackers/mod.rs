@@ -1,5 +1,10 @@
 //! Trackers of the SORT family, each a short composition of the shared motion, appearance and
 //! association parts. Every tracker implements [`Tracker`] and declares its association stages.
+//!
+//! The trackers' numeric work (Kalman predict and update, IoU, gating, cosine distances,
+//! L2 normalisation, EMA) runs on the [`crate::compute::SharedBackend`] given to [`build`] (or
+//! to each tracker's `with_backend`; `new` uses the CPU reference); the host keeps the
+//! assignment and the bookkeeping. What stays on the host is listed in each tracker's docs.
 
 use crate::{Error, Result};
 
