@@ -3,9 +3,11 @@
 //! The crate is organised along the data flow of a tracking-by-detection pipeline:
 //! [`io`] reads and writes MOTChallenge files, [`geometry`] converts and overlaps boxes,
 //! [`motion`] runs the batched Kalman filters, [`association`] holds the cost builders and
-//! the shared assignment solver, and [`eval`] scores tracker output exactly as TrackEval does.
+//! the shared assignment solver, [`eval`] scores tracker output exactly as TrackEval does, and
+//! [`detect`] runs YOLO detectors through ONNX Runtime.
 
 pub mod association;
+pub mod detect;
 pub mod error;
 pub mod eval;
 pub mod geometry;

@@ -1,0 +1,211 @@
+//! `crowdsort detect`: runs a YOLO ONNX detector (Ultralytics YOLOv8 pre- and post-processing,
+//! see `crowdsort::detect`) over an image or a folder of images, writes the boxes as JSON and
+//! optionally annotated images, and prints per-stage timings.
+
+use std::io::Cursor;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, ValueEnum};
+use crowdsort::detect::draw::draw_detections;
+use crowdsort::detect::{ClassSelector, DetectConfig, Detection, Detector, list_images, load_image};
+use serde::Serialize;
+
+/// Where the pre- and post-processing run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Backend {
+    /// The CPU reference implementation.
+    Cpu,
+    /// WGSL compute kernels (not yet available).
+    Gpu,
+    /// The GPU when available, else the CPU (currently always the CPU).
+    Auto,
+}
+
+/// Arguments of `crowdsort detect`.
+#[derive(Args, Debug)]
+pub struct DetectArgs {
+    /// An image file, or a folder of .jpg/.png images processed in name order (e.g. a
+    /// MOTChallenge `img1/`).
+    #[arg(long, value_name = "PATH")]
+    pub source: PathBuf,
+    /// YOLOv8-family ONNX model (input `images` [1,3,H,W], output [1,4+C,N]).
+    #[arg(long, value_name = "M.onnx")]
+    pub model: PathBuf,
+    /// Confidence threshold (keep boxes scoring above it).
+    #[arg(long, default_value_t = 0.25)]
+    pub conf: f32,
+    /// IoU threshold of the per-class NMS.
+    #[arg(long, default_value_t = 0.7)]
+    pub iou: f32,
+    /// Comma-separated class names or ids to keep (default: all), e.g. `person,car`.
+    #[arg(long, value_delimiter = ',')]
+    pub classes: Option<Vec<String>>,
+    /// Maximum detections per image.
+    #[arg(long, default_value_t = 300)]
+    pub max_det: usize,
+    /// Network input size for models with a dynamic input size.
+    #[arg(long, default_value_t = 640)]
+    pub imgsz: u32,
+    /// ONNX Runtime intra-op threads (0: ONNX Runtime's default).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Where pre- and post-processing run.
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    pub backend: Backend,
+    /// Write `[{"frame": 1, "boxes": [{"x", "y", "w", "h", "score", "class", "label"}]}]` here.
+    #[arg(long, value_name = "OUT.json")]
+    pub json: Option<PathBuf>,
+    /// Write annotated copies of the images (box outlines, one colour per class) here.
+    #[arg(long, value_name = "DIR")]
+    pub save: Option<PathBuf>,
+}
+
+#[derive(Serialize)]
+struct JsonBox<'a> {
+    x: f32,
+    y: f32,
+    w: f32,
+    h: f32,
+    score: f32,
+    class: usize,
+    label: &'a str,
+}
+
+#[derive(Serialize)]
+struct JsonFrame<'a> {
+    frame: usize,
+    boxes: Vec<JsonBox<'a>>,
+}
+
+/// Accumulated time per stage over all frames.
+#[derive(Default)]
+struct Timings {
+    decode: Duration,
+    preprocess: Duration,
+    inference: Duration,
+    postprocess: Duration,
+}
+
+impl Timings {
+    fn print(&self, frames: usize) {
+        let stages = [
+            ("decode", self.decode),
+            ("preprocess", self.preprocess),
+            ("inference", self.inference),
+            ("postprocess", self.postprocess),
+        ];
+        let total: f64 = stages.iter().map(|(_, d)| d.as_secs_f64()).sum();
+        eprintln!("per-stage time (mean over {frames} frames):");
+        for (name, d) in stages {
+            let ms = d.as_secs_f64() * 1e3 / frames.max(1) as f64;
+            let share = if total > 0.0 { 100.0 * d.as_secs_f64() / total } else { 0.0 };
+            eprintln!("  {name:<12} {ms:9.2} ms/frame  {share:5.1}%");
+        }
+    }
+}
+
+/// Runs `crowdsort detect`.
+pub fn run(args: &DetectArgs) -> Result<()> {
+    if args.backend == Backend::Gpu {
+        bail!(
+            "--backend gpu: the WGSL letterbox/decode kernels are not yet available; \
+             use --backend cpu or auto"
+        );
+    }
+    let config = DetectConfig {
+        input_size: args.imgsz,
+        conf: args.conf,
+        iou: args.iou,
+        classes: args
+            .classes
+            .as_ref()
+            .map(|c| c.iter().map(|s| ClassSelector::Name(s.trim().to_string())).collect()),
+        max_det: args.max_det,
+        intra_threads: args.threads,
+        ..DetectConfig::default()
+    };
+    let files = list_images(&args.source)?;
+    let mut detector = Detector::new(&args.model, &config)?;
+    let names = detector.names().to_vec();
+    if let Some(dir) = &args.save {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+
+    let mut timings = Timings::default();
+    let mut frames = Vec::with_capacity(files.len());
+    let mut total_boxes = 0;
+    for (i, file) in files.iter().enumerate() {
+        let t = Instant::now();
+        let mut img = load_image(file)?;
+        timings.decode += t.elapsed();
+        let (w, h) = img.dimensions();
+        let (dets, times) = detector
+            .detect_timed(img.as_raw(), w, h)
+            .with_context(|| format!("detecting in {}", file.display()))?;
+        timings.preprocess += times.preprocess;
+        timings.inference += times.inference;
+        timings.postprocess += times.postprocess;
+        total_boxes += dets.len();
+        if let Some(dir) = &args.save {
+            save_annotated(&mut img, &dets, dir, file)?;
+        }
+        frames.push(JsonFrame {
+            frame: i + 1,
+            boxes: dets.iter().map(|d| json_box(d, &names)).collect(),
+        });
+    }
+
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&frames)?;
+        crowdsort::io::write_atomic(path, text.as_bytes())?;
+    }
+    eprintln!(
+        "{} frames, {total_boxes} boxes ({:.2} per frame)",
+        frames.len(),
+        total_boxes as f64 / frames.len().max(1) as f64
+    );
+    if files.len() == 1 {
+        for b in &frames[0].boxes {
+            eprintln!(
+                "  {:<14} {:.3}  x {:.1} y {:.1} w {:.1} h {:.1}",
+                b.label, b.score, b.x, b.y, b.w, b.h
+            );
+        }
+    }
+    timings.print(frames.len());
+    Ok(())
+}
+
+fn json_box<'a>(d: &Detection, names: &'a [String]) -> JsonBox<'a> {
+    JsonBox {
+        x: d.x,
+        y: d.y,
+        w: d.w,
+        h: d.h,
+        score: d.score,
+        class: d.class,
+        label: names.get(d.class).map_or("", String::as_str),
+    }
+}
+
+/// Draws `dets` on `img` and writes it to `dir` under the source's file name (atomically, in
+/// the source's format).
+fn save_annotated(
+    img: &mut image::RgbImage,
+    dets: &[Detection],
+    dir: &std::path::Path,
+    source: &std::path::Path,
+) -> Result<()> {
+    draw_detections(img, dets, 2);
+    let name = source.file_name().context("image path without a file name")?;
+    let out = dir.join(name);
+    let format = image::ImageFormat::from_path(&out)
+        .with_context(|| format!("unknown image format for {}", out.display()))?;
+    let mut bytes = Cursor::new(Vec::new());
+    img.write_to(&mut bytes, format)
+        .with_context(|| format!("encoding {}", out.display()))?;
+    crowdsort::io::write_atomic(&out, bytes.get_ref())?;
+    Ok(())
+}

@@ -1,0 +1,246 @@
+//! YOLOv8-family detector on ONNX Runtime (`ort`): model checks, letterbox, inference and
+//! post-processing, following Ultralytics YOLOv8's ONNX predictor.
+//!
+//! Accepted models have one `images` input, f32 `[1, 3, H, W]` (batch and size may be
+//! dynamic; a fixed size is used as is, a dynamic one takes `input_size` from the config), and
+//! a first output f32 `[1, 4 + C, N]` with a fixed `4 + C > 4`: the YOLOv8/YOLO11/YOLOv5u
+//! detection head. Anything else is an [`Error::Model`] naming the tensor.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use ort::session::Session;
+use ort::session::builder::GraphOptimizationLevel;
+use ort::value::{Outlet, TensorElementType, TensorRef};
+
+use super::config::{DetectConfig, GraphOptimization, class_names};
+use super::decode::{Detection, HeadShape, NmsParams, postprocess};
+use super::letterbox::Letterbox;
+use super::ortlib;
+use crate::{Error, Result};
+
+/// Name of the image input of Ultralytics exports.
+pub const INPUT_NAME: &str = "images";
+
+/// Wall-clock time of each stage of one [`Detector::detect_timed`] call.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StageTimes {
+    /// Letterbox and conversion to the CHW f32 input.
+    pub preprocess: Duration,
+    /// The ONNX Runtime run, output extraction included.
+    pub inference: Duration,
+    /// Decode, NMS and mapping back to image pixels.
+    pub postprocess: Duration,
+}
+
+/// A loaded YOLO detector.
+pub struct Detector {
+    session: Session,
+    output_name: String,
+    input_w: u32,
+    input_h: u32,
+    num_classes: usize,
+    names: Vec<String>,
+    class_mask: Option<Vec<bool>>,
+    params: NmsParams,
+    input: Vec<f32>,
+}
+
+fn model_err(tensor: &str, msg: impl Into<String>) -> Error {
+    Error::Model {
+        tensor: tensor.into(),
+        msg: msg.into(),
+    }
+}
+
+fn runtime_err(what: &str) -> impl Fn(String) -> Error + '_ {
+    move |e| Error::Runtime(format!("{what}: {e}"))
+}
+
+/// The f32 tensor shape of `outlet`, or an error naming it.
+fn f32_shape(outlet: &Outlet, role: &str) -> Result<Vec<i64>> {
+    let dtype = outlet.dtype();
+    match (dtype.tensor_type(), dtype.tensor_shape()) {
+        (Some(TensorElementType::Float32), Some(shape)) => Ok(shape.to_vec()),
+        _ => Err(model_err(
+            outlet.name(),
+            format!("{role} must be an f32 tensor, found {dtype}"),
+        )),
+    }
+}
+
+/// Network input size `(W, H)` from the input's shape `[1, 3, H, W]`.
+fn check_input(outlet: &Outlet, config: &DetectConfig) -> Result<(u32, u32)> {
+    if outlet.name() != INPUT_NAME {
+        return Err(model_err(
+            outlet.name(),
+            format!("the image input must be named '{INPUT_NAME}'"),
+        ));
+    }
+    let shape = f32_shape(outlet, "the image input")?;
+    let bad = || {
+        model_err(
+            INPUT_NAME,
+            format!("expected shape [1, 3, H, W] (-1 for dynamic), found {shape:?}"),
+        )
+    };
+    let [batch, channels, h, w] = shape[..] else {
+        return Err(bad());
+    };
+    if !matches!(batch, 1 | -1) || channels != 3 {
+        return Err(bad());
+    }
+    let dim = |d: i64| match d {
+        -1 => Ok(config.input_size),
+        1..=8192 => Ok(d as u32),
+        _ => Err(bad()),
+    };
+    Ok((dim(w)?, dim(h)?))
+}
+
+/// Number of classes from the output's shape `[1, 4 + C, N]`.
+fn check_output(outlet: &Outlet) -> Result<usize> {
+    let shape = f32_shape(outlet, "the detection output")?;
+    match shape[..] {
+        [1 | -1, rows, 1.. | -1] if rows > 4 => Ok(rows as usize - 4),
+        _ => Err(model_err(
+            outlet.name(),
+            format!("expected shape [1, 4 + classes, anchors] with classes >= 1, found {shape:?}"),
+        )),
+    }
+}
+
+impl Detector {
+    /// Loads the ONNX model at `model` (ONNX Runtime from [`ortlib::environment`]) and checks
+    /// its interface and the config.
+    pub fn new(model: &Path, config: &DetectConfig) -> Result<Self> {
+        config.validate()?;
+        if !model.is_file() {
+            return Err(Error::Io {
+                path: model.to_path_buf(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "model file not found"),
+            });
+        }
+        let env = ortlib::environment()?;
+        let level = match config.graph_optimization {
+            GraphOptimization::Disable => GraphOptimizationLevel::Disable,
+            GraphOptimization::Basic => GraphOptimizationLevel::Level1,
+            GraphOptimization::Extended => GraphOptimizationLevel::Level2,
+            GraphOptimization::All => GraphOptimizationLevel::All,
+        };
+        let what = format!("loading {}", model.display());
+        let err = runtime_err(&what);
+        let mut builder = Session::builder(&env)
+            .map_err(|e| err(e.to_string()))?
+            .with_optimization_level(level)
+            .map_err(|e| err(e.to_string()))?;
+        if config.intra_threads > 0 {
+            builder = builder
+                .with_intra_threads(config.intra_threads)
+                .map_err(|e| err(e.to_string()))?;
+        }
+        let session = builder
+            .commit_from_file(model)
+            .map_err(|e| err(e.to_string()))?;
+
+        let [input] = session.inputs() else {
+            return Err(model_err(
+                INPUT_NAME,
+                format!("expected exactly one input, found {}", session.inputs().len()),
+            ));
+        };
+        let (input_w, input_h) = check_input(input, config)?;
+        let output = session
+            .outputs()
+            .first()
+            .ok_or_else(|| model_err("output0", "the model has no output"))?;
+        let num_classes = check_output(output)?;
+        let output_name = output.name().to_string();
+        let meta = session.metadata().map_err(|e| err(e.to_string()))?;
+        let names = class_names(meta.custom("names").as_deref(), num_classes)?;
+        drop(meta);
+        let class_mask = config.class_mask(&names)?;
+        Ok(Self {
+            session,
+            output_name,
+            input_w,
+            input_h,
+            num_classes,
+            names,
+            class_mask,
+            params: NmsParams {
+                conf: config.conf,
+                iou: config.iou,
+                max_det: config.max_det,
+            },
+            input: vec![0.0; 3 * input_w as usize * input_h as usize],
+        })
+    }
+
+    /// Class names, indexed by [`Detection::class`].
+    pub fn names(&self) -> &[String] {
+        &self.names
+    }
+
+    /// Network input size `(width, height)`.
+    pub fn input_size(&self) -> (u32, u32) {
+        (self.input_w, self.input_h)
+    }
+
+    /// Detects objects in a tightly packed RGB8 image (`width * height * 3` bytes).
+    pub fn detect(&mut self, rgb: &[u8], width: u32, height: u32) -> Result<Vec<Detection>> {
+        self.detect_timed(rgb, width, height).map(|(d, _)| d)
+    }
+
+    /// [`Detector::detect`], also returning the time spent in each stage.
+    pub fn detect_timed(
+        &mut self,
+        rgb: &[u8],
+        width: u32,
+        height: u32,
+    ) -> Result<(Vec<Detection>, StageTimes)> {
+        let t0 = Instant::now();
+        let lb = Letterbox::new(width, height, self.input_w, self.input_h)?;
+        lb.fill_chw(rgb, &mut self.input)?;
+        let t1 = Instant::now();
+
+        let shape = [1, 3, self.input_h as usize, self.input_w as usize];
+        let tensor = TensorRef::from_array_view((shape, self.input.as_slice()))
+            .map_err(|e| Error::Runtime(format!("input tensor: {e}")))?;
+        let outputs = self
+            .session
+            .run(ort::inputs![INPUT_NAME => tensor])
+            .map_err(|e| Error::Runtime(format!("inference: {e}")))?;
+        let value = outputs
+            .get(&self.output_name)
+            .ok_or_else(|| model_err(&self.output_name, "missing from the run's outputs"))?;
+        let (out_shape, data) = value
+            .try_extract_tensor::<f32>()
+            .map_err(|e| model_err(&self.output_name, e.to_string()))?;
+        let head = match out_shape[..] {
+            [1, rows, n] if rows == 4 + self.num_classes as i64 && n > 0 => HeadShape {
+                num_classes: self.num_classes,
+                num_anchors: n as usize,
+            },
+            _ => {
+                return Err(model_err(
+                    &self.output_name,
+                    format!(
+                        "produced shape {:?}, expected [1, {}, anchors]",
+                        &out_shape[..],
+                        4 + self.num_classes
+                    ),
+                ));
+            }
+        };
+        let t2 = Instant::now();
+
+        let dets = postprocess(data, head, &lb, self.params, self.class_mask.as_deref())?;
+        let times = StageTimes {
+            preprocess: t1 - t0,
+            inference: t2 - t1,
+            postprocess: t2.elapsed(),
+        };
+        Ok((dets, times))
+    }
+}
