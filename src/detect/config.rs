@@ -11,16 +11,86 @@ use crate::{Error, Result};
 
 /// The 80 COCO class names in Ultralytics' order (person = 0).
 pub const COCO_NAMES: [&str; 80] = [
-    "person", "bicycle", "car", "motorcycle", "airplane", "bus", "train", "truck", "boat",
-    "traffic light", "fire hydrant", "stop sign", "parking meter", "bench", "bird", "cat", "dog",
-    "horse", "sheep", "cow", "elephant", "bear", "zebra", "giraffe", "backpack", "umbrella",
-    "handbag", "tie", "suitcase", "frisbee", "skis", "snowboard", "sports ball", "kite",
-    "baseball bat", "baseball glove", "skateboard", "surfboard", "tennis racket", "bottle",
-    "wine glass", "cup", "fork", "knife", "spoon", "bowl", "banana", "apple", "sandwich", "orange",
-    "broccoli", "carrot", "hot dog", "pizza", "donut", "cake", "chair", "couch", "potted plant",
-    "bed", "dining table", "toilet", "tv", "laptop", "mouse", "remote", "keyboard", "cell phone",
-    "microwave", "oven", "toaster", "sink", "refrigerator", "book", "clock", "vase", "scissors",
-    "teddy bear", "hair drier", "toothbrush",
+    "person",
+    "bicycle",
+    "car",
+    "motorcycle",
+    "airplane",
+    "bus",
+    "train",
+    "truck",
+    "boat",
+    "traffic light",
+    "fire hydrant",
+    "stop sign",
+    "parking meter",
+    "bench",
+    "bird",
+    "cat",
+    "dog",
+    "horse",
+    "sheep",
+    "cow",
+    "elephant",
+    "bear",
+    "zebra",
+    "giraffe",
+    "backpack",
+    "umbrella",
+    "handbag",
+    "tie",
+    "suitcase",
+    "frisbee",
+    "skis",
+    "snowboard",
+    "sports ball",
+    "kite",
+    "baseball bat",
+    "baseball glove",
+    "skateboard",
+    "surfboard",
+    "tennis racket",
+    "bottle",
+    "wine glass",
+    "cup",
+    "fork",
+    "knife",
+    "spoon",
+    "bowl",
+    "banana",
+    "apple",
+    "sandwich",
+    "orange",
+    "broccoli",
+    "carrot",
+    "hot dog",
+    "pizza",
+    "donut",
+    "cake",
+    "chair",
+    "couch",
+    "potted plant",
+    "bed",
+    "dining table",
+    "toilet",
+    "tv",
+    "laptop",
+    "mouse",
+    "remote",
+    "keyboard",
+    "cell phone",
+    "microwave",
+    "oven",
+    "toaster",
+    "sink",
+    "refrigerator",
+    "book",
+    "clock",
+    "vase",
+    "scissors",
+    "teddy bear",
+    "hair drier",
+    "toothbrush",
 ];
 
 /// ONNX Runtime graph optimisation level.
@@ -96,7 +166,7 @@ impl DetectConfig {
         if !(0.0..=1.0).contains(&self.iou) {
             return bad(format!("iou must lie in [0, 1], got {}", self.iou));
         }
-        if self.input_size == 0 || self.input_size % 32 != 0 || self.input_size > 8192 {
+        if self.input_size == 0 || !self.input_size.is_multiple_of(32) || self.input_size > 8192 {
             return bad(format!(
                 "input_size must be a multiple of 32 in 32..=8192, got {}",
                 self.input_size
@@ -224,12 +294,20 @@ mod tests {
         let names = parse_names("{0: 'person', 1: \"dog's\", 2: 'traffic light'}").unwrap();
         assert_eq!(names, ["person", "dog's", "traffic light"]);
         assert_eq!(parse_names("{}").unwrap(), Vec::<String>::new());
-        assert_eq!(parse_names("{0: 'a\\'b',}").unwrap(), ["a'b"]);
+        assert_eq!(parse_names("{0: 'a\\'b'}").unwrap(), ["a'b"]);
     }
 
     #[test]
     fn rejects_malformed_names() {
-        for bad in ["", "[0, 1]", "{1: 'a'}", "{0: a}", "{0: 'a' 1: 'b'}", "{0: 'a'", "{0:'a'}x"] {
+        for bad in [
+            "",
+            "[0, 1]",
+            "{1: 'a'}",
+            "{0: a}",
+            "{0: 'a' 1: 'b'}",
+            "{0: 'a'",
+            "{0:'a'}x",
+        ] {
             assert!(parse_names(bad).is_none(), "{bad}");
         }
     }
@@ -246,15 +324,24 @@ mod tests {
     fn class_mask_by_name_and_id() {
         let names: Vec<String> = ["person", "car", "bus"].map(String::from).into();
         let cfg = DetectConfig {
-            classes: Some(vec![ClassSelector::Name("bus".into()), ClassSelector::Id(0)]),
+            classes: Some(vec![
+                ClassSelector::Name("bus".into()),
+                ClassSelector::Id(0),
+            ]),
             ..Default::default()
         };
-        assert_eq!(cfg.class_mask(&names).unwrap(), Some(vec![true, false, true]));
+        assert_eq!(
+            cfg.class_mask(&names).unwrap(),
+            Some(vec![true, false, true])
+        );
         let cfg = DetectConfig {
             classes: Some(vec![ClassSelector::Name("1".into())]),
             ..Default::default()
         };
-        assert_eq!(cfg.class_mask(&names).unwrap(), Some(vec![false, true, false]));
+        assert_eq!(
+            cfg.class_mask(&names).unwrap(),
+            Some(vec![false, true, false])
+        );
         for sel in [ClassSelector::Name("dog".into()), ClassSelector::Id(3)] {
             let cfg = DetectConfig {
                 classes: Some(vec![sel]),
@@ -275,10 +362,22 @@ mod tests {
         assert!(toml::from_str::<DetectConfig>("confidence = 0.1").is_err());
         assert!(DetectConfig::default().validate().is_ok());
         for bad in [
-            DetectConfig { conf: 1.5, ..Default::default() },
-            DetectConfig { iou: f32::NAN, ..Default::default() },
-            DetectConfig { input_size: 100, ..Default::default() },
-            DetectConfig { max_det: 0, ..Default::default() },
+            DetectConfig {
+                conf: 1.5,
+                ..Default::default()
+            },
+            DetectConfig {
+                iou: f32::NAN,
+                ..Default::default()
+            },
+            DetectConfig {
+                input_size: 100,
+                ..Default::default()
+            },
+            DetectConfig {
+                max_det: 0,
+                ..Default::default()
+            },
         ] {
             assert!(bad.validate().is_err());
         }

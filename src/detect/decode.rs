@@ -112,7 +112,9 @@ pub fn decode_anchor(
             (class, score) = (c, s);
         }
     }
-    if !(score > conf) || class_mask.is_some_and(|m| !m.get(class).copied().unwrap_or(false)) {
+    // `score > conf` is false for a NaN score, which is dropped with the rest.
+    let above = score > conf;
+    if !above || class_mask.is_some_and(|m| !m.get(class).copied().unwrap_or(false)) {
         return None;
     }
     let (cx, cy, w, h) = (at(0), at(1), at(2), at(3));
@@ -231,9 +233,17 @@ mod tests {
     #[test]
     fn decode_rejects_bad_lengths_and_non_finite_values() {
         let (out, shape) = head(&[[f32::NAN, 0.0, 1.0, 1.0, 0.9, 0.0]]);
-        assert!(decode_candidates(&out, shape, 0.25, None).unwrap().is_empty());
+        assert!(
+            decode_candidates(&out, shape, 0.25, None)
+                .unwrap()
+                .is_empty()
+        );
         let (out, shape) = head(&[[0.0, 0.0, 1.0, 1.0, f32::NAN, 0.0]]);
-        assert!(decode_candidates(&out, shape, 0.25, None).unwrap().is_empty());
+        assert!(
+            decode_candidates(&out, shape, 0.25, None)
+                .unwrap()
+                .is_empty()
+        );
         assert!(decode_candidates(&out[1..], shape, 0.25, None).is_err());
     }
 
@@ -294,9 +304,17 @@ mod tests {
         let dets = postprocess(&out, shape, &lb, params, None).unwrap();
         assert_eq!(dets.len(), 2);
         let close = |a: [f32; 4], b: [f32; 4]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-3);
-        assert!(close(dets[0].tlwh(), [270.0, 240.0, 60.0, 120.0]), "{:?}", dets[0]);
+        assert!(
+            close(dets[0].tlwh(), [270.0, 240.0, 60.0, 120.0]),
+            "{:?}",
+            dets[0]
+        );
         // Clipped at the right and top edges: x2 = 645 * 3 -> 1920, y1 = (130 - 140) * 3 -> 0.
-        assert!(close(dets[1].xyxy(), [1875.0, 0.0, 1920.0, 90.0]), "{:?}", dets[1]);
+        assert!(
+            close(dets[1].xyxy(), [1875.0, 0.0, 1920.0, 90.0]),
+            "{:?}",
+            dets[1]
+        );
         assert_eq!(dets[1].class, 1);
     }
 }

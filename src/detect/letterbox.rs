@@ -3,10 +3,14 @@
 //!
 //! The gain is `r = min(H/h, W/w)`, the content is resized to `(round(w r), round(h r))`
 //! (Python's round, ties to even) with OpenCV's `INTER_LINEAR`: half-pixel centres
-//! (`src = (dst + 0.5) / scale - 0.5`), indices clamped at the borders, no antialiasing. The
-//! result is rounded to `u8` as OpenCV does (OpenCV's 11-bit fixed-point weights may differ by
-//! one grey level). Padding is grey 114, split as `top = round(d - 0.1)`,
-//! `bottom = round(d + 0.1)` where `d` is half the padding (same for left/right).
+//! (`src = (dst + 0.5) / scale - 0.5`), indices clamped at the borders, no antialiasing.
+//! The arithmetic is OpenCV's 8-bit fixed point (`resize.cpp`: 11-bit weights
+//! `round(2048 w)`, integer horizontal pass, and the SIMD vertical pass
+//! `((h0 >> 4) * b0 >> 16) + ((h1 >> 4) * b1 >> 16) + 2 >> 2`), which reproduces
+//! `cv2.resize` bit for bit on downscales (upscales may differ by one grey level in a few
+//! pixels where OpenCV's scalar tail rounds differently). Padding is grey 114, split as
+//! `top = round(d - 0.1)`, `bottom = round(d + 0.1)` where `d` is half the padding (same for
+//! left/right).
 //!
 //! The work is one independent function per output pixel ([`Letterbox::pixel`]), so that a
 //! compute shader can mirror it one invocation per pixel.
@@ -105,22 +109,26 @@ impl Letterbox {
         ]
     }
 
-    /// OpenCV `INTER_LINEAR` source taps for output coordinate `d` of an axis resized from
-    /// `src` to `dst` samples: the two clamped indices and the weight of the second.
-    fn taps(d: u32, src: u32, dst: u32) -> (usize, usize, f32) {
+    /// OpenCV `INTER_LINEAR` taps for output coordinate `d` of an axis resized from `src` to
+    /// `dst` samples: the two source indices and their 11-bit fixed-point weights.
+    fn taps(d: u32, src: u32, dst: u32) -> (usize, usize, i32, i32) {
         let scale = 1.0 / (f64::from(dst) / f64::from(src));
         let f = ((f64::from(d) + 0.5) * scale - 0.5) as f32;
         let i = f.floor();
-        let frac = f - i;
         let last = src as i64 - 1;
-        let i0 = (i as i64).clamp(0, last) as usize;
-        let i1 = (i as i64 + 1).clamp(0, last) as usize;
-        (i0, i1, if i < 0.0 { 0.0 } else { frac })
+        let (i0, frac) = match i as i64 {
+            i if i < 0 => (0, 0.0),
+            i if i >= last => (last, 0.0),
+            i => (i, f - f.floor()),
+        };
+        let w1 = (frac * 2048.0).round_ties_even() as i32;
+        let w0 = ((1.0 - frac) * 2048.0).round_ties_even() as i32;
+        (i0 as usize, (i0 + 1).min(last) as usize, w0, w1)
     }
 
     /// The RGB value of network-input pixel `(x, y)`: grey padding outside the content, else
     /// the bilinear sample of the tightly packed RGB8 source `rgb` (`src_w * src_h * 3` bytes,
-    /// checked by [`Letterbox::fill_chw`]), rounded to `u8`.
+    /// checked by [`Letterbox::fill_chw`]) in OpenCV's fixed-point arithmetic.
     pub fn pixel(&self, rgb: &[u8], x: u32, y: u32) -> [u8; 3] {
         let (Some(cx), Some(cy)) = (x.checked_sub(self.left), y.checked_sub(self.top)) else {
             return [PAD_VALUE; 3];
@@ -128,16 +136,16 @@ impl Letterbox {
         if cx >= self.new_w || cy >= self.new_h {
             return [PAD_VALUE; 3];
         }
-        let (x0, x1, fx) = Self::taps(cx, self.src_w, self.new_w);
-        let (y0, y1, fy) = Self::taps(cy, self.src_h, self.new_h);
+        let (x0, x1, a0, a1) = Self::taps(cx, self.src_w, self.new_w);
+        let (y0, y1, b0, b1) = Self::taps(cy, self.src_h, self.new_h);
         let stride = self.src_w as usize * 3;
-        let at = |yy: usize, xx: usize, c: usize| f32::from(rgb[yy * stride + xx * 3 + c]);
+        let at = |yy: usize, xx: usize, c: usize| i32::from(rgb[yy * stride + xx * 3 + c]);
         let mut out = [0u8; 3];
         for (c, o) in out.iter_mut().enumerate() {
-            let top = at(y0, x0, c) * (1.0 - fx) + at(y0, x1, c) * fx;
-            let bottom = at(y1, x0, c) * (1.0 - fx) + at(y1, x1, c) * fx;
-            let v = top * (1.0 - fy) + bottom * fy;
-            *o = (v + 0.5).floor().clamp(0.0, 255.0) as u8;
+            let h0 = at(y0, x0, c) * a0 + at(y0, x1, c) * a1;
+            let h1 = at(y1, x0, c) * a0 + at(y1, x1, c) * a1;
+            let v = (((h0 >> 4) * b0) >> 16) + (((h1 >> 4) * b1) >> 16);
+            *o = ((v + 2) >> 2).clamp(0, 255) as u8;
         }
         out
     }
@@ -186,7 +194,10 @@ mod tests {
     fn odd_padding_goes_bottom_right() {
         // 810x1080 (bus.jpg): gain 640/1080, content 480x640, 80 columns each side.
         let lb = Letterbox::new(810, 1080, 640, 640).unwrap();
-        assert_eq!((lb.new_w, lb.new_h, lb.left, lb.right()), (480, 640, 80, 80));
+        assert_eq!(
+            (lb.new_w, lb.new_h, lb.left, lb.right()),
+            (480, 640, 80, 80)
+        );
         // 100x51 -> gain 6.4, content 640x326.4 -> 326, padding 314 = 157 + 157.
         let lb = Letterbox::new(100, 51, 640, 640).unwrap();
         assert_eq!((lb.new_h, lb.top, lb.bottom()), (326, 157, 157));
@@ -243,6 +254,27 @@ mod tests {
     }
 
     #[test]
+    fn matches_cv2_resize_bit_for_bit() {
+        // cv2.resize(img, (4, 2), interpolation=cv2.INTER_LINEAR) on a 5x3 RGB image
+        // (opencv-python 4.x), where float bilinear would give 107, 71 and 108 for the
+        // 13th, 17th and 18th values.
+        let rgb: Vec<u8> = (0..45u32).map(|i| (i * 37 % 251) as u8).collect();
+        let cv2: [u8; 24] = [
+            27, 64, 101, 142, 109, 146, 124, 91, 128, 192, 174, 47, 106, 120, 157, 151, 70, 107,
+            133, 170, 89, 107, 89, 103,
+        ];
+        let lb = Letterbox::new(5, 3, 4, 4).unwrap();
+        assert_eq!((lb.new_w, lb.new_h, lb.top), (4, 2, 1));
+        let mut got = Vec::new();
+        for y in 0..2 {
+            for x in 0..4 {
+                got.extend(lb.pixel(&rgb, x, y + 1));
+            }
+        }
+        assert_eq!(got, cv2);
+    }
+
+    #[test]
     fn upscale_clamps_at_borders() {
         // 2x1 image [10, 50] upscaled x4 into 8x8: row 0 of the content samples
         // src x = (d + 0.5) / 4 - 0.5: -0.375 (clamped: 10), 0.125 -> 15, 0.375 -> 25,
@@ -263,6 +295,9 @@ mod tests {
         let lb = Letterbox::new(1920, 1080, 640, 640).unwrap();
         let b = lb.to_source([10.0, 150.0, 20.0, 600.0]);
         let want = [30.0, 30.0, 60.0, 1080.0];
-        assert!(b.iter().zip(want).all(|(a, w)| (a - w).abs() < 1e-3), "{b:?}");
+        assert!(
+            b.iter().zip(want).all(|(a, w)| (a - w).abs() < 1e-3),
+            "{b:?}"
+        );
     }
 }

@@ -107,6 +107,9 @@ mod tests {
         let path = dir.path().join("broken.jpg");
         std::fs::write(&path, b"not a jpeg").unwrap();
         assert!(matches!(load_image(&path), Err(Error::Image { .. })));
-        assert!(matches!(load_image(&dir.path().join("no.jpg")), Err(Error::Io { .. })));
+        assert!(matches!(
+            load_image(&dir.path().join("no.jpg")),
+            Err(Error::Io { .. })
+        ));
     }
 }

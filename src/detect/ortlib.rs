@@ -111,6 +111,9 @@ mod tests {
     #[test]
     fn cache_path_layout() {
         let p = cached_library_path().unwrap();
-        assert!(p.ends_with("onnxruntime-1.32.0/libonnxruntime.so.1.32.0"), "{p:?}");
+        assert!(
+            p.ends_with("onnxruntime-1.32.0/libonnxruntime.so.1.32.0"),
+            "{p:?}"
+        );
     }
 }

@@ -146,7 +146,10 @@ impl Detector {
         let [input] = session.inputs() else {
             return Err(model_err(
                 INPUT_NAME,
-                format!("expected exactly one input, found {}", session.inputs().len()),
+                format!(
+                    "expected exactly one input, found {}",
+                    session.inputs().len()
+                ),
             ));
         };
         let (input_w, input_h) = check_input(input, config)?;

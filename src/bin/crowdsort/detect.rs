@@ -9,7 +9,9 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use crowdsort::detect::draw::draw_detections;
-use crowdsort::detect::{ClassSelector, DetectConfig, Detection, Detector, list_images, load_image};
+use crowdsort::detect::{
+    ClassSelector, DetectConfig, Detection, Detector, list_images, load_image,
+};
 use serde::Serialize;
 
 /// Where the pre- and post-processing run.
@@ -100,7 +102,11 @@ impl Timings {
         eprintln!("per-stage time (mean over {frames} frames):");
         for (name, d) in stages {
             let ms = d.as_secs_f64() * 1e3 / frames.max(1) as f64;
-            let share = if total > 0.0 { 100.0 * d.as_secs_f64() / total } else { 0.0 };
+            let share = if total > 0.0 {
+                100.0 * d.as_secs_f64() / total
+            } else {
+                0.0
+            };
             eprintln!("  {name:<12} {ms:9.2} ms/frame  {share:5.1}%");
         }
     }
@@ -118,10 +124,11 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         input_size: args.imgsz,
         conf: args.conf,
         iou: args.iou,
-        classes: args
-            .classes
-            .as_ref()
-            .map(|c| c.iter().map(|s| ClassSelector::Name(s.trim().to_string())).collect()),
+        classes: args.classes.as_ref().map(|c| {
+            c.iter()
+                .map(|s| ClassSelector::Name(s.trim().to_string()))
+                .collect()
+        }),
         max_det: args.max_det,
         intra_threads: args.threads,
         ..DetectConfig::default()
@@ -199,7 +206,9 @@ fn save_annotated(
     source: &std::path::Path,
 ) -> Result<()> {
     draw_detections(img, dets, 2);
-    let name = source.file_name().context("image path without a file name")?;
+    let name = source
+        .file_name()
+        .context("image path without a file name")?;
     let out = dir.join(name);
     let format = image::ImageFormat::from_path(&out)
         .with_context(|| format!("unknown image format for {}", out.display()))?;
