@@ -44,6 +44,15 @@ pub struct Letterbox {
     pub gain: f64,
 }
 
+/// The two source samples of one output coordinate and their 11-bit weights (`round(2048 w)`).
+#[derive(Debug, Clone, Copy)]
+struct Tap {
+    i0: usize,
+    i1: usize,
+    w0: i32,
+    w1: i32,
+}
+
 /// Python's `round` (ties to even) of `v`, as an integer clamped to `0..=max`.
 fn py_round(v: f64, max: u32) -> u32 {
     v.round_ties_even().clamp(0.0, f64::from(max)) as u32
@@ -111,7 +120,7 @@ impl Letterbox {
 
     /// OpenCV `INTER_LINEAR` taps for output coordinate `d` of an axis resized from `src` to
     /// `dst` samples: the two source indices and their 11-bit fixed-point weights.
-    fn taps(d: u32, src: u32, dst: u32) -> (usize, usize, i32, i32) {
+    fn taps(d: u32, src: u32, dst: u32) -> Tap {
         let scale = 1.0 / (f64::from(dst) / f64::from(src));
         let f = ((f64::from(d) + 0.5) * scale - 0.5) as f32;
         let i = f.floor();
@@ -121,37 +130,51 @@ impl Letterbox {
             i if i >= last => (last, 0.0),
             i => (i, f - f.floor()),
         };
-        let w1 = (frac * 2048.0).round_ties_even() as i32;
-        let w0 = ((1.0 - frac) * 2048.0).round_ties_even() as i32;
-        (i0 as usize, (i0 + 1).min(last) as usize, w0, w1)
+        Tap {
+            i0: i0 as usize,
+            i1: (i0 + 1).min(last) as usize,
+            w0: ((1.0 - frac) * 2048.0).round_ties_even() as i32,
+            w1: (frac * 2048.0).round_ties_even() as i32,
+        }
+    }
+
+    /// Content coordinates of network-input pixel `(x, y)`, `None` in the padding.
+    fn content(&self, x: u32, y: u32) -> Option<(u32, u32)> {
+        let (cx, cy) = (x.checked_sub(self.left)?, y.checked_sub(self.top)?);
+        (cx < self.new_w && cy < self.new_h).then_some((cx, cy))
     }
 
     /// The RGB value of network-input pixel `(x, y)`: grey padding outside the content, else
     /// the bilinear sample of the tightly packed RGB8 source `rgb` (`src_w * src_h * 3` bytes,
     /// checked by [`Letterbox::fill_chw`]) in OpenCV's fixed-point arithmetic.
     pub fn pixel(&self, rgb: &[u8], x: u32, y: u32) -> [u8; 3] {
-        let (Some(cx), Some(cy)) = (x.checked_sub(self.left), y.checked_sub(self.top)) else {
-            return [PAD_VALUE; 3];
-        };
-        if cx >= self.new_w || cy >= self.new_h {
-            return [PAD_VALUE; 3];
+        match self.content(x, y) {
+            Some((cx, cy)) => self.sample(
+                rgb,
+                Self::taps(cx, self.src_w, self.new_w),
+                Self::taps(cy, self.src_h, self.new_h),
+            ),
+            None => [PAD_VALUE; 3],
         }
-        let (x0, x1, a0, a1) = Self::taps(cx, self.src_w, self.new_w);
-        let (y0, y1, b0, b1) = Self::taps(cy, self.src_h, self.new_h);
+    }
+
+    /// The fixed-point bilinear sample at column taps `tx` and row taps `ty`.
+    fn sample(&self, rgb: &[u8], tx: Tap, ty: Tap) -> [u8; 3] {
         let stride = self.src_w as usize * 3;
         let at = |yy: usize, xx: usize, c: usize| i32::from(rgb[yy * stride + xx * 3 + c]);
         let mut out = [0u8; 3];
         for (c, o) in out.iter_mut().enumerate() {
-            let h0 = at(y0, x0, c) * a0 + at(y0, x1, c) * a1;
-            let h1 = at(y1, x0, c) * a0 + at(y1, x1, c) * a1;
-            let v = (((h0 >> 4) * b0) >> 16) + (((h1 >> 4) * b1) >> 16);
+            let h0 = at(ty.i0, tx.i0, c) * tx.w0 + at(ty.i0, tx.i1, c) * tx.w1;
+            let h1 = at(ty.i1, tx.i0, c) * tx.w0 + at(ty.i1, tx.i1, c) * tx.w1;
+            let v = (((h0 >> 4) * ty.w0) >> 16) + (((h1 >> 4) * ty.w1) >> 16);
             *o = ((v + 2) >> 2).clamp(0, 255) as u8;
         }
         out
     }
 
     /// Letterboxes the RGB8 image `rgb` into `out`, the network input in CHW order
-    /// (`3 * dst_h * dst_w` floats in `0..=1`, plane `c` holding channel `c` of RGB).
+    /// (`3 * dst_h * dst_w` floats in `0..=1`, plane `c` holding channel `c` of RGB). Equal to
+    /// [`Letterbox::pixel`] at every pixel; the taps are computed once per row and column.
     pub fn fill_chw(&self, rgb: &[u8], out: &mut [f32]) -> Result<()> {
         let src_len = self.src_w as usize * self.src_h as usize * 3;
         let plane = self.dst_w as usize * self.dst_h as usize;
@@ -165,9 +188,18 @@ impl Letterbox {
                 3 * plane
             )));
         }
+        let xs: Vec<Tap> = (0..self.new_w)
+            .map(|d| Self::taps(d, self.src_w, self.new_w))
+            .collect();
+        let ys: Vec<Tap> = (0..self.new_h)
+            .map(|d| Self::taps(d, self.src_h, self.new_h))
+            .collect();
         for y in 0..self.dst_h {
             for x in 0..self.dst_w {
-                let px = self.pixel(rgb, x, y);
+                let px = match self.content(x, y) {
+                    Some((cx, cy)) => self.sample(rgb, xs[cx as usize], ys[cy as usize]),
+                    None => [PAD_VALUE; 3],
+                };
                 let i = y as usize * self.dst_w as usize + x as usize;
                 for (c, v) in px.iter().enumerate() {
                     out[c * plane + i] = f32::from(*v) / 255.0;
@@ -272,6 +304,26 @@ mod tests {
             }
         }
         assert_eq!(got, cv2);
+    }
+
+    #[test]
+    fn fill_chw_equals_pixel_everywhere() {
+        let rgb: Vec<u8> = (0..37 * 23 * 3u32).map(|i| (i * 97 % 256) as u8).collect();
+        for (dw, dh) in [(64, 64), (32, 96), (20, 10)] {
+            let lb = Letterbox::new(37, 23, dw, dh).unwrap();
+            let mut out = vec![0.0; 3 * (dw * dh) as usize];
+            lb.fill_chw(&rgb, &mut out).unwrap();
+            let plane = (dw * dh) as usize;
+            for y in 0..dh {
+                for x in 0..dw {
+                    let i = (y * dw + x) as usize;
+                    let px = lb.pixel(&rgb, x, y);
+                    for c in 0..3 {
+                        assert_eq!(out[c * plane + i], f32::from(px[c]) / 255.0);
+                    }
+                }
+            }
+        }
     }
 
     #[test]
