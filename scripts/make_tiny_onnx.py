@@ -8,7 +8,8 @@ letterbox pixels, then 2 class scores, for 6 anchors). The boxes and scores are 
 chosen to exercise decoding, per-class NMS, clipping and the confidence threshold, except the
 class-0 score of anchor 0, which is the mean of the input tensor (so tests can check that the
 pre-processed image reaches the model). Its `names` metadata is a Python dict repr, as
-Ultralytics writes it. The other files break one rule each, for the error tests.
+Ultralytics writes it. `tiny_dynamic.onnx` is the same with a dynamic batch and input size;
+the other files break one rule each, for the error tests.
 
 Usage: python3 scripts/make_tiny_onnx.py [OUT_DIR]   (default: assets/models)
 Needs the `onnx` and `numpy` packages.
@@ -82,6 +83,7 @@ def main():
         "tiny_bad_input_name.onnx": build(input_name="input"),
         "tiny_bad_input_rank.onnx": build(input_shape=(1, 3, 64)),
         "tiny_bad_output.onnx": build(with_scores=False),
+        "tiny_dynamic.onnx": build(input_shape=("batch", 3, "height", "width")),
     }
     for name, model in models.items():
         path = os.path.join(out, name)

@@ -242,6 +242,24 @@ fn tiny_model_decodes_through_the_whole_pipeline() {
     assert_eq!(got, [(1, 0.8), (1, 0.2)]);
 }
 
+#[test]
+fn dynamic_input_size_comes_from_the_config() {
+    if !ort_available() {
+        return;
+    }
+    let config = DetectConfig {
+        input_size: 96,
+        ..Default::default()
+    };
+    let mut det = Detector::new(&tiny("tiny_dynamic.onnx"), &config).unwrap();
+    assert_eq!(det.input_size(), (96, 96));
+    // 192x96 image: gain 0.5 and 24 grey rows above, so anchor 1's letterbox box
+    // (23, 22)-(43, 42) maps to (46, 0)-(86, 36) after clipping.
+    let dets = det.detect(&vec![0u8; 192 * 96 * 3], 192, 96).unwrap();
+    assert_eq!((dets[0].class, dets[0].score), (0, 0.9));
+    assert_eq!(dets[0].tlwh(), [46.0, 0.0, 40.0, 36.0]);
+}
+
 /// The error of loading `model` with the default config.
 fn load_error(model: &Path, config: &DetectConfig) -> Error {
     match Detector::new(model, config) {
