@@ -4,11 +4,13 @@
 //! [`io`] reads and writes MOTChallenge files, [`geometry`] converts and overlaps boxes,
 //! [`motion`] runs the batched Kalman filters, [`association`] holds the cost builders and
 //! the shared assignment solver, [`compute`] runs the batched kernels on the CPU or on
-//! wgpu, and [`eval`] scores tracker output exactly as TrackEval does.
+//! wgpu, [`eval`] scores tracker output exactly as TrackEval does, and [`detect`] runs YOLO
+//! detectors through ONNX Runtime.
 
 pub mod appearance;
 pub mod association;
 pub mod compute;
+pub mod detect;
 pub mod error;
 pub mod eval;
 pub mod geometry;

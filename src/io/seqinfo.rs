@@ -28,7 +28,7 @@ pub struct SeqInfo {
 pub fn read_seqinfo(path: &Path) -> Result<SeqInfo> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
-        source,
+        cause: source,
     })?;
     parse_seqinfo(&text, path)
 }

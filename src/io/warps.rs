@@ -21,7 +21,7 @@ pub type Warp = [[f32; 3]; 3];
 pub fn read_warps(path: &Path, seq: &str, seq_length: u32) -> Result<Vec<Option<Warp>>> {
     let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
-        source,
+        cause: source,
     })?;
     parse_warps(&text, seq, seq_length)
         .map_err(|msg| Error::Invalid(format!("{}: {msg}", path.display())))

@@ -3,6 +3,7 @@
 
 mod bench;
 mod demo;
+mod detect;
 mod eval;
 mod table;
 mod track;
@@ -29,6 +30,8 @@ enum Command {
     /// Speed benchmarks.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
+    /// Detect objects in an image or a folder of images with a YOLO ONNX model.
+    Detect(detect::DetectArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -38,6 +41,7 @@ fn main() -> std::process::ExitCode {
         Command::Eval(args) => eval::run(&args),
         Command::Track(args) => track::run(&args),
         Command::Bench(cmd) => bench::run(&cmd),
+        Command::Detect(args) => detect::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
