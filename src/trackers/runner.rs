@@ -109,24 +109,40 @@ pub fn run_sequence_with(
     let mut out = Vec::new();
     let (mut boxes, mut scores, mut emb) = (Vec::new(), Vec::new(), Vec::new());
     for (f, rows) in seq.frames.iter().enumerate() {
-        boxes.clear();
-        scores.clear();
-        emb.clear();
-        for &i in rows {
-            boxes.push(seq.tlwh[i]);
-            scores.push(seq.scores[i]);
-            if let Some(e) = &seq.embeddings {
-                emb.extend_from_slice(&e[i * seq.embedding_dim..(i + 1) * seq.embedding_dim]);
+        let dim = seq.embedding_dim;
+        let detections = match contiguous(rows) {
+            // Rows in one run (a det file sorted by frame): the frame is a view of the sequence.
+            Some(r) => Detections {
+                tlwh: &seq.tlwh[r.clone()],
+                scores: &seq.scores[r.clone()],
+                embeddings: seq
+                    .embeddings
+                    .as_ref()
+                    .map(|e| &e[r.start * dim..r.end * dim]),
+                embedding_dim: dim,
+            },
+            None => {
+                boxes.clear();
+                scores.clear();
+                emb.clear();
+                for &i in rows {
+                    boxes.push(seq.tlwh[i]);
+                    scores.push(seq.scores[i]);
+                    if let Some(e) = &seq.embeddings {
+                        emb.extend_from_slice(&e[i * dim..(i + 1) * dim]);
+                    }
+                }
+                Detections {
+                    tlwh: &boxes,
+                    scores: &scores,
+                    embeddings: seq.embeddings.as_ref().map(|_| emb.as_slice()),
+                    embedding_dim: dim,
+                }
             }
-        }
+        };
         let input = FrameInput {
             frame: f as u32 + 1,
-            detections: Detections {
-                tlwh: &boxes,
-                scores: &scores,
-                embeddings: seq.embeddings.as_ref().map(|_| emb.as_slice()),
-                embedding_dim: seq.embedding_dim,
-            },
+            detections,
             warp: seq.warps.as_ref().and_then(|w| w[f]),
         };
         for t in tracker.update(&input)? {
@@ -149,4 +165,11 @@ pub fn run_sequence_with(
         on_frame(input.frame);
     }
     Ok(out)
+}
+
+/// The row range `rows` covers when it is one ascending run of consecutive rows.
+fn contiguous(rows: &[usize]) -> Option<std::ops::Range<usize>> {
+    let start = *rows.first().unwrap_or(&0);
+    let consecutive = rows.iter().enumerate().all(|(k, &r)| r == start + k);
+    consecutive.then(|| start..start + rows.len())
 }
