@@ -7,8 +7,8 @@
 //! matrices (solved on the transpose, pairs returned sorted by row). TrackEval's metrics depend on
 //! which of several equal-cost optima is picked, so matching SciPy pair for pair matters.
 //!
-//! [`assign_with_limit`] adds the cost-limited variant that ByteTrack calls through
-//! `lap.lapjv(cost, extend_cost=True, cost_limit=limit)`.
+//! The cost-limited variant that ByteTrack calls through `lap.lapjv(cost, extend_cost=True,
+//! cost_limit=limit)` is in [`super::limited`].
 
 use crate::{Error, Result};
 
@@ -231,58 +231,6 @@ pub fn linear_sum_assignment_max(score: &[f64], rows: usize, cols: usize) -> Res
     Ok(out)
 }
 
-/// Matched pairs, unmatched rows and unmatched columns of a cost-limited assignment.
-pub type LimitedAssignment = (Pairs, Vec<usize>, Vec<usize>);
-
-/// Cost-limited assignment with the semantics of `lap.lapjv(cost, extend_cost=True,
-/// cost_limit=limit)` as ByteTrack uses it: the matrix is padded to `(rows + cols)` squared with
-/// `limit / 2` in the off-diagonal blocks and `0` in the bottom-right block, so a pair is kept
-/// only when its cost is below leaving both sides unmatched. Returns the real pairs (sorted by
-/// row), the unmatched rows and the unmatched columns (ascending).
-///
-/// With an infinite `limit` this is a plain rectangular assignment. Equal to lapjv's result
-/// whenever the optimum is unique; ties may be broken differently.
-pub fn assign_with_limit(
-    cost: &[f64],
-    rows: usize,
-    cols: usize,
-    limit: f64,
-) -> Result<LimitedAssignment> {
-    if rows.checked_mul(cols) != Some(cost.len()) || cost.iter().any(|c| c.is_nan()) {
-        return Err(Error::Invalid("assignment: bad cost matrix".into()));
-    }
-    if limit.is_nan() {
-        return Err(Error::Invalid("assignment: cost limit is NaN".into()));
-    }
-    let matches = if rows == 0 || cols == 0 {
-        Vec::new()
-    } else if limit == f64::INFINITY {
-        linear_sum_assignment(cost, rows, cols)?
-    } else {
-        let n = rows + cols;
-        let mut ext = vec![limit / 2.0; n * n];
-        for i in 0..n {
-            let line = &mut ext[i * n..(i + 1) * n];
-            if i < rows {
-                line[..cols].copy_from_slice(&cost[i * cols..(i + 1) * cols]);
-            } else {
-                line[cols..].fill(0.0);
-            }
-        }
-        linear_sum_assignment(&ext, n, n)?
-            .into_iter()
-            .filter(|&(r, c)| r < rows && c < cols)
-            .collect()
-    };
-    let unmatched_rows = (0..rows)
-        .filter(|&r| matches.iter().all(|m| m.0 != r))
-        .collect();
-    let unmatched_cols = (0..cols)
-        .filter(|&c| matches.iter().all(|m| m.1 != c))
-        .collect();
-    Ok((matches, unmatched_rows, unmatched_cols))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -383,7 +331,7 @@ mod tests {
     }
 
     #[test]
-    fn maximise_limit_and_errors() {
+    fn maximise_and_errors() {
         let score = [0.9, 0.1, 0.8, 0.7];
         assert_eq!(
             linear_sum_assignment_max(&score, 2, 2).unwrap(),
@@ -398,33 +346,5 @@ mod tests {
             assert!(linear_sum_assignment(cost, rows, cols).is_err());
         }
         assert!(linear_sum_assignment(&[], 0, 5).unwrap().is_empty());
-        assert!(assign_with_limit(&[0.1], 1, 1, f64::NAN).is_err());
-        // Row 0 takes col 1; row 1's remaining options exceed the limit.
-        let cost = [0.9, 0.2, 0.95, 0.85, 0.7, 0.99];
-        let got = assign_with_limit(&cost, 2, 3, 0.8).unwrap();
-        assert_eq!(got, (vec![(0, 1)], vec![1], vec![0, 2]));
-        assert_eq!(
-            assign_with_limit(&[], 0, 2, 0.8).unwrap(),
-            (vec![], vec![], vec![0, 1])
-        );
-        assert_eq!(
-            assign_with_limit(&cost, 2, 3, f64::INFINITY).unwrap().0,
-            vec![(0, 1), (1, 0)]
-        );
-        let mut state = 7u64;
-        for _ in 0..300 {
-            let rows = (rng(&mut state) * 5.0) as usize;
-            let cols = (rng(&mut state) * 5.0) as usize;
-            let cost: Vec<f64> = (0..rows * cols).map(|_| rng(&mut state)).collect();
-            let limit = rng(&mut state);
-            let (m, ur, uc) = assign_with_limit(&cost, rows, cols, limit).unwrap();
-            assert!(m.iter().all(|&(r, c)| cost[r * cols + c] <= limit));
-            assert_eq!((m.len() + ur.len(), m.len() + uc.len()), (rows, cols));
-            // No pair below the limit is left with both sides unmatched.
-            assert!(
-                ur.iter()
-                    .all(|&r| uc.iter().all(|&c| cost[r * cols + c] >= limit))
-            );
-        }
     }
 }

@@ -3,4 +3,5 @@
 pub mod assignment;
 pub mod cascade;
 pub mod cost;
+pub mod limited;
 pub mod stage;

@@ -28,8 +28,8 @@ pub use config::ByteTrackConfig;
 use config::ScoreThresholds;
 use track::{Store, Track};
 
-use crate::association::assignment::{LimitedAssignment, assign_with_limit};
 use crate::association::cost::{fuse_score, iou_cost};
+use crate::association::limited::{LimitedAssignment, assign_with_limit};
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::{MotionModel, XyahParams};
 use crate::trackers::lifecycle::{Lifecycle, TrackState, max_frames_lost};
