@@ -196,20 +196,29 @@ fn simple_cov(cov: &[f32; 64], k: &[f32; 32], s: &[f32; 16]) -> [f32; 64] {
 }
 
 /// `(I - K H) P (I - K H)^T + K diag(r) K^T`, with `(I - K H)[i][j] = delta_ij - K[i][j]` for `j < 4`.
+///
+/// The right half of `I - K H` is the identity, so its products are written out: the skipped
+/// terms are exact zeros (finite covariance), and adding `+-0` to a sum that starts at `+0`
+/// changes no bit. The sums keep the dense product's order; a non-finite covariance still gives
+/// a non-finite result, so the update is discarded as before.
 fn joseph_cov(cov: &[f32; 64], k: &[f32; 32], r: [f32; 4]) -> [f32; 64] {
-    let mut ikh = [0.0f32; 64];
+    // Left 8x4 block of `I - K H`.
+    let mut ikh = [0.0f32; 32];
     for i in 0..8 {
-        ikh[i * 8 + i] = 1.0;
         for j in 0..4 {
-            ikh[i * 8 + j] -= k[i * 4 + j];
+            let delta = if i == j { 1.0 } else { 0.0 };
+            ikh[i * 4 + j] = delta - k[i * 4 + j];
         }
     }
     let mut m = [0.0f32; 64];
     for i in 0..8 {
         for j in 0..8 {
             let mut v = 0.0f32;
-            for t in 0..8 {
-                v += ikh[i * 8 + t] * cov[t * 8 + j];
+            for t in 0..4 {
+                v += ikh[i * 4 + t] * cov[t * 8 + j];
+            }
+            if i >= 4 {
+                v += cov[i * 8 + j];
             }
             m[i * 8 + j] = v;
         }
@@ -218,8 +227,11 @@ fn joseph_cov(cov: &[f32; 64], k: &[f32; 32], r: [f32; 4]) -> [f32; 64] {
     for i in 0..8 {
         for j in 0..8 {
             let mut v = 0.0f32;
-            for t in 0..8 {
-                v += m[i * 8 + t] * ikh[j * 8 + t];
+            for t in 0..4 {
+                v += m[i * 8 + t] * ikh[j * 4 + t];
+            }
+            if j >= 4 {
+                v += m[i * 8 + j];
             }
             let mut krk = 0.0f32;
             for t in 0..4 {
@@ -315,6 +327,65 @@ mod tests {
         assert_eq!(mean[..4], [1.5, 2.5, 3.5, 4.5]);
         for (a, b) in cov.iter().zip(dense.iter()) {
             assert!((a - b).abs() < 1e-5);
+        }
+    }
+
+    /// The Joseph form as a dense product, the order [`joseph_cov`] must reproduce bit for bit.
+    fn dense_joseph(cov: &[f32; 64], k: &[f32; 32], r: [f32; 4]) -> [f32; 64] {
+        let mut ikh = diag_from_var([1.0; 8]);
+        for i in 0..8 {
+            for j in 0..4 {
+                ikh[i * 8 + j] -= k[i * 4 + j];
+            }
+        }
+        let mul = |a: &[f32; 64], b: &[f32; 64], bt: bool| {
+            let mut o = [0.0f32; 64];
+            for i in 0..8 {
+                for j in 0..8 {
+                    let mut v = 0.0f32;
+                    for t in 0..8 {
+                        v += a[i * 8 + t] * if bt { b[j * 8 + t] } else { b[t * 8 + j] };
+                    }
+                    o[i * 8 + j] = v;
+                }
+            }
+            o
+        };
+        let mut out = mul(&mul(&ikh, cov, false), &ikh, true);
+        for i in 0..8 {
+            for j in 0..8 {
+                let mut krk = 0.0f32;
+                for t in 0..4 {
+                    krk += k[i * 4 + t] * r[t] * k[j * 4 + t];
+                }
+                out[i * 8 + j] += krk;
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn joseph_form_is_bitwise_the_dense_product() {
+        let mut state = 3u32;
+        let mut next = || {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            // Some exact zeros and negative zeros among the values.
+            match state >> 29 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => (state >> 8) as f32 / (1u32 << 24) as f32 * 20.0 - 10.0,
+            }
+        };
+        for _ in 0..2000 {
+            let cov: [f32; 64] = std::array::from_fn(|_| next());
+            let k: [f32; 32] = std::array::from_fn(|_| next());
+            let r = [next(), next(), next(), next()];
+            let (got, want) = (joseph_cov(&cov, &k, r), dense_joseph(&cov, &k, r));
+            assert!(
+                got.iter()
+                    .zip(&want)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            );
         }
     }
 }
