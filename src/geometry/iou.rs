@@ -10,14 +10,22 @@
 //! `[0, 1]`. Operation order per pair (mirrored by the WGSL kernel): intersection
 //! width, height, product; each area; `union = area_a + area_b - inter`; `inter / union`.
 
-/// Intersection and union areas of two `xyxy` boxes, `pad` added to every extent.
-fn inter_union(a: [f32; 4], b: [f32; 4], pad: f32) -> (f32, f32) {
+/// Intersection area of two `xyxy` boxes, `pad` added to every extent.
+fn intersection(a: [f32; 4], b: [f32; 4], pad: f32) -> f32 {
     let iw = a[2].min(b[2]) - a[0].max(b[0]) + pad;
     let ih = a[3].min(b[3]) - a[1].max(b[1]) + pad;
-    let inter = if iw > 0.0 && ih > 0.0 { iw * ih } else { 0.0 };
-    let area_a = (a[2] - a[0] + pad).max(0.0) * (a[3] - a[1] + pad).max(0.0);
-    let area_b = (b[2] - b[0] + pad).max(0.0) * (b[3] - b[1] + pad).max(0.0);
-    (inter, area_a + area_b - inter)
+    if iw > 0.0 && ih > 0.0 { iw * ih } else { 0.0 }
+}
+
+/// Area of an `xyxy` box, `pad` added to every extent; negative extents count as zero.
+fn area(a: [f32; 4], pad: f32) -> f32 {
+    (a[2] - a[0] + pad).max(0.0) * (a[3] - a[1] + pad).max(0.0)
+}
+
+/// Intersection and union areas of two `xyxy` boxes, `pad` added to every extent.
+fn inter_union(a: [f32; 4], b: [f32; 4], pad: f32) -> (f32, f32) {
+    let inter = intersection(a, b, pad);
+    (inter, area(a, pad) + area(b, pad) - inter)
 }
 
 /// `inter / union`, `0` when the union is not positive or the ratio is not finite.
@@ -85,11 +93,14 @@ pub fn diou(a: [f32; 4], b: [f32; 4]) -> f32 {
 /// `plus_one` selects the `cython_bbox` convention used by official ByteTrack.
 pub fn iou_matrix(a: &[[f32; 4]], b: &[[f32; 4]], plus_one: bool) -> Vec<f32> {
     let pad = if plus_one { 1.0 } else { 0.0 };
+    let areas_b: Vec<f32> = b.iter().map(|&rb| area(rb, pad)).collect();
     let mut out = Vec::with_capacity(a.len() * b.len());
     for &ra in a {
-        for &rb in b {
-            let (i, u) = inter_union(ra, rb, pad);
-            out.push(ratio(i, u));
+        let area_a = area(ra, pad);
+        for (&rb, &area_b) in b.iter().zip(&areas_b) {
+            // The operations of `inter_union`, with the areas computed once per box.
+            let inter = intersection(ra, rb, pad);
+            out.push(ratio(inter, area_a + area_b - inter));
         }
     }
     out

@@ -204,24 +204,25 @@ impl Tracker for OcSort {
         let det_xyxy: Vec<[f32; 4]> = high.iter().map(|&i| tlwh_to_xyxy(dets.tlwh[i])).collect();
         let det_scores: Vec<f32> = high.iter().map(|&i| dets.scores[i]).collect();
         let iou = iou_matrix(&det_xyxy, &trk_xyxy, false);
-        let angle = direction_cost(
-            &det_xyxy,
-            &det_scores,
-            &velocities,
-            &previous,
-            self.cfg.inertia,
-        );
-        let cost: Vec<f64> = iou
-            .iter()
-            .zip(&angle)
-            .map(|(&a, &b)| -(f64::from(a) + f64::from(b)))
-            .collect();
+        let cost = || {
+            let angle = direction_cost(
+                &det_xyxy,
+                &det_scores,
+                &velocities,
+                &previous,
+                self.cfg.inertia,
+            );
+            iou.iter()
+                .zip(&angle)
+                .map(|(&a, &b)| -(f64::from(a) + f64::from(b)))
+                .collect()
+        };
         let first = associate(
             &iou,
-            &cost,
             high.len(),
             trk_xyxy.len(),
             self.cfg.iou_threshold,
+            cost,
         )?;
         for &(d, t) in &first.matches {
             self.tracks[t].observe(&mut self.batch, t, obs(high[d]));

@@ -116,13 +116,12 @@ impl Tracker for Sort {
         let det_xyxy: Vec<[f32; 4]> = dets.tlwh.iter().map(|&b| tlwh_to_xyxy(b)).collect();
         let trk_xyxy = predicted_xyxy(&self.batch);
         let iou = iou_matrix(&det_xyxy, &trk_xyxy, false);
-        let cost: Vec<f64> = iou.iter().map(|&v| -f64::from(v)).collect();
         let a = associate(
             &iou,
-            &cost,
             det_xyxy.len(),
             trk_xyxy.len(),
             self.cfg.iou_threshold,
+            || iou.iter().map(|&v| -f64::from(v)).collect(),
         )?;
 
         for &(d, t) in &a.matches {
@@ -217,16 +216,16 @@ pub(crate) struct Association {
     pub unmatched_tracks: Vec<usize>,
 }
 
-/// The official `associate_detections_to_trackers` logic. `iou` and `cost` are row-major
-/// `dets x tracks`; when the pairs with `IoU > threshold` are already one-to-one they are
-/// taken as they are, otherwise `cost` is minimised; pairs with `IoU < threshold` are then
-/// rejected.
+/// The official `associate_detections_to_trackers` logic. `iou` and the matrix `cost` returns
+/// are row-major `dets x tracks`; when the pairs with `IoU > threshold` are already one-to-one
+/// they are taken as they are (and `cost` is never called), otherwise the cost is minimised;
+/// pairs with `IoU < threshold` are then rejected.
 pub(crate) fn associate(
     iou: &[f32],
-    cost: &[f64],
     dets: usize,
     tracks: usize,
     threshold: f32,
+    cost: impl FnOnce() -> Vec<f64>,
 ) -> Result<Association> {
     if tracks == 0 {
         return Ok(Association {
@@ -239,7 +238,7 @@ pub(crate) fn associate(
     } else if let Some(p) = one_to_one(iou, dets, tracks, threshold) {
         p
     } else {
-        linear_sum_assignment(cost, dets, tracks)?
+        linear_sum_assignment(&cost(), dets, tracks)?
     };
     let mut det_used = vec![false; dets];
     let mut trk_used = vec![false; tracks];

@@ -113,17 +113,16 @@ fn a_missed_frame_deletes_the_track_with_max_age_1() {
 fn association_shortcut_and_rejection() {
     // One-to-one above threshold: taken as is.
     let iou = [0.9, 0.0, 0.0, 0.5];
-    let cost: Vec<f64> = iou.iter().map(|&v| -f64::from(v)).collect();
-    let a = associate(&iou, &cost, 2, 2, 0.3).unwrap();
+    let a = associate(&iou, 2, 2, 0.3, || unreachable!()).unwrap();
     assert_eq!(a.matches, vec![(0, 0), (1, 1)]);
     // Solver path, then a low-IoU pair is rejected and listed after the never-assigned ones.
     let iou = [0.5, 0.4, 0.0, 0.05, 0.0, 0.02];
     let cost: Vec<f64> = iou.iter().map(|&v| -f64::from(v)).collect();
-    let a = associate(&iou, &cost, 2, 3, 0.3).unwrap();
+    let a = associate(&iou, 2, 3, 0.3, || cost).unwrap();
     assert_eq!(a.matches, vec![(0, 0)]);
     assert_eq!(a.unmatched_dets, vec![1]);
     assert_eq!(a.unmatched_tracks, vec![1, 2]);
-    let a = associate(&[], &[], 3, 0, 0.3).unwrap();
+    let a = associate(&[], 3, 0, 0.3, || unreachable!()).unwrap();
     assert_eq!(a.unmatched_dets, vec![0, 1, 2]);
 }
 
