@@ -59,16 +59,29 @@ pub fn forward_solve4(l: &[f32; 16], b: [f32; 4], n: usize) -> [f32; 4] {
     y
 }
 
-/// Solve `L L^T x = b` for the full 4x4 factor: forward then backward substitution.
-fn chol_solve4(l: &[f32; 16], b: [f32; 4]) -> [f32; 4] {
-    let y = forward_solve4(l, b, 4);
-    let mut x = [0.0f32; 4];
-    for i in (0..4).rev() {
-        let mut v = y[i];
-        for k in (i + 1)..4 {
-            v -= l[k * 4 + i] * x[k];
+/// The Kalman gain `K` (8x4; row `i` solves `L L^T k = P[i, :4]` for the full 4x4 factor, by
+/// forward then backward substitution), transposed to `[j][i]`: the eight rows are solved side by
+/// side, each with the operations of a one-row solve in the same order.
+fn gain_t(cov: &[f32; 64], l: &[f32; 16]) -> [[f32; 8]; 4] {
+    let mut y = [[0.0f32; 8]; 4];
+    for j in 0..4 {
+        let mut v: [f32; 8] = std::array::from_fn(|i| cov[i * 8 + j]);
+        for k in 0..j {
+            for i in 0..8 {
+                v[i] -= l[j * 4 + k] * y[k][i];
+            }
         }
-        x[i] = v / l[i * 4 + i];
+        y[j] = v.map(|x| x / l[j * 4 + j]);
+    }
+    let mut x = [[0.0f32; 8]; 4];
+    for j in (0..4).rev() {
+        let mut v = y[j];
+        for k in (j + 1)..4 {
+            for i in 0..8 {
+                v[i] -= l[k * 4 + j] * x[k][i];
+            }
+        }
+        x[j] = v.map(|x| x / l[j * 4 + j]);
     }
     x
 }
@@ -144,12 +157,8 @@ pub fn correct(
     let s = innovation_cov(cov, r);
     let l = cholesky4(&s, 4);
     // Kalman gain K (8x4): row i solves S k = P[i, :4] (S symmetric).
-    let mut k = [0.0f32; 32];
-    for i in 0..8 {
-        let b = [cov[i * 8], cov[i * 8 + 1], cov[i * 8 + 2], cov[i * 8 + 3]];
-        let row = chol_solve4(&l, b);
-        k[i * 4..i * 4 + 4].copy_from_slice(&row);
-    }
+    let k_t = gain_t(cov, &l);
+    let k: [f32; 32] = std::array::from_fn(|n| k_t[n % 4][n / 4]);
     let mut y = [0.0f32; 4];
     for j in 0..4 {
         y[j] = z[j] - mean[j];
@@ -202,42 +211,47 @@ fn simple_cov(cov: &[f32; 64], k: &[f32; 32], s: &[f32; 16]) -> [f32; 64] {
 /// changes no bit. The sums keep the dense product's order; a non-finite covariance still gives
 /// a non-finite result, so the update is discarded as before.
 fn joseph_cov(cov: &[f32; 64], k: &[f32; 32], r: [f32; 4]) -> [f32; 64] {
-    // Left 8x4 block of `I - K H`.
-    let mut ikh = [0.0f32; 32];
-    for i in 0..8 {
-        for j in 0..4 {
-            let delta = if i == j { 1.0 } else { 0.0 };
-            ikh[i * 4 + j] = delta - k[i * 4 + j];
+    // Left 8x4 block of `I - K H` and `K`, transposed (`[t][j]`) so that a whole output row
+    // accumulates at once; every entry still sums its terms in ascending `t`.
+    let (mut ikh_t, mut k_t) = ([[0.0f32; 8]; 4], [[0.0f32; 8]; 4]);
+    for j in 0..8 {
+        for t in 0..4 {
+            let delta = if j == t { 1.0 } else { 0.0 };
+            ikh_t[t][j] = delta - k[j * 4 + t];
+            k_t[t][j] = k[j * 4 + t];
         }
     }
-    let mut m = [0.0f32; 64];
-    for i in 0..8 {
-        for j in 0..8 {
-            let mut v = 0.0f32;
-            for t in 0..4 {
-                v += ikh[i * 4 + t] * cov[t * 8 + j];
+    // `M = (I - K H) P`.
+    let mut m = [[0.0f32; 8]; 8];
+    for (i, row) in m.iter_mut().enumerate() {
+        for t in 0..4 {
+            let c = ikh_t[t][i];
+            for j in 0..8 {
+                row[j] += c * cov[t * 8 + j];
             }
-            if i >= 4 {
-                v += cov[i * 8 + j];
+        }
+        if i >= 4 {
+            for j in 0..8 {
+                row[j] += cov[i * 8 + j];
             }
-            m[i * 8 + j] = v;
         }
     }
+    // `M (I - K H)^T + K diag(r) K^T`.
     let mut out = [0.0f32; 64];
-    for i in 0..8 {
+    for (i, mi) in m.iter().enumerate() {
+        let (mut row, mut krk) = ([0.0f32; 8], [0.0f32; 8]);
+        for t in 0..4 {
+            let (mt, kr) = (mi[t], k[i * 4 + t] * r[t]);
+            for j in 0..8 {
+                row[j] += mt * ikh_t[t][j];
+                krk[j] += kr * k_t[t][j];
+            }
+        }
+        for j in 4..8 {
+            row[j] += mi[j];
+        }
         for j in 0..8 {
-            let mut v = 0.0f32;
-            for t in 0..4 {
-                v += m[i * 8 + t] * ikh[j * 4 + t];
-            }
-            if j >= 4 {
-                v += m[i * 8 + j];
-            }
-            let mut krk = 0.0f32;
-            for t in 0..4 {
-                krk += k[i * 4 + t] * r[t] * k[j * 4 + t];
-            }
-            out[i * 8 + j] = v + krk;
+            out[i * 8 + j] = row[j] + krk[j];
         }
     }
     out
@@ -246,6 +260,35 @@ fn joseph_cov(cov: &[f32; 64], k: &[f32; 32], r: [f32; 4]) -> [f32; 64] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Solve `L L^T x = b` for the full 4x4 factor: forward then backward substitution.
+    fn chol_solve4(l: &[f32; 16], b: [f32; 4]) -> [f32; 4] {
+        let y = forward_solve4(l, b, 4);
+        let mut x = [0.0f32; 4];
+        for i in (0..4).rev() {
+            let mut v = y[i];
+            for k in (i + 1)..4 {
+                v -= l[k * 4 + i] * x[k];
+            }
+            x[i] = v / l[i * 4 + i];
+        }
+        x
+    }
+
+    #[test]
+    fn gain_rows_are_bitwise_one_row_solves() {
+        let s = [
+            4.0, 2.0, 0.4, 0.0, 2.0, 5.0, 0.0, 1.0, 0.4, 0.0, 3.0, 0.5, 0.0, 1.0, 0.5, 2.0,
+        ];
+        let l = cholesky4(&s, 4);
+        let cov: [f32; 64] = std::array::from_fn(|n| ((n * 37 % 23) as f32 - 11.0) / 7.0);
+        let k_t = gain_t(&cov, &l);
+        for i in 0..8 {
+            let b = [cov[i * 8], cov[i * 8 + 1], cov[i * 8 + 2], cov[i * 8 + 3]];
+            let row = chol_solve4(&l, b);
+            assert!((0..4).all(|j| row[j].to_bits() == k_t[j][i].to_bits()));
+        }
+    }
 
     #[test]
     fn cholesky_reconstructs_and_solves() {
