@@ -81,22 +81,26 @@ fn by_components(cost: &[f64], rows: usize, cols: usize, limit: f64) -> Result<P
         let (a, b) = (find(&mut parent, r), find(&mut parent, c));
         parent[a.max(b)] = a.min(b);
     }
+    // The nodes with a pair below the limit, grouped by component, ascending inside each
+    // (a stable sort keeps the rows, nodes `0..rows`, before the columns).
+    let mut nodes: Vec<(usize, usize)> = (0..rows + cols)
+        .filter(|&n| degree[n] > 0)
+        .map(|n| (find(&mut parent, n), n))
+        .collect();
+    nodes.sort_by_key(|&(root, _)| root);
     let mut out = Vec::new();
     let (mut solver, mut sub, mut pairs) = (Solver::new(), Vec::new(), Vec::new());
     let (mut comp_rows, mut comp_cols) = (Vec::new(), Vec::new());
-    for r in 0..rows {
-        if degree[r] == 0 || find(&mut parent, r) != r {
+    for group in nodes.chunk_by(|a, b| a.0 == b.0) {
+        let split = group.partition_point(|&(_, n)| n < rows);
+        if split == 1 && group.len() == 2 {
+            out.push((group[0].1, group[1].1 - rows));
             continue;
         }
-        // `r` is the smallest node, hence the root, of its component.
         comp_rows.clear();
+        comp_rows.extend(group[..split].iter().map(|&(_, n)| n));
         comp_cols.clear();
-        comp_rows.extend((r..rows).filter(|&i| degree[i] > 0 && find(&mut parent, i) == r));
-        comp_cols.extend((0..cols).filter(|&j| find(&mut parent, rows + j) == r));
-        if let ([i], [j]) = (&comp_rows[..], &comp_cols[..]) {
-            out.push((*i, *j));
-            continue;
-        }
+        comp_cols.extend(group[split..].iter().map(|&(_, n)| n - rows));
         extended(cost, cols, (&comp_rows, &comp_cols), limit, &mut sub);
         let n = comp_rows.len() + comp_cols.len();
         solver.solve(&sub, n, n, &mut pairs)?;
