@@ -173,3 +173,45 @@ fn contiguous(rows: &[usize]) -> Option<std::ops::Range<usize>> {
     let consecutive = rows.iter().enumerate().all(|(k, &r)| r == start + k);
     consecutive.then(|| start..start + rows.len())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trackers::{TrackerKind, build};
+
+    #[test]
+    fn frames_out_of_file_order_track_like_sorted_ones() {
+        // Two people walking right for 6 frames, plus a short-lived third box.
+        let mut records = Vec::new();
+        for f in 1..=6u32 {
+            for (k, y) in [(0, 10.0), (1, 200.0)] {
+                let x = 10.0 + 5.0 * f64::from(f) + 100.0 * f64::from(k);
+                records.push(MotRecord {
+                    frame: f,
+                    id: -1,
+                    x,
+                    y,
+                    w: 40.0,
+                    h: 80.0,
+                    conf: 0.9,
+                    class: -1,
+                    visibility: -1.0,
+                });
+            }
+        }
+        let run = |records: &[MotRecord]| {
+            let seq = SequenceDetections::from_records(records, 6, None).unwrap();
+            let mut t = build(TrackerKind::Sort, None, 30.0).unwrap();
+            run_sequence(t.as_mut(), &seq).unwrap()
+        };
+        let sorted = run(&records);
+        assert!(!sorted.is_empty());
+        // Interleaving the frames makes every frame's rows non-contiguous (the copying path).
+        let (even, odd): (Vec<_>, Vec<_>) =
+            records.iter().enumerate().partition(|(i, _)| i % 2 == 0);
+        let shuffled: Vec<MotRecord> = even.into_iter().chain(odd).map(|(_, r)| *r).collect();
+        let seq = SequenceDetections::from_records(&shuffled, 6, None).unwrap();
+        assert!(seq.frames.iter().all(|rows| contiguous(rows).is_none()));
+        assert_eq!(run(&shuffled), sorted);
+    }
+}
