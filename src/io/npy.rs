@@ -41,7 +41,7 @@ fn invalid(path: &Path, msg: impl std::fmt::Display) -> Error {
 pub fn read_npy_f32(path: &Path) -> Result<NpyMatrix> {
     let bytes = std::fs::read(path).map_err(|source| Error::Io {
         path: path.to_path_buf(),
-        source,
+        cause: source,
     })?;
     parse_npy_f32(&bytes).map_err(|msg| invalid(path, msg))
 }

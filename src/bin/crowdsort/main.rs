@@ -5,6 +5,7 @@ mod backend;
 mod bench;
 mod bench_kernels;
 mod demo;
+mod detect;
 mod eval;
 mod kernels;
 mod plot;
@@ -33,6 +34,8 @@ enum Command {
     /// Speed benchmarks.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
+    /// Detect objects in an image or a folder of images with a YOLO ONNX model.
+    Detect(detect::DetectArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -42,6 +45,7 @@ fn main() -> std::process::ExitCode {
         Command::Eval(args) => eval::run(&args),
         Command::Track(args) => track::run(&args),
         Command::Bench(cmd) => bench::run(&cmd),
+        Command::Detect(args) => detect::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -30,8 +30,8 @@ pub use config::ByteTrackConfig;
 use config::ScoreThresholds;
 use track::{Store, Track};
 
-use crate::association::assignment::{LimitedAssignment, assign_with_limit};
 use crate::association::cost::fuse_score;
+use crate::association::limited::{LimitedAssignment, assign_with_limit};
 use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::{MotionModel, XyahParams};
