@@ -201,7 +201,13 @@ mod tests {
         }
         let run = |records: &[MotRecord]| {
             let seq = SequenceDetections::from_records(records, 6, None).unwrap();
-            let mut t = build(TrackerKind::Sort, None, 30.0).unwrap();
+            let mut t = build(
+                TrackerKind::Sort,
+                None,
+                30.0,
+                &crate::compute::SharedBackend::cpu(),
+            )
+            .unwrap();
             run_sequence(t.as_mut(), &seq).unwrap()
         };
         let sorted = run(&records);
