@@ -3,7 +3,7 @@
 //! enumerated; the solver's total (matched costs + L/2 per unmatched row and per unmatched
 //! column) must equal the best one, and no matched pair may cost more than L.
 
-use crowdsort::association::assignment::assign_with_limit;
+use crowdsort::association::limited::assign_with_limit;
 
 fn rng(state: &mut u64) -> f64 {
     *state ^= *state << 13;
