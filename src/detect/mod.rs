@@ -4,9 +4,11 @@
 //! [`letterbox`] (OpenCV `INTER_LINEAR` resize, grey 114 padding), [`decode`] (head decoding,
 //! per-class NMS, mapping back to image pixels), [`session`] (model checks and the ONNX
 //! Runtime run), [`ortlib`] (finding the ONNX Runtime library), [`config`] (settings and class
-//! names) and [`draw`] (box outlines for annotated images). [`load_image`] and
+//! names), [`draw`] (box outlines for annotated images) and [`annotate`] (tracks: ids, colours,
+//! trails). [`load_image`] and
 //! [`list_images`] read the inputs.
 
+pub mod annotate;
 pub mod config;
 pub mod decode;
 pub mod draw;

@@ -203,12 +203,48 @@ impl Detector {
         height: u32,
     ) -> Result<(Vec<Detection>, StageTimes)> {
         let t0 = Instant::now();
-        let lb = Letterbox::new(width, height, self.input_w, self.input_h)?;
-        lb.fill_chw(rgb, &mut self.input)?;
-        let t1 = Instant::now();
+        let mut input = std::mem::take(&mut self.input);
+        let prepared = self.prepare(rgb, width, height, &mut input);
+        let preprocess = t0.elapsed();
+        let result = prepared.and_then(|lb| self.detect_prepared(&input, &lb));
+        self.input = input;
+        let (dets, mut times) = result?;
+        times.preprocess = preprocess;
+        Ok((dets, times))
+    }
 
+    /// The preprocessing stage on its own (so that it can run on another thread): letterboxes
+    /// a tightly packed RGB8 image into `input` (resized to `3 * W * H` of the network input),
+    /// returning the letterbox for [`Detector::detect_prepared`].
+    pub fn prepare(
+        &self,
+        rgb: &[u8],
+        width: u32,
+        height: u32,
+        input: &mut Vec<f32>,
+    ) -> Result<Letterbox> {
+        let lb = Letterbox::new(width, height, self.input_w, self.input_h)?;
+        input.resize(3 * self.input_w as usize * self.input_h as usize, 0.0);
+        lb.fill_chw(rgb, input)?;
+        Ok(lb)
+    }
+
+    /// Inference and postprocessing of an input filled by [`Detector::prepare`] with letterbox
+    /// `lb`; the returned times have a zero `preprocess`.
+    pub fn detect_prepared(
+        &mut self,
+        input: &[f32],
+        lb: &Letterbox,
+    ) -> Result<(Vec<Detection>, StageTimes)> {
+        let t1 = Instant::now();
         let shape = [1, 3, self.input_h as usize, self.input_w as usize];
-        let tensor = TensorRef::from_array_view((shape, self.input.as_slice()))
+        if input.len() != shape.iter().product::<usize>() {
+            return Err(model_err(
+                INPUT_NAME,
+                format!("input has {} values, expected {shape:?}", input.len()),
+            ));
+        }
+        let tensor = TensorRef::from_array_view((shape, input))
             .map_err(|e| Error::Runtime(format!("input tensor: {e}")))?;
         let outputs = self
             .session
@@ -238,9 +274,9 @@ impl Detector {
         };
         let t2 = Instant::now();
 
-        let dets = postprocess(data, head, &lb, self.params, self.class_mask.as_deref())?;
+        let dets = postprocess(data, head, lb, self.params, self.class_mask.as_deref())?;
         let times = StageTimes {
-            preprocess: t1 - t0,
+            preprocess: Duration::ZERO,
             inference: t2 - t1,
             postprocess: t2.elapsed(),
         };

@@ -5,6 +5,9 @@ mod bench;
 mod demo;
 mod detect;
 mod eval;
+mod frames;
+mod outputs;
+mod source;
 mod table;
 mod track;
 
@@ -25,7 +28,8 @@ enum Command {
     /// Score tracker results against MOTChallenge ground truth (HOTA, CLEAR, Identity), exactly
     /// as TrackEval does.
     Eval(eval::EvalArgs),
-    /// Run a tracker over MOTChallenge detection files and write MOTChallenge results.
+    /// Run a tracker over MOTChallenge detection files, or detect and track in images or video
+    /// (`--source`), and write MOTChallenge results.
     Track(Box<track::TrackArgs>),
     /// Speed benchmarks.
     #[command(subcommand)]

@@ -18,8 +18,8 @@ use crate::eval as eval_cmd;
 #[command(after_long_help = trackers::parameters_help())]
 pub struct TrackArgs {
     /// Folder with `<SEQ>/det/det.txt` and `<SEQ>/seqinfo.ini` per sequence.
-    #[arg(long, value_name = "DET_DIR")]
-    pub dets: PathBuf,
+    #[arg(long, value_name = "DET_DIR", required_unless_present = "source")]
+    pub dets: Option<PathBuf>,
     /// Tracker: sort, deepsort, bytetrack, ocsort or strongsort.
     #[arg(long, value_parser = parse_kind)]
     pub tracker: TrackerKind,
@@ -61,6 +61,9 @@ pub struct TrackArgs {
     /// Benchmark rules for `--eval`.
     #[arg(long, default_value = "MOT17", value_parser = eval_cmd::parse_benchmark)]
     pub benchmark: Benchmark,
+    /// Detection from images or video (`--source`, `--model`, ...).
+    #[command(flatten)]
+    pub input: crate::source::SourceArgs,
 }
 
 fn parse_kind(s: &str) -> Result<TrackerKind, String> {
@@ -151,6 +154,9 @@ pub fn finish(rows: Vec<MotRecord>, args: &TrackArgs) -> Result<Vec<MotRecord>> 
 
 /// Runs `crowdsort track --dets`.
 pub fn run(args: &TrackArgs) -> Result<()> {
+    let Some(dets) = &args.dets else {
+        return crate::source::run(args);
+    };
     let config = match &args.config {
         Some(p) => Some(
             std::fs::read_to_string(p)
@@ -164,9 +170,9 @@ pub fn run(args: &TrackArgs) -> Result<()> {
             args.tracker.name()
         );
     }
-    let seqs = select_sequences(&args.dets, &args.det_file, args.seqs.as_deref())?;
+    let seqs = select_sequences(dets, &args.det_file, args.seqs.as_deref())?;
     for name in &seqs {
-        let dir = args.dets.join(name);
+        let dir = dets.join(name);
         let (info, seq) = load_sequence(
             &dir,
             &args.det_file,

@@ -1,0 +1,321 @@
+//! Frame sources and sinks of `crowdsort track --source`: an image file, a folder of images
+//! (MOTChallenge `img1/`, with `seqinfo.ini` beside it giving name and frame rate), or a video
+//! file/stream decoded by the `ffmpeg` program (raw RGB24 frames on a pipe, size and rate from
+//! `ffprobe`); annotated videos are encoded by piping raw frames into `ffmpeg`.
+
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+
+use anyhow::{Context, Result, bail};
+use crowdsort::detect::{IMAGE_EXTENSIONS, RgbImage, list_images, load_image};
+use crowdsort::io::read_seqinfo;
+
+/// Frame rate assumed when neither `seqinfo.ini` nor the video says.
+pub const DEFAULT_FRAME_RATE: f64 = 30.0;
+
+/// Where the frames of a sequence come from.
+pub enum FrameList {
+    /// Image files, in frame order.
+    Images(Vec<PathBuf>),
+    /// A video file or stream URL with its frame size, decoded by `ffmpeg`.
+    Video {
+        /// The path or URL given.
+        path: String,
+        /// Frame width.
+        width: u32,
+        /// Frame height.
+        height: u32,
+    },
+}
+
+/// One sequence to track: its name (the results file is `<name>.txt`), frame rate and frames.
+pub struct SourceInfo {
+    /// Sequence name: `seqinfo.ini`'s `name`, else the folder's or file's stem.
+    pub name: String,
+    /// Frames per second, for the tracker's buffers.
+    pub frame_rate: f64,
+    /// Number of frames when known (video containers may not say).
+    pub frames: Option<u64>,
+    /// The frames.
+    pub list: FrameList,
+}
+
+fn is_image_file(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()))
+}
+
+fn stem(path: &Path) -> String {
+    path.file_stem()
+        .map_or_else(|| "source".into(), |s| s.to_string_lossy().into_owned())
+}
+
+/// Resolves `--source PATH`. A folder holding `seqinfo.ini` and its `imDir` is read as a
+/// MOTChallenge sequence, as is an image folder with `seqinfo.ini` beside it.
+pub fn resolve(path: &Path) -> Result<SourceInfo> {
+    let text = path.to_string_lossy();
+    if text.contains("://") || (path.is_file() && !is_image_file(path)) {
+        return probe_video(&text);
+    }
+    if !path.exists() {
+        bail!("source {} does not exist", path.display());
+    }
+    let (dir, seqinfo) = if path.join("seqinfo.ini").is_file() {
+        let info = read_seqinfo(&path.join("seqinfo.ini"))?;
+        (path.join(&info.im_dir), Some(info))
+    } else {
+        let beside = path.parent().map(|p| p.join("seqinfo.ini"));
+        match beside {
+            Some(ini) if path.is_dir() && ini.is_file() => {
+                (path.to_path_buf(), Some(read_seqinfo(&ini)?))
+            }
+            _ => (path.to_path_buf(), None),
+        }
+    };
+    let files = list_images(&dir)?;
+    let name = match &seqinfo {
+        Some(info) => info.name.clone(),
+        None if path.is_dir() && path.file_name().is_some_and(|n| n == "img1") => {
+            path.parent().map_or_else(|| stem(path), stem)
+        }
+        None => stem(path),
+    };
+    Ok(SourceInfo {
+        name,
+        frame_rate: seqinfo.map_or(DEFAULT_FRAME_RATE, |i| i.frame_rate),
+        frames: Some(files.len() as u64),
+        list: FrameList::Images(files),
+    })
+}
+
+/// The error for a missing `ffmpeg`/`ffprobe`, naming what needed it and the Debian package.
+fn missing_ffmpeg(program: &str, what: &str) -> anyhow::Error {
+    anyhow::anyhow!(
+        "{what} needs the `{program}` program (from FFmpeg), which is not installed; \
+         install the Debian/Ubuntu package `ffmpeg` (apt install ffmpeg)"
+    )
+}
+
+/// Spawns `program args`, turning "not found" into [`missing_ffmpeg`].
+fn spawn(program: &str, args: &[&str], what: &str, stdin: Stdio, stdout: Stdio) -> Result<Child> {
+    Command::new(program)
+        .args(args)
+        .stdin(stdin)
+        .stdout(stdout)
+        .stderr(Stdio::inherit())
+        .spawn()
+        .map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => missing_ffmpeg(program, what),
+            _ => anyhow::Error::new(e).context(format!("starting {program} for {what}")),
+        })
+}
+
+/// Size, frame rate and frame count of the first video stream of `path`, from `ffprobe`.
+fn probe_video(path: &str) -> Result<SourceInfo> {
+    let what = format!("reading video {path}");
+    let args = [
+        "-v",
+        "error",
+        "-select_streams",
+        "v:0",
+        "-show_entries",
+        "stream=width,height,r_frame_rate,nb_frames",
+        "-of",
+        "default=noprint_wrappers=1",
+        path,
+    ];
+    let out = spawn("ffprobe", &args, &what, Stdio::null(), Stdio::piped())?
+        .wait_with_output()
+        .with_context(|| format!("running ffprobe for {what}"))?;
+    if !out.status.success() {
+        bail!("ffprobe could not read {path} ({})", out.status);
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let field = |key: &str| {
+        text.lines()
+            .find_map(|l| l.strip_prefix(key)?.strip_prefix('='))
+            .map(str::trim)
+    };
+    let dim = |key: &str| -> Result<u32> {
+        field(key)
+            .and_then(|v| v.parse().ok())
+            .filter(|&v| v > 0)
+            .with_context(|| format!("{path}: ffprobe reports no video {key} (no video stream?)"))
+    };
+    let (width, height) = (dim("width")?, dim("height")?);
+    let frame_rate = field("r_frame_rate")
+        .and_then(|r| {
+            let (n, d) = r.split_once('/')?;
+            let (n, d): (f64, f64) = (n.parse().ok()?, d.parse().ok()?);
+            (d > 0.0 && n > 0.0).then(|| n / d)
+        })
+        .unwrap_or(DEFAULT_FRAME_RATE);
+    Ok(SourceInfo {
+        name: stem(Path::new(path)),
+        frame_rate,
+        frames: field("nb_frames").and_then(|n| n.parse().ok()),
+        list: FrameList::Video {
+            path: path.into(),
+            width,
+            height,
+        },
+    })
+}
+
+/// Decodes the frames of a [`FrameList`] one at a time.
+pub enum FrameReader {
+    /// Image files still to read, in reverse order.
+    Images(Vec<PathBuf>),
+    /// The running `ffmpeg` decoder and its raw RGB24 output.
+    Video {
+        child: Child,
+        stdout: ChildStdout,
+        path: String,
+        width: u32,
+        height: u32,
+    },
+}
+
+impl FrameReader {
+    /// Starts reading `list` (spawning `ffmpeg` for a video).
+    pub fn open(list: &FrameList) -> Result<Self> {
+        Ok(match list {
+            FrameList::Images(files) => Self::Images(files.iter().rev().cloned().collect()),
+            FrameList::Video {
+                path,
+                width,
+                height,
+            } => {
+                let what = format!("reading video {path}");
+                let args = [
+                    "-v", "error", "-i", path, "-f", "rawvideo", "-pix_fmt", "rgb24", "-",
+                ];
+                let mut child = spawn("ffmpeg", &args, &what, Stdio::null(), Stdio::piped())?;
+                let stdout = child.stdout.take().context("ffmpeg without stdout")?;
+                Self::Video {
+                    child,
+                    stdout,
+                    path: path.clone(),
+                    width: *width,
+                    height: *height,
+                }
+            }
+        })
+    }
+
+    /// The next frame, or `None` at the end.
+    pub fn next_frame(&mut self) -> Result<Option<RgbImage>> {
+        match self {
+            Self::Images(rest) => match rest.pop() {
+                Some(path) => Ok(Some(load_image(&path)?)),
+                None => Ok(None),
+            },
+            Self::Video {
+                child,
+                stdout,
+                path,
+                width,
+                height,
+            } => {
+                let mut buf = vec![0u8; *width as usize * *height as usize * 3];
+                let mut filled = 0;
+                while filled < buf.len() {
+                    let n = stdout
+                        .read(&mut buf[filled..])
+                        .with_context(|| format!("reading frames of {path} from ffmpeg"))?;
+                    if n == 0 {
+                        break;
+                    }
+                    filled += n;
+                }
+                if filled == 0 {
+                    let status = child.wait().context("waiting for ffmpeg")?;
+                    if !status.success() {
+                        bail!("ffmpeg failed decoding {path} ({status})");
+                    }
+                    return Ok(None);
+                }
+                if filled < buf.len() {
+                    bail!(
+                        "{path}: ffmpeg ended mid-frame ({filled} of {} bytes)",
+                        buf.len()
+                    );
+                }
+                RgbImage::from_raw(*width, *height, buf)
+                    .map(Some)
+                    .with_context(|| format!("{path}: frame buffer of the wrong size"))
+            }
+        }
+    }
+}
+
+/// An `ffmpeg` encoder taking raw RGB24 frames on its stdin (H.264, yuv420p, even size).
+pub struct VideoWriter {
+    child: Child,
+    stdin: Option<ChildStdin>,
+    path: PathBuf,
+}
+
+impl VideoWriter {
+    /// Starts `ffmpeg` writing `path` from `width` x `height` frames at `frame_rate`.
+    pub fn start(path: &Path, width: u32, height: u32, frame_rate: f64) -> Result<Self> {
+        let what = format!("--save-video {}", path.display());
+        let (size, rate) = (format!("{width}x{height}"), format!("{frame_rate}"));
+        let out = path.to_string_lossy();
+        let args = [
+            "-v",
+            "error",
+            "-y",
+            "-f",
+            "rawvideo",
+            "-pix_fmt",
+            "rgb24",
+            "-s",
+            &size,
+            "-r",
+            &rate,
+            "-i",
+            "-",
+            "-vf",
+            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+            "-pix_fmt",
+            "yuv420p",
+            &out,
+        ];
+        let mut child = spawn("ffmpeg", &args, &what, Stdio::piped(), Stdio::null())?;
+        let stdin = child.stdin.take();
+        Ok(Self {
+            child,
+            stdin,
+            path: path.to_path_buf(),
+        })
+    }
+
+    /// Appends one frame.
+    pub fn write(&mut self, img: &RgbImage) -> Result<()> {
+        let stdin = self.stdin.as_mut().context("video writer already closed")?;
+        stdin
+            .write_all(img.as_raw())
+            .with_context(|| format!("piping frames to ffmpeg for {}", self.path.display()))
+    }
+
+    /// Closes the pipe and waits for `ffmpeg` to finish the file.
+    pub fn finish(mut self) -> Result<()> {
+        drop(self.stdin.take());
+        let status = self.child.wait().context("waiting for ffmpeg")?;
+        if !status.success() {
+            bail!("ffmpeg failed writing {} ({status})", self.path.display());
+        }
+        Ok(())
+    }
+}
+
+/// Checks up front that the `ffmpeg` program can be started, for `what`.
+pub fn require_ffmpeg(what: &str) -> Result<()> {
+    spawn("ffmpeg", &["-version"], what, Stdio::null(), Stdio::null())?
+        .wait()
+        .context("running ffmpeg -version")?;
+    Ok(())
+}

@@ -1,0 +1,187 @@
+//! End-to-end tests of `crowdsort track --source` (detect with YOLOv8n, track with ByteTrack)
+//! on a few MOT17-mini frames: results, JSON lines, annotated frames, scoring with `--eval`,
+//! and the errors for a video without `ffmpeg` and for a bad model path. Tests needing the
+//! shared data or ONNX Runtime print `SKIPPED: ...` and pass without them, unless
+//! `CROWDSORT_STRICT=1`.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn ort_available() -> bool {
+    let present = crowdsort::detect::ortlib::library_path().is_ok_and(|p| p.is_file());
+    if !present {
+        let msg = "ONNX Runtime library not found (run scripts/fetch-onnxruntime.sh)";
+        assert!(
+            std::env::var("CROWDSORT_STRICT").map_or(true, |v| v != "1"),
+            "{msg} (CROWDSORT_STRICT=1)"
+        );
+        eprintln!("\n*** SKIPPED: {msg} ***\n");
+    }
+    present
+}
+
+/// The int8 model and the MOT17-mini folder, when both are present and ORT is installed.
+fn inputs() -> Option<(PathBuf, PathBuf)> {
+    let model = common::shared_path("models/yolov8n_int8.onnx")?;
+    let mini = common::shared_path("data/MOT17-mini")?;
+    ort_available().then_some((model, mini))
+}
+
+fn track(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_crowdsort"))
+        .arg("track")
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn folder_of_frames_gives_results_jsonl_and_annotated_frames() {
+    let Some((model, mini)) = inputs() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let frames = dir.path().join("clip/img1");
+    std::fs::create_dir_all(&frames).unwrap();
+    for f in ["000001.jpg", "000002.jpg", "000003.jpg"] {
+        std::fs::copy(mini.join("MOT17-09-FRCNN/img1").join(f), frames.join(f)).unwrap();
+    }
+    let (out, jsonl, saved) = (
+        dir.path().join("out"),
+        dir.path().join("tracks.jsonl"),
+        dir.path().join("annotated"),
+    );
+    #[rustfmt::skip]
+    let res = track(&[
+        "--source", s(&frames), "--model", s(&model), "--tracker", "bytetrack",
+        "--classes", "person", "--out", s(&out), "--jsonl", s(&jsonl),
+        "--save-frames", s(&saved),
+    ]);
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert!(res.status.success(), "{stderr}");
+    for stage in [
+        "decode",
+        "preprocess",
+        "inference",
+        "postprocess",
+        "tracking",
+        "writing",
+    ] {
+        assert!(stderr.contains(stage), "{stage} missing from\n{stderr}");
+    }
+
+    // No seqinfo.ini: the sequence is named after the folder above img1/.
+    let rows = crowdsort::io::read_results(&out.join("clip.txt"), 3).unwrap();
+    assert!(
+        rows.len() >= 3,
+        "expected tracks in 3 crowded frames, got {rows:?}"
+    );
+    assert!(rows.iter().all(|r| (1..=3).contains(&r.frame) && r.id >= 1));
+
+    let text = std::fs::read_to_string(&jsonl).unwrap();
+    let lines: Vec<serde_json::Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    for (i, l) in lines.iter().enumerate() {
+        assert_eq!(l["frame"], i + 1);
+        for t in l["tracks"].as_array().unwrap() {
+            for k in ["id", "x", "y", "w", "h", "score"] {
+                assert!(t[k].is_number(), "{k} in {t}");
+            }
+        }
+    }
+    let tracked: usize = lines
+        .iter()
+        .map(|l| l["tracks"].as_array().unwrap().len())
+        .sum();
+    assert_eq!(tracked, rows.len());
+
+    for f in ["000001.jpg", "000002.jpg", "000003.jpg"] {
+        let img = image::open(saved.join(f)).unwrap();
+        assert_eq!((img.width(), img.height()), (1920, 1080));
+    }
+}
+
+#[test]
+fn mot_sequence_is_named_by_seqinfo_and_scored() {
+    let Some((model, mini)) = inputs() else {
+        return;
+    };
+    let out = tempfile::tempdir().unwrap();
+    let img1 = mini.join("MOT17-02-FRCNN/img1");
+    #[rustfmt::skip]
+    let res = track(&[
+        "--source", s(&img1), "--model", s(&model), "--tracker", "bytetrack",
+        "--classes", "person", "--out", s(out.path()), "--eval", s(&mini),
+    ]);
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert!(res.status.success(), "{stderr}");
+    assert!(out.path().join("MOT17-02-FRCNN.txt").is_file());
+    let stdout = String::from_utf8_lossy(&res.stdout);
+    assert!(
+        stdout.contains("HOTA") && stdout.contains("MOT17-02-FRCNN"),
+        "{stdout}"
+    );
+}
+
+#[test]
+fn video_without_ffmpeg_is_a_clear_error() {
+    let installed = Command::new("ffmpeg").arg("-version").output().is_ok();
+    if installed {
+        eprintln!("\n*** SKIPPED: ffmpeg is installed, so its absence cannot be tested ***\n");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let video = dir.path().join("clip.mp4");
+    std::fs::write(&video, b"not really a video").unwrap();
+    let model = dir.path().join("m.onnx");
+    #[rustfmt::skip]
+    let res = track(&[
+        "--source", s(&video), "--model", s(&model), "--tracker", "bytetrack",
+        "--out", s(dir.path()),
+    ]);
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert!(!res.status.success());
+    assert!(
+        stderr.contains("clip.mp4") && stderr.contains("ffprobe"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("package `ffmpeg`"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn bad_model_path_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let img = dir.path().join("frame.png");
+    image::RgbImage::new(32, 24).save(&img).unwrap();
+    let model = dir.path().join("missing.onnx");
+    #[rustfmt::skip]
+    let res = track(&[
+        "--source", s(&img), "--model", s(&model), "--tracker", "sort", "--out", s(dir.path()),
+    ]);
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert!(!res.status.success());
+    assert!(
+        stderr.contains("missing.onnx") && stderr.contains("not found"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+}
+
+#[test]
+fn dets_or_source_is_required() {
+    let dir = tempfile::tempdir().unwrap();
+    let res = track(&["--tracker", "sort", "--out", s(dir.path())]);
+    let stderr = String::from_utf8_lossy(&res.stderr);
+    assert!(!res.status.success());
+    assert!(stderr.contains("--dets"), "{stderr}");
+}
