@@ -319,3 +319,42 @@ pub fn require_ffmpeg(what: &str) -> Result<()> {
         .context("running ffmpeg -version")?;
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frames_in(dir: &Path, n: usize) {
+        std::fs::create_dir_all(dir).unwrap();
+        for i in 1..=n {
+            RgbImage::new(4, 3)
+                .save(dir.join(format!("{i:06}.png")))
+                .unwrap();
+        }
+    }
+
+    #[test]
+    fn names_and_rates_of_image_sources() {
+        let root = tempfile::tempdir().unwrap();
+        let seq = root.path().join("SEQ-01");
+        frames_in(&seq.join("img1"), 3);
+        let ini = "[Sequence]\nname=MOT-X\nimDir=img1\nframeRate=14\nseqLength=3\n\
+                   imWidth=4\nimHeight=3\nimExt=.png\n";
+        std::fs::write(seq.join("seqinfo.ini"), ini).unwrap();
+        for path in [seq.join("img1"), seq.clone()] {
+            let info = resolve(&path).unwrap();
+            assert_eq!((info.name.as_str(), info.frame_rate), ("MOT-X", 14.0));
+            assert_eq!(info.frames, Some(3));
+        }
+        let bare = root.path().join("clip/img1");
+        frames_in(&bare, 2);
+        let info = resolve(&bare).unwrap();
+        assert_eq!(
+            (info.name.as_str(), info.frame_rate),
+            ("clip", DEFAULT_FRAME_RATE)
+        );
+        let single = resolve(&bare.join("000001.png")).unwrap();
+        assert_eq!((single.name.as_str(), single.frames), ("000001", Some(1)));
+        assert!(resolve(&root.path().join("missing")).is_err());
+    }
+}
