@@ -60,7 +60,7 @@ pub fn draw_number(img: &mut RgbImage, n: u64, x: i64, y: i64, scale: i64, colou
         let glyph = DIGITS[usize::from(ch - b'0')];
         let left = x + k as i64 * 4 * scale;
         for bit in 0..15 {
-            if glyph >> (14 - bit) & 1 == 1 {
+            if (glyph >> (14 - bit)) & 1 == 1 {
                 let (gx, gy) = (left + (bit % 3) * scale, y + (bit / 3) * scale);
                 fill(img, [gx, gy, gx + scale, gy + scale], colour);
             }
@@ -137,8 +137,8 @@ impl TrackPainter {
             .retain(|_, (last, _)| frame.saturating_sub(*last) < trail_len.max(1));
         for (id, (_, pts)) in &self.trails {
             let colour = id_colour(*id);
-            for pair in pts.iter().collect::<Vec<_>>().windows(2) {
-                line(img, *pair[0], *pair[1], thickness, colour);
+            for (a, b) in pts.iter().zip(pts.iter().skip(1)) {
+                line(img, *a, *b, thickness, colour);
             }
         }
         for t in tracks {

@@ -30,6 +30,14 @@ use crate::{Error, Result};
 pub const IMAGE_EXTENSIONS: [&str; 3] = ["jpg", "jpeg", "png"];
 
 /// Decodes a JPEG or PNG file into an RGB8 image.
+///
+/// JPEGs go through `image`'s zune-jpeg, whose integer IDCT (stb_image's), 14-bit YCbCr->RGB
+/// coefficients and chroma-upsampling rounding differ from libjpeg-turbo's (`islow` IDCT,
+/// 16-bit colour tables), so pixels differ from OpenCV/Pillow by up to a few grey levels and
+/// scores by about 0.01 (bus.jpg: 0.834/0.326 here, 0.822/0.312 in Ultralytics). Neither crate
+/// exposes an option that changes this (zune-jpeg 0.5 offers output colour space, DCT scaling,
+/// scan limits and a SIMD switch; `image` 0.25 forwards only colour space, strictness and size
+/// limits), so matching libjpeg exactly would need a C dependency, which is avoided.
 pub fn load_image(path: &Path) -> Result<RgbImage> {
     let img = image::ImageReader::open(path)
         .map_err(|source| Error::Io {
