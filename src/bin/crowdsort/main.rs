@@ -7,8 +7,11 @@ mod bench_kernels;
 mod demo;
 mod detect;
 mod eval;
+mod frames;
 mod kernels;
+mod outputs;
 mod plot;
+mod source;
 mod table;
 mod track;
 
@@ -29,7 +32,8 @@ enum Command {
     /// Score tracker results against MOTChallenge ground truth (HOTA, CLEAR, Identity), exactly
     /// as TrackEval does.
     Eval(eval::EvalArgs),
-    /// Run a tracker over MOTChallenge detection files and write MOTChallenge results.
+    /// Run a tracker over MOTChallenge detection files, or detect and track in images or video
+    /// (`--source`), and write MOTChallenge results.
     Track(Box<track::TrackArgs>),
     /// Speed benchmarks.
     #[command(subcommand)]
