@@ -1,8 +1,9 @@
 //! The trackers on the CPU and on the Vulkan backend give the same tracks: same rows, same
 //! ids, boxes within 1e-3 px, on the seven MOT17 FRCNN training sequences with their public
-//! detections. SORT, ByteTrack and OC-SORT run every frame of every sequence; DeepSORT and
-//! StrongSORT (seeded synthetic 128-d embeddings, `set_synthetic_embeddings`) run the first
-//! 150 frames of each sequence, to keep the test within a few minutes on lavapipe.
+//! detections, every frame of every sequence, for all five trackers. DeepSORT and StrongSORT get
+//! seeded synthetic embeddings (`set_synthetic_embeddings`: 128-d for StrongSORT, 32-d for
+//! DeepSORT, whose 100-sample banks are the slowest kernel on lavapipe). Each tracker is its own
+//! test so that they run in parallel.
 //!
 //! Also: `--backend auto`'s fallback. A backend that fails with a GPU error after `N` calls,
 //! shared with CPU fallback, must give exactly the CPU's tracks (no track lost at the switch);
@@ -22,8 +23,6 @@ use crowdsort::trackers::{self, SequenceDetections, TrackerKind, run_sequence};
 use crowdsort::{Error, GpuError, Result};
 
 const MOT17: [&str; 7] = ["02", "04", "05", "09", "10", "11", "13"];
-/// Frames of each sequence fed to the appearance trackers.
-const APPEARANCE_FRAMES: usize = 150;
 /// Largest allowed box difference, in pixels.
 const TOL: f64 = 1e-3;
 
@@ -43,15 +42,14 @@ fn gpu() -> Option<GpuBackend> {
     }
 }
 
-fn mot17(seq: &str, frames: Option<usize>) -> Option<(f64, SequenceDetections)> {
+fn mot17(seq: &str, dim: usize) -> Option<(f64, SequenceDetections)> {
     let dir = common::shared_path(&format!("data/MOT17/MOT17-{seq}-FRCNN"))?;
     let info = read_seqinfo(&dir.join("seqinfo.ini")).unwrap();
     let dets = read_detections(&dir.join("det/det.txt")).unwrap();
     let mut s = SequenceDetections::from_records(&dets, info.seq_length, None).unwrap();
-    if let Some(n) = frames {
-        s.frames.truncate(n);
+    if dim > 0 {
+        s.set_synthetic_embeddings(dim, 0x5eed);
     }
-    s.set_synthetic_embeddings(128, 0x5eed);
     Some((info.frame_rate, s))
 }
 
@@ -75,32 +73,54 @@ fn compare(what: &str, cpu: &[MotRecord], gpu: &[MotRecord]) -> f64 {
     worst
 }
 
-#[test]
-fn gpu_tracks_equal_cpu_tracks_on_mot17() {
+/// Runs `kind` on every MOT17 FRCNN sequence on the CPU and on the GPU and compares.
+fn gpu_equals_cpu(kind: TrackerKind, dim: usize) {
     let Some(g) = gpu() else { return };
     let gpu = SharedBackend::new(Box::new(g));
     let adapter = gpu.name();
     let cpu = SharedBackend::cpu();
-    for kind in TrackerKind::ALL {
-        let frames = kind.uses_embeddings().then_some(APPEARANCE_FRAMES);
-        let (mut worst, mut rows) = (0.0f64, 0usize);
-        for seq in MOT17 {
-            let Some((fps, s)) = mot17(seq, frames) else {
-                return;
-            };
-            let run = |b: &SharedBackend| {
-                let mut t = trackers::build(kind, None, fps, b).unwrap();
-                run_sequence(t.as_mut(), &s).unwrap()
-            };
-            let (c, g) = (run(&cpu), run(&gpu));
-            worst = worst.max(compare(&format!("{} MOT17-{seq}", kind.name()), &c, &g));
-            rows += c.len();
-        }
-        println!(
-            "{} on cpu vs {adapter}: {rows} rows, ids equal, max box difference {worst:.2e} px",
-            kind.name()
-        );
+    let (mut worst, mut rows) = (0.0f64, 0usize);
+    for seq in MOT17 {
+        let Some((fps, s)) = mot17(seq, dim) else {
+            return;
+        };
+        let run = |b: &SharedBackend| {
+            let mut t = trackers::build(kind, None, fps, b).unwrap();
+            run_sequence(t.as_mut(), &s).unwrap()
+        };
+        let (c, g) = (run(&cpu), run(&gpu));
+        worst = worst.max(compare(&format!("{} MOT17-{seq}", kind.name()), &c, &g));
+        rows += c.len();
     }
+    println!(
+        "{} on cpu vs {adapter}: {rows} rows, ids equal, max box difference {worst:.2e} px",
+        kind.name()
+    );
+}
+
+#[test]
+fn sort_gpu_equals_cpu_on_mot17() {
+    gpu_equals_cpu(TrackerKind::Sort, 0);
+}
+
+#[test]
+fn bytetrack_gpu_equals_cpu_on_mot17() {
+    gpu_equals_cpu(TrackerKind::ByteTrack, 0);
+}
+
+#[test]
+fn ocsort_gpu_equals_cpu_on_mot17() {
+    gpu_equals_cpu(TrackerKind::OcSort, 0);
+}
+
+#[test]
+fn strongsort_gpu_equals_cpu_on_mot17() {
+    gpu_equals_cpu(TrackerKind::StrongSort, 128);
+}
+
+#[test]
+fn deepsort_gpu_equals_cpu_on_mot17() {
+    gpu_equals_cpu(TrackerKind::DeepSort, 32);
 }
 
 /// [`CpuBackend`] that fails with a GPU error from its `fail_at`-th call on.
