@@ -31,7 +31,7 @@ pub struct BenchTrackersArgs {
     #[arg(long, value_delimiter = ',')]
     pub seqs: Option<Vec<String>>,
     /// Comma-separated trackers to time.
-    #[arg(long, value_delimiter = ',', default_value = "sort,bytetrack,ocsort,deepsort,strongsort", value_parser = parse_kind)]
+    #[arg(long, value_delimiter = ',', default_value = "sort,bytetrack,ocsort,deepsort,strongsort", value_parser = track::parse_kind)]
     pub tracker: Vec<TrackerKind>,
     /// Detection file inside each `<SEQ>/`.
     #[arg(long, value_name = "REL", default_value = "det/det.txt")]
@@ -54,9 +54,6 @@ pub struct BenchTrackersArgs {
     pub compute: BackendArgs,
 }
 
-fn parse_kind(s: &str) -> Result<TrackerKind, String> {
-    s.parse().map_err(|e: crowdsort::Error| e.to_string())
-}
 
 /// Runs `crowdsort bench ...`.
 pub fn run(cmd: &BenchCommand) -> Result<()> {

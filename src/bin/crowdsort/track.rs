@@ -70,7 +70,8 @@ pub struct TrackArgs {
     pub input: crate::source::SourceArgs,
 }
 
-fn parse_kind(s: &str) -> Result<TrackerKind, String> {
+/// Parses a tracker name for clap.
+pub fn parse_kind(s: &str) -> Result<TrackerKind, String> {
     s.parse().map_err(|e: crowdsort::Error| e.to_string())
 }
 
