@@ -54,7 +54,6 @@ pub struct BenchTrackersArgs {
     pub compute: BackendArgs,
 }
 
-
 /// Runs `crowdsort bench ...`.
 pub fn run(cmd: &BenchCommand) -> Result<()> {
     let args = match cmd {
