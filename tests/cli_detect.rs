@@ -1,7 +1,8 @@
 //! End-to-end tests of `crowdsort detect` on the committed tiny model: JSON output, annotated
-//! images, the GPU-backend notice and the missing-library error (in a fresh process, so the
-//! ONNX Runtime load really fails). Tests that need ONNX Runtime print `SKIPPED: ...` and pass
-//! when it is not installed (`scripts/fetch-onnxruntime.sh`), unless `CROWDSORT_STRICT=1`.
+//! images, the GPU-backend error without an adapter and the missing-library error (in a fresh
+//! process, so the ONNX Runtime load really fails). Tests that need ONNX Runtime print
+//! `SKIPPED: ...` and pass when it is not installed (`scripts/fetch-onnxruntime.sh`), unless
+//! `CROWDSORT_STRICT=1`.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -109,13 +110,16 @@ fn missing_library_gives_one_clear_error() {
 }
 
 #[test]
-fn gpu_backend_is_not_yet_available() {
+fn gpu_backend_without_adapter_is_an_error() {
     let model = tiny_model();
     let model = model.to_str().unwrap();
     let out = crowdsort(&["--source", model, "--model", model, "--backend", "gpu"])
+        .env("CROWDSORT_ADAPTER", "no-such-adapter")
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
-    assert!(stderr.contains("not yet available"), "{stderr}");
+    assert!(stderr.contains("--backend gpu"), "{stderr}");
+    assert!(stderr.contains("no-such-adapter"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
 }

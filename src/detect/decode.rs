@@ -177,7 +177,13 @@ pub fn postprocess(
     class_mask: Option<&[bool]>,
 ) -> Result<Vec<Detection>> {
     let cands = decode_candidates(out, head, params.conf, class_mask)?;
-    Ok(nms(cands, params.iou, params.max_det)
+    Ok(finish(cands, letterbox, params))
+}
+
+/// NMS of `cands` (in anchor order, or any order already sorted by score descending then
+/// anchor ascending) and mapping of the kept boxes back to source pixels through `letterbox`.
+pub fn finish(cands: Vec<Candidate>, letterbox: &Letterbox, params: NmsParams) -> Vec<Detection> {
+    nms(cands, params.iou, params.max_det)
         .into_iter()
         .map(|c| {
             let [x1, y1, x2, y2] = letterbox.to_source(c.xyxy);
@@ -190,7 +196,7 @@ pub fn postprocess(
                 class: c.class,
             }
         })
-        .collect())
+        .collect()
 }
 
 #[cfg(test)]

@@ -46,11 +46,15 @@ pub struct Letterbox {
 
 /// The two source samples of one output coordinate and their 11-bit weights (`round(2048 w)`).
 #[derive(Debug, Clone, Copy)]
-struct Tap {
-    i0: usize,
-    i1: usize,
-    w0: i32,
-    w1: i32,
+pub(crate) struct Tap {
+    /// First source index.
+    pub i0: usize,
+    /// Second source index (`i0 + 1`, clamped).
+    pub i1: usize,
+    /// Weight of `i0`.
+    pub w0: i32,
+    /// Weight of `i1`.
+    pub w1: i32,
 }
 
 /// Python's `round` (ties to even) of `v`, as an integer clamped to `0..=max`.
@@ -120,7 +124,7 @@ impl Letterbox {
 
     /// OpenCV `INTER_LINEAR` taps for output coordinate `d` of an axis resized from `src` to
     /// `dst` samples: the two source indices and their 11-bit fixed-point weights.
-    fn taps(d: u32, src: u32, dst: u32) -> Tap {
+    pub(crate) fn taps(d: u32, src: u32, dst: u32) -> Tap {
         let scale = 1.0 / (f64::from(dst) / f64::from(src));
         let f = ((f64::from(d) + 0.5) * scale - 0.5) as f32;
         let i = f.floor();

@@ -5,8 +5,12 @@
 //! dynamic; a fixed size is used as is, a dynamic one takes `input_size` from the config), and
 //! a first output f32 `[1, 4 + C, N]` with a fixed `4 + C > 4`: the YOLOv8/YOLO11/YOLOv5u
 //! detection head. Anything else is an [`Error::Model`] naming the tensor.
+//!
+//! With [`Detector::with_gpu`], the letterbox and the head decoding run as WGSL kernels
+//! ([`GpuDetect`], bit exact with the CPU path); NMS stays on the host.
 
 use std::path::Path;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use ort::session::Session;
@@ -17,6 +21,7 @@ use super::config::{DetectConfig, GraphOptimization, class_names};
 use super::decode::{Detection, HeadShape, NmsParams, postprocess};
 use super::letterbox::Letterbox;
 use super::ortlib;
+use crate::compute::GpuDetect;
 use crate::{Error, Result};
 
 /// Name of the image input of Ultralytics exports.
@@ -44,6 +49,7 @@ pub struct Detector {
     class_mask: Option<Vec<bool>>,
     params: NmsParams,
     input: Vec<f32>,
+    gpu: Option<Arc<GpuDetect>>,
 }
 
 fn model_err(tensor: &str, msg: impl Into<String>) -> Error {
@@ -177,7 +183,20 @@ impl Detector {
                 max_det: config.max_det,
             },
             input: vec![0.0; 3 * input_w as usize * input_h as usize],
+            gpu: None,
         })
+    }
+
+    /// Runs the letterbox and the head decoding on `gpu` from now on (same results). The
+    /// handle can be shared, e.g. with a thread that letterboxes frames ahead.
+    pub fn with_gpu(mut self, gpu: Arc<GpuDetect>) -> Self {
+        self.gpu = Some(gpu);
+        self
+    }
+
+    /// The device pre/post-processing runs on, if not the CPU.
+    pub fn gpu(&self) -> Option<&Arc<GpuDetect>> {
+        self.gpu.as_ref()
     }
 
     /// Class names, indexed by [`Detection::class`].
@@ -225,7 +244,10 @@ impl Detector {
     ) -> Result<Letterbox> {
         let lb = Letterbox::new(width, height, self.input_w, self.input_h)?;
         input.resize(3 * self.input_w as usize * self.input_h as usize, 0.0);
-        lb.fill_chw(rgb, input)?;
+        match &self.gpu {
+            Some(g) => g.letterbox(&lb, rgb, input)?,
+            None => lb.fill_chw(rgb, input)?,
+        }
         Ok(lb)
     }
 
@@ -274,7 +296,11 @@ impl Detector {
         };
         let t2 = Instant::now();
 
-        let dets = postprocess(data, head, lb, self.params, self.class_mask.as_deref())?;
+        let mask = self.class_mask.as_deref();
+        let dets = match &self.gpu {
+            Some(g) => g.postprocess(data, head, lb, self.params, mask)?,
+            None => postprocess(data, head, lb, self.params, mask)?,
+        };
         let times = StageTimes {
             preprocess: Duration::ZERO,
             inference: t2 - t1,

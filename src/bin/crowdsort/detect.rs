@@ -4,10 +4,12 @@
 
 use std::io::Cursor;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
+use crowdsort::compute::{GpuDetect, GpuOptions};
 use crowdsort::detect::draw::draw_detections;
 use crowdsort::detect::{
     ClassSelector, DetectConfig, Detection, Detector, list_images, load_image,
@@ -19,10 +21,42 @@ use serde::Serialize;
 pub enum Backend {
     /// The CPU reference implementation.
     Cpu,
-    /// WGSL compute kernels (not yet available).
+    /// WGSL compute kernels on a Vulkan adapter (`CROWDSORT_ADAPTER` picks one by name); an
+    /// error without one.
     Gpu,
-    /// The GPU when available, else the CPU (currently always the CPU).
+    /// The GPU when a Vulkan adapter opens, else the CPU.
     Auto,
+}
+
+/// Opens the GPU pre/post-processing that `backend` asks for, saying on stderr where it runs.
+pub fn open_gpu(backend: Backend) -> Result<Option<Arc<GpuDetect>>> {
+    if backend == Backend::Cpu {
+        eprintln!("detect pre/post-processing: CPU");
+        return Ok(None);
+    }
+    match GpuDetect::new(&GpuOptions::default()) {
+        Ok(g) => {
+            let info = g.adapter_info();
+            eprintln!(
+                "detect pre/post-processing: GPU ({}, {:?})",
+                info.name, info.backend
+            );
+            Ok(Some(Arc::new(g)))
+        }
+        Err(e) if backend == Backend::Auto => {
+            eprintln!("detect pre/post-processing: CPU (GPU unavailable: {e})");
+            Ok(None)
+        }
+        Err(e) => Err(e).context("--backend gpu"),
+    }
+}
+
+/// `detector` with the GPU pre/post-processing `gpu`, if any.
+pub fn with_gpu(detector: Detector, gpu: Option<Arc<GpuDetect>>) -> Detector {
+    match gpu {
+        Some(g) => detector.with_gpu(g),
+        None => detector,
+    }
 }
 
 /// Arguments of `crowdsort detect`.
@@ -114,12 +148,7 @@ impl Timings {
 
 /// Runs `crowdsort detect`.
 pub fn run(args: &DetectArgs) -> Result<()> {
-    if args.backend == Backend::Gpu {
-        bail!(
-            "--backend gpu: the WGSL letterbox/decode kernels are not yet available; \
-             use --backend cpu or auto"
-        );
-    }
+    let gpu = open_gpu(args.backend)?;
     let config = DetectConfig {
         input_size: args.imgsz,
         conf: args.conf,
@@ -134,7 +163,7 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         ..DetectConfig::default()
     };
     let files = list_images(&args.source)?;
-    let mut detector = Detector::new(&args.model, &config)?;
+    let mut detector = with_gpu(Detector::new(&args.model, &config)?, gpu);
     let names = detector.names().to_vec();
     if let Some(dir) = &args.save {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;

@@ -4,22 +4,25 @@
 //! inference of frame k: a reader (decode + preprocess, into a bounded channel), the main
 //! thread (inference, postprocessing, tracking) and, when annotating, a writer (drawing,
 //! encoding frames, piping to `ffmpeg`). Detection follows `crowdsort::detect` (Ultralytics
-//! YOLOv8); tracks are written as MOTChallenge results like `track --dets`.
+//! YOLOv8), its letterbox and head decoding on the GPU with `--detect-backend gpu|auto`;
+//! tracks are written as MOTChallenge results like `track --dets`.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use crowdsort::compute::SharedBackend;
+use crowdsort::compute::{GpuDetect, SharedBackend};
 use crowdsort::detect::{ClassSelector, DetectConfig, Detector, Letterbox, RgbImage};
 use crowdsort::eval::Split;
 use crowdsort::io::{self, MotRecord};
 use crowdsort::trackers::{self, Detections, FrameInput, TrackOutput};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use crate::detect::{self, Backend as DetectBackend};
 use crate::eval as eval_cmd;
 use crate::frames::{self, FrameReader, SourceInfo};
 use crate::outputs::{Annotated, StageTimes, TrackLog, writer_thread};
@@ -61,6 +64,9 @@ pub struct SourceArgs {
     /// Write an annotated H.264 video here (needs `ffmpeg`).
     #[arg(long, value_name = "F.mp4")]
     pub save_video: Option<PathBuf>,
+    /// Where the detector's letterbox and head decoding run (`--backend` is the tracker's).
+    #[arg(long, value_enum, default_value_t = DetectBackend::Cpu)]
+    pub detect_backend: DetectBackend,
 }
 
 /// One decoded and letterboxed frame from the reader thread.
@@ -77,6 +83,7 @@ struct Prepared {
 fn reader_thread(
     mut reader: FrameReader,
     input_size: (u32, u32),
+    gpu: Option<Arc<GpuDetect>>,
     tx: SyncSender<Result<Prepared>>,
     recycle: Receiver<Vec<f32>>,
 ) {
@@ -96,7 +103,10 @@ fn reader_thread(
         input.resize(3 * iw as usize * ih as usize, 0.0);
         let (w, h) = img.dimensions();
         let lb = Letterbox::new(w, h, iw, ih).and_then(|lb| {
-            lb.fill_chw(img.as_raw(), &mut input)?;
+            match &gpu {
+                Some(g) => g.letterbox(&lb, img.as_raw(), &mut input)?,
+                None => lb.fill_chw(img.as_raw(), &mut input)?,
+            }
             Ok(lb)
         });
         let item = lb.map_err(anyhow::Error::from).map(|lb| Prepared {
@@ -163,8 +173,10 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         ),
         None => None,
     };
-    let mut detector = Detector::new(model, &detector_config(src))
+    let gpu = detect::open_gpu(src.detect_backend)?;
+    let detector = Detector::new(model, &detector_config(src))
         .with_context(|| format!("loading detector {}", model.display()))?;
+    let mut detector = detect::with_gpu(detector, gpu);
     let backend = args.compute.open()?;
     let mut names = Vec::new();
     for info in &sources {
@@ -210,7 +222,8 @@ fn run_sequence(
     let (tx, rx) = sync_channel(2);
     let (recycle_tx, recycle_rx) = sync_channel(4);
     let input_size = detector.input_size();
-    let reader = thread::spawn(move || reader_thread(reader, input_size, tx, recycle_rx));
+    let gpu = detector.gpu().cloned();
+    let reader = thread::spawn(move || reader_thread(reader, input_size, gpu, tx, recycle_rx));
     let annotate = src.save_frames.is_some() || src.save_video.is_some();
     let (draw_tx, draw_rx) = sync_channel::<Annotated>(4);
     let writer = annotate.then(|| {

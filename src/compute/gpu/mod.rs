@@ -2,7 +2,8 @@
 //! (`shaders/`), with the structure of the wgpu `hello_compute` example: `context`
 //! (instance / adapter / device), `pipelines` (compiled once per device) and
 //! `buffers` (persistent, doubling storage), plus `exec` (chunked dispatch) and
-//! `backend` (the trait implementation).
+//! `backend` (the trait implementation). `detect` holds the YOLOv8 letterbox and head
+//! decoding kernels ([`GpuDetect`]), which own their device.
 //!
 //! Data flow per call: the host gathers the rows a kernel needs (all tracks for predict,
 //! the matched tracks for update, the requested tracks for gating, the touched gallery
@@ -21,10 +22,12 @@
 mod backend;
 mod buffers;
 mod context;
+mod detect;
 mod exec;
 mod pipelines;
 
 pub use context::GpuOptions;
+pub use detect::GpuDetect;
 
 use std::time::Instant;
 

@@ -1,0 +1,366 @@
+//! GPU pre- and post-processing of YOLOv8 detection: `shaders/letterbox.wgsl` (Ultralytics
+//! `LetterBox` with OpenCV `INTER_LINEAR` 8-bit fixed point, twin of
+//! [`Letterbox::fill_chw`]) and `shaders/yolo_decode.wgsl` (YOLOv8 head decoding, twin of
+//! [`decode_anchor`](crate::detect::decode::decode_anchor)).
+//!
+//! Both are bit exact with the CPU: the letterbox uploads the CPU's own integer taps and a
+//! `v / 255` table, so only integer arithmetic runs on the device; the decode compacts the
+//! surviving anchors through an atomic counter, and the host restores the CPU order (score
+//! descending, anchor ascending) before the CPU's NMS and `scale_boxes`
+//! ([`decode::finish`]). NMS runs in network-input pixels as in Ultralytics, so the boxes
+//! are mapped back to the source only after it, on the host (at most `max_det` of them).
+
+use wgpu::util::DeviceExt;
+
+use super::context::{GpuContext, GpuOptions};
+use crate::detect::decode::{self, Candidate, Detection, HeadShape, NmsParams};
+use crate::detect::letterbox::Letterbox;
+use crate::{Error, GpuError, Result};
+
+/// Threads per workgroup side of the letterbox (8 x 8) and of the decode (64).
+const LB_SIDE: u32 = 8;
+const DECODE_WG: u32 = 64;
+
+/// Words of one candidate as `yolo_decode.wgsl` writes it.
+const CAND_WORDS: usize = 8;
+
+/// Uniform block of `letterbox.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct LbParams {
+    src_w: u32,
+    src_h: u32,
+    dst_w: u32,
+    dst_h: u32,
+    new_w: u32,
+    new_h: u32,
+    left: u32,
+    top: u32,
+}
+
+/// Uniform block of `yolo_decode.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct DecodeParams {
+    num_anchors: u32,
+    num_classes: u32,
+    use_mask: u32,
+    pad0: u32,
+    conf: f32,
+    pad: [f32; 3],
+}
+
+/// Letterbox and head decoding on a Vulkan device (its own device and pipelines).
+pub struct GpuDetect {
+    ctx: GpuContext,
+    letterbox: wgpu::ComputePipeline,
+    decode: wgpu::ComputePipeline,
+}
+
+/// Compile `source` and build its `main` pipeline.
+fn pipeline(device: &wgpu::Device, label: &str, source: &str) -> wgpu::ComputePipeline {
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some(label),
+        source: wgpu::ShaderSource::Wgsl(source.into()),
+    });
+    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+        label: Some(label),
+        layout: None,
+        module: &module,
+        entry_point: Some("main"),
+        compilation_options: Default::default(),
+        cache: None,
+    })
+}
+
+/// The little-endian 32-bit words of read-back bytes (which need not be aligned).
+fn words(bytes: &[u8]) -> impl Iterator<Item = u32> + '_ {
+    bytes
+        .chunks_exact(4)
+        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+}
+
+/// Taps of every output coordinate of an axis, as `vec4<i32>` (`i0, i1, w0, w1`).
+fn tap_table(src: u32, dst: u32) -> Vec<[i32; 4]> {
+    (0..dst)
+        .map(|d| {
+            let t = Letterbox::taps(d, src, dst);
+            [t.i0 as i32, t.i1 as i32, t.w0, t.w1]
+        })
+        .collect()
+}
+
+impl GpuDetect {
+    /// Open a Vulkan adapter chosen by `opts` and build both pipelines.
+    pub fn new(opts: &GpuOptions) -> Result<Self, GpuError> {
+        let ctx = GpuContext::new(opts)?;
+        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let letterbox = pipeline(
+            &ctx.device,
+            "letterbox",
+            include_str!("../../../shaders/letterbox.wgsl"),
+        );
+        let decode = pipeline(
+            &ctx.device,
+            "yolo_decode",
+            include_str!("../../../shaders/yolo_decode.wgsl"),
+        );
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Shader(e.to_string()));
+        }
+        Ok(Self {
+            ctx,
+            letterbox,
+            decode,
+        })
+    }
+
+    /// The adapter's description (name, backend, device type).
+    pub fn adapter_info(&self) -> &wgpu::AdapterInfo {
+        &self.ctx.info
+    }
+
+    /// A buffer holding `bytes` (at least 256 bytes, so that empty inputs can be bound).
+    fn buffer(&self, label: &str, bytes: &[u8], usage: wgpu::BufferUsages) -> Result<wgpu::Buffer> {
+        if bytes.len() as u64 > self.ctx.limits.max_storage_buffer_binding_size {
+            return Err(GpuError::Limits(format!(
+                "{label}: {} bytes exceed max_storage_buffer_binding_size {}",
+                bytes.len(),
+                self.ctx.limits.max_storage_buffer_binding_size
+            ))
+            .into());
+        }
+        let mut padded = bytes.to_vec();
+        padded.resize(bytes.len().max(256).next_multiple_of(4), 0);
+        Ok(self
+            .ctx
+            .device
+            .create_buffer_init(&wgpu::util::BufferInitDescriptor {
+                label: Some(label),
+                contents: &padded,
+                usage,
+            }))
+    }
+
+    /// Bind `bufs` to bindings `0..` of `pipe`, dispatch `groups` and copy the first
+    /// `reads[i].1` bytes of buffer `reads[i].0` back to the host.
+    fn dispatch(
+        &self,
+        pipe: &wgpu::ComputePipeline,
+        bufs: &[&wgpu::Buffer],
+        groups: (u32, u32),
+        reads: &[(usize, u64)],
+    ) -> Result<Vec<Vec<u8>>> {
+        let dev = &self.ctx.device;
+        let max = self.ctx.limits.max_compute_workgroups_per_dimension;
+        if groups.0 > max || groups.1 > max {
+            return Err(GpuError::Limits(format!("dispatch {groups:?} exceeds {max}")).into());
+        }
+        let entries: Vec<wgpu::BindGroupEntry> = bufs
+            .iter()
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
+            })
+            .collect();
+        let group = dev.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: None,
+            layout: &pipe.get_bind_group_layout(0),
+            entries: &entries,
+        });
+        let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
+        {
+            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
+            pass.set_pipeline(pipe);
+            pass.set_bind_group(0, &group, &[]);
+            pass.dispatch_workgroups(groups.0.max(1), groups.1.max(1), 1);
+        }
+        let mut staging = Vec::new();
+        for &(slot, bytes) in reads {
+            let src = bufs
+                .get(slot)
+                .ok_or_else(|| GpuError::Validation(format!("no binding {slot}")))?;
+            let dst = dev.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("detect read-back"),
+                size: bytes.max(4),
+                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            enc.copy_buffer_to_buffer(src, 0, &dst, 0, Some(bytes.max(4)));
+            staging.push((dst, bytes));
+        }
+        self.ctx.queue.submit([enc.finish()]);
+        let mut out = Vec::new();
+        for (buf, bytes) in staging {
+            let (tx, rx) = std::sync::mpsc::channel();
+            buf.map_async(wgpu::MapMode::Read, .., move |r| {
+                // The receiver outlives the poll below; a failed send cannot happen.
+                let _ = tx.send(r);
+            });
+            self.ctx.wait()?;
+            rx.recv()
+                .map_err(|e| GpuError::Validation(format!("map callback lost: {e}")))?
+                .map_err(|e| GpuError::Validation(format!("map failed: {e}")))?;
+            let view = buf
+                .get_mapped_range(..)
+                .map_err(|e| GpuError::Validation(format!("mapped range: {e}")))?;
+            out.push(view[..bytes as usize].to_vec());
+        }
+        self.ctx.check()?;
+        Ok(out)
+    }
+
+    /// GPU twin of [`Letterbox::fill_chw`]: letterboxes the RGB8 image `rgb` into `out`
+    /// (CHW, `3 * dst_h * dst_w` floats), bit for bit the CPU result.
+    pub fn letterbox(&self, lb: &Letterbox, rgb: &[u8], out: &mut [f32]) -> Result<()> {
+        let src_len = lb.src_w as usize * lb.src_h as usize * 3;
+        let plane = lb.dst_w as usize * lb.dst_h as usize;
+        if rgb.len() != src_len || out.len() != 3 * plane {
+            return Err(Error::Invalid(format!(
+                "gpu letterbox: buffers of {} and {} values, expected {src_len} and {}",
+                rgb.len(),
+                out.len(),
+                3 * plane
+            )));
+        }
+        let params = LbParams {
+            src_w: lb.src_w,
+            src_h: lb.src_h,
+            dst_w: lb.dst_w,
+            dst_h: lb.dst_h,
+            new_w: lb.new_w,
+            new_h: lb.new_h,
+            left: lb.left,
+            top: lb.top,
+        };
+        let lut: Vec<f32> = (0..=255u8).map(|v| f32::from(v) / 255.0).collect();
+        let storage = wgpu::BufferUsages::STORAGE;
+        let bufs = [
+            self.buffer(
+                "lb params",
+                bytemuck::bytes_of(&params),
+                wgpu::BufferUsages::UNIFORM,
+            )?,
+            self.buffer("lb rgb", rgb, storage)?,
+            self.buffer(
+                "lb x taps",
+                bytemuck::cast_slice(&tap_table(lb.src_w, lb.new_w)),
+                storage,
+            )?,
+            self.buffer(
+                "lb y taps",
+                bytemuck::cast_slice(&tap_table(lb.src_h, lb.new_h)),
+                storage,
+            )?,
+            self.buffer("lb lut", bytemuck::cast_slice(&lut), storage)?,
+            self.buffer(
+                "lb out",
+                bytemuck::cast_slice(out),
+                storage | wgpu::BufferUsages::COPY_SRC,
+            )?,
+        ];
+        let refs: Vec<&wgpu::Buffer> = bufs.iter().collect();
+        let groups = (lb.dst_w.div_ceil(LB_SIDE), lb.dst_h.div_ceil(LB_SIDE));
+        let bytes = std::mem::size_of_val(out) as u64;
+        let read = self.dispatch(&self.letterbox, &refs, groups, &[(5, bytes)])?;
+        let data = read
+            .first()
+            .ok_or_else(|| GpuError::Validation("no read-back".into()))?;
+        for (o, w) in out.iter_mut().zip(words(data)) {
+            *o = f32::from_bits(w);
+        }
+        Ok(())
+    }
+
+    /// GPU twin of [`decode::decode_candidates`]: the same candidates, sorted by score
+    /// descending then anchor ascending (the order the CPU's stable sort in [`decode::nms`]
+    /// gives them).
+    pub fn candidates(
+        &self,
+        out: &[f32],
+        head: HeadShape,
+        conf: f32,
+        class_mask: Option<&[bool]>,
+    ) -> Result<Vec<Candidate>> {
+        if out.len() != head.len() || head.num_classes == 0 {
+            return Err(Error::Invalid(format!(
+                "detection head: {} values for {} classes x {} anchors",
+                out.len(),
+                head.num_classes,
+                head.num_anchors
+            )));
+        }
+        let n = u32::try_from(head.num_anchors)
+            .map_err(|_| GpuError::Limits(format!("{} anchors", head.num_anchors)))?;
+        let params = DecodeParams {
+            num_anchors: n,
+            num_classes: head.num_classes as u32,
+            use_mask: u32::from(class_mask.is_some()),
+            pad0: 0,
+            conf,
+            pad: [0.0; 3],
+        };
+        let mask: Vec<u32> = (0..head.num_classes)
+            .map(|c| u32::from(class_mask.is_none_or(|m| m.get(c).copied().unwrap_or(false))))
+            .collect();
+        let storage = wgpu::BufferUsages::STORAGE;
+        let rw = storage | wgpu::BufferUsages::COPY_SRC;
+        let cand_bytes = head.num_anchors * CAND_WORDS * 4;
+        let bufs = [
+            self.buffer(
+                "decode params",
+                bytemuck::bytes_of(&params),
+                wgpu::BufferUsages::UNIFORM,
+            )?,
+            self.buffer("decode head", bytemuck::cast_slice(out), storage)?,
+            self.buffer("decode mask", bytemuck::cast_slice(&mask), storage)?,
+            self.buffer("decode count", &[0; 4], rw)?,
+            self.buffer("decode cands", &vec![0; cand_bytes], rw)?,
+        ];
+        let refs: Vec<&wgpu::Buffer> = bufs.iter().collect();
+        let wgs = n.div_ceil(DECODE_WG);
+        let max = self.ctx.limits.max_compute_workgroups_per_dimension.max(1);
+        let groups = (wgs.min(max), wgs.div_ceil(max));
+        let read = self.dispatch(
+            &self.decode,
+            &refs,
+            groups,
+            &[(3, 4), (4, cand_bytes as u64)],
+        )?;
+        let (count, raw) = match read.as_slice() {
+            [c, r] => (c, r),
+            _ => return Err(GpuError::Validation("no read-back".into()).into()),
+        };
+        let count = words(count).next().unwrap_or(0) as usize;
+        let words: Vec<u32> = words(raw).collect();
+        let mut rows: Vec<(u32, Candidate)> = words
+            .chunks_exact(CAND_WORDS)
+            .take(count.min(head.num_anchors))
+            .map(|w| {
+                let f = |i: usize| f32::from_bits(w[i]);
+                let cand = Candidate {
+                    xyxy: [f(0), f(1), f(2), f(3)],
+                    score: f(4),
+                    class: w[5] as usize,
+                };
+                (w[6], cand)
+            })
+            .collect();
+        rows.sort_by(|a, b| b.1.score.total_cmp(&a.1.score).then(a.0.cmp(&b.0)));
+        Ok(rows.into_iter().map(|(_, c)| c).collect())
+    }
+
+    /// GPU twin of [`decode::postprocess`]: GPU decode, then the CPU NMS and box mapping.
+    pub fn postprocess(
+        &self,
+        out: &[f32],
+        head: HeadShape,
+        letterbox: &Letterbox,
+        params: NmsParams,
+        class_mask: Option<&[bool]>,
+    ) -> Result<Vec<Detection>> {
+        let cands = self.candidates(out, head, params.conf, class_mask)?;
+        Ok(decode::finish(cands, letterbox, params))
+    }
+}
