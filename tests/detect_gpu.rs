@@ -2,7 +2,8 @@
 //! the letterbox must be bit exact on seeded random frames (1x1 to 1920x1080) and on
 //! bus.jpg; the decode must give the same candidates (CPU order after its stable score
 //! sort) and the same detections on seeded random heads and through [`Detector`] on bus.jpg
-//! with both shared YOLOv8n models. Also runs `crowdsort detect --backend gpu`.
+//! with both shared YOLOv8n models. Also runs `crowdsort detect --backend gpu` and checks that
+//! `track --source --detect-backend gpu` writes the same tracks as `cpu`.
 //!
 //! Without a Vulkan adapter, ONNX Runtime or the shared data a test prints `SKIPPED: ...`
 //! and passes, unless `CROWDSORT_STRICT=1`.
@@ -209,4 +210,39 @@ fn cli_detect_backend_gpu_runs() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
     assert!(stderr.contains("GPU"), "{stderr}");
+}
+
+#[test]
+fn track_source_detect_backend_gpu_matches_cpu() {
+    if !ort_available() || gpu().is_none() {
+        return;
+    }
+    let (Some(image), Some(model)) = (
+        common::shared_path("data/images/bus.jpg"),
+        common::shared_path("models/yolov8n_int8.onnx"),
+    ) else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let mut results = Vec::new();
+    for backend in ["cpu", "gpu"] {
+        let out = dir.path().join(backend);
+        let jsonl = dir.path().join(format!("{backend}.jsonl"));
+        let res = Command::new(env!("CARGO_BIN_EXE_crowdsort"))
+            .args(["track", "--tracker", "sort", "--detect-backend", backend])
+            .arg("--source")
+            .arg(&image)
+            .arg("--model")
+            .arg(&model)
+            .arg("--out")
+            .arg(&out)
+            .arg("--jsonl")
+            .arg(&jsonl)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&res.stderr);
+        assert!(res.status.success(), "{stderr}");
+        results.push(std::fs::read_to_string(&jsonl).unwrap());
+    }
+    assert_eq!(results[0], results[1]);
 }
