@@ -87,8 +87,8 @@ pub struct DetectArgs {
     /// ONNX Runtime intra-op threads (0: ONNX Runtime's default).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
-    /// Where pre- and post-processing run.
-    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    /// Where pre- and post-processing run (default cpu: faster than a software Vulkan device).
+    #[arg(long, value_enum, default_value_t = Backend::Cpu)]
     pub backend: Backend,
     /// Write `[{"frame": 1, "boxes": [{"x", "y", "w", "h", "score", "class", "label"}]}]` here.
     #[arg(long, value_name = "OUT.json")]
