@@ -80,6 +80,20 @@ impl HeadShape {
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
+
+    /// Errors unless `out` holds exactly [`HeadShape::len`] values of at least one class (the
+    /// check both the CPU and the GPU decoders make).
+    pub fn check(&self, out: &[f32]) -> Result<()> {
+        if out.len() != self.len() || self.num_classes == 0 {
+            return Err(Error::Invalid(format!(
+                "detection head: {} values for {} classes x {} anchors",
+                out.len(),
+                self.num_classes,
+                self.num_anchors
+            )));
+        }
+        Ok(())
+    }
 }
 
 /// Thresholds of the post-processing.
@@ -132,14 +146,7 @@ pub fn decode_candidates(
     conf: f32,
     class_mask: Option<&[bool]>,
 ) -> Result<Vec<Candidate>> {
-    if out.len() != head.len() || head.num_classes == 0 {
-        return Err(Error::Invalid(format!(
-            "detection head: {} values for {} classes x {} anchors",
-            out.len(),
-            head.num_classes,
-            head.num_anchors
-        )));
-    }
+    head.check(out)?;
     Ok((0..head.num_anchors)
         .filter_map(|a| decode_anchor(out, head, a, conf, class_mask))
         .collect())

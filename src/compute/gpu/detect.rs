@@ -13,6 +13,7 @@
 use wgpu::util::DeviceExt;
 
 use super::context::{GpuContext, GpuOptions};
+use super::pipelines::pipeline;
 use crate::detect::decode::{self, Candidate, Detection, HeadShape, NmsParams};
 use crate::detect::letterbox::Letterbox;
 use crate::{Error, GpuError, Result};
@@ -57,22 +58,6 @@ pub struct GpuDetect {
     decode: wgpu::ComputePipeline,
 }
 
-/// Compile `source` and build its `main` pipeline.
-fn pipeline(device: &wgpu::Device, label: &str, source: &str) -> wgpu::ComputePipeline {
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some(label),
-        source: wgpu::ShaderSource::Wgsl(source.into()),
-    });
-    device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-        label: Some(label),
-        layout: None,
-        module: &module,
-        entry_point: Some("main"),
-        compilation_options: Default::default(),
-        cache: None,
-    })
-}
-
 /// The little-endian 32-bit words of read-back bytes (which need not be aligned).
 fn words(bytes: &[u8]) -> impl Iterator<Item = u32> + '_ {
     bytes
@@ -99,11 +84,13 @@ impl GpuDetect {
             &ctx.device,
             "letterbox",
             include_str!("../../../shaders/letterbox.wgsl"),
+            "main",
         );
         let decode = pipeline(
             &ctx.device,
             "yolo_decode",
             include_str!("../../../shaders/yolo_decode.wgsl"),
+            "main",
         );
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Shader(e.to_string()));
@@ -283,14 +270,7 @@ impl GpuDetect {
         conf: f32,
         class_mask: Option<&[bool]>,
     ) -> Result<Vec<Candidate>> {
-        if out.len() != head.len() || head.num_classes == 0 {
-            return Err(Error::Invalid(format!(
-                "detection head: {} values for {} classes x {} anchors",
-                out.len(),
-                head.num_classes,
-                head.num_anchors
-            )));
-        }
+        head.check(out)?;
         let n = u32::try_from(head.num_anchors)
             .map_err(|_| GpuError::Limits(format!("{} anchors", head.num_anchors)))?;
         let params = DecodeParams {

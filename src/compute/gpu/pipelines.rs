@@ -26,8 +26,8 @@ pub(crate) struct Pipelines {
     pub ema: wgpu::ComputePipeline,
 }
 
-/// Compile `source` and build a pipeline for `entry`.
-fn pipeline(
+/// Compile `source` and build a pipeline for `entry` (shared with the detector's kernels).
+pub(super) fn pipeline(
     device: &wgpu::Device,
     label: &str,
     source: &str,
