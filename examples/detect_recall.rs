@@ -17,8 +17,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use crowdsort::association::assignment::linear_sum_assignment_max;
-use crowdsort::detect::{ClassSelector, DetectConfig, Detector, list_images, load_image};
+use crowdsort::detect::{ClassSelector, DetectConfig, Detector};
 use crowdsort::geometry::iou;
+use crowdsort::io::{list_images, load_image};
 use crowdsort::io::{read_gt, read_seqinfo};
 
 fn tlwh_to_xyxy(b: [f32; 4]) -> [f32; 4] {

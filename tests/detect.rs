@@ -11,9 +11,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use crowdsort::Error;
-use crowdsort::detect::{
-    ClassSelector, DetectConfig, Detection, Detector, list_images, load_image, ortlib,
-};
+use crowdsort::detect::{ClassSelector, DetectConfig, Detection, Detector, ortlib};
+use crowdsort::io::{JpegDecoder, list_images, load_image, load_image_with};
 
 fn strict() -> bool {
     std::env::var("CROWDSORT_STRICT").is_ok_and(|v| v == "1")
@@ -65,14 +64,24 @@ fn tiny(name: &str) -> PathBuf {
 }
 
 fn detect_file(model: &Path, image: &Path, config: &DetectConfig) -> Vec<Detection> {
-    let img = load_image(image).unwrap();
+    detect_file_with(model, image, config, JpegDecoder::default())
+}
+
+fn detect_file_with(
+    model: &Path,
+    image: &Path,
+    config: &DetectConfig,
+    jpeg: JpegDecoder,
+) -> Vec<Detection> {
+    let img = load_image_with(image, jpeg).unwrap();
     let mut det = Detector::new(model, config).unwrap();
     det.detect(img.as_raw(), img.width(), img.height()).unwrap()
 }
 
 /// Checks `dets` against `(class, score, [x1, y1, x2, y2])`: same count, and each wanted box
-/// matched by a distinct detection of its class with IoU > 0.9 and a score within `tol`.
-fn assert_matches(dets: &[Detection], want: &[(usize, f32, [f32; 4])], tol: f32) {
+/// matched by a distinct detection of its class with IoU > 0.9, a score within `tol` and
+/// corners within `px` pixels.
+fn assert_matches(dets: &[Detection], want: &[(usize, f32, [f32; 4])], tol: f32, px: f32) {
     let got: Vec<(usize, f32)> = dets.iter().map(|d| (d.class, d.score)).collect();
     assert_eq!(dets.len(), want.len(), "{got:?}");
     let mut used = vec![false; dets.len()];
@@ -92,6 +101,9 @@ fn assert_matches(dets: &[Detection], want: &[(usize, f32, [f32; 4])], tol: f32)
             "{:?} vs {score} (IoU {iou})",
             dets[i]
         );
+        let got = dets[i].xyxy();
+        let off = (0..4).map(|k| (got[k] - xyxy[k]).abs()).fold(0.0, f32::max);
+        assert!(off <= px, "{:?} is {off} px from {xyxy:?}", dets[i]);
     }
     let scores: Vec<f32> = dets.iter().map(|d| d.score).collect();
     assert!(
@@ -112,7 +124,7 @@ const BUS_INT8: [(usize, f32, [f32; 4]); 5] = [
 
 /// The same Ultralytics pipeline fed with the RGB pixels that the `image` crate decodes
 /// (zune-jpeg, which differs from cv2's libjpeg-turbo by up to 4 levels in 10% of the
-/// values). Our letterbox is bit-exact with cv2's, so these are the numbers to match tightly.
+/// values): what `JpegDecoder::Image` must give.
 const BUS_INT8_IMAGE_CRATE: [(usize, f32, [f32; 4]); 5] = [
     (0, 0.8947, [221.4, 408.1, 342.6, 857.1]),
     (0, 0.8927, [50.7, 397.5, 243.1, 904.3]),
@@ -130,7 +142,9 @@ const BUS_FP32: [(usize, f32, [f32; 4]); 5] = [
     (0, 0.374, [0.0, 550.0, 56.8, 871.4]),
 ];
 
-fn bus_case(model: &str, want: &[(usize, f32, [f32; 4])], tol: f32) {
+/// Detections on bus.jpg decoded by `jpeg` must match `want` within `tol` in score and `px`
+/// pixels.
+fn bus_case(model: &str, jpeg: JpegDecoder, want: &[(usize, f32, [f32; 4])], tol: f32, px: f32) {
     let (Some(model), Some(bus)) = (
         shared_path(&format!("models/{model}")),
         shared_path("data/images/bus.jpg"),
@@ -140,7 +154,7 @@ fn bus_case(model: &str, want: &[(usize, f32, [f32; 4])], tol: f32) {
     if !ort_available() {
         return;
     }
-    let dets = detect_file(&model, &bus, &DetectConfig::default());
+    let dets = detect_file_with(&model, &bus, &DetectConfig::default(), jpeg);
     for d in &dets {
         eprintln!(
             "{model:?}: class {} score {:.4} xyxy {:?}",
@@ -149,20 +163,78 @@ fn bus_case(model: &str, want: &[(usize, f32, [f32; 4])], tol: f32) {
             d.xyxy()
         );
     }
-    assert_matches(&dets, want, tol);
+    assert_matches(&dets, want, tol, px);
 }
 
 #[test]
 fn bus_int8_matches_ultralytics() {
-    // The JPEG decoder alone moves the int8 scores by up to 0.014 (bus 0.834, 4th person
-    // 0.326); an antialiased resize would give 0.391 for the 4th person.
-    bus_case("yolov8n_int8.onnx", &BUS_INT8, 0.015);
-    bus_case("yolov8n_int8.onnx", &BUS_INT8_IMAGE_CRATE, 0.002);
+    // libjpeg-turbo decoding gives cv2's pixels, so the scores agree to the reference's
+    // rounding; an antialiased resize would give 0.391 for the 4th person.
+    // The references are rounded to 0.001 and 0.1 px.
+    bus_case(
+        "yolov8n_int8.onnx",
+        JpegDecoder::Libjpeg,
+        &BUS_INT8,
+        0.001,
+        0.1,
+    );
+    // zune-jpeg alone moves the scores by up to 0.014 (bus 0.834, 4th person 0.326). These
+    // corners were rounded from centre and size, hence the looser 0.3 px.
+    bus_case(
+        "yolov8n_int8.onnx",
+        JpegDecoder::Image,
+        &BUS_INT8_IMAGE_CRATE,
+        0.001,
+        0.3,
+    );
 }
 
 #[test]
 fn bus_fp32_matches_ultralytics() {
-    bus_case("yolov8n_fp32.onnx", &BUS_FP32, 0.02);
+    bus_case(
+        "yolov8n_fp32.onnx",
+        JpegDecoder::Libjpeg,
+        &BUS_FP32,
+        0.001,
+        0.1,
+    );
+}
+
+/// FNV-1a 64 of a byte slice.
+fn fnv1a(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+#[test]
+fn libjpeg_decoding_is_bit_exact_with_opencv() {
+    // cv2.imread(path)[:, :, ::-1] (opencv-python 4.x, libjpeg-turbo): FNV-1a 64 and sum of
+    // the RGB bytes.
+    let cases = [
+        (
+            "data/images/bus.jpg",
+            (810, 1080),
+            0x06a1_e636_02d5_a5aa,
+            307_315_449,
+        ),
+        (
+            "data/images/zidane.jpg",
+            (1280, 720),
+            0x6f84_42d9_936f_e550,
+            164_926_471,
+        ),
+    ];
+    for (rel, size, hash, sum) in cases {
+        let Some(path) = shared_path(rel) else {
+            return;
+        };
+        let img = load_image_with(&path, JpegDecoder::Libjpeg).unwrap();
+        assert_eq!(img.dimensions(), size, "{rel}");
+        let total: u64 = img.as_raw().iter().map(|&v| u64::from(v)).sum();
+        assert_eq!(total, sum, "{rel}: pixel sum");
+        assert_eq!(fnv1a(img.as_raw()), hash, "{rel}: pixel hash");
+    }
 }
 
 #[test]
@@ -214,6 +286,7 @@ fn tiny_model_decodes_through_the_whole_pipeline() {
             (0, 0.3, [6.0, 6.0, 14.0, 14.0]),
         ],
         1e-5,
+        1e-4,
     );
 
     // A black 128x96 image: gain 0.5, 8 grey rows above and below; mean 28.5/255 < conf.
@@ -228,6 +301,7 @@ fn tiny_model_decodes_through_the_whole_pipeline() {
             (0, 0.3, [12.0, 0.0, 28.0, 12.0]),
         ],
         1e-5,
+        1e-4,
     );
     assert!(det.detect(&black, 128, 95).is_err()); // buffer size mismatch
 

@@ -16,7 +16,8 @@ use std::time::Instant;
 
 use crowdsort::compute::{GpuDetect, GpuOptions};
 use crowdsort::detect::decode::{self, HeadShape, NmsParams};
-use crowdsort::detect::{DetectConfig, Detector, Letterbox, load_image, ortlib};
+use crowdsort::detect::{DetectConfig, Detector, Letterbox, ortlib};
+use crowdsort::io::load_image;
 
 fn skip(msg: &str) {
     assert!(

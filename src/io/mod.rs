@@ -1,13 +1,16 @@
 //! MOTChallenge input and output: `seqinfo.ini`, ground truth, public detections and tracker
 //! results (the text layouts of the MOTChallenge benchmark, Dendorfer et al. 2021, as read by
-//! TrackEval), with errors that name the file and line of bad input.
+//! TrackEval), with errors that name the file and line of bad input; and image frames
+//! ([`images`]: folder listing and JPEG/PNG decoding).
 
 pub mod atomic;
+pub mod images;
 pub mod mot;
 pub mod npy;
 pub mod seqinfo;
 pub mod warps;
 
 pub use atomic::write_atomic;
+pub use images::{JpegDecoder, list_images, load_image, load_image_with};
 pub use mot::{MotRecord, read_detections, read_gt, read_results, write_results};
 pub use seqinfo::{SeqInfo, read_seqinfo};

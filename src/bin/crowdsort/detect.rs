@@ -11,9 +11,8 @@ use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use crowdsort::compute::{GpuDetect, GpuOptions};
 use crowdsort::detect::draw::draw_detections;
-use crowdsort::detect::{
-    ClassSelector, DetectConfig, Detection, Detector, list_images, load_image,
-};
+use crowdsort::detect::{ClassSelector, DetectConfig, Detection, Detector};
+use crowdsort::io::{JpegDecoder, list_images, load_image_with};
 use serde::Serialize;
 
 /// Where the pre- and post-processing run.
@@ -48,6 +47,24 @@ pub fn open_gpu(backend: Backend) -> Result<Option<Arc<GpuDetect>>> {
             Ok(None)
         }
         Err(e) => Err(e).context("--backend gpu"),
+    }
+}
+
+/// The JPEG decoder (`--jpeg-decoder`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum JpegArg {
+    /// libjpeg-turbo, bit-exact with OpenCV/Pillow and so with Ultralytics' scores.
+    Libjpeg,
+    /// The `image` crate's pure-Rust zune-jpeg (up to a few grey levels off libjpeg).
+    Image,
+}
+
+impl From<JpegArg> for JpegDecoder {
+    fn from(arg: JpegArg) -> Self {
+        match arg {
+            JpegArg::Libjpeg => JpegDecoder::Libjpeg,
+            JpegArg::Image => JpegDecoder::Image,
+        }
     }
 }
 
@@ -90,6 +107,9 @@ pub struct DetectArgs {
     /// Where pre- and post-processing run (default cpu: faster than a software Vulkan device).
     #[arg(long, value_enum, default_value_t = Backend::Cpu)]
     pub backend: Backend,
+    /// Which decoder reads JPEG frames.
+    #[arg(long, value_enum, default_value_t = JpegArg::Libjpeg)]
+    pub jpeg_decoder: JpegArg,
     /// Write `[{"frame": 1, "boxes": [{"x", "y", "w", "h", "score", "class", "label"}]}]` here.
     #[arg(long, value_name = "OUT.json")]
     pub json: Option<PathBuf>,
@@ -174,7 +194,7 @@ pub fn run(args: &DetectArgs) -> Result<()> {
     let mut total_boxes = 0;
     for (i, file) in files.iter().enumerate() {
         let t = Instant::now();
-        let mut img = load_image(file)?;
+        let mut img = load_image_with(file, args.jpeg_decoder.into())?;
         timings.decode += t.elapsed();
         let (w, h) = img.dimensions();
         let (dets, times) = detector

@@ -8,8 +8,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 
 use anyhow::{Context, Result, bail};
-use crowdsort::detect::{IMAGE_EXTENSIONS, RgbImage, list_images, load_image};
-use crowdsort::io::read_seqinfo;
+use crowdsort::detect::RgbImage;
+use crowdsort::io::images::IMAGE_EXTENSIONS;
+use crowdsort::io::{JpegDecoder, list_images, load_image_with, read_seqinfo};
 
 /// Frame rate assumed when neither `seqinfo.ini` nor the video says.
 pub const DEFAULT_FRAME_RATE: f64 = 30.0;
@@ -166,8 +167,8 @@ fn probe_video(path: &str) -> Result<SourceInfo> {
 
 /// Decodes the frames of a [`FrameList`] one at a time.
 pub enum FrameReader {
-    /// Image files still to read, in reverse order.
-    Images(Vec<PathBuf>),
+    /// Image files still to read, in reverse order, and the JPEG decoder.
+    Images(Vec<PathBuf>, JpegDecoder),
     /// The running `ffmpeg` decoder and its raw RGB24 output.
     Video {
         child: Child,
@@ -180,9 +181,9 @@ pub enum FrameReader {
 
 impl FrameReader {
     /// Starts reading `list` (spawning `ffmpeg` for a video).
-    pub fn open(list: &FrameList) -> Result<Self> {
+    pub fn open(list: &FrameList, jpeg: JpegDecoder) -> Result<Self> {
         Ok(match list {
-            FrameList::Images(files) => Self::Images(files.iter().rev().cloned().collect()),
+            FrameList::Images(files) => Self::Images(files.iter().rev().cloned().collect(), jpeg),
             FrameList::Video {
                 path,
                 width,
@@ -208,8 +209,8 @@ impl FrameReader {
     /// The next frame, or `None` at the end.
     pub fn next_frame(&mut self) -> Result<Option<RgbImage>> {
         match self {
-            Self::Images(rest) => match rest.pop() {
-                Some(path) => Ok(Some(load_image(&path)?)),
+            Self::Images(rest, jpeg) => match rest.pop() {
+                Some(path) => Ok(Some(load_image_with(&path, *jpeg)?)),
                 None => Ok(None),
             },
             Self::Video {

@@ -22,7 +22,7 @@ use crowdsort::io::{self, MotRecord};
 use crowdsort::trackers::{self, Detections, FrameInput, TrackOutput};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use crate::detect::{self, Backend as DetectBackend};
+use crate::detect::{self, Backend as DetectBackend, JpegArg};
 use crate::eval as eval_cmd;
 use crate::frames::{self, FrameReader, SourceInfo};
 use crate::outputs::{Annotated, StageTimes, TrackLog, writer_thread};
@@ -67,6 +67,9 @@ pub struct SourceArgs {
     /// Where the detector's letterbox and head decoding run (`--backend` is the tracker's).
     #[arg(long, value_enum, default_value_t = DetectBackend::Cpu)]
     pub detect_backend: DetectBackend,
+    /// Which decoder reads JPEG frames (videos are decoded by ffmpeg).
+    #[arg(long, value_enum, default_value_t = JpegArg::Libjpeg)]
+    pub jpeg_decoder: JpegArg,
 }
 
 /// One decoded and letterboxed frame from the reader thread.
@@ -218,7 +221,7 @@ fn run_sequence(
     let start = Instant::now();
     let mut tracker = trackers::build(args.tracker, config, info.frame_rate, backend)
         .context("tracker configuration")?;
-    let reader = FrameReader::open(&info.list)?;
+    let reader = FrameReader::open(&info.list, src.jpeg_decoder.into())?;
     let (tx, rx) = sync_channel(2);
     let (recycle_tx, recycle_rx) = sync_channel(4);
     let input_size = detector.input_size();
