@@ -1,6 +1,6 @@
 //! End-to-end tests of `crowdsort track --source` (detect with YOLOv8n, track with ByteTrack)
 //! on a few MOT17-mini frames: results, JSON lines, annotated frames, scoring with `--eval`,
-//! and the errors for a video without `ffmpeg` and for a bad model path. Tests needing the
+//! and the error for a bad model path (video sources: `cli_video.rs`). Tests needing the
 //! shared data or ONNX Runtime print `SKIPPED: ...` and pass without them, unless
 //! `CROWDSORT_STRICT=1`.
 
@@ -130,32 +130,6 @@ fn mot_sequence_is_named_by_seqinfo_and_scored() {
         stdout.contains("HOTA") && stdout.contains("MOT17-02-FRCNN"),
         "{stdout}"
     );
-}
-
-#[test]
-fn video_without_ffmpeg_is_a_clear_error() {
-    let installed = Command::new("ffmpeg").arg("-version").output().is_ok();
-    if installed {
-        eprintln!("\n*** SKIPPED: ffmpeg is installed, so its absence cannot be tested ***\n");
-        return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let video = dir.path().join("clip.mp4");
-    std::fs::write(&video, b"not really a video").unwrap();
-    let model = dir.path().join("m.onnx");
-    #[rustfmt::skip]
-    let res = track(&[
-        "--source", s(&video), "--model", s(&model), "--tracker", "bytetrack",
-        "--out", s(dir.path()),
-    ]);
-    let stderr = String::from_utf8_lossy(&res.stderr);
-    assert!(!res.status.success());
-    assert!(
-        stderr.contains("clip.mp4") && stderr.contains("ffprobe"),
-        "{stderr}"
-    );
-    assert!(stderr.contains("package `ffmpeg`"), "{stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
 }
 
 #[test]

@@ -241,6 +241,7 @@ fn run_sequence(
     let mut rows: Vec<MotRecord> = Vec::new();
     let (mut tlwh, mut scores) = (Vec::new(), Vec::new());
     let mut frame = 0u32;
+    let mut drawing = annotate;
     for item in rx {
         let p = item?;
         frame += 1;
@@ -278,16 +279,16 @@ fn run_sequence(
         let t1 = Instant::now();
         rows.extend(tracks.iter().map(|t| record(frame, t)));
         log.push(frame, &tracks);
-        if annotate
-            && draw_tx
+        // A failed writer stops taking frames; tracking goes on and its error is reported
+        // after the results are written.
+        if drawing {
+            drawing = draw_tx
                 .send(Annotated {
                     frame,
                     img: p.img,
                     tracks,
                 })
-                .is_err()
-        {
-            break; // the writer failed; its error is reported below
+                .is_ok();
         }
         times.writing += t1.elapsed();
         bar.inc(1);
@@ -297,11 +298,10 @@ fn run_sequence(
     if reader.join().is_err() {
         bail!("the frame reader thread panicked");
     }
-    if let Some(w) = writer {
-        times.writing += w
-            .join()
-            .map_err(|_| anyhow::anyhow!("the writer thread panicked"))??;
-    }
+    let drawn = writer.map(|w| {
+        w.join()
+            .map_err(|_| anyhow::anyhow!("the writer thread panicked"))?
+    });
     if frame == 0 {
         bail!("no frames decoded");
     }
@@ -313,6 +313,11 @@ fn run_sequence(
         log.write(path)?;
     }
     times.writing += t.elapsed();
+    if let Some(spent) = drawn {
+        times.writing += spent.with_context(|| {
+            format!("annotated output failed (the tracks are in {})", out.display())
+        })?;
+    }
     eprintln!(
         "{}: {frame} frames, {} boxes -> {}",
         info.name,
