@@ -92,7 +92,7 @@ fn json_and_annotated_images_for_a_folder() {
 fn missing_library_gives_one_clear_error() {
     let out = crowdsort(&[
         "--source",
-        tiny_model().to_str().unwrap(), // any existing file: listing happens first
+        tiny_model().to_str().unwrap(), // any existing file: the model is loaded first
         "--model",
         tiny_model().to_str().unwrap(),
     ])

@@ -1,5 +1,6 @@
-//! `crowdsort track --source` on video through the `ffmpeg`/`ffprobe` programs: a lossless
-//! video of real frames is tracked exactly like the folder of those frames, `--save-video`
+//! `crowdsort track --source` and `detect --source` on video through the `ffmpeg`/`ffprobe`
+//! programs: a lossless video of real frames is tracked and detected exactly like the folder
+//! of those frames, `--save-video`
 //! writes an annotated video atomically, and a missing ffmpeg or a failing encoder gives a
 //! clear error. Without ffmpeg (or the shared data / ONNX Runtime) the tests print `SKIPPED`
 //! and pass, unless `CROWDSORT_STRICT=1`.

@@ -12,8 +12,11 @@ use clap::{Args, ValueEnum};
 use crowdsort::compute::{GpuDetect, GpuOptions};
 use crowdsort::detect::draw::draw_detections;
 use crowdsort::detect::{ClassSelector, DetectConfig, Detection, Detector};
-use crowdsort::io::{JpegDecoder, list_images, load_image_with};
+use crowdsort::io::JpegDecoder;
+use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
+
+use crate::frames::{self, FrameList, FrameReader};
 
 /// Where the pre- and post-processing run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -79,8 +82,8 @@ pub fn with_gpu(detector: Detector, gpu: Option<Arc<GpuDetect>>) -> Detector {
 /// Arguments of `crowdsort detect`.
 #[derive(Args, Debug)]
 pub struct DetectArgs {
-    /// An image file, or a folder of .jpg/.png images processed in name order (e.g. a
-    /// MOTChallenge `img1/`).
+    /// An image file, a folder of .jpg/.png images processed in name order (e.g. a
+    /// MOTChallenge `img1/`), or a video file/URL (decoded by `ffmpeg`).
     #[arg(long, value_name = "PATH")]
     pub source: PathBuf,
     /// YOLOv8-family ONNX model (input `images` [1,3,H,W], output [1,4+C,N]).
@@ -182,20 +185,44 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         intra_threads: args.threads,
         ..DetectConfig::default()
     };
-    let files = list_images(&args.source)?;
     let mut detector = with_gpu(Detector::new(&args.model, &config)?, gpu);
+    let info = frames::resolve(&args.source)?;
+    let files = match &info.list {
+        FrameList::Images(files) => Some(files.clone()),
+        FrameList::Video { .. } => None,
+    };
+    let mut reader = FrameReader::open(&info.list, args.jpeg_decoder.into())?;
     let names = detector.names().to_vec();
     if let Some(dir) = &args.save {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
+    let bar = match info.frames {
+        Some(n) if n > 1 => ProgressBar::new(n),
+        Some(_) => ProgressBar::hidden(),
+        None => ProgressBar::new_spinner(),
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>16} [{bar:30}] {pos}/{len} frames {per_sec}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(info.name.clone());
 
     let mut timings = Timings::default();
-    let mut frames = Vec::with_capacity(files.len());
+    let mut frames = Vec::new();
     let mut total_boxes = 0;
-    for (i, file) in files.iter().enumerate() {
+    loop {
         let t = Instant::now();
-        let mut img = load_image_with(file, args.jpeg_decoder.into())?;
+        let Some(mut img) = reader.next_frame()? else {
+            break;
+        };
         timings.decode += t.elapsed();
+        let i = frames.len();
+        // Images keep their file name; video frames are numbered from 000001.jpg.
+        let file = files.as_ref().map_or_else(
+            || PathBuf::from(format!("{:06}.jpg", i + 1)),
+            |f| f[i].clone(),
+        );
         let (w, h) = img.dimensions();
         let (dets, times) = detector
             .detect_timed(img.as_raw(), w, h)
@@ -205,13 +232,15 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         timings.postprocess += times.postprocess;
         total_boxes += dets.len();
         if let Some(dir) = &args.save {
-            save_annotated(&mut img, &dets, dir, file)?;
+            save_annotated(&mut img, &dets, dir, &file)?;
         }
         frames.push(JsonFrame {
             frame: i + 1,
             boxes: dets.iter().map(|d| json_box(d, &names)).collect(),
         });
+        bar.inc(1);
     }
+    bar.finish_and_clear();
 
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&frames)?;
@@ -222,7 +251,7 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         frames.len(),
         total_boxes as f64 / frames.len().max(1) as f64
     );
-    if files.len() == 1 {
+    if frames.len() == 1 {
         for b in &frames[0].boxes {
             eprintln!(
                 "  {:<14} {:.3}  x {:.1} y {:.1} w {:.1} h {:.1}",

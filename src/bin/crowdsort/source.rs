@@ -315,7 +315,10 @@ fn run_sequence(
     times.writing += t.elapsed();
     if let Some(spent) = drawn {
         times.writing += spent.with_context(|| {
-            format!("annotated output failed (the tracks are in {})", out.display())
+            format!(
+                "annotated output failed (the tracks are in {})",
+                out.display()
+            )
         })?;
     }
     eprintln!(
