@@ -57,11 +57,13 @@ impl Rng {
     }
 }
 
-/// Letterboxes `rgb` on both sides and asserts bit equality; returns (CPU, GPU) seconds.
-fn letterbox_parity(g: &GpuDetect, rgb: &[u8], w: u32, h: u32) -> (f64, f64) {
-    let lb = Letterbox::new(w, h, 640, 640).unwrap();
-    let mut cpu = vec![0.0; 3 * 640 * 640];
-    let mut dev = vec![-1.0; 3 * 640 * 640];
+/// Letterboxes `rgb` into `dst` x `dst` on both sides and asserts bit equality; returns
+/// (CPU, GPU) seconds.
+fn letterbox_parity(g: &GpuDetect, rgb: &[u8], w: u32, h: u32, dst: u32) -> (f64, f64) {
+    let lb = Letterbox::new(w, h, dst, dst).unwrap();
+    let plane = (dst * dst) as usize;
+    let mut cpu = vec![0.0; 3 * plane];
+    let mut dev = vec![-1.0; 3 * plane];
     let t = Instant::now();
     lb.fill_chw(rgb, &mut cpu).unwrap();
     let tc = t.elapsed().as_secs_f64();
@@ -72,7 +74,7 @@ fn letterbox_parity(g: &GpuDetect, rgb: &[u8], w: u32, h: u32) -> (f64, f64) {
         .iter()
         .zip(&dev)
         .filter(|(a, b)| a.to_bits() != b.to_bits());
-    assert_eq!(bad.count(), 0, "letterbox {w}x{h} differs");
+    assert_eq!(bad.count(), 0, "letterbox {w}x{h} -> {dst} differs");
     (tc, tg)
 }
 
@@ -80,18 +82,25 @@ fn letterbox_parity(g: &GpuDetect, rgb: &[u8], w: u32, h: u32) -> (f64, f64) {
 fn letterbox_is_bit_exact() {
     let Some(g) = gpu() else { return };
     let mut rng = Rng(0x5eed);
-    for (w, h) in [(1, 1), (3, 5), (17, 640), (641, 479), (1920, 1080)] {
+    // The GPU keeps its buffers and taps between calls: sizes grow, shrink, repeat with new
+    // pixels and change destination, so stale state would show.
+    #[rustfmt::skip]
+    let cases = [
+        (1, 1, 640), (3, 5, 640), (17, 640, 640), (641, 479, 640), (1920, 1080, 640),
+        (1920, 1080, 640), (641, 479, 320), (1920, 1080, 320), (1920, 1080, 640), (2, 3, 64),
+    ];
+    for (w, h, dst) in cases {
         let rgb: Vec<u8> = (0..w * h * 3).map(|_| rng.next() as u8).collect();
-        let (tc, tg) = letterbox_parity(&g, &rgb, w, h);
+        let (tc, tg) = letterbox_parity(&g, &rgb, w, h, dst);
         println!(
-            "letterbox {w}x{h}: cpu {:.2} ms, gpu {:.2} ms",
+            "letterbox {w}x{h} -> {dst}: cpu {:.2} ms, gpu {:.2} ms",
             tc * 1e3,
             tg * 1e3
         );
     }
     if let Some(p) = common::shared_path("data/images/bus.jpg") {
         let img = load_image(&p).unwrap();
-        letterbox_parity(&g, img.as_raw(), img.width(), img.height());
+        letterbox_parity(&g, img.as_raw(), img.width(), img.height(), 640);
     }
 }
 

@@ -30,13 +30,19 @@ pub enum Backend {
     Auto,
 }
 
-/// Opens the GPU pre/post-processing that `backend` asks for, saying on stderr where it runs.
-pub fn open_gpu(backend: Backend) -> Result<Option<Arc<GpuDetect>>> {
+/// Opens the GPU pre/post-processing that `backend` asks for on the adapter whose name
+/// contains `adapter` (default: `$CROWDSORT_ADAPTER`, else the best one), saying on stderr
+/// where it runs.
+pub fn open_gpu(backend: Backend, adapter: Option<&str>) -> Result<Option<Arc<GpuDetect>>> {
     if backend == Backend::Cpu {
         eprintln!("detect pre/post-processing: CPU");
         return Ok(None);
     }
-    match GpuDetect::new(&GpuOptions::default()) {
+    let opts = GpuOptions {
+        adapter_name: adapter.map(str::to_string),
+        ..GpuOptions::default()
+    };
+    match GpuDetect::new(&opts) {
         Ok(g) => {
             let info = g.adapter_info();
             eprintln!(
@@ -110,6 +116,10 @@ pub struct DetectArgs {
     /// Where pre- and post-processing run (default cpu: faster than a software Vulkan device).
     #[arg(long, value_enum, default_value_t = Backend::Cpu)]
     pub backend: Backend,
+    /// Case-insensitive substring of the Vulkan adapter's name for `--backend gpu|auto`
+    /// (e.g. llvmpipe); default: `$CROWDSORT_ADAPTER`, else the best device type.
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
     /// Which decoder reads JPEG frames.
     #[arg(long, value_enum, default_value_t = JpegArg::Libjpeg)]
     pub jpeg_decoder: JpegArg,
@@ -171,7 +181,7 @@ impl Timings {
 
 /// Runs `crowdsort detect`.
 pub fn run(args: &DetectArgs) -> Result<()> {
-    let gpu = open_gpu(args.backend)?;
+    let gpu = open_gpu(args.backend, args.adapter.as_deref())?;
     let config = DetectConfig {
         input_size: args.imgsz,
         conf: args.conf,

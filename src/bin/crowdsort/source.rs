@@ -64,7 +64,8 @@ pub struct SourceArgs {
     /// Write an annotated H.264 video here (needs `ffmpeg`).
     #[arg(long, value_name = "F.mp4")]
     pub save_video: Option<PathBuf>,
-    /// Where the detector's letterbox and head decoding run (`--backend` is the tracker's).
+    /// Where the detector's letterbox and head decoding run (`--backend` is the tracker's;
+    /// `--adapter` picks the Vulkan adapter for both).
     #[arg(long, value_enum, default_value_t = DetectBackend::Cpu)]
     pub detect_backend: DetectBackend,
     /// Which decoder reads JPEG frames (videos are decoded by ffmpeg).
@@ -176,7 +177,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         ),
         None => None,
     };
-    let gpu = detect::open_gpu(src.detect_backend)?;
+    let gpu = detect::open_gpu(src.detect_backend, args.compute.adapter.as_deref())?;
     let detector = Detector::new(model, &detector_config(src))
         .with_context(|| format!("loading detector {}", model.display()))?;
     let mut detector = detect::with_gpu(detector, gpu);

@@ -1,0 +1,98 @@
+//! Criterion benchmarks of the detector's pre- and post-processing on a 1920x1080 frame at
+//! 640x640 input: the letterbox (`Letterbox::fill_chw` against `shaders/letterbox.wgsl`) and
+//! the head decoding + NMS of a seeded [84, 8400] YOLOv8 head (`decode::postprocess` against
+//! `shaders/yolo_decode.wgsl` + host NMS). GPU times include upload and read-back and are
+//! labelled `lavapipe` when the adapter is Mesa's software Vulkan. Run with
+//! `cargo bench --bench detect`.
+
+use std::time::Duration;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use crowdsort::compute::{GpuDetect, GpuOptions};
+use crowdsort::detect::Letterbox;
+use crowdsort::detect::decode::{self, HeadShape, NmsParams};
+
+/// Deterministic pseudo-random value in `[0, 1)` from an index.
+fn unit(k: usize) -> f32 {
+    let x = (k as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    ((x >> 40) as f32) / (1u64 << 24) as f32
+}
+
+/// A 1920x1080 RGB frame of smooth gradients plus noise.
+fn frame() -> Vec<u8> {
+    (0..1920 * 1080 * 3)
+        .map(|i| ((i / 3 % 1920 / 8 + i / 5760 / 8) as f32 + 40.0 * unit(i)) as u8)
+        .collect()
+}
+
+/// A YOLOv8 head with about 1 in 50 anchors above a 0.25 confidence.
+fn head(shape: HeadShape) -> Vec<f32> {
+    let n = shape.num_anchors;
+    let mut out = vec![0.0; shape.len()];
+    for a in 0..n {
+        out[a] = 640.0 * unit(8 * a);
+        out[n + a] = 640.0 * unit(8 * a + 1);
+        out[2 * n + a] = 10.0 + 150.0 * unit(8 * a + 2);
+        out[3 * n + a] = 20.0 + 250.0 * unit(8 * a + 3);
+        let hot = unit(8 * a + 4) < 0.02;
+        for c in 0..shape.num_classes {
+            let s = unit(97 * a + c + 5);
+            out[(4 + c) * n + a] = if hot { s } else { 0.2 * s };
+        }
+    }
+    out
+}
+
+fn detect(c: &mut Criterion) {
+    let gpu = match GpuDetect::new(&GpuOptions::default()) {
+        Ok(g) => {
+            let name = g.adapter_info().name.clone();
+            let label = if name.contains("llvmpipe") {
+                "lavapipe".to_string()
+            } else {
+                name
+            };
+            Some((label, g))
+        }
+        Err(e) => {
+            println!("SKIPPED GPU benchmarks: {e}");
+            None
+        }
+    };
+    let rgb = frame();
+    let lb = Letterbox::new(1920, 1080, 640, 640).expect("letterbox geometry");
+    let mut input = vec![0.0f32; 3 * 640 * 640];
+    let shape = HeadShape {
+        num_classes: 80,
+        num_anchors: 8400,
+    };
+    let out = head(shape);
+    let params = NmsParams {
+        conf: 0.25,
+        iou: 0.7,
+        max_det: 300,
+    };
+
+    let mut g = c.benchmark_group("detect_1920x1080_to_640");
+    g.sample_size(20)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    g.bench_function("letterbox/cpu", |b| {
+        b.iter(|| lb.fill_chw(&rgb, &mut input).expect("cpu letterbox"))
+    });
+    g.bench_function("decode_nms/cpu", |b| {
+        b.iter(|| decode::postprocess(&out, shape, &lb, params, None).expect("cpu decode"))
+    });
+    if let Some((label, gd)) = &gpu {
+        g.bench_function(format!("letterbox/{label}"), |b| {
+            b.iter(|| gd.letterbox(&lb, &rgb, &mut input).expect("gpu letterbox"))
+        });
+        g.bench_function(format!("decode_nms/{label}"), |b| {
+            b.iter(|| gd.postprocess(&out, shape, &lb, params, None).expect("gpu decode"))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, detect);
+criterion_main!(benches);
