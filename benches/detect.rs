@@ -88,7 +88,10 @@ fn detect(c: &mut Criterion) {
             b.iter(|| gd.letterbox(&lb, &rgb, &mut input).expect("gpu letterbox"))
         });
         g.bench_function(format!("decode_nms/{label}"), |b| {
-            b.iter(|| gd.postprocess(&out, shape, &lb, params, None).expect("gpu decode"))
+            b.iter(|| {
+                gd.postprocess(&out, shape, &lb, params, None)
+                    .expect("gpu decode")
+            })
         });
     }
     g.finish();

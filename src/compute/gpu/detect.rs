@@ -304,7 +304,14 @@ impl GpuDetect {
         let mut res = self.lb_state.lock().map_err(|_| poisoned())?;
         self.fit(
             &mut res,
-            ["lb params", "lb rgb", "lb x taps", "lb y taps", "lb lut", "lb out"],
+            [
+                "lb params",
+                "lb rgb",
+                "lb x taps",
+                "lb y taps",
+                "lb lut",
+                "lb out",
+            ],
             [
                 padded(std::mem::size_of::<LbParams>()),
                 padded(rgb.len()),
