@@ -104,6 +104,34 @@ fn letterbox_is_bit_exact() {
     }
 }
 
+#[test]
+fn letterbox_recovers_after_a_limits_error() {
+    // 8 MiB bindings: a 1920x1080 frame (6.2 MB) and a 640x640 input (4.9 MB) fit, a
+    // 1024x1024 input (12.6 MB) does not.
+    let opts = GpuOptions {
+        max_storage_binding_bytes: Some(8 << 20),
+        ..GpuOptions::default()
+    };
+    let g = match GpuDetect::new(&opts) {
+        Ok(g) => g,
+        Err(e) => return skip(&format!("no Vulkan adapter ({e})")),
+    };
+    let mut rng = Rng(7);
+    let mut frame =
+        |w: u32, h: u32| -> Vec<u8> { (0..w * h * 3).map(|_| rng.next() as u8).collect() };
+    let small = frame(1920, 1080);
+    letterbox_parity(&g, &small, 1920, 1080, 640);
+    // The failing call grows the tap buffers (new, empty) before the output buffer fails; the
+    // next call with the old geometry must upload its taps again rather than trust its key.
+    let lb = Letterbox::new(1920, 1080, 1024, 1024).unwrap();
+    let mut out = vec![0.0; 3 * 1024 * 1024];
+    let err = g.letterbox(&lb, &small, &mut out).unwrap_err();
+    assert!(err.to_string().contains("lb out"), "{err}");
+    letterbox_parity(&g, &small, 1920, 1080, 640);
+    let other = frame(1000, 700);
+    letterbox_parity(&g, &other, 1000, 700, 640);
+}
+
 /// A random head: boxes around the input, scores mostly low with some above `conf`.
 fn random_head(rng: &mut Rng, head: HeadShape) -> Vec<f32> {
     let n = head.num_anchors;

@@ -14,6 +14,7 @@ use std::sync::Mutex;
 
 use super::context::{GpuContext, GpuOptions};
 use super::pipelines::pipeline;
+use super::resident::{Resident, padded};
 use crate::detect::decode::{self, Candidate, Detection, HeadShape, NmsParams};
 use crate::detect::letterbox::Letterbox;
 use crate::{Error, GpuError, Result};
@@ -62,32 +63,6 @@ pub struct GpuDetect {
     decode: wgpu::ComputePipeline,
     lb_state: Mutex<Resident<6>>,
     decode_state: Mutex<Resident<5>>,
-}
-
-/// Buffers bound to bindings `0..N` of one pipeline, a read-back buffer, the bind group over
-/// them and the geometry the constant inputs were uploaded for.
-struct Resident<const N: usize> {
-    bufs: [Option<wgpu::Buffer>; N],
-    staging: Option<wgpu::Buffer>,
-    group: Option<wgpu::BindGroup>,
-    key: Option<[u32; 4]>,
-}
-
-impl<const N: usize> Default for Resident<N> {
-    fn default() -> Self {
-        Self {
-            bufs: std::array::from_fn(|_| None),
-            staging: None,
-            group: None,
-            key: None,
-        }
-    }
-}
-
-/// Bytes of a buffer for `len` bytes of content: at least 256 (so that empty inputs can be
-/// bound), a multiple of 4.
-fn padded(len: usize) -> u64 {
-    len.max(256).next_multiple_of(4) as u64
 }
 
 /// The little-endian 32-bit words of read-back bytes (which need not be aligned).
@@ -145,137 +120,6 @@ impl GpuDetect {
         &self.ctx.info
     }
 
-    /// Makes `res` hold buffers of at least `sizes[i]` bytes with `usages[i]`, and a read-back
-    /// buffer of `staging` bytes; any buffer re-created drops the bind group.
-    fn fit<const N: usize>(
-        &self,
-        res: &mut Resident<N>,
-        labels: [&str; N],
-        sizes: [u64; N],
-        usages: [wgpu::BufferUsages; N],
-        staging: u64,
-    ) -> Result<()> {
-        let max = self.ctx.limits.max_storage_buffer_binding_size;
-        for i in 0..N {
-            if sizes[i] > max {
-                return Err(GpuError::Limits(format!(
-                    "{}: {} bytes exceed max_storage_buffer_binding_size {max}",
-                    labels[i], sizes[i]
-                ))
-                .into());
-            }
-            if res.bufs[i].as_ref().is_none_or(|b| b.size() < sizes[i]) {
-                res.bufs[i] = Some(self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some(labels[i]),
-                    size: sizes[i],
-                    usage: usages[i] | wgpu::BufferUsages::COPY_DST,
-                    mapped_at_creation: false,
-                }));
-                res.group = None;
-            }
-        }
-        if res.staging.as_ref().is_none_or(|b| b.size() < staging) {
-            res.staging = Some(self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("detect read-back"),
-                size: staging,
-                usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            }));
-        }
-        Ok(())
-    }
-
-    /// Writes `bytes` at the start of binding `slot` of `res` (zero-padded to 4 bytes).
-    fn write<const N: usize>(&self, res: &Resident<N>, slot: usize, bytes: &[u8]) -> Result<()> {
-        let buf = res.bufs[slot]
-            .as_ref()
-            .ok_or_else(|| GpuError::Validation(format!("binding {slot} not allocated")))?;
-        let whole = bytes.len() / 4 * 4;
-        if whole > 0 {
-            self.ctx.queue.write_buffer(buf, 0, &bytes[..whole]);
-        }
-        if whole < bytes.len() {
-            let mut tail = [0u8; 4];
-            tail[..bytes.len() - whole].copy_from_slice(&bytes[whole..]);
-            self.ctx.queue.write_buffer(buf, whole as u64, &tail);
-        }
-        Ok(())
-    }
-
-    /// Dispatches `pipe` over `groups` with the buffers of `res`, copies `copies` (binding,
-    /// bytes; packed one after the other at 256-byte aligned offsets) into the read-back
-    /// buffer and returns each copied range.
-    fn run<const N: usize>(
-        &self,
-        pipe: &wgpu::ComputePipeline,
-        res: &mut Resident<N>,
-        groups: (u32, u32),
-        copies: &[(usize, u64)],
-    ) -> Result<Vec<Vec<u8>>> {
-        let dev = &self.ctx.device;
-        let max = self.ctx.limits.max_compute_workgroups_per_dimension;
-        if groups.0 > max || groups.1 > max {
-            return Err(GpuError::Limits(format!("dispatch {groups:?} exceeds {max}")).into());
-        }
-        let bufs: Vec<&wgpu::Buffer> = res.bufs.iter().flatten().collect();
-        let staging = res.staging.as_ref();
-        let (Some(staging), true) = (staging, bufs.len() == N) else {
-            return Err(GpuError::Validation("detect buffers not allocated".into()).into());
-        };
-        let group = res.group.get_or_insert_with(|| {
-            let entries: Vec<wgpu::BindGroupEntry> = bufs
-                .iter()
-                .enumerate()
-                .map(|(i, b)| wgpu::BindGroupEntry {
-                    binding: i as u32,
-                    resource: b.as_entire_binding(),
-                })
-                .collect();
-            dev.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: None,
-                layout: &pipe.get_bind_group_layout(0),
-                entries: &entries,
-            })
-        });
-        let mut enc = dev.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: None });
-        {
-            let mut pass = enc.begin_compute_pass(&wgpu::ComputePassDescriptor::default());
-            pass.set_pipeline(pipe);
-            pass.set_bind_group(0, &*group, &[]);
-            pass.dispatch_workgroups(groups.0.max(1), groups.1.max(1), 1);
-        }
-        let mut ranges = Vec::new();
-        let mut offset = 0;
-        for &(slot, bytes) in copies {
-            let bytes = bytes.next_multiple_of(4).max(4);
-            enc.copy_buffer_to_buffer(bufs[slot], 0, staging, offset, Some(bytes));
-            ranges.push((offset, bytes));
-            offset = (offset + bytes).next_multiple_of(256);
-        }
-        self.ctx.queue.submit([enc.finish()]);
-        let (tx, rx) = std::sync::mpsc::channel();
-        staging.map_async(wgpu::MapMode::Read, ..offset.max(4), move |r| {
-            // The receiver outlives the poll below; a failed send cannot happen.
-            let _ = tx.send(r);
-        });
-        self.ctx.wait()?;
-        rx.recv()
-            .map_err(|e| GpuError::Validation(format!("map callback lost: {e}")))?
-            .map_err(|e| GpuError::Validation(format!("map failed: {e}")))?;
-        let out = {
-            let view = staging
-                .get_mapped_range(..offset.max(4))
-                .map_err(|e| GpuError::Validation(format!("mapped range: {e}")))?;
-            ranges
-                .iter()
-                .map(|&(o, n)| view[o as usize..(o + n) as usize].to_vec())
-                .collect()
-        };
-        staging.unmap();
-        self.ctx.check()?;
-        Ok(out)
-    }
-
     /// GPU twin of [`Letterbox::fill_chw`]: letterboxes the RGB8 image `rgb` into `out`
     /// (CHW, `3 * dst_h * dst_w` floats), bit for bit the CPU result.
     pub fn letterbox(&self, lb: &Letterbox, rgb: &[u8], out: &mut [f32]) -> Result<()> {
@@ -302,8 +146,8 @@ impl GpuDetect {
         let storage = wgpu::BufferUsages::STORAGE;
         let out_bytes = std::mem::size_of_val(out);
         let mut res = self.lb_state.lock().map_err(|_| poisoned())?;
-        self.fit(
-            &mut res,
+        res.fit(
+            &self.ctx,
             [
                 "lb params",
                 "lb rgb",
@@ -331,22 +175,22 @@ impl GpuDetect {
             padded(out_bytes),
         )?;
         let key = [lb.src_w, lb.src_h, lb.new_w, lb.new_h];
-        if res.group.is_none() || res.key != Some([lb.src_w, lb.src_h, lb.new_w, lb.new_h]) {
+        if res.key != Some(key) {
             // New buffers or new geometry: upload the constant inputs again.
             let lut: Vec<f32> = (0..=255u8).map(|v| f32::from(v) / 255.0).collect();
-            self.write(&res, 0, bytemuck::bytes_of(&params))?;
+            res.write(&self.ctx, 0, bytemuck::bytes_of(&params))?;
             let xt = tap_table(lb.src_w, lb.new_w);
-            self.write(&res, 2, bytemuck::cast_slice(&xt))?;
+            res.write(&self.ctx, 2, bytemuck::cast_slice(&xt))?;
             let yt = tap_table(lb.src_h, lb.new_h);
-            self.write(&res, 3, bytemuck::cast_slice(&yt))?;
-            self.write(&res, 4, bytemuck::cast_slice(&lut))?;
+            res.write(&self.ctx, 3, bytemuck::cast_slice(&yt))?;
+            res.write(&self.ctx, 4, bytemuck::cast_slice(&lut))?;
             res.key = Some(key);
         }
         // Padding offsets can change with the same resize (another destination size).
-        self.write(&res, 0, bytemuck::bytes_of(&params))?;
-        self.write(&res, 1, rgb)?;
+        res.write(&self.ctx, 0, bytemuck::bytes_of(&params))?;
+        res.write(&self.ctx, 1, rgb)?;
         let groups = (lb.dst_w.div_ceil(LB_SIDE), lb.dst_h.div_ceil(LB_SIDE));
-        let read = self.run(&self.letterbox, &mut res, groups, &[(5, out_bytes as u64)])?;
+        let read = res.run(&self.ctx, &self.letterbox, groups, &[(5, out_bytes as u64)])?;
         let data = read
             .first()
             .ok_or_else(|| GpuError::Validation("no read-back".into()))?;
@@ -384,8 +228,8 @@ impl GpuDetect {
         let rw = storage | wgpu::BufferUsages::COPY_SRC;
         let cand_bytes = head.num_anchors * CAND_WORDS * 4;
         let mut res = self.decode_state.lock().map_err(|_| poisoned())?;
-        self.fit(
-            &mut res,
+        res.fit(
+            &self.ctx,
             [
                 "decode params",
                 "decode head",
@@ -403,16 +247,16 @@ impl GpuDetect {
             [wgpu::BufferUsages::UNIFORM, storage, storage, rw, rw],
             256 + padded(cand_bytes),
         )?;
-        self.write(&res, 0, bytemuck::bytes_of(&params))?;
-        self.write(&res, 1, bytemuck::cast_slice(out))?;
-        self.write(&res, 2, bytemuck::cast_slice(&mask))?;
-        self.write(&res, 3, &[0; 4])?;
+        res.write(&self.ctx, 0, bytemuck::bytes_of(&params))?;
+        res.write(&self.ctx, 1, bytemuck::cast_slice(out))?;
+        res.write(&self.ctx, 2, bytemuck::cast_slice(&mask))?;
+        res.write(&self.ctx, 3, &[0; 4])?;
         let wgs = n.div_ceil(DECODE_WG);
         let max = self.ctx.limits.max_compute_workgroups_per_dimension.max(1);
         let groups = (wgs.min(max), wgs.div_ceil(max));
-        let read = self.run(
+        let read = res.run(
+            &self.ctx,
             &self.decode,
-            &mut res,
             groups,
             &[(3, 4), (4, cand_bytes as u64)],
         )?;

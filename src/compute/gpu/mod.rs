@@ -25,6 +25,7 @@ mod context;
 mod detect;
 mod exec;
 mod pipelines;
+mod resident;
 
 pub use context::GpuOptions;
 pub use detect::GpuDetect;
