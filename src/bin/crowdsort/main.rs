@@ -14,6 +14,7 @@ mod plot;
 mod source;
 mod table;
 mod track;
+mod video_out;
 
 use clap::{Parser, Subcommand};
 

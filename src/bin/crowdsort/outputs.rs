@@ -13,7 +13,7 @@ use crowdsort::detect::annotate::TrackPainter;
 use crowdsort::trackers::TrackOutput;
 use serde::Serialize;
 
-use crate::frames::VideoWriter;
+use crate::video_out::VideoWriter;
 
 /// Centres kept per track for the drawn trails.
 const TRAIL_LEN: usize = 30;

@@ -27,6 +27,7 @@ use crate::eval as eval_cmd;
 use crate::frames::{self, FrameReader, SourceInfo};
 use crate::outputs::{Annotated, StageTimes, TrackLog, writer_thread};
 use crate::track::{TrackArgs, finish};
+use crate::video_out;
 
 /// Detector options of `crowdsort track --source` (flattened into `TrackArgs`).
 #[derive(Args, Debug, Clone)]
@@ -168,7 +169,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         .map(|p| frames::resolve(p))
         .collect::<Result<_>>()?;
     if let Some(v) = &src.save_video {
-        frames::require_ffmpeg(&format!("--save-video {}", v.display()))?;
+        video_out::require_ffmpeg(&format!("--save-video {}", v.display()))?;
     }
     let config = match &args.config {
         Some(p) => Some(
