@@ -2,20 +2,9 @@
 //! documented shape and an SVG plot; `--backend auto` says which backend it chose;
 //! `--backend gpu` with an adapter name that matches nothing fails with a typed error.
 
-use std::process::{Command, Output};
+mod common;
 
-fn crowdsort(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crowdsort"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run crowdsort")
-}
-
-fn ok(o: &Output) -> String {
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
+use common::{crowdsort, ok};
 
 #[test]
 fn bench_kernels_writes_json_and_plot() {

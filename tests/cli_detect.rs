@@ -4,29 +4,20 @@
 //! `SKIPPED: ...` and pass when it is not installed (`scripts/fetch-onnxruntime.sh`), unless
 //! `CROWDSORT_STRICT=1`.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-fn ort_available() -> bool {
-    let present = crowdsort::detect::ortlib::library_path().is_ok_and(|p| p.is_file());
-    if !present {
-        let msg = "ONNX Runtime library not found (run scripts/fetch-onnxruntime.sh)";
-        assert!(
-            std::env::var("CROWDSORT_STRICT").map_or(true, |v| v != "1"),
-            "{msg} (CROWDSORT_STRICT=1)"
-        );
-        eprintln!("\n*** SKIPPED: {msg} ***\n");
-    }
-    present
-}
+use common::ort_available;
 
 fn tiny_model() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tiny_yolo.onnx")
 }
 
 fn crowdsort(args: &[&str]) -> Command {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_crowdsort"));
-    cmd.arg("detect").args(args);
+    let mut cmd = common::crowdsort_cmd(&["detect"]);
+    cmd.args(args);
     cmd
 }
 

@@ -2,19 +2,14 @@
 //! own output on the same files (`tests/data/demo_trackeval_*.json`, made with
 //! `scripts/trackeval_reference.py` and trackeval 1.3.0), and bad input fails cleanly.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+use common::crowdsort;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn crowdsort(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_crowdsort"))
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("run crowdsort")
 }
 
 fn read_json(p: &Path) -> serde_json::Value {

@@ -2,21 +2,11 @@
 //! (assets/demo): every tracker writes MOTChallenge files that `eval` reads back, options and
 //! bad input behave as documented, and the bench JSON has its documented shape.
 
+mod common;
+
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
-fn crowdsort(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crowdsort"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("run crowdsort")
-}
-
-fn ok(o: &Output) -> String {
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
+use common::{crowdsort, ok};
 
 const APPEARANCE: [&str; 4] = [
     "--features-file",

@@ -7,31 +7,17 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn ort_available() -> bool {
-    let present = crowdsort::detect::ortlib::library_path().is_ok_and(|p| p.is_file());
-    if !present {
-        let msg = "ONNX Runtime library not found (run scripts/fetch-onnxruntime.sh)";
-        assert!(
-            std::env::var("CROWDSORT_STRICT").map_or(true, |v| v != "1"),
-            "{msg} (CROWDSORT_STRICT=1)"
-        );
-        eprintln!("\n*** SKIPPED: {msg} ***\n");
-    }
-    present
-}
+use std::process::Output;
 
 /// The int8 model and the MOT17-mini folder, when both are present and ORT is installed.
 fn inputs() -> Option<(PathBuf, PathBuf)> {
     let model = common::shared_path("models/yolov8n_int8.onnx")?;
     let mini = common::shared_path("data/MOT17-mini")?;
-    ort_available().then_some((model, mini))
+    common::ort_available().then_some((model, mini))
 }
 
 fn track(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_crowdsort"))
-        .arg("track")
+    common::crowdsort_cmd(&["track"])
         .args(args)
         .output()
         .unwrap()

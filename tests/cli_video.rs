@@ -10,15 +10,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn strict() -> bool {
-    std::env::var("CROWDSORT_STRICT").is_ok_and(|v| v == "1")
-}
-
-fn skip(msg: &str) {
-    assert!(!strict(), "{msg} (CROWDSORT_STRICT=1)");
-    let note = format!("\n*** SKIPPED: {msg} ***\n");
-    let _ = std::io::Write::write_all(&mut std::io::stderr(), note.as_bytes());
-}
+use common::{ort_available, skip};
 
 /// Whether both `ffmpeg` and `ffprobe` run (else a `SKIPPED` notice).
 fn ffmpeg_available() -> bool {
@@ -30,17 +22,8 @@ fn ffmpeg_available() -> bool {
     ok
 }
 
-fn ort_available() -> bool {
-    let ok = crowdsort::detect::ortlib::library_path().is_ok_and(|p| p.is_file());
-    if !ok {
-        skip("ONNX Runtime library not found (run scripts/fetch-onnxruntime.sh)");
-    }
-    ok
-}
-
 fn crowdsort(args: &[&str], path_env: Option<&Path>) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_crowdsort"));
-    cmd.args(args);
+    let mut cmd = common::crowdsort_cmd(args);
     if let Some(p) = path_env {
         cmd.env("PATH", p);
     }

@@ -7,55 +7,15 @@
 //! ONNX Runtime from `scripts/fetch-onnxruntime.sh`; when either is missing a test prints
 //! `SKIPPED: ...` and passes, unless `CROWDSORT_STRICT=1`.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use common::{ort_available, shared_path};
 use crowdsort::Error;
-use crowdsort::detect::{ClassSelector, DetectConfig, Detection, Detector, ortlib};
+use crowdsort::detect::{ClassSelector, DetectConfig, Detection, Detector};
 use crowdsort::io::{JpegDecoder, list_images, load_image, load_image_with};
-
-fn strict() -> bool {
-    std::env::var("CROWDSORT_STRICT").is_ok_and(|v| v == "1")
-}
-
-fn skip(msg: &str) {
-    assert!(!strict(), "{msg} (CROWDSORT_STRICT=1)");
-    eprintln!("\n*** SKIPPED: {msg} ***\n");
-}
-
-/// `rel` inside the shared folder, or `None` after a `SKIPPED` notice.
-fn shared_path(rel: &str) -> Option<PathBuf> {
-    let base = std::env::var_os("CROWDSORT_SHARED")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"));
-    let path = base.join(rel);
-    if path.exists() {
-        return Some(path);
-    }
-    skip(&format!(
-        "shared data not found: {} (set CROWDSORT_SHARED)",
-        path.display()
-    ));
-    None
-}
-
-/// Whether the ONNX Runtime library is installed (else a `SKIPPED` notice).
-fn ort_available() -> bool {
-    match ortlib::library_path() {
-        Ok(p) if p.is_file() => true,
-        Ok(p) => {
-            skip(&format!(
-                "ONNX Runtime library not found at {} (run scripts/fetch-onnxruntime.sh)",
-                p.display()
-            ));
-            false
-        }
-        Err(e) => {
-            skip(&e.to_string());
-            false
-        }
-    }
-}
 
 fn tiny(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

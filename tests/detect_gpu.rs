@@ -14,32 +14,16 @@ use std::process::Command;
 use std::sync::Arc;
 use std::time::Instant;
 
+use common::{ort_available, skip};
 use crowdsort::compute::{GpuDetect, GpuOptions};
 use crowdsort::detect::decode::{self, HeadShape, NmsParams};
-use crowdsort::detect::{DetectConfig, Detector, Letterbox, ortlib};
+use crowdsort::detect::{DetectConfig, Detector, Letterbox};
 use crowdsort::io::load_image;
-
-fn skip(msg: &str) {
-    assert!(
-        std::env::var("CROWDSORT_STRICT").as_deref() != Ok("1"),
-        "{msg} (CROWDSORT_STRICT=1)"
-    );
-    let note = format!("\n*** SKIPPED: {msg} ***\n");
-    let _ = std::io::Write::write_all(&mut std::io::stderr(), note.as_bytes());
-}
 
 fn gpu() -> Option<GpuDetect> {
     GpuDetect::new(&GpuOptions::default())
         .map_err(|e| skip(&format!("no Vulkan adapter ({e})")))
         .ok()
-}
-
-fn ort_available() -> bool {
-    let ok = ortlib::library_path().is_ok_and(|p| p.is_file());
-    if !ok {
-        skip("ONNX Runtime library not found (run scripts/fetch-onnxruntime.sh)");
-    }
-    ok
 }
 
 /// xorshift64* PRNG.
