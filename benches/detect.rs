@@ -8,7 +8,7 @@
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use crowdsort::compute::{GpuDetect, GpuOptions};
+use crowdsort::compute::{GpuDetect, GpuOptions, device_label};
 use crowdsort::detect::Letterbox;
 use crowdsort::detect::decode::{self, HeadShape, NmsParams};
 
@@ -45,15 +45,7 @@ fn head(shape: HeadShape) -> Vec<f32> {
 
 fn detect(c: &mut Criterion) {
     let gpu = match GpuDetect::new(&GpuOptions::default()) {
-        Ok(g) => {
-            let name = g.adapter_info().name.clone();
-            let label = if name.contains("llvmpipe") {
-                "lavapipe".to_string()
-            } else {
-                name
-            };
-            Some((label, g))
-        }
+        Ok(g) => Some((device_label(g.adapter_info()), g)),
         Err(e) => {
             println!("SKIPPED GPU benchmarks: {e}");
             None

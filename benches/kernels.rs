@@ -8,7 +8,7 @@
 use std::time::Duration;
 
 use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
-use crowdsort::compute::{Backend, CpuBackend, GpuBackend, GpuOptions};
+use crowdsort::compute::{Backend, CpuBackend, GpuBackend, GpuOptions, device_label};
 use crowdsort::motion::{MotionModel, TrackBatch};
 
 /// Detections per frame in every benchmark.
@@ -39,15 +39,7 @@ fn xyxy(k: usize) -> [f32; 4] {
 fn backends() -> Vec<(String, Box<dyn Backend>)> {
     let mut v: Vec<(String, Box<dyn Backend>)> = vec![("cpu".to_string(), Box::new(CpuBackend))];
     match GpuBackend::new(&GpuOptions::default()) {
-        Ok(g) => {
-            let name = g.adapter_info().name.clone();
-            let label = if name.contains("llvmpipe") {
-                "lavapipe".to_string()
-            } else {
-                name
-            };
-            v.push((label, Box::new(g)));
-        }
+        Ok(g) => v.push((device_label(g.adapter_info()), Box::new(g))),
         Err(e) => println!("SKIPPED GPU benchmarks: {e}"),
     }
     v

@@ -21,7 +21,7 @@ mod multi;
 mod shared;
 
 pub use cpu::{CpuBackend, cosine_min_bank, ema_update};
-pub use gpu::{GpuBackend, GpuDetect, GpuOptions, TransferTimes};
+pub use gpu::{GpuBackend, GpuDetect, GpuOptions, TransferTimes, device_label};
 pub use multi::MultiStream;
 pub use shared::{BackendChoice, SharedBackend, open_backend};
 

@@ -13,7 +13,6 @@ use crowdsort::compute::{GpuDetect, GpuOptions};
 use crowdsort::detect::draw::draw_detections;
 use crowdsort::detect::{ClassSelector, DetectConfig, Detection, Detector};
 use crowdsort::io::JpegDecoder;
-use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::frames::{self, FrameList, FrameReader};
@@ -206,17 +205,7 @@ pub fn run(args: &DetectArgs) -> Result<()> {
     if let Some(dir) = &args.save {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
-    let bar = match info.frames {
-        Some(n) if n > 1 => ProgressBar::new(n),
-        Some(_) => ProgressBar::hidden(),
-        None => ProgressBar::new_spinner(),
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{prefix:>16} [{bar:30}] {pos}/{len} frames {per_sec}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.set_prefix(info.name.clone());
+    let bar = frames::progress_bar(&info);
 
     let mut timings = Timings::default();
     let mut frames = Vec::new();

@@ -11,6 +11,7 @@ use anyhow::{Context, Result, bail};
 use crowdsort::detect::RgbImage;
 use crowdsort::io::images::IMAGE_EXTENSIONS;
 use crowdsort::io::{JpegDecoder, list_images, load_image_with, read_seqinfo};
+use indicatif::{ProgressBar, ProgressStyle};
 
 /// Frame rate assumed when neither `seqinfo.ini` nor the video says.
 pub const DEFAULT_FRAME_RATE: f64 = 30.0;
@@ -169,6 +170,23 @@ fn probe_video(path: &str) -> Result<SourceInfo> {
             height,
         },
     })
+}
+
+/// A progress bar over the frames of `info` (a spinner when the count is unknown, hidden for
+/// a single frame), prefixed with the sequence name.
+pub fn progress_bar(info: &SourceInfo) -> ProgressBar {
+    let bar = match info.frames {
+        Some(n) if n > 1 => ProgressBar::new(n),
+        Some(_) => ProgressBar::hidden(),
+        None => ProgressBar::new_spinner(),
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>16} [{bar:30}] {pos}/{len} frames {per_sec}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(info.name.clone());
+    bar
 }
 
 /// Decodes the frames of a [`FrameList`] one at a time.

@@ -20,7 +20,6 @@ use crowdsort::detect::{ClassSelector, DetectConfig, Detector, Letterbox, RgbIma
 use crowdsort::eval::Split;
 use crowdsort::io::{self, MotRecord};
 use crowdsort::trackers::{self, Detections, FrameInput, TrackOutput};
-use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::detect::{self, Backend as DetectBackend, JpegArg};
 use crate::eval as eval_cmd;
@@ -197,20 +196,6 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     Ok(())
 }
 
-fn progress_bar(info: &SourceInfo) -> ProgressBar {
-    let bar = match info.frames {
-        Some(n) => ProgressBar::new(n),
-        None => ProgressBar::new_spinner(),
-    };
-    bar.set_style(
-        ProgressStyle::with_template("{prefix:>16} [{bar:30}] {pos}/{len} frames {per_sec}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.set_prefix(info.name.clone());
-    bar
-}
-
 /// Detects and tracks one sequence and writes its outputs.
 fn run_sequence(
     args: &TrackArgs,
@@ -237,7 +222,7 @@ fn run_sequence(
         thread::spawn(move || writer_thread(draw_rx, frames_dir, video, rate))
     });
 
-    let bar = progress_bar(info);
+    let bar = frames::progress_bar(info);
     let mut times = StageTimes::default();
     let mut log = TrackLog::new(src.jsonl.is_some());
     let mut rows: Vec<MotRecord> = Vec::new();

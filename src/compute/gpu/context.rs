@@ -143,3 +143,13 @@ impl GpuContext {
         self.check()
     }
 }
+
+/// A short name for benchmark labels: `lavapipe` for Mesa's software Vulkan device (adapter
+/// name `llvmpipe ...`), else the adapter's own name.
+pub fn device_label(info: &wgpu::AdapterInfo) -> String {
+    if info.name.contains("llvmpipe") {
+        "lavapipe".to_string()
+    } else {
+        info.name.clone()
+    }
+}

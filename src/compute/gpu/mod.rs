@@ -27,7 +27,7 @@ mod exec;
 mod pipelines;
 mod resident;
 
-pub use context::GpuOptions;
+pub use context::{GpuOptions, device_label};
 pub use detect::GpuDetect;
 
 use std::time::Instant;
