@@ -8,15 +8,10 @@
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use crowdsort::compute::workload::unit;
 use crowdsort::compute::{GpuDetect, GpuOptions, device_label};
 use crowdsort::detect::Letterbox;
 use crowdsort::detect::decode::{self, HeadShape, NmsParams};
-
-/// Deterministic pseudo-random value in `[0, 1)` from an index.
-fn unit(k: usize) -> f32 {
-    let x = (k as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    ((x >> 40) as f32) / (1u64 << 24) as f32
-}
 
 /// A 1920x1080 RGB frame of smooth gradients plus noise.
 fn frame() -> Vec<u8> {

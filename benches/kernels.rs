@@ -8,6 +8,7 @@
 use std::time::Duration;
 
 use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
+use crowdsort::compute::workload::{tlwh, unit, xyxy};
 use crowdsort::compute::{Backend, CpuBackend, GpuBackend, GpuOptions, device_label};
 use crowdsort::motion::{MotionModel, TrackBatch};
 
@@ -15,26 +16,6 @@ use crowdsort::motion::{MotionModel, TrackBatch};
 const DETS: usize = 200;
 /// Embedding length for the cosine benchmark.
 const DIM: usize = 128;
-
-/// Deterministic pseudo-random value in `[0, 1)` from an index.
-fn unit(k: usize) -> f32 {
-    let x = (k as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    ((x >> 40) as f32) / (1u64 << 24) as f32
-}
-
-fn tlwh(k: usize) -> [f32; 4] {
-    [
-        1900.0 * unit(4 * k),
-        1000.0 * unit(4 * k + 1),
-        10.0 + 200.0 * unit(4 * k + 2),
-        20.0 + 300.0 * unit(4 * k + 3),
-    ]
-}
-
-fn xyxy(k: usize) -> [f32; 4] {
-    let t = tlwh(k);
-    [t[0], t[1], t[0] + t[2], t[1] + t[3]]
-}
 
 fn backends() -> Vec<(String, Box<dyn Backend>)> {
     let mut v: Vec<(String, Box<dyn Backend>)> = vec![("cpu".to_string(), Box::new(CpuBackend))];

@@ -14,11 +14,14 @@
 //!
 //! [`SharedBackend`] is the handle the trackers hold: one backend (one GPU device) shared by
 //! any number of trackers, with the optional fallback to the CPU of `--backend auto`.
+//!
+//! [`workload`] makes the seeded inputs that the benchmarks feed to both backends.
 
 pub mod cpu;
 pub mod gpu;
 mod multi;
 mod shared;
+pub mod workload;
 
 pub use cpu::{CpuBackend, cosine_min_bank, ema_update};
 pub use gpu::{GpuBackend, GpuDetect, GpuOptions, TransferTimes, device_label};

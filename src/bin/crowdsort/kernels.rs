@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 
 use crowdsort::Result;
 use crowdsort::compute::Backend;
+use crowdsort::compute::workload::{batch, embeddings, tlwh, unit, xyxy};
 use crowdsort::motion::{MotionModel, TrackBatch};
 
 /// Kernel names, in table order.
@@ -22,44 +23,6 @@ pub const KERNELS: [&str; 8] = [
 
 /// Bank rows per track in `min_bank` (so `n` bank rows belong to `n / BANK` tracks).
 pub const BANK: usize = 4;
-
-/// Deterministic pseudo-random value in `[0, 1)` from an index.
-fn unit(k: usize) -> f32 {
-    let x = (k as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-    ((x >> 40) as f32) / (1u64 << 24) as f32
-}
-
-fn tlwh(k: usize) -> [f32; 4] {
-    [
-        1900.0 * unit(4 * k),
-        1000.0 * unit(4 * k + 1),
-        10.0 + 200.0 * unit(4 * k + 2),
-        20.0 + 300.0 * unit(4 * k + 3),
-    ]
-}
-
-fn xyxy(k: usize) -> [f32; 4] {
-    let t = tlwh(k);
-    [t[0], t[1], t[0] + t[2], t[1] + t[3]]
-}
-
-/// `rows` unit-norm embeddings of length `dim`, seeded by `seed`.
-fn embeddings(rows: usize, dim: usize, seed: usize) -> Vec<f32> {
-    let mut v: Vec<f32> = (0..rows * dim)
-        .map(|k| unit(k + seed * 7919) - 0.5)
-        .collect();
-    crowdsort::association::cost::l2_normalize(&mut v, dim);
-    v
-}
-
-fn batch(model: MotionModel, n: usize) -> TrackBatch {
-    let mut b = TrackBatch::new(model);
-    for k in 0..n {
-        b.push(tlwh(k));
-    }
-    b.predict_all();
-    b
-}
 
 /// The inputs of one kernel at one size.
 pub struct Workload {
