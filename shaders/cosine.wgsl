@@ -1,6 +1,6 @@
 // Cosine appearance distances (Wojke 2017 DeepSORT `_cosine_distance` /
 // `_nn_cosine_distance`), one thread per output entry.
-// * `matrix`: `1 - a_i . b_j`, dot summed in index order (`association::cosine_distance`).
+// * `matrix`: `1 - a_i . b_j` (`association::cosine_distance`, dot as `dot_rows` below).
 // * `min_bank`: per (track, detection), the minimum of `1 - bank_r . det_j` over the
 //   track's bank rows `rows[offsets[i] .. offsets[i + 1]]` (infinity when it has none).
 
@@ -22,10 +22,27 @@ struct Params {
 @group(0) @binding(4) var<storage, read> offsets: array<u32>;
 @group(0) @binding(5) var<storage, read> bank_rows: array<u32>;
 
+// `association::cost::dot`, in the same order: lanes k mod 8 over the whole blocks of 8
+// (two vec4 accumulators: lanes 0-3 and 4-7), combined as ((l0+l4)+(l2+l6))+((l1+l5)+(l3+l7)),
+// then the leftover products in index order.
 fn dot_rows(i: u32, j: u32) -> f32 {
-    var d = 0.0;
-    for (var k = 0u; k < params.dim; k++) {
-        d += lhs[i * params.dim + k] * rhs[j * params.dim + k];
+    let a = i * params.dim;
+    let b = j * params.dim;
+    let whole = params.dim / 8u * 8u;
+    var lo = vec4<f32>(0.0);
+    var hi = vec4<f32>(0.0);
+    for (var k = 0u; k < whole; k += 8u) {
+        let x0 = vec4<f32>(lhs[a + k], lhs[a + k + 1u], lhs[a + k + 2u], lhs[a + k + 3u]);
+        let y0 = vec4<f32>(rhs[b + k], rhs[b + k + 1u], rhs[b + k + 2u], rhs[b + k + 3u]);
+        let x1 = vec4<f32>(lhs[a + k + 4u], lhs[a + k + 5u], lhs[a + k + 6u], lhs[a + k + 7u]);
+        let y1 = vec4<f32>(rhs[b + k + 4u], rhs[b + k + 5u], rhs[b + k + 6u], rhs[b + k + 7u]);
+        lo += x0 * y0;
+        hi += x1 * y1;
+    }
+    let s = lo + hi;
+    var d = (s.x + s.z) + (s.y + s.w);
+    for (var k = whole; k < params.dim; k++) {
+        d += lhs[a + k] * rhs[b + k];
     }
     return d;
 }

@@ -62,14 +62,43 @@ pub fn cosine_distance(a: &[f32], b: &[f32], dim: usize) -> Vec<f32> {
     let mut out = Vec::with_capacity((a.len() / dim) * (b.len() / dim));
     for ra in a.chunks_exact(dim) {
         for rb in b.chunks_exact(dim) {
-            let mut dot = 0.0f32;
-            for (x, y) in ra.iter().zip(rb) {
-                dot += x * y;
-            }
-            out.push(1.0 - dot);
+            out.push(1.0 - dot(ra, rb));
         }
     }
     out
+}
+
+/// Lanes of [`dot`]'s partial sums.
+pub const DOT_LANES: usize = 8;
+
+/// The dot product of `a` and `b` (the shorter length) in a fixed order that the compiler can
+/// vectorise and `shaders/cosine.wgsl` repeats exactly: lane `l` sums the products at
+/// `k = l mod 8` over the whole blocks of 8, the lanes are combined as
+/// `((l0 + l4) + (l2 + l6)) + ((l1 + l5) + (l3 + l7))`, then the leftover products are added
+/// in index order.
+pub fn dot(a: &[f32], b: &[f32]) -> f32 {
+    let n = a.len().min(b.len());
+    let whole = n / DOT_LANES * DOT_LANES;
+    let mut acc = [0.0f32; DOT_LANES];
+    for (ca, cb) in a[..whole]
+        .chunks_exact(DOT_LANES)
+        .zip(b[..whole].chunks_exact(DOT_LANES))
+    {
+        for l in 0..DOT_LANES {
+            acc[l] += ca[l] * cb[l];
+        }
+    }
+    let s = [
+        acc[0] + acc[4],
+        acc[1] + acc[5],
+        acc[2] + acc[6],
+        acc[3] + acc[7],
+    ];
+    let mut d = (s[0] + s[2]) + (s[1] + s[3]);
+    for k in whole..n {
+        d += a[k] * b[k];
+    }
+    d
 }
 
 /// DeepSORT `gate_cost_matrix` for one track: in row `row` of a matrix with `cols`
@@ -145,6 +174,28 @@ mod tests {
         }
         assert!(cosine_distance(&a, &b, 0).is_empty());
         l2_normalize(&mut a, 0);
+    }
+
+    #[test]
+    fn dot_is_a_dot_product_for_every_length() {
+        for n in 0..40 {
+            let a: Vec<f32> = (0..n).map(|k| ((k * 7 % 11) as f32 - 5.0) * 0.1).collect();
+            let b: Vec<f32> = (0..n).map(|k| ((k * 3 % 13) as f32 - 6.0) * 0.3).collect();
+            let want: f64 = a
+                .iter()
+                .zip(&b)
+                .map(|(x, y)| f64::from(*x) * f64::from(*y))
+                .sum();
+            assert!((f64::from(dot(&a, &b)) - want).abs() < 1e-5, "n = {n}");
+        }
+        // Lanes are combined in the documented order: with these magnitudes a sequential sum
+        // would lose the 1.0 of lane 1 against lane 0's 1e8 before lane 4 cancels it.
+        let mut a = vec![0.0f32; 8];
+        a[0] = 1e8;
+        a[1] = 1.0;
+        a[4] = -1e8;
+        assert_eq!(dot(&a, &[1.0; 8]), 1.0);
+        assert_eq!(dot(&a, &[1.0; 3]), 1e8 + 1.0); // shorter: all tail, in order
     }
 
     #[test]

@@ -6,7 +6,7 @@
 
 use super::{Backend, check_ema, check_matches};
 use crate::Result;
-use crate::association::cost::{cosine_distance, l2_normalize};
+use crate::association::cost::{cosine_distance, dot, l2_normalize};
 use crate::geometry::iou_matrix;
 use crate::motion::TrackBatch;
 
@@ -34,8 +34,9 @@ pub fn cosine_min_bank(
         if t >= n_tracks {
             continue;
         }
-        let d = cosine_distance(row, dets, dim);
-        for (o, v) in out[t * n_dets..(t + 1) * n_dets].iter_mut().zip(d) {
+        let outs = &mut out[t * n_dets..(t + 1) * n_dets];
+        for (o, det) in outs.iter_mut().zip(dets.chunks_exact(dim)) {
+            let v = 1.0 - dot(row, det);
             if v < *o {
                 *o = v;
             }
