@@ -330,7 +330,8 @@ fn unknown_adapter_name_is_a_typed_error() {
 #[test]
 fn chunked_dispatch_matches_cpu() {
     // 256 KiB bindings and 4 workgroups per dimension: predict runs in chunks of 1024
-    // tracks on a 2-D grid, IoU in chunks of 1024 outputs, gating in chunks of tracks.
+    // tracks on a 2-D grid, IoU in chunks of 1024 outputs, gating in chunks of tracks, the
+    // cosine kernels in blocks of input rows.
     let opts = GpuOptions {
         max_storage_binding_bytes: Some(256 * 1024),
         max_workgroups_per_dimension: Some(4),
@@ -363,6 +364,30 @@ fn chunked_dispatch_matches_cpu() {
     gpu.gating_matrix(&b, &idx, &dets, false, &mut g)
         .expect("chunked gating");
     assert_close("chunked gating", &g, &w, 1e-4, 0.0);
+    // Cosine inputs larger than a binding are split into blocks of rows: 3000 x 512 B of
+    // tracks and 700 x 512 B of detections; a 2500-row bank over 40 tracks (plus rows of an
+    // ignored owner) against 600 detections.
+    let dim = 128;
+    let mut unit_rows = |n: usize| -> Vec<f32> {
+        let mut v: Vec<f32> = (0..n * dim).map(|_| rng.f(-1.0, 1.0)).collect();
+        CpuBackend.l2_normalize(&mut v, dim).expect("cpu l2");
+        v
+    };
+    let (ta, tb) = (unit_rows(3000), unit_rows(700));
+    CpuBackend
+        .cosine_matrix(&ta, &tb, dim, &mut w)
+        .expect("cpu cosine");
+    gpu.cosine_matrix(&ta, &tb, dim, &mut g)
+        .expect("chunked cosine");
+    assert_close("chunked cosine", &g, &w, 0.0, 1e-5);
+    let (bank, dets) = (unit_rows(2500), unit_rows(600));
+    let owners: Vec<u32> = (0..2500).map(|k| (k * 7 % 41) as u32).collect();
+    CpuBackend
+        .cosine_min_bank(&dets, &bank, &owners, 40, dim, &mut w)
+        .expect("cpu bank");
+    gpu.cosine_min_bank(&dets, &bank, &owners, 40, dim, &mut g)
+        .expect("chunked bank");
+    assert_close("chunked min_bank", &g, &w, 0.0, 1e-5);
     // Detections are bound whole: 20,000 x 16 B exceed the 256 KiB binding.
     let many = vec![[0.0, 0.0, 10.0, 10.0]; 20_000];
     let r = gpu.gating_matrix(&b, &idx[..2], &many, false, &mut g);

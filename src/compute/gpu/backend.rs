@@ -175,21 +175,33 @@ impl Backend for GpuBackend {
             return Ok(());
         }
         let (ra, rb) = (a.len() / dim, b.len() / dim);
-        self.up(0, &a[..ra * dim])?;
-        self.up(1, &b[..rb * dim])?;
-        let params = Params {
-            cols: idx(rb)?,
-            dim: idx(dim)?,
-            ..Default::default()
-        };
-        Ok(self.matrix(
-            |p| &p.cosine,
-            params,
-            &[(1, 0), (2, 1)],
-            (3, 2),
-            ra * rb,
-            out,
-        )?)
+        let cap = self.rows_per_binding(dim);
+        if ra <= cap && rb <= cap {
+            return self.cosine_whole(a, b, dim, out);
+        }
+        // Blocks of rows that each fit one binding; every entry is computed exactly as in
+        // one call, so the result does not depend on the blocking.
+        out.clear();
+        out.resize(ra * rb, 0.0);
+        let mut part = Vec::new();
+        for a0 in (0..ra).step_by(cap) {
+            let a1 = (a0 + cap).min(ra);
+            for b0 in (0..rb).step_by(cap) {
+                let b1 = (b0 + cap).min(rb);
+                self.cosine_whole(
+                    &a[a0 * dim..a1 * dim],
+                    &b[b0 * dim..b1 * dim],
+                    dim,
+                    &mut part,
+                )?;
+                let w = b1 - b0;
+                for (i, row) in part.chunks_exact(w).enumerate() {
+                    let at = (a0 + i) * rb + b0;
+                    out[at..at + w].copy_from_slice(row);
+                }
+            }
+        }
+        Ok(())
     }
 
     fn cosine_min_bank(
@@ -207,39 +219,40 @@ impl Backend for GpuBackend {
         }
         let n_dets = dets.len() / dim;
         let n_bank = (bank.len() / dim).min(bank_owner.len());
-        // CSR of bank rows per track, each track's rows in bank order.
-        let mut offsets = vec![0u32; n_tracks + 1];
-        for &o in &bank_owner[..n_bank] {
-            if let Some(c) = offsets
-                .get_mut(o as usize + 1)
-                .filter(|_| (o as usize) < n_tracks)
-            {
-                *c += 1;
+        let cap = self.rows_per_binding(dim);
+        if n_bank <= cap && n_dets <= cap {
+            return self.min_bank_whole(dets, bank, bank_owner, n_tracks, dim, out);
+        }
+        // A bank (or detection set) larger than one binding: the minimum over each block of
+        // bank rows, then the minimum over the blocks, in bank order (`<`, so NaN never wins,
+        // as in one call).
+        out.clear();
+        out.resize(n_tracks * n_dets, f32::INFINITY);
+        let mut part = Vec::new();
+        for b0 in (0..n_bank).step_by(cap) {
+            let b1 = (b0 + cap).min(n_bank);
+            for d0 in (0..n_dets).step_by(cap) {
+                let d1 = (d0 + cap).min(n_dets);
+                self.min_bank_whole(
+                    &dets[d0 * dim..d1 * dim],
+                    &bank[b0 * dim..b1 * dim],
+                    &bank_owner[b0..b1],
+                    n_tracks,
+                    dim,
+                    &mut part,
+                )?;
+                let w = d1 - d0;
+                for (t, row) in part.chunks_exact(w).enumerate() {
+                    let at = t * n_dets + d0;
+                    for (o, &v) in out[at..at + w].iter_mut().zip(row) {
+                        if v < *o {
+                            *o = v;
+                        }
+                    }
+                }
             }
         }
-        for t in 0..n_tracks {
-            offsets[t + 1] += offsets[t];
-        }
-        let mut fill = offsets.clone();
-        let mut rows = vec![0u32; offsets[n_tracks] as usize];
-        for (r, &o) in bank_owner[..n_bank].iter().enumerate() {
-            if let Some(f) = fill.get_mut(o as usize).filter(|_| (o as usize) < n_tracks) {
-                rows[*f as usize] = idx(r)?;
-                *f += 1;
-            }
-        }
-        self.up(0, &bank[..n_bank * dim])?;
-        self.up(1, &dets[..n_dets * dim])?;
-        self.up(3, &offsets)?;
-        self.up(4, &rows)?;
-        let params = Params {
-            cols: idx(n_dets)?,
-            dim: idx(dim)?,
-            ..Default::default()
-        };
-        let inputs = [(1, 0), (2, 1), (4, 3), (5, 4)];
-        let items = n_tracks * n_dets;
-        Ok(self.matrix(|p| &p.min_bank, params, &inputs, (3, 2), items, out)?)
+        Ok(())
     }
 
     fn l2_normalize(&mut self, rows: &mut [f32], dim: usize) -> Result<()> {

@@ -22,6 +22,7 @@
 mod backend;
 mod buffers;
 mod context;
+mod cosine;
 mod detect;
 mod exec;
 mod pipelines;
