@@ -140,6 +140,39 @@ fn lossless_video_tracks_exactly_like_its_frames() {
 }
 
 #[test]
+fn rotated_video_is_read_upright() {
+    if !ffmpeg_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    // A 64x32 clip whose display matrix says "turn a quarter": ffmpeg writes 32x64 frames.
+    let (plain, rotated) = (dir.path().join("plain.mp4"), dir.path().join("rotated.mp4"));
+    #[rustfmt::skip]
+    ffmpeg(&["-f", "lavfi", "-i", "testsrc=size=64x32:rate=10", "-frames:v", "3", "-c:v", "mpeg4",
+             s(&plain)]);
+    #[rustfmt::skip]
+    ffmpeg(&["-i", s(&plain), "-c", "copy", "-metadata:s:v", "rotate=90", s(&rotated)]);
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tiny_yolo.onnx");
+    if !ort_available() {
+        return;
+    }
+    let saved = dir.path().join("saved");
+    #[rustfmt::skip]
+    let res = crowdsort(&[
+        "detect", "--source", s(&rotated), "--model", s(&model), "--save", s(&saved),
+    ], None);
+    assert!(
+        res.status.success(),
+        "{}",
+        String::from_utf8_lossy(&res.stderr)
+    );
+    for f in ["000001.jpg", "000002.jpg", "000003.jpg"] {
+        let img = image::open(saved.join(f)).unwrap();
+        assert_eq!((img.width(), img.height()), (32, 64), "{f}");
+    }
+}
+
+#[test]
 fn failing_encoder_is_an_error_keeps_the_old_file_and_the_tracks() {
     if !ffmpeg_available() || !ort_available() {
         return;

@@ -12,7 +12,9 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
-use image::RgbImage;
+use image::metadata::Orientation;
+use image::{ImageDecoder, RgbImage};
+use mozjpeg::ColorSpace;
 
 use crate::{Error, Result};
 
@@ -63,32 +65,58 @@ pub fn load_image_with(path: &Path, jpeg: JpegDecoder) -> Result<RgbImage> {
 }
 
 /// Decodes the bytes of a JPEG or PNG image; the error is the decoder's message.
+///
+/// JPEGs are turned upright by their EXIF orientation, as `cv2.imread` does. CMYK and YCCK
+/// JPEGs, which libjpeg cannot convert to RGB, are read by `image` with either setting.
 pub fn decode_image(data: &[u8], jpeg: JpegDecoder) -> std::result::Result<RgbImage, String> {
-    if jpeg == JpegDecoder::Libjpeg && data.starts_with(&[0xFF, 0xD8, 0xFF]) {
-        return decode_libjpeg(data);
+    let is_jpeg = data.starts_with(&[0xFF, 0xD8, 0xFF]);
+    let by_libjpeg = match jpeg {
+        JpegDecoder::Libjpeg if is_jpeg => decode_libjpeg(data)?,
+        _ => None,
+    };
+    let img = match by_libjpeg {
+        Some(img) => img,
+        None => image::load_from_memory(data)
+            .map_err(|e| e.to_string())?
+            .into_rgb8(),
+    };
+    if !is_jpeg {
+        return Ok(img);
     }
-    let img = image::load_from_memory(data).map_err(|e| e.to_string())?;
-    Ok(img.into_rgb8())
+    let orientation = image::codecs::jpeg::JpegDecoder::new(std::io::Cursor::new(data))
+        .and_then(|mut d| d.orientation())
+        .unwrap_or(Orientation::NoTransforms);
+    if orientation == Orientation::NoTransforms {
+        return Ok(img);
+    }
+    let mut dynamic = image::DynamicImage::ImageRgb8(img);
+    dynamic.apply_orientation(orientation);
+    Ok(dynamic.into_rgb8())
 }
 
-/// libjpeg-turbo decoding. Fatal libjpeg errors unwind out of the C code (`mozjpeg-sys` is
-/// built with `-fexceptions`) and are caught here; a file cut short, which libjpeg would
-/// silently pad with grey, is refused.
-fn decode_libjpeg(data: &[u8]) -> std::result::Result<RgbImage, String> {
+/// libjpeg-turbo decoding; `None` for CMYK/YCCK files. Fatal libjpeg errors unwind out of the
+/// C code (`mozjpeg-sys` is built with `-fexceptions`) and are caught here; a file cut short,
+/// which libjpeg would silently pad with grey, is refused.
+fn decode_libjpeg(data: &[u8]) -> std::result::Result<Option<RgbImage>, String> {
     let last = |marker: u8| data.windows(2).rposition(|w| w == [0xFF, marker]);
     match (last(0xDA), last(0xD9)) {
         (Some(sos), Some(eoi)) if eoi > sos => {}
         (None, _) => return Err("JPEG is truncated or corrupt (no start-of-scan marker)".into()),
         _ => return Err("JPEG is truncated (no end-of-image marker after the last scan)".into()),
     }
-    let run = || -> std::io::Result<(usize, usize, Vec<u8>)> {
-        let mut started = mozjpeg::Decompress::new_mem(data)?.rgb()?;
+    let run = || -> std::io::Result<Option<(usize, usize, Vec<u8>)>> {
+        let header = mozjpeg::Decompress::new_mem(data)?;
+        let space = header.color_space();
+        if matches!(space, ColorSpace::JCS_CMYK | ColorSpace::JCS_YCCK) {
+            return Ok(None);
+        }
+        let mut started = header.rgb()?;
         let (w, h) = (started.width(), started.height());
         let pixels = started.read_scanlines::<u8>()?;
         started.finish()?;
-        Ok((w, h, pixels))
+        Ok(Some((w, h, pixels)))
     };
-    let (w, h, pixels) = match catch_unwind(AssertUnwindSafe(run)) {
+    let decoded = match catch_unwind(AssertUnwindSafe(run)) {
         Ok(result) => result.map_err(|e| format!("libjpeg: {e}"))?,
         Err(payload) => {
             let msg = payload
@@ -99,11 +127,16 @@ fn decode_libjpeg(data: &[u8]) -> std::result::Result<RgbImage, String> {
             return Err(msg);
         }
     };
+    let Some((w, h, pixels)) = decoded else {
+        return Ok(None);
+    };
     let (w, h) = (
         u32::try_from(w).map_err(|_| "JPEG too wide")?,
         u32::try_from(h).map_err(|_| "JPEG too tall")?,
     );
-    RgbImage::from_raw(w, h, pixels).ok_or_else(|| "libjpeg returned a short image".into())
+    RgbImage::from_raw(w, h, pixels)
+        .map(Some)
+        .ok_or_else(|| "libjpeg returned a short image".into())
 }
 
 /// The images of `source`: the file itself, or the JPEG/PNG files of a folder (for example a
@@ -190,6 +223,37 @@ mod tests {
             .max()
             .unwrap();
         assert!(max_diff <= 8, "decoders differ by {max_diff} levels");
+    }
+
+    /// `jpeg` with an EXIF APP1 segment holding only `Orientation = value` after its SOI.
+    fn with_orientation(jpeg: &[u8], value: u8) -> Vec<u8> {
+        let mut tiff = b"II*\0\x08\0\0\0\x01\0\x12\x01\x03\0\x01\0\0\0".to_vec();
+        tiff.extend_from_slice(&[value, 0, 0, 0, 0, 0, 0, 0]);
+        let mut app1 = b"Exif\0\0".to_vec();
+        app1.extend_from_slice(&tiff);
+        let len = (app1.len() + 2) as u16;
+        let mut out = jpeg[..2].to_vec();
+        out.extend_from_slice(&[0xFF, 0xE1]);
+        out.extend_from_slice(&len.to_be_bytes());
+        out.extend_from_slice(&app1);
+        out.extend_from_slice(&jpeg[2..]);
+        out
+    }
+
+    #[test]
+    fn exif_orientation_turns_jpegs_upright() {
+        let plain = jpeg_bytes(40, 24);
+        for jpeg in [JpegDecoder::Libjpeg, JpegDecoder::Image] {
+            let upright = decode_image(&plain, jpeg).unwrap();
+            let cw = decode_image(&with_orientation(&plain, 6), jpeg).unwrap();
+            assert_eq!(cw, image::imageops::rotate90(&upright), "{jpeg:?}");
+            let flipped = decode_image(&with_orientation(&plain, 3), jpeg).unwrap();
+            assert_eq!(flipped, image::imageops::rotate180(&upright), "{jpeg:?}");
+            assert_eq!(
+                decode_image(&with_orientation(&plain, 1), jpeg).unwrap(),
+                upright
+            );
+        }
     }
 
     #[test]

@@ -129,7 +129,7 @@ fn probe_video(path: &str) -> Result<SourceInfo> {
         "-select_streams",
         "v:0",
         "-show_entries",
-        "stream=width,height,r_frame_rate,nb_frames",
+        "stream=width,height,r_frame_rate,nb_frames:stream_side_data=rotation",
         "-of",
         "default=noprint_wrappers=1",
         path,
@@ -152,7 +152,15 @@ fn probe_video(path: &str) -> Result<SourceInfo> {
             .filter(|&v| v > 0)
             .with_context(|| format!("{path}: ffprobe reports no video {key} (no video stream?)"))
     };
-    let (width, height) = (dim("width")?, dim("height")?);
+    let (mut width, mut height) = (dim("width")?, dim("height")?);
+    // ffmpeg turns frames upright by the display matrix (phone videos): a quarter turn swaps
+    // the size of the frames it writes.
+    let rotation: f64 = field("rotation")
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(0.0);
+    if (rotation.abs() / 90.0).round() as i64 % 2 == 1 {
+        std::mem::swap(&mut width, &mut height);
+    }
     let frame_rate = field("r_frame_rate")
         .and_then(|r| {
             let (n, d) = r.split_once('/')?;
