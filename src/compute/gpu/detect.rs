@@ -178,7 +178,6 @@ impl GpuDetect {
         if res.key != Some(key) {
             // New buffers or new geometry: upload the constant inputs again.
             let lut: Vec<f32> = (0..=255u8).map(|v| f32::from(v) / 255.0).collect();
-            res.write(&self.ctx, 0, bytemuck::bytes_of(&params))?;
             let xt = tap_table(lb.src_w, lb.new_w);
             res.write(&self.ctx, 2, bytemuck::cast_slice(&xt))?;
             let yt = tap_table(lb.src_h, lb.new_h);
@@ -190,14 +189,12 @@ impl GpuDetect {
         res.write(&self.ctx, 0, bytemuck::bytes_of(&params))?;
         res.write(&self.ctx, 1, rgb)?;
         let groups = (lb.dst_w.div_ceil(LB_SIDE), lb.dst_h.div_ceil(LB_SIDE));
-        let read = res.run(&self.ctx, &self.letterbox, groups, &[(5, out_bytes as u64)])?;
-        let data = read
-            .first()
-            .ok_or_else(|| GpuError::Validation("no read-back".into()))?;
-        for (o, w) in out.iter_mut().zip(words(data)) {
-            *o = f32::from_bits(w);
-        }
-        Ok(())
+        let copies = [(5, out_bytes as u64)];
+        res.run(&self.ctx, &self.letterbox, groups, &copies, |parts| {
+            for (o, w) in out.iter_mut().zip(words(parts[0])) {
+                *o = f32::from_bits(w);
+            }
+        })
     }
 
     /// GPU twin of [`decode::decode_candidates`]: the same candidates, sorted by score
@@ -254,31 +251,24 @@ impl GpuDetect {
         let wgs = n.div_ceil(DECODE_WG);
         let max = self.ctx.limits.max_compute_workgroups_per_dimension.max(1);
         let groups = (wgs.min(max), wgs.div_ceil(max));
-        let read = res.run(
-            &self.ctx,
-            &self.decode,
-            groups,
-            &[(3, 4), (4, cand_bytes as u64)],
-        )?;
-        let (count, raw) = match read.as_slice() {
-            [c, r] => (c, r),
-            _ => return Err(GpuError::Validation("no read-back".into()).into()),
-        };
-        let count = words(count).next().unwrap_or(0) as usize;
-        let words: Vec<u32> = words(raw).collect();
-        let mut rows: Vec<(u32, Candidate)> = words
-            .chunks_exact(CAND_WORDS)
-            .take(count.min(head.num_anchors))
-            .map(|w| {
-                let f = |i: usize| f32::from_bits(w[i]);
-                let cand = Candidate {
-                    xyxy: [f(0), f(1), f(2), f(3)],
-                    score: f(4),
-                    class: w[5] as usize,
-                };
-                (w[6], cand)
-            })
-            .collect();
+        let copies = [(3, 4), (4, cand_bytes as u64)];
+        let mut rows = res.run(&self.ctx, &self.decode, groups, &copies, |parts| {
+            let count = (words(parts[0]).next().unwrap_or(0) as usize).min(head.num_anchors);
+            let used = (count * CAND_WORDS * 4).min(parts[1].len());
+            let words: Vec<u32> = words(&parts[1][..used]).collect();
+            words
+                .chunks_exact(CAND_WORDS)
+                .map(|w| {
+                    let f = |i: usize| f32::from_bits(w[i]);
+                    let cand = Candidate {
+                        xyxy: [f(0), f(1), f(2), f(3)],
+                        score: f(4),
+                        class: w[5] as usize,
+                    };
+                    (w[6], cand)
+                })
+                .collect::<Vec<(u32, Candidate)>>()
+        })?;
         rows.sort_by(|a, b| b.1.score.total_cmp(&a.1.score).then(a.0.cmp(&b.0)));
         Ok(rows.into_iter().map(|(_, c)| c).collect())
     }

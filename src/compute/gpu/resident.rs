@@ -92,16 +92,17 @@ impl<const N: usize> Resident<N> {
         Ok(())
     }
 
-    /// Dispatches `pipe` over `groups` with these buffers, copies `copies` (binding,
-    /// bytes; packed one after the other at 256-byte aligned offsets) into the read-back
-    /// buffer and returns each copied range.
-    pub fn run(
+    /// Dispatches `pipe` over `groups` with these buffers, copies `copies` (binding, bytes;
+    /// packed one after the other at 256-byte aligned offsets) into the read-back buffer and
+    /// hands the copied ranges, still mapped, to `read`.
+    pub fn run<R>(
         &mut self,
         ctx: &GpuContext,
         pipe: &wgpu::ComputePipeline,
         groups: (u32, u32),
         copies: &[(usize, u64)],
-    ) -> Result<Vec<Vec<u8>>> {
+        read: impl FnOnce(&[&[u8]]) -> R,
+    ) -> Result<R> {
         let dev = &ctx.device;
         let max = ctx.limits.max_compute_workgroups_per_dimension;
         if groups.0 > max || groups.1 > max {
@@ -156,10 +157,11 @@ impl<const N: usize> Resident<N> {
             let view = staging
                 .get_mapped_range(..offset.max(4))
                 .map_err(|e| GpuError::Validation(format!("mapped range: {e}")))?;
-            ranges
+            let parts: Vec<&[u8]> = ranges
                 .iter()
-                .map(|&(o, n)| view[o as usize..(o + n) as usize].to_vec())
-                .collect()
+                .map(|&(o, n)| &view[o as usize..(o + n) as usize])
+                .collect();
+            read(&parts)
         };
         staging.unmap();
         ctx.check()?;
