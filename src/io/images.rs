@@ -257,6 +257,22 @@ mod tests {
     }
 
     #[test]
+    fn cmyk_jpegs_go_through_the_image_crate() {
+        let (w, h) = (16usize, 8usize);
+        let cmyk: Vec<u8> = (0..w * h * 4).map(|k| (k * 37 % 256) as u8).collect();
+        let mut comp = mozjpeg::Compress::new(ColorSpace::JCS_CMYK);
+        comp.set_size(w, h);
+        comp.set_quality(90.0);
+        let mut started = comp.start_compress(Vec::new()).unwrap();
+        started.write_scanlines(&cmyk).unwrap();
+        let bytes = started.finish().unwrap();
+        let a = decode_image(&bytes, JpegDecoder::Libjpeg).unwrap();
+        let b = decode_image(&bytes, JpegDecoder::Image).unwrap();
+        assert_eq!(a.dimensions(), (16, 8));
+        assert_eq!(a, b);
+    }
+
+    #[test]
     fn bad_jpegs_are_errors_not_panics() {
         let bytes = jpeg_bytes(32, 32);
         for cut in [bytes.len() / 2, bytes.len() - 10] {
