@@ -15,7 +15,8 @@ impl GpuBackend {
             .max(1)
     }
 
-    /// [`Backend::cosine_matrix`] with both inputs bound whole.
+    /// [`Backend::cosine_matrix`](crate::compute::Backend::cosine_matrix) with both inputs bound whole (`dim > 0`, checked by the
+    /// caller).
     pub(super) fn cosine_whole(
         &mut self,
         a: &[f32],
@@ -23,10 +24,6 @@ impl GpuBackend {
         dim: usize,
         out: &mut Vec<f32>,
     ) -> Result<()> {
-        if dim == 0 {
-            out.clear();
-            return Ok(());
-        }
         let (ra, rb) = (a.len() / dim, b.len() / dim);
         self.up(0, &a[..ra * dim])?;
         self.up(1, &b[..rb * dim])?;
@@ -45,7 +42,8 @@ impl GpuBackend {
         )?)
     }
 
-    /// [`Backend::cosine_min_bank`] with every input bound whole.
+    /// [`Backend::cosine_min_bank`](crate::compute::Backend::cosine_min_bank) with every input bound whole (`dim > 0`, checked by the
+    /// caller).
     pub(super) fn min_bank_whole(
         &mut self,
         dets: &[f32],
@@ -55,10 +53,6 @@ impl GpuBackend {
         dim: usize,
         out: &mut Vec<f32>,
     ) -> Result<()> {
-        if dim == 0 {
-            out.clear();
-            return Ok(());
-        }
         let n_dets = dets.len() / dim;
         let n_bank = (bank.len() / dim).min(bank_owner.len());
         // CSR of bank rows per track, each track's rows in bank order.
