@@ -2,8 +2,9 @@
 //! 640x640 input: the letterbox (`Letterbox::fill_chw` against `shaders/letterbox.wgsl`) and
 //! the head decoding + NMS of a seeded [84, 8400] YOLOv8 head (`decode::postprocess` against
 //! `shaders/yolo_decode.wgsl` + host NMS). GPU times include upload and read-back and are
-//! labelled `lavapipe` when the adapter is Mesa's software Vulkan. Run with
-//! `cargo bench --bench detect`.
+//! labelled `lavapipe` when the adapter is Mesa's software Vulkan. The `jpeg_1920x1080` group
+//! times decoding a JPEG of that frame with libjpeg-turbo and with the `image` crate. Run
+//! with `cargo bench --bench detect` (add `--features jpeg-simd` for libjpeg-turbo's SIMD).
 
 use std::time::Duration;
 
@@ -12,6 +13,8 @@ use crowdsort::compute::workload::unit;
 use crowdsort::compute::{GpuDetect, GpuOptions, device_label};
 use crowdsort::detect::Letterbox;
 use crowdsort::detect::decode::{self, HeadShape, NmsParams};
+use crowdsort::io::JpegDecoder;
+use crowdsort::io::images::decode_image;
 
 /// A 1920x1080 RGB frame of smooth gradients plus noise.
 fn frame() -> Vec<u8> {
@@ -79,6 +82,25 @@ fn detect(c: &mut Criterion) {
                 gd.postprocess(&out, shape, &lb, params, None)
                     .expect("gpu decode")
             })
+        });
+    }
+    g.finish();
+
+    let img = image::RgbImage::from_raw(1920, 1080, rgb).expect("frame size");
+    let mut jpeg = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 90)
+        .encode_image(&img)
+        .expect("encode");
+    let mut g = c.benchmark_group("jpeg_1920x1080");
+    g.sample_size(20)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    for (name, dec) in [
+        ("libjpeg", JpegDecoder::Libjpeg),
+        ("image", JpegDecoder::Image),
+    ] {
+        g.bench_function(name, |b| {
+            b.iter(|| decode_image(&jpeg, dec).expect("decode"))
         });
     }
     g.finish();
