@@ -4,20 +4,19 @@
 //! detections the earlier levels left. StrongSORT's `--woC` replaces it with a single
 //! [`global_matching`] over all tracks (Du et al. 2023).
 
-use super::assignment::Solver;
-use super::stage::{StageResult, min_cost_matching};
+use super::stage::StageResult;
 use crate::Result;
 
 /// The matching cascade. `time_since_update(k)` gives the age of track `k`; tracks older than
-/// `cascade_depth` take no part. Unmatched tracks come back in the order of `tracks`.
+/// `cascade_depth` take no part. `stage(level_tracks, detections)` runs one gated stage
+/// (DeepSORT's `min_cost_matching`, dense or sparse) on the tracks of a level and the
+/// detections the earlier levels left. Unmatched tracks come back in the order of `tracks`.
 pub fn matching_cascade(
-    solver: &mut Solver,
     cascade_depth: u32,
     tracks: &[usize],
     time_since_update: impl Fn(usize) -> u32,
     detections: &[usize],
-    max_distance: f32,
-    mut cost: impl FnMut(&[usize], &[usize]) -> Result<Vec<f32>>,
+    mut stage: impl FnMut(&[usize], &[usize]) -> Result<StageResult>,
 ) -> Result<StageResult> {
     let mut unmatched_detections = detections.to_vec();
     let mut matches = Vec::new();
@@ -33,13 +32,7 @@ pub fn matching_cascade(
         if level_tracks.is_empty() {
             continue;
         }
-        let r = min_cost_matching(
-            solver,
-            &level_tracks,
-            &unmatched_detections,
-            max_distance,
-            &mut cost,
-        )?;
+        let r = stage(&level_tracks, &unmatched_detections)?;
         matches.extend(r.matches);
         unmatched_detections = r.unmatched_detections;
     }
@@ -49,13 +42,11 @@ pub fn matching_cascade(
 /// One stage over all `tracks` at once (StrongSORT `--woC`). Unmatched tracks come back in the
 /// order of `tracks`.
 pub fn global_matching(
-    solver: &mut Solver,
     tracks: &[usize],
     detections: &[usize],
-    max_distance: f32,
-    cost: impl FnOnce(&[usize], &[usize]) -> Result<Vec<f32>>,
+    stage: impl FnOnce(&[usize], &[usize]) -> Result<StageResult>,
 ) -> Result<StageResult> {
-    let r = min_cost_matching(solver, tracks, detections, max_distance, cost)?;
+    let r = stage(tracks, detections)?;
     Ok(finish(tracks, r.matches, r.unmatched_detections))
 }
 
@@ -64,10 +55,12 @@ fn finish(
     matches: Vec<(usize, usize)>,
     unmatched_detections: Vec<usize>,
 ) -> StageResult {
+    let mut matched: Vec<usize> = matches.iter().map(|m| m.0).collect();
+    matched.sort_unstable();
     let unmatched_tracks = tracks
         .iter()
         .copied()
-        .filter(|k| !matches.iter().any(|(t, _)| t == k))
+        .filter(|k| matched.binary_search(k).is_err())
         .collect();
     StageResult {
         matches,
@@ -79,6 +72,8 @@ fn finish(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::association::assignment::Solver;
+    use crate::association::stage::min_cost_matching;
 
     /// Cost of track `t` to detection `d` in a hand example: tracks 0 (age 1) and 1 (age 2)
     /// both fit detection 0 best; track 1 also fits detection 1 a little worse.
@@ -93,16 +88,16 @@ mod tests {
     fn cascade_gives_younger_tracks_priority() {
         let ages = [1, 2];
         let mut solver = Solver::new();
-        let r =
-            matching_cascade(&mut solver, 30, &[0, 1], |k| ages[k], &[0, 1], 0.5, cost).unwrap();
+        let mut stage = |t: &[usize], d: &[usize]| min_cost_matching(&mut solver, t, d, 0.5, cost);
+        let r = matching_cascade(30, &[0, 1], |k| ages[k], &[0, 1], &mut stage).unwrap();
         // Level 1: track 0 takes detection 0; level 2: track 1 gets detection 1.
         assert_eq!(r.matches, vec![(0, 0), (1, 1)]);
         assert!(r.unmatched_tracks.is_empty() && r.unmatched_detections.is_empty());
         // Global matching minimises the clipped total (0.55 < 0.50001 + 0.10): the same pairs
         // here. With depth 1 the older track takes no part.
-        let r = global_matching(&mut solver, &[0, 1], &[0, 1], 0.5, cost).unwrap();
+        let r = global_matching(&[0, 1], &[0, 1], &mut stage).unwrap();
         assert_eq!(r.matches, vec![(0, 0), (1, 1)]);
-        let r = matching_cascade(&mut solver, 1, &[0, 1], |k| ages[k], &[0, 1], 0.5, cost).unwrap();
+        let r = matching_cascade(1, &[0, 1], |k| ages[k], &[0, 1], &mut stage).unwrap();
         assert_eq!(r.matches, vec![(0, 0)]);
         assert_eq!(
             (r.unmatched_tracks, r.unmatched_detections),
@@ -121,10 +116,10 @@ mod tests {
         };
         let ages = [1, 2];
         let mut solver = Solver::new();
-        let c =
-            matching_cascade(&mut solver, 30, &[0, 1], |k| ages[k], &[0, 1], 0.5, cost).unwrap();
+        let mut stage = |t: &[usize], d: &[usize]| min_cost_matching(&mut solver, t, d, 0.5, cost);
+        let c = matching_cascade(30, &[0, 1], |k| ages[k], &[0, 1], &mut stage).unwrap();
         assert_eq!(c.matches, vec![(0, 0), (1, 1)]);
-        let g = global_matching(&mut solver, &[0, 1], &[0, 1], 0.5, cost).unwrap();
+        let g = global_matching(&[0, 1], &[0, 1], &mut stage).unwrap();
         assert_eq!(g.matches, vec![(1, 0)]);
         assert_eq!(
             (g.unmatched_tracks, g.unmatched_detections),

@@ -7,7 +7,7 @@
 //! Shapes are implied by slice lengths; mismatched lengths never panic: only the
 //! overlapping part is processed.
 
-use crate::geometry::iou_matrix;
+use crate::geometry::{iou, iou_matrix, iou_plus_one, overlapping_pairs};
 
 /// `1 - IoU` for every track/detection pair (`xyxy`), row-major. `plus_one` selects the
 /// `cython_bbox` convention of official ByteTrack.
@@ -19,6 +19,28 @@ pub fn iou_cost(tracks_xyxy: &[[f32; 4]], dets_xyxy: &[[f32; 4]], plus_one: bool
     m
 }
 
+/// The sparse twin of [`iou_cost`]: `(track, detection, 1 - IoU)` for the pairs with a
+/// positive IoU only (every other pair costs exactly 1), sorted by track then detection, the
+/// same `f32` values as the dense matrix.
+pub fn iou_cost_pairs(
+    tracks_xyxy: &[[f32; 4]],
+    dets_xyxy: &[[f32; 4]],
+    plus_one: bool,
+) -> Vec<(u32, u32, f32)> {
+    let (pad, f) = if plus_one {
+        (1.0, iou_plus_one as fn([f32; 4], [f32; 4]) -> f32)
+    } else {
+        (0.0, iou as fn([f32; 4], [f32; 4]) -> f32)
+    };
+    overlapping_pairs(tracks_xyxy, dets_xyxy, pad)
+        .into_iter()
+        .filter_map(|(t, d)| {
+            let v = f(tracks_xyxy[t as usize], dets_xyxy[d as usize]);
+            (v > 0.0).then_some((t, d, 1.0 - v))
+        })
+        .collect()
+}
+
 /// ByteTrack `fuse_score`: `cost = 1 - (1 - cost) * score[col]` for a row-major matrix
 /// with `cols` columns. Does nothing when `cols == 0`.
 pub fn fuse_score(cost: &mut [f32], cols: usize, det_scores: &[f32]) {
@@ -26,10 +48,15 @@ pub fn fuse_score(cost: &mut [f32], cols: usize, det_scores: &[f32]) {
         return;
     }
     for row in cost.chunks_mut(cols) {
-        for (c, s) in row.iter_mut().zip(det_scores) {
-            *c = 1.0 - (1.0 - *c) * s;
+        for (c, &s) in row.iter_mut().zip(det_scores) {
+            *c = fused(*c, s);
         }
     }
+}
+
+/// One entry of [`fuse_score`]: `1 - (1 - cost) * score`.
+pub fn fused(cost: f32, score: f32) -> f32 {
+    1.0 - (1.0 - cost) * score
 }
 
 /// Scale every `dim`-long row to unit L2 norm in place. All-zero (or non-finite norm)
@@ -118,10 +145,18 @@ pub fn gate_cost(
     let Some(r) = cost.get_mut(start..start.saturating_add(cols).min(cost.len())) else {
         return;
     };
-    for (c, g) in r.iter_mut().zip(gating) {
-        if g.is_nan() || *g > threshold {
-            *c = inf;
-        }
+    for (c, &g) in r.iter_mut().zip(gating) {
+        *c = gated(*c, g, threshold, inf);
+    }
+}
+
+/// One entry of [`gate_cost`]: `inf` when the gating distance `g` exceeds `threshold` or is
+/// NaN, else `cost`.
+pub fn gated(cost: f32, g: f32, threshold: f32, inf: f32) -> f32 {
+    if g.is_nan() || g > threshold {
+        inf
+    } else {
+        cost
     }
 }
 
@@ -131,12 +166,17 @@ pub fn gate_cost(
 /// entries at `lambda * inf + (1 - lambda) * maha`; both exceed any matching threshold,
 /// so the assignment is the same.
 pub fn fuse_motion(appearance: &mut [f32], gating: &[f32], lambda: f32, threshold: f32, inf: f32) {
-    for (c, g) in appearance.iter_mut().zip(gating) {
-        *c = if *g <= threshold {
-            lambda * *c + (1.0 - lambda) * *g
-        } else {
-            inf
-        };
+    for (c, &g) in appearance.iter_mut().zip(gating) {
+        *c = fused_motion(*c, g, lambda, threshold, inf);
+    }
+}
+
+/// One entry of [`fuse_motion`].
+pub fn fused_motion(appearance: f32, g: f32, lambda: f32, threshold: f32, inf: f32) -> f32 {
+    if g <= threshold {
+        lambda * appearance + (1.0 - lambda) * g
+    } else {
+        inf
     }
 }
 

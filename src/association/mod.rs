@@ -4,4 +4,5 @@ pub mod assignment;
 pub mod cascade;
 pub mod cost;
 pub mod limited;
+pub mod sparse;
 pub mod stage;

@@ -2,11 +2,14 @@
 //! `deep_sort/linear_assignment.py`, reused unchanged by StrongSORT): costs above
 //! `max_distance` are raised to `max_distance + 1e-5`, the matrix is solved exactly (SciPy's
 //! `linear_sum_assignment`), and assigned pairs whose cost exceeds `max_distance` are dropped.
-//! The output orders follow the official code, because later stages and track creation
-//! depend on them.
+//! Outputs are in a canonical order: matches by track, unmatched tracks and detections in the
+//! order of their lists (the official code lists rejected pairs last, an order that depends on
+//! how the solver breaks ties among gated pairs; here only the numbering of new tracks can
+//! differ). [`min_cost_matching_sparse`] solves the same stage from candidate pairs.
 
 use super::assignment::Solver;
-use crate::Result;
+use super::sparse::{SparseCosts, unmatched};
+use crate::{Error, Result};
 
 /// Amount added to `max_distance` for pairs that may not match (official `1e-5`).
 const GATE_MARGIN: f64 = 1e-5;
@@ -16,10 +19,9 @@ const GATE_MARGIN: f64 = 1e-5;
 pub struct StageResult {
     /// Matched `(track, detection)` pairs, in row order of the stage's cost matrix.
     pub matches: Vec<(usize, usize)>,
-    /// Tracks left unmatched: unassigned rows in row order, then the tracks of rejected pairs.
+    /// Tracks left unmatched, in the order of the stage's track list.
     pub unmatched_tracks: Vec<usize>,
-    /// Detections left unmatched: unassigned columns in column order, then the detections of
-    /// rejected pairs (row order).
+    /// Detections left unmatched, in the order of the stage's detection list.
     pub unmatched_detections: Vec<usize>,
 }
 
@@ -50,33 +52,53 @@ pub fn min_cost_matching(
         .collect();
     let mut pairs = Vec::new();
     solver.solve(&clipped, tracks.len(), detections.len(), &mut pairs)?;
-    let mut row_used = vec![false; tracks.len()];
-    let mut col_used = vec![false; detections.len()];
-    for &(r, c) in &pairs {
-        row_used[r] = true;
-        col_used[c] = true;
-    }
-    let mut out = StageResult {
-        matches: Vec::with_capacity(pairs.len()),
-        unmatched_tracks: (0..tracks.len())
-            .filter(|&r| !row_used[r])
-            .map(|r| tracks[r])
-            .collect(),
-        unmatched_detections: (0..detections.len())
-            .filter(|&c| !col_used[c])
-            .map(|c| detections[c])
-            .collect(),
-    };
     let cols = detections.len();
-    for (r, c) in pairs {
-        if clipped[r * cols + c] > limit {
-            out.unmatched_tracks.push(tracks[r]);
-            out.unmatched_detections.push(detections[c]);
-        } else {
-            out.matches.push((tracks[r], detections[c]));
-        }
+    pairs.retain(|&(r, c)| clipped[r * cols + c] <= limit);
+    Ok(finish(tracks, detections, &pairs))
+}
+
+/// [`min_cost_matching`] on candidate pairs only: `costs` holds the pairs (as positions in
+/// `tracks` and `detections`) whose cost may be at most `max_distance`; every other pair
+/// counts as gated. Each connected component is solved on its own (see
+/// [`super::sparse`]); the result equals the dense one whenever its optimum is unique.
+pub fn min_cost_matching_sparse(
+    solver: &mut Solver,
+    tracks: &[usize],
+    detections: &[usize],
+    max_distance: f32,
+    mut costs: SparseCosts,
+) -> Result<StageResult> {
+    if costs.rows != tracks.len() || costs.cols != detections.len() {
+        return Err(Error::Invalid(format!(
+            "sparse stage: {} x {} costs for {} tracks and {} detections",
+            costs.rows,
+            costs.cols,
+            tracks.len(),
+            detections.len()
+        )));
     }
-    Ok(out)
+    let limit = max_distance as f64;
+    costs.entries.retain(|e| e.cost <= limit);
+    let pairs: Vec<(usize, usize)> = costs
+        .solve_components(limit + GATE_MARGIN, solver)?
+        .iter()
+        .map(|e| (e.row as usize, e.col as usize))
+        .collect();
+    Ok(finish(tracks, detections, &pairs))
+}
+
+/// The stage result of the assigned `(row, col)` positions `pairs` (sorted by row): matches
+/// in row order, unmatched tracks and detections in the order of their lists.
+fn finish(tracks: &[usize], detections: &[usize], pairs: &[(usize, usize)]) -> StageResult {
+    let (rows, cols) = unmatched(pairs, tracks.len(), detections.len());
+    StageResult {
+        matches: pairs
+            .iter()
+            .map(|&(r, c)| (tracks[r], detections[c]))
+            .collect(),
+        unmatched_tracks: rows.into_iter().map(|r| tracks[r]).collect(),
+        unmatched_detections: cols.into_iter().map(|c| detections[c]).collect(),
+    }
 }
 
 #[cfg(test)]
@@ -87,6 +109,7 @@ mod tests {
     fn gates_and_orders_like_the_official_code() {
         let mut solver = Solver::new();
         // Track 10 takes detection 6; track 11 is left the gated detection 7 and is rejected.
+        // The sparse stage, given only the pairs within the gate, agrees.
         let cost = vec![0.1, 0.9, 0.2, 0.9];
         let r = min_cost_matching(&mut solver, &[10, 11], &[6, 7], 0.5, |t, d| {
             assert_eq!((t, d), (&[10, 11][..], &[6, 7][..]));
@@ -95,9 +118,19 @@ mod tests {
         .unwrap();
         assert_eq!(r.matches, vec![(10, 6)]);
         assert_eq!(
-            (r.unmatched_tracks, r.unmatched_detections),
+            (r.unmatched_tracks.clone(), r.unmatched_detections.clone()),
             (vec![11], vec![7])
         );
+        let mut costs = SparseCosts::new(2, 2);
+        for (row, col, cost) in [(0, 0, 0.1), (1, 0, 0.2)] {
+            costs
+                .entries
+                .push(crate::association::sparse::Entry { row, col, cost });
+        }
+        let s = min_cost_matching_sparse(&mut solver, &[10, 11], &[6, 7], 0.5, costs).unwrap();
+        assert_eq!(s, r);
+        let bad = SparseCosts::new(1, 2);
+        assert!(min_cost_matching_sparse(&mut solver, &[10, 11], &[6, 7], 0.5, bad).is_err());
         // Unassigned columns come back in column order.
         let r = min_cost_matching(&mut solver, &[3], &[1, 2, 4], 0.5, |_, _| {
             Ok(vec![0.9, 0.1, 0.7])

@@ -80,6 +80,11 @@ impl SharedBackend {
         }
     }
 
+    /// True when the backend in use now is the CPU reference.
+    pub fn is_cpu(&self) -> bool {
+        self.name() == "cpu"
+    }
+
     /// Run `f` on the backend (see the module docs for the fallback).
     pub fn call<T>(&self, mut f: impl FnMut(&mut dyn Backend) -> Result<T>) -> Result<T> {
         let mut s = self

@@ -17,6 +17,12 @@ fn intersection(a: [f32; 4], b: [f32; 4], pad: f32) -> f32 {
     if iw > 0.0 && ih > 0.0 { iw * ih } else { 0.0 }
 }
 
+/// True when the intersection of two `xyxy` boxes, `pad` added to every extent, is positive:
+/// the pairs whose IoU can be non-zero (the candidates of sparse association).
+pub(crate) fn intersects(a: [f32; 4], b: [f32; 4], pad: f32) -> bool {
+    intersection(a, b, pad) > 0.0
+}
+
 /// Area of an `xyxy` box, `pad` added to every extent; negative extents count as zero.
 fn area(a: [f32; 4], pad: f32) -> f32 {
     (a[2] - a[0] + pad).max(0.0) * (a[3] - a[1] + pad).max(0.0)

@@ -6,8 +6,8 @@
 //! substitution per detection, sum of squares in index order). `R` is the model's
 //! measurement noise without NSA scaling, as in the official code.
 
-use super::TrackBatch;
 use super::kalman::{cholesky4, forward_solve4, innovation_cov};
+use super::{MotionModel, TrackBatch};
 
 /// 0.95 quantiles of the chi-square distribution for 1..=9 degrees of freedom:
 /// `CHI2INV95[dof - 1]` (DeepSORT `chi2inv95`). Use index 3 for 4 dims, 1 for 2 dims.
@@ -20,7 +20,70 @@ pub fn chi2inv95(dof: usize) -> Option<f32> {
     dof.checked_sub(1).and_then(|i| CHI2INV95.get(i).copied())
 }
 
+/// The gate of one track: its projected mean and the Cholesky factor of its innovation
+/// covariance, ready to measure detections.
+#[derive(Debug, Clone, Copy)]
+pub struct Gate {
+    mean: [f32; 8],
+    l: [f32; 16],
+    n: usize,
+}
+
+impl Gate {
+    /// Squared Mahalanobis distance of a `tlwh` detection measured with `model`
+    /// (`f32::INFINITY` when not finite): the operations of [`TrackBatch::gating_distance`].
+    pub fn distance(&self, model: &MotionModel, det: [f32; 4]) -> f32 {
+        let z = model.measurement(det);
+        let mut d = [0.0f32; 4];
+        for j in 0..self.n {
+            d[j] = z[j] - self.mean[j];
+        }
+        let y = forward_solve4(&self.l, d, self.n);
+        let mut sq = 0.0f32;
+        for v in &y[..self.n] {
+            sq += v * v;
+        }
+        if sq.is_finite() { sq } else { f32::INFINITY }
+    }
+
+    /// Half-widths `[rx, ry]` of an axis-aligned box around the projected centre
+    /// (`mean[0], mean[1]`) outside which every measurement has a distance above
+    /// `threshold`, or `None` when no such bound can be given (a floored Cholesky pivot or a
+    /// non-finite state). Both measurement models have the box centre in their first two
+    /// dims. The first dimension is bounded through the factor itself
+    /// (`distance >= (dx / L00)^2`), the second through the marginal variance
+    /// (`distance >= dy^2 / S11` for a positive definite `S`), each with a safety margin.
+    pub fn bounds(&self, threshold: f32) -> Option<[f32; 2]> {
+        let pivots_ok = (0..self.n).all(|j| self.l[j * 4 + j] > 1.001e-6);
+        let s11 = self.l[4] * self.l[4] + self.l[5] * self.l[5];
+        let t = threshold.max(0.0).sqrt();
+        let r = [t * self.l[0] * 1.01 + 1e-3, t * s11.sqrt() * 1.05 + 1e-3];
+        (pivots_ok
+            && self.n >= 2
+            && r.iter().all(|v| v.is_finite())
+            && self.mean[..2].iter().all(|v| v.is_finite()))
+        .then_some(r)
+    }
+
+    /// The projected centre `(x, y)`.
+    pub fn centre(&self) -> [f32; 2] {
+        [self.mean[0], self.mean[1]]
+    }
+}
+
 impl TrackBatch {
+    /// The gate of slot `i` (see [`TrackBatch::gating_distance`]), `None` when out of range.
+    pub fn gate(&self, i: usize, only_position: bool) -> Option<Gate> {
+        let (mean, cov) = (self.means.get(i)?, self.covs.get(i)?);
+        let n = if only_position { 2 } else { 4 };
+        let s = innovation_cov(cov, self.model.measurement_noise(mean, 0.0));
+        Some(Gate {
+            mean: *mean,
+            l: cholesky4(&s, n),
+            n,
+        })
+    }
+
     /// Squared Mahalanobis distance of slot `i` to every `tlwh` detection, in the model's
     /// measurement space (xyah for DeepSORT / StrongSORT; xysr is also supported, with
     /// SORT's `R`). `only_position` uses the first two dims (centre), compare against
@@ -32,28 +95,13 @@ impl TrackBatch {
         dets_tlwh: &[[f32; 4]],
         only_position: bool,
     ) -> Vec<f32> {
-        let (Some(mean), Some(cov)) = (self.means.get(i), self.covs.get(i)) else {
-            return vec![f32::INFINITY; dets_tlwh.len()];
-        };
-        let n = if only_position { 2 } else { 4 };
-        let s = innovation_cov(cov, self.model.measurement_noise(mean, 0.0));
-        let l = cholesky4(&s, n);
-        dets_tlwh
-            .iter()
-            .map(|&det| {
-                let z = self.model.measurement(det);
-                let mut d = [0.0f32; 4];
-                for j in 0..n {
-                    d[j] = z[j] - mean[j];
-                }
-                let y = forward_solve4(&l, d, n);
-                let mut sq = 0.0f32;
-                for v in &y[..n] {
-                    sq += v * v;
-                }
-                if sq.is_finite() { sq } else { f32::INFINITY }
-            })
-            .collect()
+        match self.gate(i, only_position) {
+            Some(g) => dets_tlwh
+                .iter()
+                .map(|&d| g.distance(&self.model, d))
+                .collect(),
+            None => vec![f32::INFINITY; dets_tlwh.len()],
+        }
     }
 }
 

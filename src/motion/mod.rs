@@ -16,7 +16,7 @@ pub mod gating;
 pub mod kalman;
 
 pub use cmc::apply_warp;
-pub use gating::{CHI2INV95, chi2inv95};
+pub use gating::{CHI2INV95, Gate, chi2inv95};
 
 use crate::geometry::{tlwh_to_xyah, tlwh_to_xysr, xyah_to_tlwh, xysr_to_tlwh};
 use kalman::{CovUpdate, correct, diag_from_std, diag_from_var, propagate};

@@ -6,6 +6,7 @@
 //! to each tracker's `with_backend`; `new` uses the CPU reference); the host keeps the
 //! assignment and the bookkeeping. What stays on the host is listed in each tracker's docs.
 
+pub use crate::association::sparse::AssociationMode;
 use crate::{Error, Result};
 
 pub mod bytetrack;
@@ -135,4 +136,7 @@ pub trait Tracker {
     fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>>;
     /// Forgets every track and restarts ids at 1.
     fn reset(&mut self);
+    /// Chooses the association path (dense matrices or sparse candidate pairs; the tracks
+    /// are the same). The default is [`AssociationMode::Auto`].
+    fn set_association(&mut self, mode: AssociationMode);
 }

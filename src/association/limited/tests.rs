@@ -8,18 +8,34 @@ fn rng(state: &mut u64) -> f64 {
     ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
 }
 
-/// The reference: lapjv's padded problem solved in one piece on the whole matrix.
+/// The reference: lapjv's padded problem solved in one piece on the whole matrix (real costs
+/// in the top-left block, `limit / 2` off the diagonal blocks, `0` bottom right).
 fn whole_extended(cost: &[f64], rows: usize, cols: usize, limit: f64) -> LimitedAssignment {
+    let done = |m: Pairs| {
+        let (r, c) = unmatched(&m, rows, cols);
+        (m, r, c)
+    };
     if rows == 0 || cols == 0 {
-        return with_unmatched(Vec::new(), rows, cols);
+        return done(Vec::new());
     }
-    let mut ext = Vec::new();
-    let (all_rows, all_cols): (Vec<usize>, Vec<usize>) = ((0..rows).collect(), (0..cols).collect());
-    extended(cost, cols, (&all_rows, &all_cols), limit, &mut ext);
     let n = rows + cols;
+    let mut ext = vec![limit / 2.0; n * n];
+    for r in 0..n {
+        for c in 0..n {
+            if r < rows && c < cols {
+                ext[r * n + c] = cost[r * cols + c];
+            } else if r >= rows && c >= cols {
+                ext[r * n + c] = 0.0;
+            }
+        }
+    }
     let pairs = linear_sum_assignment(&ext, n, n).unwrap();
-    let real = pairs.into_iter().filter(|&(r, c)| r < rows && c < cols);
-    with_unmatched(real.collect(), rows, cols)
+    done(
+        pairs
+            .into_iter()
+            .filter(|&(r, c)| r < rows && c < cols)
+            .collect(),
+    )
 }
 
 #[test]

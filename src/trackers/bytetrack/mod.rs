@@ -30,13 +30,17 @@ pub use config::ByteTrackConfig;
 use config::ScoreThresholds;
 use track::{Store, Track};
 
-use crate::association::cost::fuse_score;
-use crate::association::limited::{LimitedAssignment, assign_with_limit};
+use crate::association::assignment::Solver;
+use crate::association::cost::{fuse_score, fused, iou_cost_pairs};
+use crate::association::limited::{LimitedAssignment, assign_with_limit, assign_with_limit_sparse};
+use crate::association::sparse::{Entry, SparseCosts};
 use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::{MotionModel, XyahParams};
 use crate::trackers::lifecycle::{Lifecycle, TrackState, max_frames_lost};
-use crate::trackers::{Detections, FrameInput, StageSpec, TrackOutput, Tracker, kernels};
+use crate::trackers::{
+    AssociationMode, Detections, FrameInput, StageSpec, TrackOutput, Tracker, kernels,
+};
 use crate::{Error, Result};
 
 /// The ByteTrack tracker. Frame arithmetic (first-frame activation, the lost-track buffer) runs
@@ -50,6 +54,8 @@ pub struct ByteTrack {
     next_id: u64,
     store: Store,
     backend: SharedBackend,
+    mode: AssociationMode,
+    solver: Solver,
 }
 
 impl ByteTrack {
@@ -86,6 +92,8 @@ impl ByteTrack {
             store: Store::new(model),
             config,
             backend,
+            mode: AssociationMode::Auto,
+            solver: Solver::new(),
         })
     }
 
@@ -101,7 +109,7 @@ impl ByteTrack {
 
     /// Assignment of the tracks in `slots` to the detections `dets` (indices into the frame).
     fn associate(
-        &self,
+        &mut self,
         slots: &[usize],
         dets: &[usize],
         frame: &FrameDets,
@@ -109,13 +117,33 @@ impl ByteTrack {
         limit: f64,
     ) -> Result<LimitedAssignment> {
         let det_xyxy: Vec<[f32; 4]> = dets.iter().map(|&i| frame.xyxy[i]).collect();
-        let mut cost = kernels::iou_cost(
-            &self.backend,
-            &self.store.xyxy(slots),
-            &det_xyxy,
-            self.config.iou_plus_one,
-        )?;
-        if fuse && !self.config.mot20 {
+        let trk_xyxy = self.store.xyxy(slots);
+        let fuse = fuse && !self.config.mot20;
+        let plus_one = self.config.iou_plus_one;
+        if self
+            .mode
+            .sparse(&self.backend, slots.len(), dets.len(), true)
+            && limit <= 1.0
+        {
+            // A pair without overlap costs 1 (fused or not): never below a limit of at most 1.
+            let mut costs = SparseCosts::new(slots.len(), dets.len());
+            for (t, d, mut c) in iou_cost_pairs(&trk_xyxy, &det_xyxy, plus_one) {
+                if fuse {
+                    c = fused(c, frame.scores[dets[d as usize]]);
+                }
+                let cost = f64::from(c);
+                if cost < limit {
+                    costs.entries.push(Entry {
+                        row: t,
+                        col: d,
+                        cost,
+                    });
+                }
+            }
+            return assign_with_limit_sparse(&costs, limit, &mut self.solver);
+        }
+        let mut cost = kernels::iou_cost(&self.backend, &trk_xyxy, &det_xyxy, plus_one)?;
+        if fuse {
             let scores: Vec<f32> = dets.iter().map(|&i| frame.scores[i]).collect();
             fuse_score(&mut cost, dets.len(), &scores);
         }
@@ -300,8 +328,11 @@ impl Tracker for ByteTrack {
         // `sub_stracks(lost, removed)` runs before this frame's removals are added).
         st.lost
             .retain(|&s| tracks[s].life.first_removed().is_none_or(|r| r >= f));
+        let sparse = self
+            .mode
+            .sparse(&self.backend, st.tracked.len(), st.lost.len(), true);
         st.remove_duplicates(
-            &self.backend,
+            (&self.backend, sparse),
             self.config.duplicate_thresh,
             self.config.iou_plus_one,
         )?;
@@ -325,6 +356,10 @@ impl Tracker for ByteTrack {
         self.frame = 0;
         self.next_id = 1;
         self.store.clear();
+    }
+
+    fn set_association(&mut self, mode: AssociationMode) {
+        self.mode = mode;
     }
 }
 

@@ -4,6 +4,7 @@
 //! matrix decides how the assignment breaks ties.
 
 use crate::Result;
+use crate::association::cost::iou_cost_pairs;
 use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::{MotionModel, TrackBatch};
@@ -79,9 +80,11 @@ impl Store {
     /// ByteTrack's `remove_duplicate_stracks`: of each tracked/lost pair with `1 - IoU` below
     /// `thresh`, the lost track leaves its list when the tracked one was tracked for strictly
     /// more frames, otherwise the tracked one leaves.
+    /// `backend` is the compute backend and whether to take the sparse path (only the
+    /// overlapping pairs: any other pair costs 1, never below a threshold of at most 1).
     pub fn remove_duplicates(
         &mut self,
-        backend: &SharedBackend,
+        backend: (&SharedBackend, bool),
         thresh: f64,
         plus_one: bool,
     ) -> Result<()> {
@@ -89,13 +92,23 @@ impl Store {
             return Ok(());
         }
         let (a, b) = (self.xyxy(&self.tracked), self.xyxy(&self.lost));
-        let cost = kernels::iou_cost(backend, &a, &b, plus_one)?;
-        let cols = self.lost.len();
+        let pairs: Vec<(usize, usize, f32)> = if backend.1 && thresh <= 1.0 {
+            iou_cost_pairs(&a, &b, plus_one)
+                .into_iter()
+                .map(|(p, q, c)| (p as usize, q as usize, c))
+                .collect()
+        } else {
+            let cols = self.lost.len();
+            let cost = kernels::iou_cost(backend.0, &a, &b, plus_one)?;
+            cost.into_iter()
+                .enumerate()
+                .map(|(k, c)| (k / cols, k % cols, c))
+                .collect()
+        };
         let mut drop_tracked = vec![false; self.tracked.len()];
-        let mut drop_lost = vec![false; cols];
-        for (k, &c) in cost.iter().enumerate() {
+        let mut drop_lost = vec![false; self.lost.len()];
+        for (p, q, c) in pairs {
             if f64::from(c) < thresh {
-                let (p, q) = (k / cols, k % cols);
                 let span_p = self.tracks[self.tracked[p]].life.tracked_span();
                 let span_q = self.tracks[self.lost[q]].life.tracked_span();
                 if span_p > span_q {
@@ -190,7 +203,7 @@ mod tests {
         st.tracks[1].life.hit(2, 2);
         st.tracked = vec![0];
         st.lost = vec![1];
-        st.remove_duplicates(&SharedBackend::cpu(), 0.15, true)
+        st.remove_duplicates((&SharedBackend::cpu(), false), 0.15, true)
             .unwrap();
         assert!(st.tracked.is_empty());
         assert_eq!(st.lost, [1]);

@@ -21,21 +21,22 @@
 
 use super::appearance::{appearance_cost, ema_row, rows};
 use super::nms::nms_order;
+use super::sparse::SparseFrame;
 use crate::appearance::{Gallery, GalleryKind};
 use crate::association::assignment::Solver;
 use crate::association::cascade::{global_matching, matching_cascade};
 use crate::association::cost::{fuse_motion, gate_cost};
-use crate::association::stage::{StageResult, min_cost_matching};
+use crate::association::stage::{StageResult, min_cost_matching, min_cost_matching_sparse};
 use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::cmc::warp_or_identity;
 use crate::motion::{CHI2INV95, MotionModel, TrackBatch, XyahParams, apply_warp};
 use crate::trackers::lifecycle::{Lifecycle, TrackState};
-use crate::trackers::{FrameInput, TrackOutput};
+use crate::trackers::{AssociationMode, FrameInput, TrackOutput};
 use crate::{Error, Result};
 
 /// Cost given to pairs outside the Mahalanobis gate (official `INFTY_COST`).
-const INFTY_COST: f32 = 1e5;
+pub(super) const INFTY_COST: f32 = 1e5;
 
 /// The switches and thresholds of one DeepSORT-family tracker.
 #[derive(Debug, Clone, PartialEq)]
@@ -62,12 +63,12 @@ pub(crate) struct EngineParams {
 /// One track. DeepSORT's `Confirmed` is `Confirmed` or `Lost` here (a confirmed track that
 /// missed frames), its `time_since_update` is the frames since the last hit.
 #[derive(Debug, Clone)]
-struct Track {
+pub(super) struct Track {
     id: u64,
-    slot: usize,
+    pub slot: usize,
     life: Lifecycle,
     score: f32,
-    gallery: Gallery,
+    pub gallery: Gallery,
 }
 
 impl Track {
@@ -77,11 +78,11 @@ impl Track {
 }
 
 /// The kept detections of one frame, in the app's order.
-struct FrameDets {
-    tlwh: Vec<[f32; 4]>,
+pub(super) struct FrameDets {
+    pub tlwh: Vec<[f32; 4]>,
     scores: Vec<f32>,
-    features: Vec<f32>,
-    dim: usize,
+    pub features: Vec<f32>,
+    pub dim: usize,
 }
 
 /// Tracks, Kalman states and solver of a DeepSORT-family tracker.
@@ -96,6 +97,8 @@ pub(crate) struct Engine {
     frame: u32,
     /// Where the numeric kernels run.
     backend: SharedBackend,
+    /// Dense or sparse association.
+    pub mode: AssociationMode,
 }
 
 impl Engine {
@@ -110,6 +113,7 @@ impl Engine {
             next_id: 1,
             frame: 0,
             backend,
+            mode: AssociationMode::Auto,
         }
     }
 
@@ -270,8 +274,12 @@ impl Engine {
     }
 
     /// Appearance stage for confirmed tracks, then the IoU stage; indices are positions in
-    /// `tracks` and in `dets`.
+    /// `tracks` and in `dets`. Dense matrices or, on the sparse path, candidate pairs
+    /// ([`SparseFrame`]) feed the same stages.
     fn associate(&mut self, dets: &FrameDets) -> Result<StageResult> {
+        let sparse = self
+            .mode
+            .sparse(&self.backend, self.tracks.len(), dets.tlwh.len(), true);
         let Self {
             params: p,
             tracks,
@@ -285,6 +293,7 @@ impl Engine {
         let (confirmed, unconfirmed): (Vec<usize>, Vec<usize>) =
             (0..tracks.len()).partition(|&k| tracks[k].is_confirmed());
         let all_dets: Vec<usize> = (0..dets.tlwh.len()).collect();
+        let mut grid = sparse.then(|| SparseFrame::new(dets));
         let gated = |rows: &[usize], cols: &[usize]| -> Result<Vec<f32>> {
             let feats: Vec<f32> = cols
                 .iter()
@@ -306,47 +315,53 @@ impl Engine {
             }
             Ok(cost)
         };
+        let state = (&tracks[..], &*batch);
+        let mut stage = |rows: &[usize], cols: &[usize]| match grid.as_mut() {
+            Some(g) => {
+                let costs = g.gated(p, state, dets, rows, cols);
+                min_cost_matching_sparse(solver, rows, cols, p.max_cosine_distance, costs)
+            }
+            None => min_cost_matching(solver, rows, cols, p.max_cosine_distance, gated),
+        };
         let a = if p.cascade {
-            matching_cascade(
-                solver,
-                p.max_age,
-                &confirmed,
-                age,
-                &all_dets,
-                p.max_cosine_distance,
-                gated,
-            )?
+            matching_cascade(p.max_age, &confirmed, age, &all_dets, &mut stage)?
         } else {
-            global_matching(solver, &confirmed, &all_dets, p.max_cosine_distance, gated)?
+            global_matching(&confirmed, &all_dets, &mut stage)?
         };
         let (recent, old): (Vec<usize>, Vec<usize>) =
             a.unmatched_tracks.iter().partition(|&&k| age(k) == 1);
         let candidates: Vec<usize> = unconfirmed.into_iter().chain(recent).collect();
-        let iou = |rows: &[usize], cols: &[usize]| -> Result<Vec<f32>> {
-            let t: Vec<[f32; 4]> = rows
-                .iter()
-                .map(|&k| tlwh_to_xyxy(batch.tlwh(tracks[k].slot)))
-                .collect();
-            let d: Vec<[f32; 4]> = cols.iter().map(|&j| tlwh_to_xyxy(dets.tlwh[j])).collect();
-            let mut cost = Vec::new();
-            backend.call(|b| b.iou_matrix(&t, &d, false, &mut cost))?;
-            for v in &mut cost {
-                *v = 1.0 - *v;
+        let b = match grid.as_mut().filter(|_| p.max_iou_distance < 1.0) {
+            Some(g) => {
+                let eligible = |k: usize| age(k) <= 1;
+                let cols = &a.unmatched_detections;
+                let costs = g.iou(state, &candidates, cols, eligible, p.max_iou_distance);
+                min_cost_matching_sparse(solver, &candidates, cols, p.max_iou_distance, costs)?
             }
-            for (r, &k) in rows.iter().enumerate() {
-                if age(k) > 1 {
-                    cost[r * cols.len()..(r + 1) * cols.len()].fill(INFTY_COST);
-                }
+            None => {
+                let iou = |rows: &[usize], cols: &[usize]| -> Result<Vec<f32>> {
+                    let t: Vec<[f32; 4]> = rows
+                        .iter()
+                        .map(|&k| tlwh_to_xyxy(batch.tlwh(tracks[k].slot)))
+                        .collect();
+                    let d: Vec<[f32; 4]> =
+                        cols.iter().map(|&j| tlwh_to_xyxy(dets.tlwh[j])).collect();
+                    let mut cost = Vec::new();
+                    backend.call(|b| b.iou_matrix(&t, &d, false, &mut cost))?;
+                    for v in &mut cost {
+                        *v = 1.0 - *v;
+                    }
+                    for (r, &k) in rows.iter().enumerate() {
+                        if age(k) > 1 {
+                            cost[r * cols.len()..(r + 1) * cols.len()].fill(INFTY_COST);
+                        }
+                    }
+                    Ok(cost)
+                };
+                let cols = &a.unmatched_detections;
+                min_cost_matching(solver, &candidates, cols, p.max_iou_distance, iou)?
             }
-            Ok(cost)
         };
-        let b = min_cost_matching(
-            solver,
-            &candidates,
-            &a.unmatched_detections,
-            p.max_iou_distance,
-            iou,
-        )?;
         let mut matches = a.matches;
         matches.extend(b.matches);
         let mut unmatched = old;
@@ -358,8 +373,13 @@ impl Engine {
         })
     }
 
-    /// Drops deleted tracks, keeping the order of the others and their Kalman slots in sync.
+    /// Drops deleted tracks, keeping the order of the others and their Kalman slots in sync
+    /// (a removed slot is filled by the batch's last one, as `swap_remove` does).
     fn remove_deleted(&mut self) {
+        let mut owner: Vec<usize> = vec![usize::MAX; self.batch.len()];
+        for (k, t) in self.tracks.iter().enumerate() {
+            owner[t.slot] = k;
+        }
         for k in 0..self.tracks.len() {
             if self.tracks[k].life.state() != TrackState::Removed {
                 continue;
@@ -367,9 +387,12 @@ impl Engine {
             let (slot, last) = (self.tracks[k].slot, self.batch.len() - 1);
             self.batch.swap_remove(slot);
             self.tracks[k].slot = usize::MAX;
-            if let Some(moved) = self.tracks.iter_mut().find(|t| t.slot == last) {
-                moved.slot = slot;
+            let moved = owner[last];
+            if slot != last && moved != usize::MAX {
+                self.tracks[moved].slot = slot;
+                owner[slot] = moved;
             }
+            owner[last] = usize::MAX;
         }
         self.tracks
             .retain(|t| t.life.state() != TrackState::Removed);

@@ -8,12 +8,13 @@
 mod appearance;
 pub(crate) mod engine;
 mod nms;
+mod sparse;
 
 use serde::{Deserialize, Serialize};
 
 use crate::appearance::GalleryKind;
 use crate::compute::SharedBackend;
-use crate::trackers::{FrameInput, StageSpec, TrackOutput, Tracker};
+use crate::trackers::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker};
 use crate::{Error, Result};
 use engine::{Engine, EngineParams};
 
@@ -153,6 +154,10 @@ impl Tracker for DeepSort {
 
     fn reset(&mut self) {
         self.engine.reset();
+    }
+
+    fn set_association(&mut self, mode: AssociationMode) {
+        self.engine.mode = mode;
     }
 }
 

@@ -73,34 +73,27 @@ fn ciou(a: [f32; 4], b: [f32; 4]) -> f32 {
     if c.is_finite() { c } else { 0.0 }
 }
 
-/// The OCM cost term, row-major `dets x tracks`:
-/// `inertia * score[d] * (pi/2 - acos(v_t . u_dt)) / pi`, where `v_t` is the track's
-/// observation-centric direction and `u_dt` the unit direction from the track's observation
-/// `delta_t` frames back to the detection. Zero for a track without such an observation (or
-/// whose observation has a negative score, as the official validity mask reads it).
-pub(crate) fn direction_cost(
-    dets_xyxy: &[[f32; 4]],
-    det_scores: &[f32],
-    velocities: &[[f32; 2]],
-    previous: &[Option<Observation>],
+/// The OCM cost term of one pair: `inertia * score * (pi/2 - acos(v . u)) / pi`, where `v` is
+/// the track's observation-centric direction and `u` the unit direction from the track's
+/// observation `delta_t` frames back (`previous`) to the detection. Zero for a track without
+/// such an observation (or whose observation has a negative score, as the official validity
+/// mask reads it).
+pub(crate) fn direction_term(
+    det: [f32; 4],
+    score: f32,
+    velocity: [f32; 2],
+    previous: Option<Observation>,
     inertia: f32,
-) -> Vec<f32> {
-    let tracks = velocities.len().min(previous.len());
-    let mut out = vec![0.0f32; dets_xyxy.len() * tracks];
-    for (d, (&det, &score)) in dets_xyxy.iter().zip(det_scores).enumerate() {
-        let (cx, cy) = ((det[0] + det[2]) / 2.0, (det[1] + det[3]) / 2.0);
-        for t in 0..tracks {
-            let Some(prev) = previous[t].filter(|o| o.score >= 0.0 || o.score.is_nan()) else {
-                continue;
-            };
-            let p = prev.xyxy();
-            let (dx, dy) = (cx - (p[0] + p[2]) / 2.0, cy - (p[1] + p[3]) / 2.0);
-            let norm = (dx * dx + dy * dy).sqrt() + 1e-6;
-            let [vy, vx] = velocities[t];
-            let cos = (vx * dx / norm + vy * dy / norm).clamp(-1.0, 1.0);
-            let diff = (PI / 2.0 - cos.acos().abs()) / PI;
-            out[d * tracks + t] = diff * inertia * score;
-        }
-    }
-    out
+) -> f32 {
+    let Some(prev) = previous.filter(|o| o.score >= 0.0 || o.score.is_nan()) else {
+        return 0.0;
+    };
+    let (cx, cy) = ((det[0] + det[2]) / 2.0, (det[1] + det[3]) / 2.0);
+    let p = prev.xyxy();
+    let (dx, dy) = (cx - (p[0] + p[2]) / 2.0, cy - (p[1] + p[3]) / 2.0);
+    let norm = (dx * dx + dy * dy).sqrt() + 1e-6;
+    let [vy, vx] = velocity;
+    let cos = (vx * dx / norm + vy * dy / norm).clamp(-1.0, 1.0);
+    let diff = (PI / 2.0 - cos.acos().abs()) / PI;
+    diff * inertia * score
 }

@@ -15,6 +15,15 @@
 //! re-update of one track along its virtual trajectory after a gap (a few predicts and
 //! updates of a single track) stays on the host `TrackBatch`: it is per-track bookkeeping.
 //!
+//! The first round's direction term is added to every pair, overlapping or not, as the
+//! official code does, so that round is dense by nature: a pair with IoU 0, which is always
+//! rejected, can still take a detection from a valid match. On the sparse path
+//! ([`crate::association::sparse`], taken by [`AssociationMode::Auto`] only above
+//! [`crate::association::sparse::DENSE_MAX_PAIRS`] pairs, i.e. in crowds of several hundred
+//! and more) the term counts on overlapping pairs only (deviation): the round then splits into
+//! independent components. On the seven MOT17 FRCNN sequences forcing the sparse path moves
+//! HOTA from 47.020 to 46.995. The BYTE and OCR rounds are exact on both paths.
+//!
 //! Deviation: the predicts inside ORU use the SORT predict of [`crate::motion`], which zeroes an
 //! area velocity that would make the area non-positive; the official filter's plain predict
 //! never meets that case on a box it has just been updated with.
@@ -26,14 +35,16 @@ pub use association::AssoFunc;
 
 use serde::{Deserialize, Serialize};
 
-use super::sort::{associate, predicted_xyxy, retain_slots, state_is_valid};
-use super::{FrameInput, StageSpec, TrackOutput, Tracker, kernels};
-use crate::association::assignment::linear_sum_assignment;
+use super::sort::{
+    associate, associate_sparse, predicted_xyxy, rematch_sparse, retain_slots, state_is_valid,
+};
+use super::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker, kernels};
+use crate::association::assignment::{Solver, linear_sum_assignment};
 use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::{MotionModel, TrackBatch};
 use crate::{Error, Result};
-use association::direction_cost;
+use association::direction_term;
 use observations::{Observation, OcTrack};
 
 /// OC-SORT parameters; `Default` gives the official defaults.
@@ -89,6 +100,8 @@ pub struct OcSort {
     frame_count: u32,
     next_id: u64,
     backend: SharedBackend,
+    mode: AssociationMode,
+    solver: Solver,
 }
 
 impl OcSort {
@@ -112,7 +125,19 @@ impl OcSort {
             frame_count: 0,
             next_id: 1,
             backend,
+            mode: AssociationMode::Auto,
+            solver: Solver::new(),
         })
+    }
+
+    /// Whether a `rows x cols` round takes the sparse path: the similarity must be IoU (the
+    /// other `asso_func`s are non-zero for boxes that do not overlap) and the threshold
+    /// positive. `exact` says whether the sparse round equals the dense one (see
+    /// [`AssociationMode::sparse`]).
+    fn sparse(&self, rows: usize, cols: usize, iou_only: bool, exact: bool) -> bool {
+        (iou_only || self.cfg.asso_func == AssoFunc::Iou)
+            && self.cfg.iou_threshold > 0.0
+            && self.mode.sparse(&self.backend, rows, cols, exact)
     }
 
     /// `asso_func` similarity `dets x boxes`: IoU on the backend, the others on the host.
@@ -123,26 +148,25 @@ impl OcSort {
         }
     }
 
-    /// The tracker's parameters.
-    pub fn config(&self) -> &OcSortConfig {
-        &self.cfg
-    }
-
-    /// The official second rounds on `sim`, a row-major `dets x trks` similarity: `None` unless
-    /// some pair exceeds the threshold, else a min-cost assignment on `-sim` keeping the pairs at
-    /// or above it.
+    /// The official second rounds (BYTE, OCR) of `dets` against `boxes`: `None` unless some
+    /// pair's similarity exceeds the threshold, else a min-cost assignment on `-sim` keeping
+    /// the `(det, box)` pairs at or above it.
     fn rematch(
-        &self,
-        sim: &[f32],
-        dets: usize,
-        trks: usize,
+        &mut self,
+        dets: &[[f32; 4]],
+        boxes: &[[f32; 4]],
     ) -> Result<Option<Vec<(usize, usize)>>> {
         let thr = self.cfg.iou_threshold;
+        if self.sparse(dets.len(), boxes.len(), false, true) {
+            return rematch_sparse(dets, boxes, thr, &mut self.solver);
+        }
+        let sim = self.similarity(dets, boxes)?;
+        let trks = boxes.len();
         if !sim.iter().any(|&v| v > thr) {
             return Ok(None);
         }
         let cost: Vec<f64> = sim.iter().map(|&v| -f64::from(v)).collect();
-        let pairs = linear_sum_assignment(&cost, dets, trks)?;
+        let pairs = linear_sum_assignment(&cost, dets.len(), trks)?;
         Ok(Some(
             pairs
                 .into_iter()
@@ -150,11 +174,22 @@ impl OcSort {
                 .collect(),
         ))
     }
+
+    /// The tracker's parameters.
+    pub fn config(&self) -> &OcSortConfig {
+        &self.cfg
+    }
 }
 
 /// Sorted `a` without the elements of `b` (numpy's `setdiff1d`).
 fn setdiff(a: &[usize], b: &[usize]) -> Vec<usize> {
-    let mut v: Vec<usize> = a.iter().copied().filter(|x| !b.contains(x)).collect();
+    let mut drop = b.to_vec();
+    drop.sort_unstable();
+    let mut v: Vec<usize> = a
+        .iter()
+        .copied()
+        .filter(|x| drop.binary_search(x).is_err())
+        .collect();
     v.sort_unstable();
     v.dedup();
     v
@@ -226,27 +261,29 @@ impl Tracker for OcSort {
         // First round: IoU + OCM against the Kalman predictions.
         let det_xyxy: Vec<[f32; 4]> = high.iter().map(|&i| tlwh_to_xyxy(dets.tlwh[i])).collect();
         let det_scores: Vec<f32> = high.iter().map(|&i| dets.scores[i]).collect();
-        let iou = kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)?;
-        let cost = || {
-            let angle = direction_cost(
-                &det_xyxy,
-                &det_scores,
-                &velocities,
-                &previous,
-                self.cfg.inertia,
+        let inertia = self.cfg.inertia;
+        let angle = |d: usize, t: usize| {
+            let v = direction_term(
+                det_xyxy[d],
+                det_scores[d],
+                velocities[t],
+                previous[t],
+                inertia,
             );
-            iou.iter()
-                .zip(&angle)
-                .map(|(&a, &b)| -(f64::from(a) + f64::from(b)))
-                .collect()
+            f64::from(v)
         };
-        let first = associate(
-            &iou,
-            high.len(),
-            trk_xyxy.len(),
-            self.cfg.iou_threshold,
-            cost,
-        )?;
+        let thr = self.cfg.iou_threshold;
+        let first = if self.sparse(det_xyxy.len(), trk_xyxy.len(), true, false) {
+            associate_sparse(&det_xyxy, &trk_xyxy, thr, angle, &mut self.solver)?
+        } else {
+            let iou = kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)?;
+            let n = trk_xyxy.len();
+            let cost = || {
+                let weight = |(k, &v): (usize, &f32)| -(f64::from(v) + angle(k / n, k % n));
+                iou.iter().enumerate().map(weight).collect()
+            };
+            associate(&iou, det_xyxy.len(), n, thr, cost)?
+        };
         // `(track, detection)` pairs whose Kalman update runs on the backend after the rounds.
         let mut updates = Vec::new();
         for &(d, t) in &first.matches {
@@ -260,8 +297,7 @@ impl Tracker for OcSort {
         if self.cfg.use_byte && !low.is_empty() && !u_trks.is_empty() {
             let low_xyxy: Vec<[f32; 4]> = low.iter().map(|&i| tlwh_to_xyxy(dets.tlwh[i])).collect();
             let boxes: Vec<[f32; 4]> = u_trks.iter().map(|&t| trk_xyxy[t]).collect();
-            let sim = self.similarity(&low_xyxy, &boxes)?;
-            if let Some(pairs) = self.rematch(&sim, low.len(), boxes.len())? {
+            if let Some(pairs) = self.rematch(&low_xyxy, &boxes)? {
                 let mut done = Vec::new();
                 for (d, j) in pairs {
                     let t = u_trks[j];
@@ -277,8 +313,7 @@ impl Tracker for OcSort {
         if !u_dets.is_empty() && !u_trks.is_empty() {
             let left: Vec<[f32; 4]> = u_dets.iter().map(|&d| det_xyxy[d]).collect();
             let boxes: Vec<[f32; 4]> = u_trks.iter().map(|&t| last_xyxy[t]).collect();
-            let sim = self.similarity(&left, &boxes)?;
-            if let Some(pairs) = self.rematch(&sim, left.len(), boxes.len())? {
+            if let Some(pairs) = self.rematch(&left, &boxes)? {
                 let (mut done_d, mut done_t) = (Vec::new(), Vec::new());
                 for (i, j) in pairs {
                     let (d, t) = (u_dets[i], u_trks[j]);
@@ -329,6 +364,10 @@ impl Tracker for OcSort {
         self.tracks.clear();
         self.frame_count = 0;
         self.next_id = 1;
+    }
+
+    fn set_association(&mut self, mode: AssociationMode) {
+        self.mode = mode;
     }
 }
 

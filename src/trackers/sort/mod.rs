@@ -10,8 +10,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{FrameInput, StageSpec, TrackOutput, Tracker, kernels};
-use crate::association::assignment::linear_sum_assignment;
+use super::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker, kernels};
+use crate::association::assignment::Solver;
 use crate::compute::SharedBackend;
 use crate::geometry::{tlwh_to_xyxy, xysr_to_xyxy};
 use crate::motion::{MotionModel, TrackBatch};
@@ -60,6 +60,8 @@ pub struct Sort {
     frame_count: u32,
     next_id: u64,
     backend: SharedBackend,
+    mode: AssociationMode,
+    solver: Solver,
 }
 
 impl Sort {
@@ -83,6 +85,8 @@ impl Sort {
             frame_count: 0,
             next_id: 1,
             backend,
+            mode: AssociationMode::Auto,
+            solver: Solver::new(),
         })
     }
 
@@ -125,14 +129,18 @@ impl Tracker for Sort {
 
         let det_xyxy: Vec<[f32; 4]> = dets.tlwh.iter().map(|&b| tlwh_to_xyxy(b)).collect();
         let trk_xyxy = predicted_xyxy(&self.batch);
-        let iou = kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)?;
-        let a = associate(
-            &iou,
-            det_xyxy.len(),
-            trk_xyxy.len(),
-            self.cfg.iou_threshold,
-            || iou.iter().map(|&v| -f64::from(v)).collect(),
-        )?;
+        let thr = self.cfg.iou_threshold;
+        let a = if thr > 0.0
+            && self
+                .mode
+                .sparse(&self.backend, det_xyxy.len(), trk_xyxy.len(), true)
+        {
+            associate_sparse(&det_xyxy, &trk_xyxy, thr, |_, _| 0.0, &mut self.solver)?
+        } else {
+            let iou = kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)?;
+            let cost = || iou.iter().map(|&v| -f64::from(v)).collect();
+            associate(&iou, det_xyxy.len(), trk_xyxy.len(), thr, cost)?
+        };
 
         let pairs: Vec<(usize, usize)> = a.matches.iter().map(|&(d, t)| (t, d)).collect();
         self.backend
@@ -180,6 +188,10 @@ impl Tracker for Sort {
         self.frame_count = 0;
         self.next_id = 1;
     }
+
+    fn set_association(&mut self, mode: AssociationMode) {
+        self.mode = mode;
+    }
 }
 
 /// False when the official code would find NaN in the predicted box: `sqrt(s * r)` of a
@@ -217,88 +229,9 @@ pub(crate) fn retain_slots<T>(batch: &mut TrackBatch, tracks: &mut Vec<T>, keep:
     }
 }
 
-/// Outcome of one SORT-style association between detections (rows) and tracks (columns).
-#[derive(Debug, Clone, Default, PartialEq)]
-pub(crate) struct Association {
-    /// `(detection, track)` pairs, in row order.
-    pub matches: Vec<(usize, usize)>,
-    /// Unmatched detections: never-assigned ones ascending, then rejected pairs' rows.
-    pub unmatched_dets: Vec<usize>,
-    /// Unmatched tracks, in the same order convention.
-    pub unmatched_tracks: Vec<usize>,
-}
+mod association;
 
-/// The official `associate_detections_to_trackers` logic. `iou` and the matrix `cost` returns
-/// are row-major `dets x tracks`; when the pairs with `IoU > threshold` are already one-to-one
-/// they are taken as they are (and `cost` is never called), otherwise the cost is minimised;
-/// pairs with `IoU < threshold` are then rejected.
-pub(crate) fn associate(
-    iou: &[f32],
-    dets: usize,
-    tracks: usize,
-    threshold: f32,
-    cost: impl FnOnce() -> Vec<f64>,
-) -> Result<Association> {
-    if tracks == 0 {
-        return Ok(Association {
-            unmatched_dets: (0..dets).collect(),
-            ..Association::default()
-        });
-    }
-    let pairs = if dets == 0 {
-        Vec::new()
-    } else if let Some(p) = one_to_one(iou, dets, tracks, threshold) {
-        p
-    } else {
-        linear_sum_assignment(&cost(), dets, tracks)?
-    };
-    let mut det_used = vec![false; dets];
-    let mut trk_used = vec![false; tracks];
-    for &(d, t) in &pairs {
-        det_used[d] = true;
-        trk_used[t] = true;
-    }
-    let mut a = Association {
-        unmatched_dets: (0..dets).filter(|&d| !det_used[d]).collect(),
-        unmatched_tracks: (0..tracks).filter(|&t| !trk_used[t]).collect(),
-        ..Association::default()
-    };
-    for (d, t) in pairs {
-        if iou[d * tracks + t] < threshold {
-            a.unmatched_dets.push(d);
-            a.unmatched_tracks.push(t);
-        } else {
-            a.matches.push((d, t));
-        }
-    }
-    Ok(a)
-}
-
-/// The candidate pairs `IoU > threshold` in row-major order, if every row and every column
-/// holds at most one and some row holds exactly one (the official shortcut); `None` otherwise.
-fn one_to_one(
-    iou: &[f32],
-    dets: usize,
-    tracks: usize,
-    threshold: f32,
-) -> Option<Vec<(usize, usize)>> {
-    let mut col_count = vec![0u32; tracks];
-    let mut pairs = Vec::new();
-    for d in 0..dets {
-        let mut row_count = 0;
-        for t in 0..tracks {
-            if iou[d * tracks + t] > threshold {
-                row_count += 1;
-                col_count[t] += 1;
-                if row_count > 1 || col_count[t] > 1 {
-                    return None;
-                }
-                pairs.push((d, t));
-            }
-        }
-    }
-    (!pairs.is_empty()).then_some(pairs)
-}
+pub(crate) use association::{associate, associate_sparse, rematch_sparse};
 
 #[cfg(test)]
 mod tests;

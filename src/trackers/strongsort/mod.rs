@@ -12,7 +12,7 @@ use crate::appearance::GalleryKind;
 use crate::compute::SharedBackend;
 use crate::trackers::deepsort::engine::{Engine, EngineParams};
 use crate::trackers::deepsort::{check_finite, iou_stage};
-use crate::trackers::{FrameInput, StageSpec, TrackOutput, Tracker};
+use crate::trackers::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker};
 use crate::{Error, Result};
 
 /// StrongSORT settings; `Default` gives the official values of `opts.py` for
@@ -190,5 +190,9 @@ impl Tracker for StrongSort {
 
     fn reset(&mut self) {
         self.engine.reset();
+    }
+
+    fn set_association(&mut self, mode: AssociationMode) {
+        self.engine.mode = mode;
     }
 }

@@ -1,0 +1,237 @@
+//! Sparse association: the costs of candidate pairs only (found by spatial gating, see
+//! [`crate::geometry::BoxGrid`]), split into the connected components of the candidate
+//! graph, each component solved with the shared exact solver ([`Solver`], SciPy's
+//! `linear_sum_assignment`) on its own small dense sub-matrix.
+//!
+//! Why the split is exact. Each stage of the SORT family fills the pairs that are not
+//! candidates with one constant and then drops every assigned pair that is not a candidate:
+//! `0` on `-IoU` (SORT, OC-SORT: a non-overlapping pair has IoU 0 and is below any positive
+//! threshold), `max_distance + 1e-5` on gated costs (DeepSORT `min_cost_matching`), and
+//! lapjv's `limit / 2` padding (ByteTrack). With such a constant the optimum of the whole
+//! matrix is, up to pairs that are dropped anyway, the union of the optima of the components:
+//! an assignment can only gain from a candidate pair, and candidate pairs never cross
+//! components. Results therefore equal the dense path's whenever its optimum is unique (ties
+//! between equal-cost optima may be broken differently; with real-valued costs they do not
+//! occur), and memory and time follow the number of candidate pairs and the size of the
+//! largest component instead of `rows x cols`.
+
+use super::assignment::{Pairs, Solver};
+use crate::compute::SharedBackend;
+use crate::{Error, Result};
+
+/// In [`AssociationMode::Auto`], stages of more pairs than this take the sparse path on every
+/// backend: on a GPU the host's candidate pairs are then cheaper than reading the matrix
+/// back, and a stage whose sparse form deviates from the official code (OC-SORT's first
+/// round) stays dense below it.
+pub const DENSE_MAX_PAIRS: usize = 250_000;
+
+/// Which path a tracker's association stages take. Both give the same tracks; see the
+/// module docs.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum AssociationMode {
+    /// Sparse on the CPU backend; on a GPU backend dense (the cost matrices are GPU kernels)
+    /// up to [`DENSE_MAX_PAIRS`] pairs a stage, sparse above.
+    #[default]
+    Auto,
+    /// Always the dense `tracks x detections` matrices.
+    Dense,
+    /// Always candidate pairs from spatial gating.
+    Sparse,
+}
+
+impl AssociationMode {
+    /// Whether a `rows x cols` stage running on `backend` takes the sparse path. `exact`
+    /// says whether the stage's sparse form gives the dense result; when it does not,
+    /// `Auto` keeps it dense up to [`DENSE_MAX_PAIRS`] pairs on every backend.
+    pub fn sparse(self, backend: &SharedBackend, rows: usize, cols: usize, exact: bool) -> bool {
+        let large = rows.saturating_mul(cols) > DENSE_MAX_PAIRS;
+        match self {
+            Self::Dense => false,
+            Self::Sparse => true,
+            Self::Auto => large || (exact && backend.is_cpu()),
+        }
+    }
+}
+
+/// One candidate pair and its cost.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Entry {
+    /// Row (track) index.
+    pub row: u32,
+    /// Column (detection) index.
+    pub col: u32,
+    /// Cost of the pair.
+    pub cost: f64,
+}
+
+/// The candidate pairs of a `rows x cols` problem, sorted by row then column, each once.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SparseCosts {
+    /// Number of rows.
+    pub rows: usize,
+    /// Number of columns.
+    pub cols: usize,
+    /// Candidate pairs, sorted by `(row, col)`.
+    pub entries: Vec<Entry>,
+}
+
+impl SparseCosts {
+    /// An empty problem of the given shape.
+    pub fn new(rows: usize, cols: usize) -> Self {
+        Self {
+            rows,
+            cols,
+            entries: Vec::new(),
+        }
+    }
+
+    /// The entries of the row-major dense matrix `cost` for which `keep` holds.
+    pub fn from_dense(cost: &[f64], rows: usize, cols: usize, keep: impl Fn(f64) -> bool) -> Self {
+        let mut s = Self::new(rows, cols);
+        for (k, &c) in cost.iter().enumerate().filter(|(_, c)| keep(**c)) {
+            s.entries.push(Entry {
+                row: (k / cols) as u32,
+                col: (k % cols) as u32,
+                cost: c,
+            });
+        }
+        s
+    }
+
+    /// Errors unless the entries are in range, sorted by `(row, col)` without repeats, and
+    /// their costs are not NaN or `-inf`.
+    pub fn check(&self) -> Result<()> {
+        let mut prev: Option<(u32, u32)> = None;
+        for e in &self.entries {
+            if e.row as usize >= self.rows || e.col as usize >= self.cols {
+                return Err(Error::Invalid(format!(
+                    "sparse assignment: pair ({}, {}) outside {} x {}",
+                    e.row, e.col, self.rows, self.cols
+                )));
+            }
+            if prev.is_some_and(|p| p >= (e.row, e.col)) {
+                return Err(Error::Invalid(
+                    "sparse assignment: pairs not sorted by (row, col) or repeated".into(),
+                ));
+            }
+            if e.cost.is_nan() || e.cost == f64::NEG_INFINITY {
+                return Err(Error::Invalid(format!(
+                    "sparse assignment: invalid cost {}",
+                    e.cost
+                )));
+            }
+            prev = Some((e.row, e.col));
+        }
+        Ok(())
+    }
+
+    /// The connected components of the candidate graph: for each, its rows and columns
+    /// (ascending) and its entries (in `(row, col)` order), components ordered by their
+    /// smallest node (rows before columns).
+    pub fn components(&self) -> Vec<Component> {
+        let n = self.rows + self.cols;
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        let mut used = vec![false; n];
+        for e in &self.entries {
+            let (r, c) = (e.row as usize, self.rows + e.col as usize);
+            used[r] = true;
+            used[c] = true;
+            let (a, b) = (find(&mut parent, r), find(&mut parent, c));
+            parent[a.max(b)] = a.min(b) as u32;
+        }
+        // Roots are the smallest node of each component (unions keep the smaller root).
+        let mut slot = vec![u32::MAX; n];
+        let mut out: Vec<Component> = Vec::new();
+        for node in (0..n).filter(|&v| used[v]) {
+            let root = find(&mut parent, node);
+            if slot[root] == u32::MAX {
+                slot[root] = out.len() as u32;
+                out.push(Component::default());
+            }
+            let comp = &mut out[slot[root] as usize];
+            if node < self.rows {
+                comp.rows.push(node);
+            } else {
+                comp.cols.push(node - self.rows);
+            }
+        }
+        for e in &self.entries {
+            let root = find(&mut parent, e.row as usize);
+            out[slot[root] as usize].entries.push(*e);
+        }
+        out
+    }
+
+    /// Min-cost assignment of every component on its dense sub-matrix, the pairs that are not
+    /// candidates costing `fill`; returns the assigned candidate pairs (sorted by row) with
+    /// their costs. Components of one pair are matched directly.
+    pub fn solve_components(&self, fill: f64, solver: &mut Solver) -> Result<Vec<Entry>> {
+        self.check()?;
+        let mut out = Vec::new();
+        let (mut sub, mut present, mut pairs) = (Vec::new(), Vec::new(), Pairs::new());
+        let mut col_pos = vec![0usize; self.cols];
+        for comp in self.components() {
+            if let [e] = comp.entries[..] {
+                out.push(e);
+                continue;
+            }
+            let (k, m) = (comp.rows.len(), comp.cols.len());
+            for (j, &c) in comp.cols.iter().enumerate() {
+                col_pos[c] = j;
+            }
+            sub.clear();
+            sub.resize(k * m, fill);
+            present.clear();
+            present.resize(k * m, None);
+            let mut r = 0;
+            for e in &comp.entries {
+                while comp.rows[r] != e.row as usize {
+                    r += 1;
+                }
+                let at = r * m + col_pos[e.col as usize];
+                sub[at] = e.cost;
+                present[at] = Some(*e);
+            }
+            solver.solve(&sub, k, m, &mut pairs)?;
+            out.extend(pairs.iter().filter_map(|&(i, j)| present[i * m + j]));
+        }
+        out.sort_unstable_by_key(|e| (e.row, e.col));
+        Ok(out)
+    }
+}
+
+/// One connected component of a [`SparseCosts`] graph.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Component {
+    /// Rows of the component, ascending.
+    pub rows: Vec<usize>,
+    /// Columns of the component, ascending.
+    pub cols: Vec<usize>,
+    /// Its candidate pairs, in `(row, col)` order.
+    pub entries: Vec<Entry>,
+}
+
+/// Root of `x` in the union-find forest `parent`, halving paths on the way.
+pub(crate) fn find(parent: &mut [u32], mut x: usize) -> usize {
+    while parent[x] as usize != x {
+        parent[x] = parent[parent[x] as usize];
+        x = parent[x] as usize;
+    }
+    x
+}
+
+/// The rows and columns of a `rows x cols` problem that `matches` leaves unmatched, ascending.
+pub fn unmatched(matches: &[(usize, usize)], rows: usize, cols: usize) -> (Vec<usize>, Vec<usize>) {
+    let (mut row_used, mut col_used) = (vec![false; rows], vec![false; cols]);
+    for &(r, c) in matches {
+        row_used[r] = true;
+        col_used[c] = true;
+    }
+    (
+        (0..rows).filter(|&r| !row_used[r]).collect(),
+        (0..cols).filter(|&c| !col_used[c]).collect(),
+    )
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,103 @@
+use super::*;
+use crate::association::assignment::linear_sum_assignment;
+
+/// Deterministic splitmix64 values in `[0, 1)`.
+fn rng(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let z = (*state ^ (*state >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    let z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// A random sparse problem: each pair is a candidate with probability `density`.
+fn random(state: &mut u64, rows: usize, cols: usize, density: f64) -> SparseCosts {
+    let mut s = SparseCosts::new(rows, cols);
+    for r in 0..rows as u32 {
+        for c in 0..cols as u32 {
+            if rng(state) < density {
+                s.entries.push(Entry {
+                    row: r,
+                    col: c,
+                    cost: rng(state) - 1.0,
+                });
+            }
+        }
+    }
+    s
+}
+
+#[test]
+fn components_split_the_graph() {
+    // Rows 0 and 2 share column 1; row 1 alone with column 0; row 3 and column 2 isolated.
+    let mut s = SparseCosts::new(4, 3);
+    for (row, col) in [(0, 1), (1, 0), (2, 1)] {
+        s.entries.push(Entry {
+            row,
+            col,
+            cost: 0.5,
+        });
+    }
+    let c = s.components();
+    assert_eq!(c.len(), 2);
+    assert_eq!(
+        (c[0].rows.clone(), c[0].cols.clone()),
+        (vec![0, 2], vec![1])
+    );
+    assert_eq!((c[1].rows.clone(), c[1].cols.clone()), (vec![1], vec![0]));
+    assert_eq!(c[0].entries.len(), 2);
+    assert_eq!(unmatched(&[(1, 0)], 4, 3), (vec![0, 2, 3], vec![1, 2]));
+}
+
+#[test]
+fn components_equal_the_whole_matrix() {
+    let (mut state, mut solver) = (11u64, Solver::new());
+    for case in 0..400 {
+        let rows = 1 + (rng(&mut state) * 12.0) as usize;
+        let cols = 1 + (rng(&mut state) * 12.0) as usize;
+        let density = [0.05, 0.15, 0.4][case % 3];
+        let s = random(&mut state, rows, cols, density);
+        // Dense reference: every non-candidate pair costs the fill value 0, the whole matrix
+        // is solved at once, and only candidate pairs are kept.
+        let mut dense = vec![0.0; rows * cols];
+        for e in &s.entries {
+            dense[e.row as usize * cols + e.col as usize] = e.cost;
+        }
+        let want: Vec<(u32, u32)> = linear_sum_assignment(&dense, rows, cols)
+            .unwrap()
+            .into_iter()
+            .filter(|&(r, c)| {
+                s.entries
+                    .iter()
+                    .any(|e| (e.row, e.col) == (r as u32, c as u32))
+            })
+            .map(|(r, c)| (r as u32, c as u32))
+            .collect();
+        let got: Vec<(u32, u32)> = s
+            .solve_components(0.0, &mut solver)
+            .unwrap()
+            .iter()
+            .map(|e| (e.row, e.col))
+            .collect();
+        assert_eq!(got, want, "case {case}");
+    }
+}
+
+#[test]
+fn bad_entries_are_errors() {
+    let mut solver = Solver::new();
+    let e = |row, col, cost| Entry { row, col, cost };
+    for entries in [
+        vec![e(2, 0, 0.1)],
+        vec![e(0, 0, f64::NAN)],
+        vec![e(0, 0, f64::NEG_INFINITY)],
+        vec![e(0, 1, 0.1), e(0, 0, 0.1)],
+        vec![e(0, 0, 0.1), e(0, 0, 0.2)],
+    ] {
+        let s = SparseCosts {
+            rows: 2,
+            cols: 2,
+            entries,
+        };
+        assert!(s.solve_components(0.0, &mut solver).is_err());
+    }
+}

@@ -1,0 +1,279 @@
+//! A uniform grid over axis-aligned boxes for candidate search at crowd scale: instead of
+//! testing every track against every detection (n² pairs), each box is binned into the cells
+//! its extent covers, and a query visits only the cells of its own (padded) extent.
+//!
+//! Queries return a superset of the boxes whose extent intersects the query rectangle, each
+//! once: callers compute the exact cost of every candidate with the same function as the
+//! dense path, so the candidate set never changes a result, only how many pairs are looked at.
+//! Boxes with a non-finite coordinate are never returned (their overlap with anything is 0 in
+//! [`super::iou`]'s guards).
+//!
+//! Layout: compressed rows (`start[cell]..start[cell + 1]` into `items`), built in two passes
+//! (count, then fill), so the grid costs `O(n + cells)` memory with no per-cell allocation.
+
+/// Cells per box allowed before the cell size is enlarged (bounds memory for odd layouts).
+const MAX_CELLS_PER_BOX: usize = 4;
+
+/// Boxes binned into a uniform grid; see the module docs.
+#[derive(Debug, Clone, Default)]
+pub struct BoxGrid {
+    origin: [f32; 2],
+    inv_cell: [f32; 2],
+    dims: [usize; 2],
+    start: Vec<u32>,
+    items: Vec<u32>,
+    /// Per box: the query number that last returned it (de-duplication without sorting).
+    stamp: Vec<u32>,
+    epoch: u32,
+}
+
+/// `[lo, hi]` of a box's extent on one axis, whichever way round its corners are.
+fn span(b: &[f32; 4], axis: usize) -> (f32, f32) {
+    let (p, q) = (b[axis], b[axis + 2]);
+    (p.min(q), p.max(q))
+}
+
+fn finite(b: &[f32; 4]) -> bool {
+    b.iter().all(|v| v.is_finite())
+}
+
+impl BoxGrid {
+    /// Bins `boxes` (`xyxy`). The cell size is the mean box extent (at least 1 unit), enlarged
+    /// when the grid would need more than [`MAX_CELLS_PER_BOX`] cells per box.
+    pub fn new(boxes: &[[f32; 4]]) -> Self {
+        let mut g = Self {
+            stamp: vec![0; boxes.len()],
+            ..Self::default()
+        };
+        let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
+        let (mut sum, mut n) = ([0f64; 2], 0usize);
+        for b in boxes.iter().filter(|b| finite(b)) {
+            for axis in 0..2 {
+                let (p, q) = span(b, axis);
+                lo[axis] = lo[axis].min(p);
+                hi[axis] = hi[axis].max(q);
+                sum[axis] += f64::from(q - p);
+            }
+            n += 1;
+        }
+        if n == 0 {
+            g.start = vec![0; 2];
+            g.dims = [1, 1];
+            return g;
+        }
+        let extent = [
+            f64::from(hi[0]) - f64::from(lo[0]),
+            f64::from(hi[1]) - f64::from(lo[1]),
+        ];
+        let mut cell = [0f64; 2];
+        for axis in 0..2 {
+            cell[axis] = (sum[axis] / n as f64).max(1.0);
+        }
+        let budget = (MAX_CELLS_PER_BOX * n).max(64) as f64;
+        let count = |cell: [f64; 2]| {
+            ((extent[0] / cell[0]).floor() + 1.0) * ((extent[1] / cell[1]).floor() + 1.0)
+        };
+        while count(cell) > budget {
+            cell = [cell[0] * 1.5, cell[1] * 1.5];
+        }
+        for axis in 0..2 {
+            g.dims[axis] = (extent[axis] / cell[axis]).floor() as usize + 1;
+            g.inv_cell[axis] = (1.0 / cell[axis]) as f32;
+        }
+        g.origin = lo;
+        let cells = g.dims[0] * g.dims[1];
+        let mut start = vec![0u32; cells + 1];
+        for b in boxes.iter().filter(|b| finite(b)) {
+            g.each_cell(b, |c| start[c + 1] += 1);
+        }
+        for c in 0..cells {
+            start[c + 1] += start[c];
+        }
+        let mut fill = start.clone();
+        let mut items = vec![0u32; start[cells] as usize];
+        for (i, b) in boxes.iter().enumerate().filter(|(_, b)| finite(b)) {
+            g.each_cell(b, |c| {
+                items[fill[c] as usize] = i as u32;
+                fill[c] += 1;
+            });
+        }
+        g.start = start;
+        g.items = items;
+        g
+    }
+
+    /// Cell index range `[first, last]` of `[lo, hi]` on `axis`, clamped to the grid.
+    fn range(&self, axis: usize, lo: f32, hi: f32) -> Option<(usize, usize)> {
+        let last = self.dims[axis] as f32 - 1.0;
+        let a = ((lo - self.origin[axis]) * self.inv_cell[axis]).floor();
+        let b = ((hi - self.origin[axis]) * self.inv_cell[axis]).floor();
+        if b < 0.0 || a > last || a.is_nan() || b.is_nan() {
+            return None;
+        }
+        Some((a.max(0.0) as usize, b.min(last) as usize))
+    }
+
+    /// Calls `f` with every cell that the rectangle `r` (`xyxy`, either corner order) covers.
+    fn each_cell(&self, r: &[f32; 4], mut f: impl FnMut(usize)) {
+        let (x0, x1) = span(r, 0);
+        let (y0, y1) = span(r, 1);
+        let (Some((cx0, cx1)), Some((cy0, cy1))) = (self.range(0, x0, x1), self.range(1, y0, y1))
+        else {
+            return;
+        };
+        for cy in cy0..=cy1 {
+            for cx in cx0..=cx1 {
+                f(cy * self.dims[0] + cx);
+            }
+        }
+    }
+
+    /// Appends to `out` (not cleared) every binned box whose cells meet the rectangle `r`
+    /// grown by `margin` on every side: a superset of the boxes whose extent intersects it,
+    /// each once, in no particular order. A non-finite `r` finds nothing.
+    pub fn query(&mut self, r: &[f32; 4], margin: f32, out: &mut Vec<u32>) {
+        if !finite(r) || self.items.is_empty() {
+            return;
+        }
+        self.epoch = self.epoch.wrapping_add(1);
+        if self.epoch == 0 {
+            self.stamp.fill(0);
+            self.epoch = 1;
+        }
+        let (x0, x1) = span(r, 0);
+        let (y0, y1) = span(r, 1);
+        let grown = [x0 - margin, y0 - margin, x1 + margin, y1 + margin];
+        let (Some((cx0, cx1)), Some((cy0, cy1))) = (
+            self.range(0, grown[0], grown[2]),
+            self.range(1, grown[1], grown[3]),
+        ) else {
+            return;
+        };
+        for cy in cy0..=cy1 {
+            for cx in cx0..=cx1 {
+                let c = cy * self.dims[0] + cx;
+                for &i in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
+                    if self.stamp[i as usize] != self.epoch {
+                        self.stamp[i as usize] = self.epoch;
+                        out.push(i);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Every `(a, b)` pair of finite `xyxy` boxes whose intersection is positive under the `pad`
+/// convention of [`super::iou`] (0, or 1 for `cython_bbox`), sorted by `a` then `b`, found
+/// through a [`BoxGrid`] over `b`. This includes every pair of finite boxes with a non-zero
+/// IoU (and a few degenerate ones whose IoU is 0).
+pub fn overlapping_pairs(a: &[[f32; 4]], b: &[[f32; 4]], pad: f32) -> Vec<(u32, u32)> {
+    let mut grid = BoxGrid::new(b);
+    let mut out = Vec::new();
+    let mut found = Vec::new();
+    for (i, ra) in a.iter().enumerate() {
+        found.clear();
+        grid.query(ra, pad + 1.0, &mut found);
+        found.sort_unstable();
+        for &j in &found {
+            if super::iou::intersects(*ra, b[j as usize], pad) {
+                out.push((i as u32, j));
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::iou::{intersects, iou as iou_fn, iou_plus_one};
+
+    /// Deterministic splitmix64 values in `[0, 1)`.
+    fn rng(state: &mut u64) -> f32 {
+        *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let z = (*state ^ (*state >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        let z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    fn boxes(n: usize, state: &mut u64, extent: f32) -> Vec<[f32; 4]> {
+        (0..n)
+            .map(|k| {
+                let (x, y) = (rng(state) * extent, rng(state) * extent);
+                let (w, h) = (1.0 + rng(state) * 40.0, 1.0 + rng(state) * 80.0);
+                match k % 17 {
+                    0 => [x, y, x, y + h],            // zero width
+                    1 => [x + w, y, x, y + h],        // corners swapped
+                    2 => [x, y, x + 4000.0, y + h],   // much wider than the cell
+                    3 => [f32::NAN, y, x + w, y + h], // never found
+                    _ => [x, y, x + w, y + h],
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn finds_exactly_the_pairs_with_positive_overlap() {
+        let mut state = 7;
+        for (n, m, extent) in [
+            (0, 5, 10.0),
+            (5, 0, 10.0),
+            (60, 80, 300.0),
+            (300, 250, 1500.0),
+        ] {
+            let a = boxes(n, &mut state, extent);
+            let b = boxes(m, &mut state, extent);
+            for pad in [0.0, 1.0] {
+                let (ok_a, ok_b) = (
+                    |i: u32| finite(&a[i as usize]),
+                    |j: u32| finite(&b[j as usize]),
+                );
+                let want: Vec<(u32, u32)> = (0..n as u32)
+                    .flat_map(|i| (0..m as u32).map(move |j| (i, j)))
+                    .filter(|&(i, j)| ok_a(i) && ok_b(j))
+                    .filter(|&(i, j)| intersects(a[i as usize], b[j as usize], pad))
+                    .collect();
+                let got = overlapping_pairs(&a, &b, pad);
+                assert_eq!(got, want, "n {n} m {m} pad {pad}");
+                // Every pair of finite boxes with a positive IoU is among them.
+                let iou = if pad > 0.0 { iou_plus_one } else { iou_fn };
+                let positive = want
+                    .iter()
+                    .filter(|&&(i, j)| iou(a[i as usize], b[j as usize]) > 0.0);
+                let all_positive = (0..n as u32)
+                    .flat_map(|i| (0..m as u32).map(move |j| (i, j)))
+                    .filter(|&(i, j)| ok_a(i) && ok_b(j))
+                    .filter(|&(i, j)| iou(a[i as usize], b[j as usize]) > 0.0)
+                    .count();
+                assert_eq!(positive.count(), all_positive);
+            }
+        }
+    }
+
+    #[test]
+    fn touching_boxes_count_only_with_the_pixel_pad() {
+        let a = [[0.0, 0.0, 10.0, 10.0]];
+        let b = [
+            [10.0, 0.0, 20.0, 10.0],
+            [10.5, 0.0, 20.0, 10.0],
+            [11.0, 0.0, 20.0, 10.0],
+        ];
+        assert!(overlapping_pairs(&a, &b, 0.0).is_empty());
+        assert_eq!(overlapping_pairs(&a, &b, 1.0), vec![(0, 0), (0, 1)]);
+    }
+
+    #[test]
+    fn queries_deduplicate_and_skip_non_finite() {
+        let b = [[0.0, 0.0, 100.0, 100.0], [5.0, 5.0, 6.0, 6.0]];
+        let mut g = BoxGrid::new(&b);
+        let mut out = Vec::new();
+        g.query(&[0.0, 0.0, 100.0, 100.0], 0.0, &mut out);
+        out.sort_unstable();
+        assert_eq!(out, vec![0, 1]);
+        out.clear();
+        g.query(&[f32::NAN, 0.0, 1.0, 1.0], 0.0, &mut out);
+        g.query(&[500.0, 500.0, 600.0, 600.0], 0.0, &mut out);
+        assert!(out.is_empty());
+    }
+}

@@ -1,0 +1,157 @@
+//! The sparse path of the DeepSORT-family engine (see [`crate::association::sparse`]): the
+//! costs of a stage are computed only for the pairs that can pass it, found through one grid
+//! over the frame's detections.
+//!
+//! * Appearance stage: a detection can pass the Mahalanobis gate (`chi2inv95(4)`) only if its
+//!   centre lies in the axis-aligned box [`Gate::bounds`] gives around the track's projected
+//!   centre, so the grid is queried with that box, widened by the track's own uncertainty;
+//!   the gating distance, the cosine distance (minimum over the bank, or against the EMA
+//!   embedding) and StrongSORT's motion blend are then computed per candidate with the
+//!   operations of the dense path, and pairs above `max_distance` dropped.
+//! * IoU stage: only overlapping pairs (a pair without overlap costs 1, above any
+//!   `max_iou_distance < 1`).
+
+use super::appearance::ema_row;
+use super::engine::{EngineParams, FrameDets, INFTY_COST, Track};
+use crate::appearance::GalleryKind;
+use crate::association::cost::{dot, fused_motion, gated};
+use crate::association::sparse::{Entry, SparseCosts};
+use crate::geometry::{BoxGrid, iou, tlwh_to_xyxy};
+use crate::motion::{CHI2INV95, TrackBatch};
+
+/// A grid over one frame's detections and the scratch of its queries.
+pub(super) struct SparseFrame {
+    xyxy: Vec<[f32; 4]>,
+    grid: BoxGrid,
+    /// Position of each detection in the current stage's column list (`u32::MAX`: absent).
+    col_pos: Vec<u32>,
+    found: Vec<u32>,
+}
+
+impl SparseFrame {
+    pub fn new(dets: &FrameDets) -> Self {
+        let xyxy: Vec<[f32; 4]> = dets.tlwh.iter().map(|&b| tlwh_to_xyxy(b)).collect();
+        Self {
+            grid: BoxGrid::new(&xyxy),
+            col_pos: vec![u32::MAX; xyxy.len()],
+            xyxy,
+            found: Vec::new(),
+        }
+    }
+
+    /// The positions in `cols` of the detections whose box meets `rect` (`None`: all of
+    /// `cols`), ascending, into `self.found`.
+    fn candidates(&mut self, rect: Option<[f32; 4]>, cols: &[usize]) {
+        self.found.clear();
+        match rect {
+            Some(r) => {
+                let mut hits = std::mem::take(&mut self.found);
+                self.grid.query(&r, 1.0, &mut hits);
+                hits.retain_mut(|d| {
+                    *d = self.col_pos[*d as usize];
+                    *d != u32::MAX
+                });
+                hits.sort_unstable();
+                self.found = hits;
+            }
+            None => self.found.extend(0..cols.len() as u32),
+        }
+    }
+
+    fn set_cols(&mut self, cols: &[usize]) {
+        self.col_pos.fill(u32::MAX);
+        for (j, &c) in cols.iter().enumerate() {
+            self.col_pos[c] = j as u32;
+        }
+    }
+
+    /// The appearance stage's costs of the tracks `rows` against the detections `cols`, as
+    /// positions in those lists: the pairs within the gate whose (blended) cost is at most
+    /// `p.max_cosine_distance`.
+    pub fn gated(
+        &mut self,
+        p: &EngineParams,
+        (tracks, batch): (&[Track], &TrackBatch),
+        dets: &FrameDets,
+        rows: &[usize],
+        cols: &[usize],
+    ) -> SparseCosts {
+        self.set_cols(cols);
+        let mut out = SparseCosts::new(rows.len(), cols.len());
+        let threshold = CHI2INV95[3];
+        let limit = f64::from(p.max_cosine_distance);
+        for (r, &k) in rows.iter().enumerate() {
+            let Some(gate) = batch.gate(tracks[k].slot, false) else {
+                continue;
+            };
+            let rect = gate.bounds(threshold).map(|[rx, ry]| {
+                let [cx, cy] = gate.centre();
+                [cx - rx, cy - ry, cx + rx, cy + ry]
+            });
+            self.candidates(rect, cols);
+            let gallery = &tracks[k].gallery;
+            let ema =
+                matches!(p.gallery, GalleryKind::Ema { .. }).then(|| ema_row(gallery, dets.dim));
+            for &j in &self.found {
+                let d = cols[j as usize];
+                let g = gate.distance(batch.model(), dets.tlwh[d]);
+                if g.is_nan() || g > threshold {
+                    continue;
+                }
+                let feat = &dets.features[d * dets.dim..(d + 1) * dets.dim];
+                let app = match &ema {
+                    Some(e) => 1.0 - dot(e, feat),
+                    None => gallery.samples().filter(|s| s.len() == dets.dim).fold(
+                        f32::INFINITY,
+                        |m, s| {
+                            let v = 1.0 - dot(s, feat);
+                            if v < m { v } else { m }
+                        },
+                    ),
+                };
+                let cost = match p.mc_lambda {
+                    Some(l) => fused_motion(app, g, l, threshold, INFTY_COST),
+                    None => gated(app, g, threshold, INFTY_COST),
+                };
+                if f64::from(cost) <= limit {
+                    out.entries.push(Entry {
+                        row: r as u32,
+                        col: j,
+                        cost: f64::from(cost),
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The IoU stage's costs `1 - IoU` of the tracks `rows` (with `eligible(k)` false a track
+    /// takes no part: the official code gives it `INFTY_COST`) against the detections `cols`,
+    /// the pairs at most `max_distance` (below 1) only.
+    pub fn iou(
+        &mut self,
+        (tracks, batch): (&[Track], &TrackBatch),
+        rows: &[usize],
+        cols: &[usize],
+        eligible: impl Fn(usize) -> bool,
+        max_distance: f32,
+    ) -> SparseCosts {
+        self.set_cols(cols);
+        let mut out = SparseCosts::new(rows.len(), cols.len());
+        for (r, &k) in rows.iter().enumerate().filter(|&(_, &k)| eligible(k)) {
+            let t = tlwh_to_xyxy(batch.tlwh(tracks[k].slot));
+            self.candidates(Some(t), cols);
+            for &j in &self.found {
+                let cost = 1.0 - iou(t, self.xyxy[cols[j as usize]]);
+                if cost <= max_distance {
+                    out.entries.push(Entry {
+                        row: r as u32,
+                        col: j,
+                        cost: f64::from(cost),
+                    });
+                }
+            }
+        }
+        out
+    }
+}
