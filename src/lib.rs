@@ -16,6 +16,7 @@ pub mod eval;
 pub mod geometry;
 pub mod io;
 pub mod motion;
+pub mod parallel;
 pub mod trackers;
 
 pub use error::{Error, GpuError, Result};

@@ -62,7 +62,6 @@ pub fn assign_with_limit_sparse(
         )));
     }
     costs.check()?;
-    let mut out = Vec::new();
     let mut sub = Vec::new();
     let mut pairs = Vec::new();
     let mut col_pos = vec![0usize; costs.cols];
@@ -75,11 +74,12 @@ pub fn assign_with_limit_sparse(
             .collect(),
         ..SparseCosts::new(costs.rows, costs.cols)
     };
-    for comp in below.components() {
-        if let [e] = comp.entries[..] {
-            out.push((e.row as usize, e.col as usize));
-            continue;
-        }
+    let (alone, rest) = below.split_isolated();
+    let mut out: Vec<(usize, usize)> = alone
+        .iter()
+        .map(|e| (e.row as usize, e.col as usize))
+        .collect();
+    for comp in rest.components() {
         extended(&comp, limit, &mut col_pos, &mut sub);
         let n = comp.rows.len() + comp.cols.len();
         solver.solve(&sub, n, n, &mut pairs)?;

@@ -125,6 +125,25 @@ impl SparseCosts {
         Ok(())
     }
 
+    /// The entries that are the only candidate of both their row and their column (isolated
+    /// pairs, matched directly by every solver), and the others.
+    pub fn split_isolated(&self) -> (Vec<Entry>, SparseCosts) {
+        let (mut row_deg, mut col_deg) = (vec![0u32; self.rows], vec![0u32; self.cols]);
+        for e in &self.entries {
+            row_deg[e.row as usize] += 1;
+            col_deg[e.col as usize] += 1;
+        }
+        let (alone, rest): (Vec<Entry>, Vec<Entry>) = self
+            .entries
+            .iter()
+            .partition(|e| row_deg[e.row as usize] == 1 && col_deg[e.col as usize] == 1);
+        let rest = SparseCosts {
+            entries: rest,
+            ..Self::new(self.rows, self.cols)
+        };
+        (alone, rest)
+    }
+
     /// The connected components of the candidate graph: for each, its rows and columns
     /// (ascending) and its entries (in `(row, col)` order), components ordered by their
     /// smallest node (rows before columns).
@@ -167,14 +186,10 @@ impl SparseCosts {
     /// their costs. Components of one pair are matched directly.
     pub fn solve_components(&self, fill: f64, solver: &mut Solver) -> Result<Vec<Entry>> {
         self.check()?;
-        let mut out = Vec::new();
+        let (mut out, rest) = self.split_isolated();
         let (mut sub, mut present, mut pairs) = (Vec::new(), Vec::new(), Pairs::new());
         let mut col_pos = vec![0usize; self.cols];
-        for comp in self.components() {
-            if let [e] = comp.entries[..] {
-                out.push(e);
-                continue;
-            }
+        for comp in rest.components() {
             let (k, m) = (comp.rows.len(), comp.cols.len());
             for (j, &c) in comp.cols.iter().enumerate() {
                 col_pos[c] = j;

@@ -81,10 +81,7 @@ impl Backend for CpuBackend {
         det_conf: &[f32],
     ) -> Result<()> {
         check_matches(tracks.len(), dets_tlwh.len(), matches)?;
-        for &(t, d) in matches {
-            let conf = det_conf.get(d).copied().unwrap_or(0.0);
-            tracks.update(t, dets_tlwh[d], conf);
-        }
+        tracks.update_many(matches, dets_tlwh, det_conf);
         Ok(())
     }
 

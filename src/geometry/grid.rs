@@ -3,7 +3,7 @@
 //! its extent covers, and a query visits only the cells of its own (padded) extent.
 //!
 //! Queries return a superset of the boxes whose extent intersects the query rectangle, each
-//! once: callers compute the exact cost of every candidate with the same function as the
+//! once and in ascending order: callers compute the exact cost of every candidate with the same function as the
 //! dense path, so the candidate set never changes a result, only how many pairs are looked at.
 //! Boxes with a non-finite coordinate are never returned (their overlap with anything is 0 in
 //! [`super::iou`]'s guards).
@@ -22,9 +22,6 @@ pub struct BoxGrid {
     dims: [usize; 2],
     start: Vec<u32>,
     items: Vec<u32>,
-    /// Per box: the query number that last returned it (de-duplication without sorting).
-    stamp: Vec<u32>,
-    epoch: u32,
 }
 
 /// `[lo, hi]` of a box's extent on one axis, whichever way round its corners are.
@@ -41,10 +38,7 @@ impl BoxGrid {
     /// Bins `boxes` (`xyxy`). The cell size is the mean box extent (at least 1 unit), enlarged
     /// when the grid would need more than [`MAX_CELLS_PER_BOX`] cells per box.
     pub fn new(boxes: &[[f32; 4]]) -> Self {
-        let mut g = Self {
-            stamp: vec![0; boxes.len()],
-            ..Self::default()
-        };
+        let mut g = Self::default();
         let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
         let (mut sum, mut n) = ([0f64; 2], 0usize);
         for b in boxes.iter().filter(|b| finite(b)) {
@@ -130,36 +124,35 @@ impl BoxGrid {
 
     /// Appends to `out` (not cleared) every binned box whose cells meet the rectangle `r`
     /// grown by `margin` on every side: a superset of the boxes whose extent intersects it,
-    /// each once, in no particular order. A non-finite `r` finds nothing.
-    pub fn query(&mut self, r: &[f32; 4], margin: f32, out: &mut Vec<u32>) {
+    /// in ascending order without repeats. A non-finite `r` finds nothing.
+    pub fn query(&self, r: &[f32; 4], margin: f32, out: &mut Vec<u32>) {
         if !finite(r) || self.items.is_empty() {
             return;
         }
-        self.epoch = self.epoch.wrapping_add(1);
-        if self.epoch == 0 {
-            self.stamp.fill(0);
-            self.epoch = 1;
-        }
         let (x0, x1) = span(r, 0);
         let (y0, y1) = span(r, 1);
-        let grown = [x0 - margin, y0 - margin, x1 + margin, y1 + margin];
         let (Some((cx0, cx1)), Some((cy0, cy1))) = (
-            self.range(0, grown[0], grown[2]),
-            self.range(1, grown[1], grown[3]),
+            self.range(0, x0 - margin, x1 + margin),
+            self.range(1, y0 - margin, y1 + margin),
         ) else {
             return;
         };
+        let first = out.len();
         for cy in cy0..=cy1 {
-            for cx in cx0..=cx1 {
-                let c = cy * self.dims[0] + cx;
-                for &i in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
-                    if self.stamp[i as usize] != self.epoch {
-                        self.stamp[i as usize] = self.epoch;
-                        out.push(i);
-                    }
-                }
+            let row = cy * self.dims[0];
+            let (a, b) = (self.start[row + cx0], self.start[row + cx1 + 1]);
+            out.extend_from_slice(&self.items[a as usize..b as usize]);
+        }
+        let found = &mut out[first..];
+        found.sort_unstable();
+        let mut w = first;
+        for k in first..out.len() {
+            if k == first || out[k] != out[w - 1] {
+                out[w] = out[k];
+                w += 1;
             }
         }
+        out.truncate(w);
     }
 }
 
@@ -168,20 +161,22 @@ impl BoxGrid {
 /// through a [`BoxGrid`] over `b`. This includes every pair of finite boxes with a non-zero
 /// IoU (and a few degenerate ones whose IoU is 0).
 pub fn overlapping_pairs(a: &[[f32; 4]], b: &[[f32; 4]], pad: f32) -> Vec<(u32, u32)> {
-    let mut grid = BoxGrid::new(b);
-    let mut out = Vec::new();
-    let mut found = Vec::new();
-    for (i, ra) in a.iter().enumerate() {
-        found.clear();
-        grid.query(ra, pad + 1.0, &mut found);
-        found.sort_unstable();
-        for &j in &found {
-            if super::iou::intersects(*ra, b[j as usize], pad) {
-                out.push((i as u32, j));
+    let grid = BoxGrid::new(b);
+    let rows: Vec<Vec<(u32, u32)>> = crate::parallel::map_chunks(a, 512, |start, chunk| {
+        let (mut out, mut found) = (Vec::new(), Vec::new());
+        for (k, ra) in chunk.iter().enumerate() {
+            found.clear();
+            grid.query(ra, pad + 1.0, &mut found);
+            let i = (start + k) as u32;
+            for &j in &found {
+                if super::iou::intersects(*ra, b[j as usize], pad) {
+                    out.push((i, j));
+                }
             }
         }
-    }
-    out
+        out
+    });
+    rows.concat()
 }
 
 #[cfg(test)]
@@ -266,10 +261,9 @@ mod tests {
     #[test]
     fn queries_deduplicate_and_skip_non_finite() {
         let b = [[0.0, 0.0, 100.0, 100.0], [5.0, 5.0, 6.0, 6.0]];
-        let mut g = BoxGrid::new(&b);
+        let g = BoxGrid::new(&b);
         let mut out = Vec::new();
         g.query(&[0.0, 0.0, 100.0, 100.0], 0.0, &mut out);
-        out.sort_unstable();
         assert_eq!(out, vec![0, 1]);
         out.clear();
         g.query(&[f32::NAN, 0.0, 1.0, 1.0], 0.0, &mut out);

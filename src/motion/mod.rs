@@ -260,10 +260,41 @@ impl TrackBatch {
         (&mut self.means, &mut self.covs)
     }
 
-    /// Kalman predict for every track.
+    /// Kalman predict for every track (in parallel over chunks of tracks for large batches;
+    /// each track's arithmetic is the same whichever thread runs it).
     pub fn predict_all(&mut self) {
-        for (m, c) in self.means.iter_mut().zip(self.covs.iter_mut()) {
-            self.model.predict(m, c);
+        let model = self.model;
+        crate::parallel::for_each_chunk_mut2(&mut self.means, &mut self.covs, 2048, |_, ms, cs| {
+            for (m, c) in ms.iter_mut().zip(cs.iter_mut()) {
+                model.predict(m, c);
+            }
+        });
+    }
+
+    /// Kalman update of the `(slot, detection)` pairs `matches` (distinct, in-range slots;
+    /// out-of-range detections are skipped) with `tlwh` boxes and confidences `conf` (a
+    /// missing entry counts as 0). Large batches are computed in parallel and written back in
+    /// order.
+    pub fn update_many(&mut self, matches: &[(usize, usize)], dets: &[[f32; 4]], conf: &[f32]) {
+        let model = self.model;
+        let this = &*self;
+        let parts = crate::parallel::map_chunks(matches, 1024, |_, chunk| {
+            let mut out = Vec::with_capacity(chunk.len());
+            for &(t, d) in chunk {
+                let (Some(m), Some(c), Some(&det)) =
+                    (this.means.get(t), this.covs.get(t), dets.get(d))
+                else {
+                    continue;
+                };
+                let (mut m, mut c) = (*m, *c);
+                model.update(&mut m, &mut c, det, conf.get(d).copied().unwrap_or(0.0));
+                out.push((t, m, c));
+            }
+            out
+        });
+        for (t, m, c) in parts.into_iter().flatten() {
+            self.means[t] = m;
+            self.covs[t] = c;
         }
     }
 

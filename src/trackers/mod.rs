@@ -15,6 +15,7 @@ pub mod filter;
 mod kernels;
 pub mod lifecycle;
 pub mod ocsort;
+pub mod phases;
 pub mod postprocess;
 pub mod registry;
 pub mod runner;

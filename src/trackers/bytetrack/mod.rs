@@ -38,6 +38,7 @@ use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::{MotionModel, XyahParams};
 use crate::trackers::lifecycle::{Lifecycle, TrackState, max_frames_lost};
+use crate::trackers::phases::{Phase, timed};
 use crate::trackers::{
     AssociationMode, Detections, FrameInput, StageSpec, TrackOutput, Tracker, kernels,
 };
@@ -120,35 +121,40 @@ impl ByteTrack {
         let trk_xyxy = self.store.xyxy(slots);
         let fuse = fuse && !self.config.mot20;
         let plus_one = self.config.iou_plus_one;
-        if self
+        let sparse = self
             .mode
-            .sparse(&self.backend, slots.len(), dets.len(), true)
-            && limit <= 1.0
-        {
+            .sparse(&self.backend, slots.len(), dets.len(), true);
+        if sparse && limit <= 1.0 {
             // A pair without overlap costs 1 (fused or not): never below a limit of at most 1.
-            let mut costs = SparseCosts::new(slots.len(), dets.len());
-            for (t, d, mut c) in iou_cost_pairs(&trk_xyxy, &det_xyxy, plus_one) {
-                if fuse {
-                    c = fused(c, frame.scores[dets[d as usize]]);
+            let costs = timed(Phase::Costs, || {
+                let mut costs = SparseCosts::new(slots.len(), dets.len());
+                for (row, col, mut c) in iou_cost_pairs(&trk_xyxy, &det_xyxy, plus_one) {
+                    if fuse {
+                        c = fused(c, frame.scores[dets[col as usize]]);
+                    }
+                    let cost = f64::from(c);
+                    if cost < limit {
+                        costs.entries.push(Entry { row, col, cost });
+                    }
                 }
-                let cost = f64::from(c);
-                if cost < limit {
-                    costs.entries.push(Entry {
-                        row: t,
-                        col: d,
-                        cost,
-                    });
-                }
+                costs
+            });
+            let solver = &mut self.solver;
+            return timed(Phase::Assign, || {
+                assign_with_limit_sparse(&costs, limit, solver)
+            });
+        }
+        let cost = timed(Phase::Costs, || -> Result<Vec<f64>> {
+            let mut cost = kernels::iou_cost(&self.backend, &trk_xyxy, &det_xyxy, plus_one)?;
+            if fuse {
+                let scores: Vec<f32> = dets.iter().map(|&i| frame.scores[i]).collect();
+                fuse_score(&mut cost, dets.len(), &scores);
             }
-            return assign_with_limit_sparse(&costs, limit, &mut self.solver);
-        }
-        let mut cost = kernels::iou_cost(&self.backend, &trk_xyxy, &det_xyxy, plus_one)?;
-        if fuse {
-            let scores: Vec<f32> = dets.iter().map(|&i| frame.scores[i]).collect();
-            fuse_score(&mut cost, dets.len(), &scores);
-        }
-        let cost: Vec<f64> = cost.into_iter().map(f64::from).collect();
-        assign_with_limit(&cost, slots.len(), dets.len(), limit)
+            Ok(cost.into_iter().map(f64::from).collect())
+        })?;
+        timed(Phase::Assign, || {
+            assign_with_limit(&cost, slots.len(), dets.len(), limit)
+        })
     }
 
     fn state(&self, slot: usize) -> TrackState {
@@ -158,8 +164,10 @@ impl ByteTrack {
     /// Kalman update (on the backend) and bookkeeping of the matched `(slot, detection)` pairs.
     fn hit(&mut self, pairs: &[(usize, usize)], frame: &FrameDets) -> Result<()> {
         let batch = &mut self.store.batch;
-        self.backend
-            .call(|b| b.update(batch, pairs, frame.tlwh, frame.scores))?;
+        let backend = &self.backend;
+        timed(Phase::Update, || {
+            backend.call(|b| b.update(batch, pairs, frame.tlwh, frame.scores))
+        })?;
         for &(slot, det) in pairs {
             self.store.hit(slot, self.frame, frame.scores[det]);
         }
@@ -246,7 +254,10 @@ impl Tracker for ByteTrack {
                 self.store.batch.mean_mut(s)[7] = 0.0;
             }
         }
-        kernels::predict_slots(&self.backend, &mut self.store.batch, &pool)?;
+        let batch = &mut self.store.batch;
+        timed(Phase::Predict, || {
+            kernels::predict_slots(&self.backend, batch, &pool)
+        })?;
         let (matches, pool_left, high_left) =
             self.associate(&pool, &high, &dets, true, self.config.match_thresh)?;
         let mut refound = Vec::new();
@@ -331,11 +342,10 @@ impl Tracker for ByteTrack {
         let sparse = self
             .mode
             .sparse(&self.backend, st.tracked.len(), st.lost.len(), true);
-        st.remove_duplicates(
-            (&self.backend, sparse),
-            self.config.duplicate_thresh,
-            self.config.iou_plus_one,
-        )?;
+        let (thresh, plus_one) = (self.config.duplicate_thresh, self.config.iou_plus_one);
+        timed(Phase::Costs, || {
+            st.remove_duplicates((&self.backend, sparse), thresh, plus_one)
+        })?;
         st.compact();
 
         let mut out: Vec<TrackOutput> = st

@@ -32,6 +32,7 @@ use crate::geometry::tlwh_to_xyxy;
 use crate::motion::cmc::warp_or_identity;
 use crate::motion::{CHI2INV95, MotionModel, TrackBatch, XyahParams, apply_warp};
 use crate::trackers::lifecycle::{Lifecycle, TrackState};
+use crate::trackers::phases::{Phase, timed};
 use crate::trackers::{AssociationMode, FrameInput, TrackOutput};
 use crate::{Error, Result};
 
@@ -140,23 +141,27 @@ impl Engine {
     /// Advances by one frame.
     pub fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>> {
         let dets = self.select(input)?;
-        if let (Some(max), Some(warp)) = (self.params.max_warp_distance, input.warp) {
-            let warp = warp_or_identity(&warp, max);
-            for t in &self.tracks {
-                apply_warp(&mut self.batch, t.slot, &warp);
+        timed(Phase::Predict, || {
+            if let (Some(max), Some(warp)) = (self.params.max_warp_distance, input.warp) {
+                let warp = warp_or_identity(&warp, max);
+                for t in &self.tracks {
+                    apply_warp(&mut self.batch, t.slot, &warp);
+                }
             }
-        }
-        self.backend.call(|b| b.predict(&mut self.batch))?;
+            self.backend.call(|b| b.predict(&mut self.batch))
+        })?;
         self.frame += 1;
-        let assoc = self.associate(&dets)?;
+        let assoc = timed(Phase::Assign, || self.associate(&dets))?;
         let pairs: Vec<(usize, usize)> = assoc
             .matches
             .iter()
             .map(|&(k, d)| (self.tracks[k].slot, d))
             .collect();
-        self.backend
-            .call(|b| b.update(&mut self.batch, &pairs, &dets.tlwh, &dets.scores))?;
-        self.update_galleries(&dets, &assoc.matches)?;
+        timed(Phase::Update, || {
+            self.backend
+                .call(|b| b.update(&mut self.batch, &pairs, &dets.tlwh, &dets.scores))?;
+            self.update_galleries(&dets, &assoc.matches)
+        })?;
         let new_feats = self.gathered(&dets, assoc.unmatched_detections.iter().copied())?;
         let (frame, p) = (self.frame, &self.params);
         for &(k, d) in &assoc.matches {
@@ -318,10 +323,13 @@ impl Engine {
         let state = (&tracks[..], &*batch);
         let mut stage = |rows: &[usize], cols: &[usize]| match grid.as_mut() {
             Some(g) => {
-                let costs = g.gated(p, state, dets, rows, cols);
+                let costs = timed(Phase::Costs, || g.gated(p, state, dets, rows, cols));
                 min_cost_matching_sparse(solver, rows, cols, p.max_cosine_distance, costs)
             }
-            None => min_cost_matching(solver, rows, cols, p.max_cosine_distance, gated),
+            None => {
+                let costs = |r: &[usize], c: &[usize]| timed(Phase::Costs, || gated(r, c));
+                min_cost_matching(solver, rows, cols, p.max_cosine_distance, costs)
+            }
         };
         let a = if p.cascade {
             matching_cascade(p.max_age, &confirmed, age, &all_dets, &mut stage)?
@@ -335,7 +343,9 @@ impl Engine {
             Some(g) => {
                 let eligible = |k: usize| age(k) <= 1;
                 let cols = &a.unmatched_detections;
-                let costs = g.iou(state, &candidates, cols, eligible, p.max_iou_distance);
+                let costs = timed(Phase::Costs, || {
+                    g.iou(state, &candidates, cols, eligible, p.max_iou_distance)
+                });
                 min_cost_matching_sparse(solver, &candidates, cols, p.max_iou_distance, costs)?
             }
             None => {
@@ -359,7 +369,8 @@ impl Engine {
                     Ok(cost)
                 };
                 let cols = &a.unmatched_detections;
-                min_cost_matching(solver, &candidates, cols, p.max_iou_distance, iou)?
+                let costs = |r: &[usize], c: &[usize]| timed(Phase::Costs, || iou(r, c));
+                min_cost_matching(solver, &candidates, cols, p.max_iou_distance, costs)?
             }
         };
         let mut matches = a.matches;

@@ -35,6 +35,7 @@ pub use association::AssoFunc;
 
 use serde::{Deserialize, Serialize};
 
+use super::phases::{Phase, timed};
 use super::sort::{
     associate, associate_sparse, predicted_xyxy, rematch_sparse, retain_slots, state_is_valid,
 };
@@ -160,13 +161,15 @@ impl OcSort {
         if self.sparse(dets.len(), boxes.len(), false, true) {
             return rematch_sparse(dets, boxes, thr, &mut self.solver);
         }
-        let sim = self.similarity(dets, boxes)?;
+        let sim = timed(Phase::Costs, || self.similarity(dets, boxes))?;
         let trks = boxes.len();
         if !sim.iter().any(|&v| v > thr) {
             return Ok(None);
         }
         let cost: Vec<f64> = sim.iter().map(|&v| -f64::from(v)).collect();
-        let pairs = linear_sum_assignment(&cost, dets.len(), trks)?;
+        let pairs = timed(Phase::Assign, || {
+            linear_sum_assignment(&cost, dets.len(), trks)
+        })?;
         Ok(Some(
             pairs
                 .into_iter()
@@ -242,7 +245,9 @@ impl Tracker for OcSort {
             .filter(|&i| dets.scores[i] > lo && dets.scores[i] < hi)
             .collect();
 
-        self.backend.call(|b| b.predict(&mut self.batch))?;
+        timed(Phase::Predict, || {
+            self.backend.call(|b| b.predict(&mut self.batch))
+        })?;
         let mut keep = Vec::with_capacity(self.tracks.len());
         for (i, t) in self.tracks.iter_mut().enumerate() {
             t.predict();
@@ -276,7 +281,9 @@ impl Tracker for OcSort {
         let first = if self.sparse(det_xyxy.len(), trk_xyxy.len(), true, false) {
             associate_sparse(&det_xyxy, &trk_xyxy, thr, angle, &mut self.solver)?
         } else {
-            let iou = kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)?;
+            let iou = timed(Phase::Costs, || {
+                kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)
+            })?;
             let n = trk_xyxy.len();
             let cost = || {
                 let weight = |(k, &v): (usize, &f32)| -(f64::from(v) + angle(k / n, k % n));
@@ -327,8 +334,10 @@ impl Tracker for OcSort {
             }
         }
 
-        self.backend
-            .call(|b| b.update(&mut self.batch, &updates, dets.tlwh, dets.scores))?;
+        timed(Phase::Update, || {
+            self.backend
+                .call(|b| b.update(&mut self.batch, &updates, dets.tlwh, dets.scores))
+        })?;
         for &t in &u_trks {
             self.tracks[t].miss(&self.batch, t);
         }

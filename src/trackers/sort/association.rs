@@ -19,6 +19,7 @@ use crate::Result;
 use crate::association::assignment::{Solver, linear_sum_assignment};
 use crate::association::sparse::{Entry, SparseCosts, unmatched};
 use crate::geometry::{iou, overlapping_pairs};
+use crate::trackers::phases::{Phase, timed};
 
 /// Outcome of one SORT-style association between detections (rows) and tracks (columns).
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -57,13 +58,15 @@ pub(crate) fn associate(
         return Ok(Association::from_matches(Vec::new(), dets, tracks));
     }
     let listed = (0..dets).flat_map(|d| (0..tracks).map(move |t| (d, t, iou[d * tracks + t])));
-    let kept = match one_to_one(listed, dets, tracks, threshold) {
-        Some(p) => p,
-        None => linear_sum_assignment(&cost(), dets, tracks)?
-            .into_iter()
-            .filter(|&(d, t)| iou[d * tracks + t] >= threshold)
-            .collect(),
-    };
+    let kept = timed(Phase::Assign, || -> Result<Vec<_>> {
+        Ok(match one_to_one(listed, dets, tracks, threshold) {
+            Some(p) => p,
+            None => linear_sum_assignment(&timed(Phase::Costs, cost), dets, tracks)?
+                .into_iter()
+                .filter(|&(d, t)| iou[d * tracks + t] >= threshold)
+                .collect(),
+        })
+    })?;
     Ok(Association::from_matches(kept, dets, tracks))
 }
 
@@ -78,16 +81,18 @@ pub(crate) fn associate_sparse(
     solver: &mut Solver,
 ) -> Result<Association> {
     let (dets, tracks) = (det_xyxy.len(), trk_xyxy.len());
-    let (costs, sim) = overlap_costs(det_xyxy, trk_xyxy, extra);
+    let (costs, sim) = timed(Phase::Costs, || overlap_costs(det_xyxy, trk_xyxy, extra));
     let listed = costs
         .entries
         .iter()
         .zip(&sim)
         .map(|(e, &v)| (e.row as usize, e.col as usize, v));
-    let kept = match one_to_one(listed, dets, tracks, threshold) {
-        Some(p) => p,
-        None => solve_keep(&costs, &sim, threshold, solver)?,
-    };
+    let kept = timed(Phase::Assign, || {
+        match one_to_one(listed, dets, tracks, threshold) {
+            Some(p) => Ok(p),
+            None => solve_keep(&costs, &sim, threshold, solver),
+        }
+    })?;
     Ok(Association::from_matches(kept, dets, tracks))
 }
 
@@ -99,11 +104,14 @@ pub(crate) fn rematch_sparse(
     threshold: f32,
     solver: &mut Solver,
 ) -> Result<Option<Vec<(usize, usize)>>> {
-    let (costs, sim) = overlap_costs(det_xyxy, boxes, |_, _| 0.0);
+    let (costs, sim) = timed(Phase::Costs, || overlap_costs(det_xyxy, boxes, |_, _| 0.0));
     if !sim.iter().any(|&v| v > threshold) {
         return Ok(None);
     }
-    solve_keep(&costs, &sim, threshold, solver).map(Some)
+    timed(Phase::Assign, || {
+        solve_keep(&costs, &sim, threshold, solver)
+    })
+    .map(Some)
 }
 
 /// The overlapping pairs with their cost `-(IoU + extra)` and, in the same order, their IoU.

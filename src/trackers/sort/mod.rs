@@ -10,6 +10,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::phases::{Phase, timed};
 use super::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker, kernels};
 use crate::association::assignment::Solver;
 use crate::compute::SharedBackend;
@@ -116,7 +117,9 @@ impl Tracker for Sort {
         dets.validate(input.frame)?;
         self.frame_count += 1;
 
-        self.backend.call(|b| b.predict(&mut self.batch))?;
+        timed(Phase::Predict, || {
+            self.backend.call(|b| b.predict(&mut self.batch))
+        })?;
         let mut keep = Vec::with_capacity(self.tracks.len());
         for (i, t) in self.tracks.iter_mut().enumerate() {
             if t.time_since_update > 0 {
@@ -137,14 +140,18 @@ impl Tracker for Sort {
         {
             associate_sparse(&det_xyxy, &trk_xyxy, thr, |_, _| 0.0, &mut self.solver)?
         } else {
-            let iou = kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)?;
+            let iou = timed(Phase::Costs, || {
+                kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)
+            })?;
             let cost = || iou.iter().map(|&v| -f64::from(v)).collect();
             associate(&iou, det_xyxy.len(), trk_xyxy.len(), thr, cost)?
         };
 
         let pairs: Vec<(usize, usize)> = a.matches.iter().map(|&(d, t)| (t, d)).collect();
-        self.backend
-            .call(|b| b.update(&mut self.batch, &pairs, dets.tlwh, dets.scores))?;
+        timed(Phase::Update, || {
+            self.backend
+                .call(|b| b.update(&mut self.batch, &pairs, dets.tlwh, dets.scores))
+        })?;
         for &(d, t) in &a.matches {
             let trk = &mut self.tracks[t];
             trk.time_since_update = 0;

@@ -1,0 +1,103 @@
+//! Data parallelism for the per-track and per-row loops of crowd-sized frames, on scoped
+//! standard threads (no thread pool, no dependency). Work is split into contiguous chunks of
+//! at least `min_chunk` items, one per thread, and results are put back in input order, so
+//! every result is independent of the thread count (each item is computed by the same code
+//! whichever thread runs it). Small inputs run on the calling thread.
+//!
+//! The thread count is `CROWDSORT_THREADS` when set to a positive integer, else the
+//! machine's available parallelism.
+
+use std::sync::OnceLock;
+
+/// Threads the loops may use (at least 1).
+pub fn threads() -> usize {
+    static THREADS: OnceLock<usize> = OnceLock::new();
+    *THREADS.get_or_init(|| {
+        std::env::var("CROWDSORT_THREADS")
+            .ok()
+            .and_then(|v| v.parse::<usize>().ok())
+            .filter(|&n| n > 0)
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()))
+    })
+}
+
+/// Chunk length for `len` items: `len` itself when one thread should do it all.
+fn chunk_len(len: usize, min_chunk: usize) -> usize {
+    let parts = threads().min(len / min_chunk.max(1)).max(1);
+    len.div_ceil(parts).max(1)
+}
+
+/// `f(start, chunk)` over contiguous chunks of `items` (`start` is the chunk's offset), the
+/// results in chunk order.
+pub fn map_chunks<T: Sync, R: Send>(
+    items: &[T],
+    min_chunk: usize,
+    f: impl Fn(usize, &[T]) -> R + Sync,
+) -> Vec<R> {
+    let len = chunk_len(items.len(), min_chunk);
+    if len >= items.len() {
+        return vec![f(0, items)];
+    }
+    std::thread::scope(|s| {
+        let f = &f;
+        let handles: Vec<_> = items
+            .chunks(len)
+            .enumerate()
+            .map(|(k, c)| s.spawn(move || f(k * len, c)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect()
+    })
+}
+
+/// `f(start, a_chunk, b_chunk)` over matching contiguous chunks of two equally long slices
+/// (e.g. the means and covariances of a track batch), in parallel.
+pub fn for_each_chunk_mut2<A: Send, B: Send>(
+    a: &mut [A],
+    b: &mut [B],
+    min_chunk: usize,
+    f: impl Fn(usize, &mut [A], &mut [B]) + Sync,
+) {
+    let n = a.len().min(b.len());
+    let (a, b) = (&mut a[..n], &mut b[..n]);
+    let len = chunk_len(n, min_chunk);
+    if len >= n {
+        f(0, a, b);
+        return;
+    }
+    std::thread::scope(|s| {
+        let f = &f;
+        for (k, (ca, cb)) in a.chunks_mut(len).zip(b.chunks_mut(len)).enumerate() {
+            s.spawn(move || f(k * len, ca, cb));
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn chunks_cover_everything_in_order() {
+        let items: Vec<u64> = (0..10_007).collect();
+        for min in [1, 100, 20_000] {
+            let sums = map_chunks(&items, min, |start, c| (start, c.iter().sum::<u64>()));
+            let total: u64 = sums.iter().map(|s| s.1).sum();
+            assert_eq!(total, items.iter().sum::<u64>());
+            assert_eq!(sums[0].0, 0);
+            assert!(sums.windows(2).all(|w| w[0].0 < w[1].0));
+        }
+        let (mut a, mut b) = (vec![0usize; 5000], vec![0usize; 5000]);
+        for_each_chunk_mut2(&mut a, &mut b, 7, |start, ca, cb| {
+            for (k, (x, y)) in ca.iter_mut().zip(cb.iter_mut()).enumerate() {
+                *x = start + k;
+                *y = 2 * (start + k);
+            }
+        });
+        assert!(a.iter().enumerate().all(|(k, &v)| v == k));
+        assert!(b.iter().enumerate().all(|(k, &v)| v == 2 * k));
+        assert_eq!(map_chunks(&[] as &[u8], 4, |_, c| c.len()), vec![0]);
+    }
+}
