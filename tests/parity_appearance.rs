@@ -108,20 +108,37 @@ fn field(m: &Metrics, name: &str) -> f64 {
         .map_or(f64::NAN, |(_, v)| v.as_f64())
 }
 
-fn hota(m: &Metrics) -> f64 {
-    field(m, "HOTA")
+/// Asserts every `(field, want, tolerance)` of `targets`.
+fn check(what: &str, m: &Metrics, targets: &[(&str, f64, f64)]) {
+    for &(name, want, tol) in targets {
+        let got = field(m, name);
+        assert!(
+            (got - want).abs() <= tol,
+            "{what} {name}: {got:.4}, expected {want} ± {tol}"
+        );
+    }
 }
 
+/// The official StrongSORT figures are printed with 2 decimals (within 0.006); the
+/// 3-decimal ones are regression pins of crowdsort's own output, scored from the tracker's
+/// unrounded boxes (the README's figures come from the 3-decimal result files `track`
+/// writes, which can differ in the last digit).
 #[test]
 fn strongsort_matches_official_hota() {
     let Some(root) = shared("strongsort_matches_official_hota") else {
         return;
     };
     let mut t = StrongSort::new(&StrongSortConfig::default()).unwrap();
-    let h = hota(&score(&root, &mut t, None));
-    assert!(
-        (h - 46.38).abs() <= 0.3,
-        "StrongSORT HOTA {h:.3}, official 46.38"
+    let m = score(&root, &mut t, None);
+    check(
+        "StrongSORT",
+        &m,
+        &[("HOTA", 46.38, 0.006), ("IDF1", 63.30, 0.006)],
+    );
+    check(
+        "StrongSORT pin",
+        &m,
+        &[("HOTA", 46.377, 0.0005), ("IDF1", 63.303, 0.0005)],
     );
 }
 
@@ -131,13 +148,21 @@ fn strongsort_gsi_matches_official_hota() {
         return;
     };
     let mut t = StrongSort::new(&StrongSortConfig::default()).unwrap();
-    let h = hota(&score(&root, &mut t, Some(&GsiConfig::default())));
-    assert!(
-        (h - 50.35).abs() <= 0.3,
-        "StrongSORT+GSI HOTA {h:.3}, official 50.35"
+    let m = score(&root, &mut t, Some(&GsiConfig::default()));
+    check(
+        "StrongSORT++",
+        &m,
+        &[("HOTA", 50.35, 0.006), ("IDF1", 67.49, 0.006)],
+    );
+    check(
+        "StrongSORT++ pin",
+        &m,
+        &[("HOTA", 50.354, 0.0005), ("IDF1", 67.485, 0.0005)],
     );
 }
 
+/// No official DeepSORT run on these inputs exists here: crowdsort's own figures (README
+/// table) are regression pins.
 #[test]
 fn deepsort_runs_on_reference_inputs() {
     let Some(root) = shared("deepsort_runs_on_reference_inputs") else {
@@ -145,5 +170,10 @@ fn deepsort_runs_on_reference_inputs() {
     };
     let mut t = DeepSort::new(&DeepSortConfig::default()).unwrap();
     let m = score(&root, &mut t, None);
-    assert!(hota(&m) > 10.0 && m.count.ids > 0);
+    check(
+        "DeepSORT pin",
+        &m,
+        &[("HOTA", 28.953, 0.0005), ("IDF1", 36.972, 0.0005)],
+    );
+    assert!(m.count.ids > 0);
 }

@@ -105,32 +105,45 @@ fn mot17_frcnn_matches_official() {
     let Some(m) = mot17("FRCNN", FrameRate::Official30) else {
         return;
     };
-    let exact = [
-        ("HOTA", 47.275, 0.01),
-        ("DetA", 44.242, 0.01),
-        ("AssA", 50.748, 0.01),
-        ("MOTA", 49.503, 0.01),
-        ("IDF1", 54.962, 0.01),
+    // Official ByteTrack (30 fps, the MOT17 evaluation's setting) scored by TrackEval gives
+    // HOTA 47.275, MOTA 49.503, IDF1 54.962 (3 decimals: within 0.0015). The other fields
+    // are regression pins of crowdsort's own output (README parity table).
+    let at_30 = [
+        ("HOTA", 47.275, 0.0015),
+        ("MOTA", 49.503, 0.0015),
+        ("IDF1", 54.962, 0.0015),
+        ("DetA", 44.243, 0.0005),
+        ("AssA", 50.749, 0.0005),
         ("IDSW", 541.0, 0.0),
         ("CLR_FP", 1584.0, 0.0),
         ("CLR_FN", 54582.0, 0.0),
     ];
-    check("MOT17 FRCNN, 30 fps", &m, &exact);
+    check("MOT17 FRCNN, 30 fps", &m, &at_30);
     let Some(m) = mot17("FRCNN", FrameRate::SeqInfo) else {
         return;
     };
-    let parity = [
-        ("HOTA", 47.275, 0.3),
-        ("MOTA", 49.503, 0.5),
-        ("IDF1", 54.962, 0.5),
+    // With the sequences' own frame rates (the default): regression pins (README table).
+    let seqinfo = [
+        ("HOTA", 47.307, 0.0005),
+        ("DetA", 44.246, 0.0005),
+        ("AssA", 50.813, 0.0005),
+        ("MOTA", 49.502, 0.0005),
+        ("IDF1", 54.992, 0.0005),
+        ("IDSW", 541.0, 0.0),
+        ("CLR_FP", 1572.0, 0.0),
+        ("CLR_FN", 54595.0, 0.0),
     ];
-    check("MOT17 FRCNN, seqinfo fps", &m, &parity);
+    check("MOT17 FRCNN, seqinfo fps", &m, &seqinfo);
 }
 
 #[test]
 fn mot17_dpm_matches_official() {
     if let Some(m) = mot17("DPM", FrameRate::Official30) {
-        check("MOT17 DPM, 30 fps", &m, &[("HOTA", 28.365, 0.01)]);
+        check("MOT17 DPM, 30 fps", &m, &[("HOTA", 28.365, 0.0015)]);
+    }
+    // Regression pin: the sequences' own frame rates (README).
+    if let Some(m) = mot17("DPM", FrameRate::SeqInfo) {
+        check("MOT17 DPM, seqinfo fps", &m, &[("HOTA", 28.313, 0.0005)]);
     }
 }
 

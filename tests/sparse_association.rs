@@ -59,7 +59,7 @@ fn scene(seed: u64, frames: usize) -> Vec<Frame> {
             }
         })
         .collect();
-    let shake = seed % 3 == 0;
+    let shake = seed.is_multiple_of(3);
     (0..frames)
         .map(|_| {
             let mut f = Frame {

@@ -272,30 +272,37 @@ impl TrackBatch {
     }
 
     /// Kalman update of the `(slot, detection)` pairs `matches` (distinct, in-range slots;
-    /// out-of-range detections are skipped) with `tlwh` boxes and confidences `conf` (a
-    /// missing entry counts as 0). Large batches are computed in parallel and written back in
-    /// order.
+    /// out-of-range slots and detections are skipped) with `tlwh` boxes and confidences
+    /// `conf` (a missing entry counts as 0), in place; large batches in parallel over chunks
+    /// of slots.
     pub fn update_many(&mut self, matches: &[(usize, usize)], dets: &[[f32; 4]], conf: &[f32]) {
         let model = self.model;
-        let this = &*self;
-        let parts = crate::parallel::map_chunks(matches, 1024, |_, chunk| {
-            let mut out = Vec::with_capacity(chunk.len());
-            for &(t, d) in chunk {
-                let (Some(m), Some(c), Some(&det)) =
-                    (this.means.get(t), this.covs.get(t), dets.get(d))
-                else {
-                    continue;
-                };
-                let (mut m, mut c) = (*m, *c);
-                model.update(&mut m, &mut c, det, conf.get(d).copied().unwrap_or(0.0));
-                out.push((t, m, c));
+        let mut det_of = vec![u32::MAX; self.len()];
+        for &(t, d) in matches {
+            if t < det_of.len() && d < dets.len() {
+                det_of[t] = d as u32;
             }
-            out
-        });
-        for (t, m, c) in parts.into_iter().flatten() {
-            self.means[t] = m;
-            self.covs[t] = c;
         }
+        let det_of = &det_of;
+        let min_chunk = if matches.len() >= 2048 {
+            2048
+        } else {
+            usize::MAX
+        };
+        crate::parallel::for_each_chunk_mut2(
+            &mut self.means,
+            &mut self.covs,
+            min_chunk,
+            |start, ms, cs| {
+                for (k, (m, c)) in ms.iter_mut().zip(cs.iter_mut()).enumerate() {
+                    let d = det_of[start + k];
+                    if d != u32::MAX {
+                        let d = d as usize;
+                        model.update(m, c, dets[d], conf.get(d).copied().unwrap_or(0.0));
+                    }
+                }
+            },
+        );
     }
 
     /// Kalman predict for slot `i` only.

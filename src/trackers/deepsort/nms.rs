@@ -31,7 +31,7 @@ pub fn nms_order(tlwh: &[[f32; 4]], scores: &[f32], max_overlap: f32) -> Vec<usi
         !(ratio <= max_overlap || ratio.is_nan())
     };
     let mut pick = Vec::with_capacity(idxs.len());
-    if !(max_overlap >= 0.0) {
+    if max_overlap < 0.0 || max_overlap.is_nan() {
         // A negative threshold also suppresses boxes that do not touch: every pair counts.
         let mut left = idxs;
         left.reverse();
