@@ -238,3 +238,55 @@ mod prop {
         }
     }
 }
+
+/// The batched, multi-threaded predict of a subset and update of many pairs give exactly the
+/// per-track results (large enough batches to be split across threads).
+#[test]
+fn batched_subset_predict_and_update_equal_per_track_calls() {
+    for model in [
+        MotionModel::Xyah(XyahParams {
+            nsa: true,
+            ..XyahParams::default()
+        }),
+        MotionModel::Xysr,
+    ] {
+        let mut a = TrackBatch::new(model);
+        for k in 0..9000 {
+            let f = k as f32;
+            a.push([
+                f * 0.7 % 900.0,
+                f * 1.3 % 700.0,
+                10.0 + f % 40.0,
+                30.0 + f % 90.0,
+            ]);
+        }
+        let mut b = a.clone();
+        let slots: Vec<usize> = (0..a.len()).filter(|s| s % 3 != 1).collect();
+        a.predict_slots(&slots);
+        for &s in &slots {
+            b.predict(s);
+        }
+        assert_eq!(a.means(), b.means());
+        assert_eq!(a.covs(), b.covs());
+        let dets: Vec<[f32; 4]> = (0..a.len())
+            .map(|s| {
+                let t = b.tlwh(s);
+                [t[0] + 1.5, t[1] - 0.5, t[2] * 1.02, t[3] * 0.98]
+            })
+            .collect();
+        let conf: Vec<f32> = (0..dets.len())
+            .map(|d| 0.3 + (d % 7) as f32 * 0.1)
+            .collect();
+        // Every other track, matched to a detection further down the list.
+        let matches: Vec<(usize, usize)> = (0..a.len())
+            .step_by(2)
+            .map(|s| (s, (s + 7) % dets.len()))
+            .collect();
+        a.update_many(&matches, &dets, &conf);
+        for &(s, d) in &matches {
+            b.update(s, dets[d], conf[d]);
+        }
+        assert_eq!(a.means(), b.means());
+        assert_eq!(a.covs(), b.covs());
+    }
+}

@@ -4,7 +4,7 @@
 //! kernels that have no other home yet: DeepSORT's nearest-neighbour cosine distance over a
 //! per-track feature bank and StrongSORT's (Du 2023) EMA gallery update.
 
-use super::{Backend, check_ema, check_matches};
+use super::{Backend, check_distinct, check_ema, check_matches};
 use crate::Result;
 use crate::association::cost::{cosine_distance, dot, l2_normalize};
 use crate::geometry::iou_matrix;
@@ -70,6 +70,12 @@ impl Backend for CpuBackend {
 
     fn predict(&mut self, tracks: &mut TrackBatch) -> Result<()> {
         tracks.predict_all();
+        Ok(())
+    }
+
+    fn predict_slots(&mut self, tracks: &mut TrackBatch, slots: &[usize]) -> Result<()> {
+        check_distinct(slots.iter().copied(), tracks.len(), "track")?;
+        tracks.predict_slots(slots);
         Ok(())
     }
 

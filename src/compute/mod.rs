@@ -55,6 +55,25 @@ pub trait Backend {
         Ok(())
     }
 
+    /// Kalman predict of the tracks in `slots` only (distinct, in range). The default
+    /// gathers them into a temporary batch, predicts it with [`Backend::predict`] and
+    /// scatters the result back; the CPU predicts in place.
+    fn predict_slots(&mut self, tracks: &mut TrackBatch, slots: &[usize]) -> Result<()> {
+        check_distinct(slots.iter().copied(), tracks.len(), "track")?;
+        let mut sub = TrackBatch::new(*tracks.model());
+        for &s in slots {
+            let k = sub.push([0.0, 0.0, 1.0, 1.0]);
+            *sub.mean_mut(k) = *tracks.mean(s);
+            *sub.cov_mut(k) = *tracks.cov(s);
+        }
+        self.predict(&mut sub)?;
+        for (k, &s) in slots.iter().enumerate() {
+            *tracks.mean_mut(s) = *sub.mean(k);
+            *tracks.cov_mut(s) = *sub.cov(k);
+        }
+        Ok(())
+    }
+
     /// Kalman update of the matched `(track, detection)` pairs with `tlwh` detections.
     /// `det_conf[d]` is the detection confidence used by NSA (StrongSORT); a missing
     /// entry (e.g. an empty slice) counts as `0`. Track indices must be distinct.

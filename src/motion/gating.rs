@@ -110,6 +110,82 @@ mod tests {
     use super::*;
     use crate::motion::MotionModel;
 
+    /// xorshift64* in `[0, 1)`.
+    fn rng(state: &mut u64) -> f32 {
+        *state ^= *state >> 12;
+        *state ^= *state << 25;
+        *state ^= *state >> 27;
+        (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32 / (1u64 << 24) as f32
+    }
+
+    #[test]
+    fn every_detection_within_the_gate_lies_within_the_bounds() {
+        let mut state = 99u64;
+        let mut inside = 0;
+        for model in [
+            MotionModel::Xyah(Default::default()),
+            MotionModel::Xyah(crate::motion::XyahParams {
+                nsa: true,
+                ..Default::default()
+            }),
+            MotionModel::Xysr,
+        ] {
+            let mut b = TrackBatch::new(model);
+            for k in 0..200 {
+                let t = [
+                    rng(&mut state) * 500.0,
+                    rng(&mut state) * 500.0,
+                    10.0 + rng(&mut state) * 60.0,
+                    20.0 + rng(&mut state) * 120.0,
+                ];
+                let s = b.push(t);
+                // Age some tracks so their covariance grows and tilt some by a camera warp
+                // (which correlates x and y).
+                for _ in 0..(k % 7) {
+                    b.predict(s);
+                }
+                if k % 3 == 0 {
+                    let a = (rng(&mut state) - 0.5) * 0.4;
+                    let w = [
+                        [a.cos(), -a.sin(), 3.0],
+                        [a.sin(), a.cos(), -2.0],
+                        [0.0, 0.0, 1.0],
+                    ];
+                    crate::motion::apply_warp(&mut b, s, &w);
+                }
+                let g = b.gate(s, false).unwrap();
+                let [rx, ry] = g.bounds(CHI2INV95[3]).expect("a regular track has bounds");
+                let [cx, cy] = g.centre();
+                for _ in 0..200 {
+                    let (dx, dy) = (
+                        (rng(&mut state) - 0.5) * 4.0 * rx,
+                        (rng(&mut state) - 0.5) * 4.0 * ry,
+                    );
+                    let det = [
+                        cx + dx - t[2] / 2.0,
+                        cy + dy - t[3] / 2.0,
+                        t[2] * (0.8 + 0.4 * rng(&mut state)),
+                        t[3] * (0.8 + 0.4 * rng(&mut state)),
+                    ];
+                    let z = b.model().measurement(det);
+                    if g.distance(b.model(), det) <= CHI2INV95[3] {
+                        inside += 1;
+                        assert!(
+                            (z[0] - cx).abs() <= rx && (z[1] - cy).abs() <= ry,
+                            "{k}: outside the bounds"
+                        );
+                    }
+                }
+            }
+        }
+        assert!(inside > 1000, "only {inside} detections fell inside a gate");
+        // A degenerate track gives no bounds (the caller then considers every detection).
+        let mut b = TrackBatch::new(MotionModel::Xyah(Default::default()));
+        b.push([0.0, 0.0, 0.0, 0.0]);
+        assert!(b.gate(0, false).unwrap().bounds(CHI2INV95[3]).is_none());
+        assert!(b.gate(1, false).is_none());
+    }
+
     #[test]
     fn table_lookup() {
         assert_eq!(chi2inv95(4), Some(9.4877));

@@ -271,6 +271,31 @@ impl TrackBatch {
         });
     }
 
+    /// Kalman predict of the slots in `slots` only (out-of-range ones skipped), in place;
+    /// large batches in parallel over chunks of slots.
+    pub fn predict_slots(&mut self, slots: &[usize]) {
+        let model = self.model;
+        let mut chosen = vec![false; self.len()];
+        for &s in slots {
+            if let Some(c) = chosen.get_mut(s) {
+                *c = true;
+            }
+        }
+        let chosen = &chosen;
+        crate::parallel::for_each_chunk_mut2(
+            &mut self.means,
+            &mut self.covs,
+            2048,
+            |start, ms, cs| {
+                for (k, (m, c)) in ms.iter_mut().zip(cs.iter_mut()).enumerate() {
+                    if chosen[start + k] {
+                        model.predict(m, c);
+                    }
+                }
+            },
+        );
+    }
+
     /// Kalman update of the `(slot, detection)` pairs `matches` (distinct, in-range slots;
     /// out-of-range slots and detections are skipped) with `tlwh` boxes and confidences
     /// `conf` (a missing entry counts as 0), in place; large batches in parallel over chunks

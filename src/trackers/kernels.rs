@@ -1,7 +1,7 @@
 //! Adapters between the trackers and the shared compute backend ([`SharedBackend`]): the
-//! IoU (and `1 - IoU`) matrix and the Kalman predict of a subset of a batch, which the
-//! [`crate::compute::Backend`] trait only offers for whole batches. The subset is gathered
-//! into a temporary batch on the host, predicted by the backend and scattered back.
+//! IoU (and `1 - IoU`) matrix into a fresh `Vec`, and the Kalman predict of a subset of a
+//! batch ([`crate::compute::Backend::predict_slots`]: in place on the CPU, gathered into a
+//! temporary batch on a GPU).
 
 use crate::Result;
 use crate::compute::SharedBackend;
@@ -39,16 +39,5 @@ pub(crate) fn predict_slots(
     batch: &mut TrackBatch,
     slots: &[usize],
 ) -> Result<()> {
-    let mut sub = TrackBatch::new(*batch.model());
-    for &s in slots {
-        let k = sub.push([0.0, 0.0, 1.0, 1.0]);
-        *sub.mean_mut(k) = *batch.mean(s);
-        *sub.cov_mut(k) = *batch.cov(s);
-    }
-    backend.call(|b| b.predict(&mut sub))?;
-    for (k, &s) in slots.iter().enumerate() {
-        *batch.mean_mut(s) = *sub.mean(k);
-        *batch.cov_mut(s) = *sub.cov(k);
-    }
-    Ok(())
+    backend.call(|b| b.predict_slots(batch, slots))
 }
