@@ -4,8 +4,9 @@
 //! [`io`] reads and writes MOTChallenge files, [`geometry`] converts and overlaps boxes,
 //! [`motion`] runs the batched Kalman filters, [`association`] holds the cost builders and
 //! the shared assignment solver, [`compute`] runs the batched kernels on the CPU or on
-//! wgpu, [`eval`] scores tracker output exactly as TrackEval does, and [`detect`] runs YOLO
-//! detectors through ONNX Runtime.
+//! wgpu, [`eval`] scores tracker output exactly as TrackEval does, [`detect`] runs YOLO
+//! detectors through ONNX Runtime, and [`synth`] simulates dense crowds with ground truth,
+//! detections, embeddings and camera motion for benchmarks at scale.
 
 pub mod appearance;
 pub mod association;
@@ -16,6 +17,7 @@ pub mod eval;
 pub mod geometry;
 pub mod io;
 pub mod motion;
+pub mod synth;
 pub mod trackers;
 
 pub use error::{Error, GpuError, Result};

@@ -1,7 +1,8 @@
 //! Reader for NumPy `.npy` files holding a `float32` little-endian `[N, D]` matrix in C order
 //! (format versions 1.0, 2.0 and 3.0 of the NumPy `.npy` specification, `numpy.lib.format`),
 //! the layout in which the reference pipeline stores per-detection appearance embeddings
-//! (row `i` belongs to line `i` of the detection file). Every error names the file.
+//! (row `i` belongs to line `i` of the detection file). Every error names the file. The
+//! writers ([`write_npy_f32`], [`NpyWriter`] for rows streamed in) produce format 1.0.
 
 use std::path::Path;
 
@@ -175,6 +176,102 @@ pub fn appearance_sequence(
     Ok(seq)
 }
 
+/// Total length of the header [`NpyWriter`] writes (magic to newline), room for any shape.
+const WRITER_HEADER: usize = 128;
+
+fn npy_header(rows: usize, cols: usize) -> Vec<u8> {
+    let dict = format!("{{'descr': '<f4', 'fortran_order': False, 'shape': ({rows}, {cols}), }}");
+    let mut out = MAGIC.to_vec();
+    out.extend([1u8, 0]);
+    let body_len = WRITER_HEADER - 10;
+    out.extend((body_len as u16).to_le_bytes());
+    out.extend(dict.as_bytes());
+    out.resize(WRITER_HEADER - 1, b' ');
+    out.push(b'\n');
+    out
+}
+
+/// Writes `data` (`rows * cols` values, row-major) as a `float32` `[rows, cols]` `.npy` file,
+/// atomically. Errors when the length does not match.
+pub fn write_npy_f32(path: &Path, rows: usize, cols: usize, data: &[f32]) -> Result<()> {
+    if data.len() != rows * cols {
+        return Err(invalid(
+            path,
+            format!("{} values for a {rows}x{cols} matrix", data.len()),
+        ));
+    }
+    let mut w = NpyWriter::create(path, cols)?;
+    if !data.is_empty() {
+        w.push(data)?;
+    }
+    w.finish()
+}
+
+/// Streams rows into a `float32` `[N, cols]` `.npy` file; `N` is fixed by
+/// [`NpyWriter::finish`], which also moves the file into place atomically.
+#[derive(Debug)]
+pub struct NpyWriter {
+    file: super::atomic::AtomicFile,
+    cols: usize,
+    values: usize,
+}
+
+impl NpyWriter {
+    /// Starts a file of rows of `cols` values.
+    pub fn create(path: &Path, cols: usize) -> Result<NpyWriter> {
+        use std::io::Write;
+        let mut file = super::atomic::AtomicFile::create(path)?;
+        file.write_all(&npy_header(0, cols))
+            .map_err(|e| file.error(e))?;
+        Ok(NpyWriter {
+            file,
+            cols,
+            values: 0,
+        })
+    }
+
+    /// Appends rows (`values.len()` must be a multiple of `cols`).
+    pub fn push(&mut self, values: &[f32]) -> Result<()> {
+        use std::io::Write;
+        if self.cols == 0 || !values.len().is_multiple_of(self.cols) {
+            return Err(invalid(
+                self.file.path(),
+                format!(
+                    "{} values are not whole rows of {}",
+                    values.len(),
+                    self.cols
+                ),
+            ));
+        }
+        let mut bytes = Vec::with_capacity(values.len() * 4);
+        for v in values {
+            bytes.extend(v.to_le_bytes());
+        }
+        self.file
+            .write_all(&bytes)
+            .map_err(|e| self.file.error(e))?;
+        self.values += values.len();
+        Ok(())
+    }
+
+    /// Rows written so far.
+    pub fn rows(&self) -> usize {
+        self.values.checked_div(self.cols).unwrap_or(0)
+    }
+
+    /// Writes the final shape into the header and moves the file into place.
+    pub fn finish(mut self) -> Result<()> {
+        use std::io::{Seek, SeekFrom, Write};
+        let header = npy_header(self.rows(), self.cols);
+        let r = self
+            .file
+            .seek(SeekFrom::Start(0))
+            .and_then(|_| self.file.write_all(&header));
+        r.map_err(|e| self.file.error(e))?;
+        self.file.commit()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -296,5 +393,23 @@ mod tests {
         std::fs::write(&det, "1,-1,1,2,3,4,0.9\n").unwrap();
         let err = appearance_sequence(&info, &det, &emb, None).unwrap_err();
         assert!(err.to_string().contains("emb.npy"), "{err}");
+    }
+
+    #[test]
+    fn writer_round_trips() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("e.npy");
+        let data: Vec<f32> = (0..12).map(|i| i as f32 * 0.5 - 1.0).collect();
+        let mut w = NpyWriter::create(&p, 4).unwrap();
+        w.push(&data[..4]).unwrap();
+        w.push(&data[4..]).unwrap();
+        assert!(w.push(&data[..3]).is_err());
+        w.finish().unwrap();
+        let m = read_npy_f32(&p).unwrap();
+        assert_eq!((m.rows, m.cols), (3, 4));
+        assert_eq!(m.data, data);
+        write_npy_f32(&p, 2, 2, &[1.0, 2.0, 3.0, 4.0]).unwrap();
+        assert_eq!(read_npy_f32(&p).unwrap().row(1), [3.0, 4.0]);
+        assert!(write_npy_f32(&p, 2, 2, &[1.0]).is_err());
     }
 }

@@ -12,6 +12,7 @@ mod kernels;
 mod outputs;
 mod plot;
 mod source;
+mod synth;
 mod table;
 mod track;
 mod video_out;
@@ -41,6 +42,9 @@ enum Command {
     Bench(bench::BenchCommand),
     /// Detect objects in an image or a folder of images with a YOLO ONNX model.
     Detect(detect::DetectArgs),
+    /// Simulate a dense crowd with ground truth, detections, embeddings and camera motion,
+    /// written as a MOTChallenge sequence.
+    Synth(synth::SynthArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -51,6 +55,7 @@ fn main() -> std::process::ExitCode {
         Command::Track(args) => track::run(&args),
         Command::Bench(cmd) => bench::run(&cmd),
         Command::Detect(args) => detect::run(&args),
+        Command::Synth(args) => synth::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -1,0 +1,312 @@
+//! Draws simulated frames as pictures: a paved ground (tiles with grout and grain) fixed in the
+//! scene, so it moves with the camera, and every person as a simple figure (shadow, legs, shirt,
+//! arms, head) drawn back to front (smaller bottom edge first). The figures fill their
+//! ground-truth boxes, so trackers' annotated output can be shown on the frames.
+
+use image::RgbImage;
+
+use super::SynthFrame;
+use super::camera::Affine;
+use super::rng::mix64;
+use crate::{Error, Result};
+
+/// Largest image drawn (pixels).
+pub const MAX_PIXELS: u64 = 50_000_000;
+/// Paving tile size in scene pixels.
+const TILE: f64 = 48.0;
+
+/// Frame renderer: follows the camera through the frames' warps.
+#[derive(Debug, Clone)]
+pub struct Renderer {
+    width: u32,
+    height: u32,
+    quality: u8,
+    pose: Affine,
+}
+
+type Rgb = [u8; 3];
+
+fn hash2(a: i64, b: i64, salt: u64) -> u64 {
+    mix64((a as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ mix64(b as u64 ^ salt))
+}
+
+fn hsv(h: f32, s: f32, v: f32) -> Rgb {
+    let c = v * s;
+    let hp = (h.rem_euclid(1.0)) * 6.0;
+    let x = c * (1.0 - (hp % 2.0 - 1.0).abs());
+    let (r, g, b) = match hp as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = v - c;
+    [r, g, b].map(|u| ((u + m) * 255.0).round() as u8)
+}
+
+fn shade(c: Rgb, k: f32) -> Rgb {
+    c.map(|u| (u as f32 * k).min(255.0) as u8)
+}
+
+impl Renderer {
+    /// A renderer for `width` x `height` frames, JPEG `quality` 1..=100.
+    pub fn new(width: u32, height: u32, quality: u8) -> Result<Renderer> {
+        if width as u64 * height as u64 > MAX_PIXELS {
+            return Err(Error::Invalid(format!(
+                "cannot render {width}x{height} frames (more than {MAX_PIXELS} pixels)"
+            )));
+        }
+        if !(1..=100).contains(&quality) {
+            return Err(Error::Invalid(format!(
+                "JPEG quality must be in 1..=100, got {quality}"
+            )));
+        }
+        Ok(Renderer {
+            width,
+            height,
+            quality,
+            pose: Affine::IDENTITY,
+        })
+    }
+
+    /// Draws frame `f` (frames must come in order: the camera pose accumulates their warps).
+    pub fn render(&mut self, f: &SynthFrame) -> RgbImage {
+        self.pose = if f.frame <= 1 {
+            Affine::IDENTITY
+        } else {
+            Affine::from_warp(&f.warp).after(&self.pose)
+        };
+        let mut img = RgbImage::new(self.width, self.height);
+        self.background(&mut img);
+        let mut order: Vec<usize> = (0..f.gt.len()).collect();
+        let bottom = |i: usize| f.gt[i].tlwh[1] + f.gt[i].tlwh[3];
+        order.sort_by(|&a, &b| bottom(a).total_cmp(&bottom(b)).then(a.cmp(&b)));
+        for i in order {
+            figure(&mut img, f.gt[i].id, f.gt[i].tlwh);
+        }
+        img
+    }
+
+    /// [`Renderer::render`] encoded as JPEG.
+    pub fn render_jpeg(&mut self, f: &SynthFrame) -> Result<Vec<u8>> {
+        let img = self.render(f);
+        let mut out = Vec::new();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, self.quality)
+            .encode_image(&img)
+            .map_err(|e| Error::Image {
+                path: format!("frame {}", f.frame).into(),
+                msg: e.to_string(),
+            })?;
+        Ok(out)
+    }
+
+    fn background(&self, img: &mut RgbImage) {
+        let inv = self.pose.inverse().0;
+        let w = self.width as usize;
+        for (y, row) in img.chunks_exact_mut(w * 3).enumerate() {
+            let yc = y as f64 + 0.5;
+            let (mut wx, mut wy) = (
+                inv[0][0] * 0.5 + inv[0][1] * yc + inv[0][2],
+                inv[1][0] * 0.5 + inv[1][1] * yc + inv[1][2],
+            );
+            for px in row.chunks_exact_mut(3) {
+                let ty = (wy / TILE).floor();
+                let shift = if (ty as i64) & 1 == 1 {
+                    TILE / 2.0
+                } else {
+                    0.0
+                };
+                let tx = ((wx + shift) / TILE).floor();
+                let fx = wx + shift - tx * TILE;
+                let fy = wy - ty * TILE;
+                let c = if fx < 2.5 || fy < 2.5 {
+                    [92, 90, 86]
+                } else {
+                    let t = hash2(tx as i64, ty as i64, 1);
+                    let g = hash2((wx / 4.0).floor() as i64, (wy / 4.0).floor() as i64, 2);
+                    let base = 150.0 + (t % 40) as f32 + (g % 17) as f32 - 8.0;
+                    [base + 12.0, base + 6.0, base - 6.0].map(|v| v.clamp(0.0, 255.0) as u8)
+                };
+                px.copy_from_slice(&c);
+                wx += inv[0][0];
+                wy += inv[1][0];
+            }
+        }
+    }
+}
+
+/// Fills `[x0, x1) x [y0, y1)` (pixel centres inside), clipped to the image.
+fn rect(img: &mut RgbImage, x0: f32, y0: f32, x1: f32, y1: f32, c: Rgb) {
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let xa = ((x0 - 0.5).ceil() as i64).max(0);
+    let xb = ((x1 - 0.5).ceil() as i64).min(w);
+    let ya = ((y0 - 0.5).ceil() as i64).max(0);
+    let yb = ((y1 - 0.5).ceil() as i64).min(h);
+    for y in ya..yb {
+        for x in xa..xb {
+            img.put_pixel(x as u32, y as u32, image::Rgb(c));
+        }
+    }
+}
+
+/// Fills an ellipse; with `alpha < 1` blends `c` over what is there.
+fn ellipse(img: &mut RgbImage, cx: f32, cy: f32, rx: f32, ry: f32, c: Rgb, alpha: f32) {
+    if rx <= 0.0 || ry <= 0.0 {
+        return;
+    }
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let ya = ((cy - ry - 0.5).ceil() as i64).max(0);
+    let yb = ((cy + ry - 0.5).ceil() as i64).min(h);
+    for y in ya..yb {
+        let dy = (y as f32 + 0.5 - cy) / ry;
+        let half = rx * (1.0 - dy * dy).max(0.0).sqrt();
+        let xa = ((cx - half - 0.5).ceil() as i64).max(0);
+        let xb = ((cx + half - 0.5).ceil() as i64).min(w);
+        for x in xa..xb {
+            let p = img.get_pixel_mut(x as u32, y as u32);
+            for k in 0..3 {
+                p.0[k] = (p.0[k] as f32 * (1.0 - alpha) + c[k] as f32 * alpha) as u8;
+            }
+        }
+    }
+}
+
+const SKIN: [Rgb; 5] = [
+    [241, 194, 167],
+    [224, 172, 132],
+    [198, 134, 96],
+    [141, 85, 54],
+    [96, 60, 40],
+];
+const TROUSERS: [Rgb; 6] = [
+    [40, 48, 80],
+    [30, 30, 34],
+    [90, 90, 96],
+    [96, 72, 48],
+    [150, 132, 96],
+    [60, 80, 60],
+];
+const HAIR: [Rgb; 4] = [[30, 22, 16], [70, 46, 26], [150, 110, 60], [120, 120, 120]];
+
+/// Draws person `id` filling box `b` (`[x, y, w, h]`).
+fn figure(img: &mut RgbImage, id: u64, b: [f32; 4]) {
+    let [x, y, w, h] = b;
+    let hsh = mix64(id ^ 0xC0FF_EE00);
+    let shirt = hsv(
+        (hsh & 0xFFFF) as f32 / 65536.0,
+        0.45 + ((hsh >> 16) & 0xFF) as f32 / 600.0,
+        0.55 + ((hsh >> 24) & 0xFF) as f32 / 700.0,
+    );
+    let skin = SKIN[(hsh >> 32) as usize % SKIN.len()];
+    let trousers = TROUSERS[(hsh >> 40) as usize % TROUSERS.len()];
+    let hair = HAIR[(hsh >> 48) as usize % HAIR.len()];
+    let cx = x + w / 2.0;
+    ellipse(img, cx, y + 0.985 * h, 0.55 * w, 0.03 * h, [0, 0, 0], 0.35);
+    // Legs and shoes.
+    rect(
+        img,
+        cx - 0.3 * w,
+        y + 0.53 * h,
+        cx - 0.03 * w,
+        y + 0.96 * h,
+        trousers,
+    );
+    rect(
+        img,
+        cx + 0.03 * w,
+        y + 0.53 * h,
+        cx + 0.3 * w,
+        y + 0.96 * h,
+        trousers,
+    );
+    rect(
+        img,
+        cx - 0.33 * w,
+        y + 0.95 * h,
+        cx - 0.02 * w,
+        y + h,
+        [25, 25, 25],
+    );
+    rect(
+        img,
+        cx + 0.02 * w,
+        y + 0.95 * h,
+        cx + 0.33 * w,
+        y + h,
+        [25, 25, 25],
+    );
+    // Arms (with hands), torso with round shoulders.
+    let sleeve = shade(shirt, 0.8);
+    rect(img, x, y + 0.2 * h, x + 0.15 * w, y + 0.5 * h, sleeve);
+    rect(img, x + 0.85 * w, y + 0.2 * h, x + w, y + 0.5 * h, sleeve);
+    ellipse(
+        img,
+        x + 0.075 * w,
+        y + 0.52 * h,
+        0.08 * w,
+        0.03 * h,
+        skin,
+        1.0,
+    );
+    ellipse(
+        img,
+        x + 0.925 * w,
+        y + 0.52 * h,
+        0.08 * w,
+        0.03 * h,
+        skin,
+        1.0,
+    );
+    ellipse(img, cx, y + 0.21 * h, 0.4 * w, 0.05 * h, shirt, 1.0);
+    rect(
+        img,
+        cx - 0.36 * w,
+        y + 0.21 * h,
+        cx + 0.36 * w,
+        y + 0.56 * h,
+        shirt,
+    );
+    // Head: hair behind the face.
+    let (hr_x, hr_y) = (0.068 * h, 0.08 * h);
+    ellipse(img, cx, y + 0.08 * h, hr_x * 1.05, hr_y * 0.95, hair, 1.0);
+    ellipse(img, cx, y + 0.095 * h, hr_x * 0.9, hr_y * 0.85, skin, 1.0);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::GtBox;
+
+    #[test]
+    fn figures_cover_their_boxes_and_the_ground_moves() {
+        let frame = |n: u32, dx: f32| SynthFrame {
+            frame: n,
+            gt: vec![GtBox {
+                id: 3,
+                tlwh: [100.0, 50.0, 40.0, 100.0],
+                visibility: 1.0,
+            }],
+            det_tlwh: vec![],
+            det_scores: vec![],
+            det_ids: vec![],
+            embeddings: vec![],
+            warp: [[1.0, 0.0, dx], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        };
+        let mut r = Renderer::new(320, 240, 90).unwrap();
+        let a = r.render(&frame(1, 0.0));
+        let b = r.render(&frame(2, 7.0));
+        // The shirt is not the ground colour; the ground shifts by the warp's 7 pixels.
+        assert_ne!(a.get_pixel(120, 80), a.get_pixel(250, 200));
+        for (x, y) in [(200, 200), (250, 30), (10, 230)] {
+            assert_eq!(a.get_pixel(x, y), b.get_pixel(x + 7, y));
+        }
+        assert!(
+            r.render_jpeg(&frame(3, 0.0))
+                .unwrap()
+                .starts_with(&[0xFF, 0xD8])
+        );
+        assert!(Renderer::new(100_000, 100_000, 90).is_err());
+    }
+}
