@@ -134,7 +134,7 @@ fn visibility_is_a_fraction_and_falls_when_boxes_overlap() {
         all.iter().sum::<f32>() / all.len() as f32
     };
     let (sparse, dense) = (mean_vis(100), mean_vis(2000));
-    assert!(sparse > 0.8 && dense < sparse - 0.2, "{sparse} {dense}");
+    assert!(sparse > 0.7 && dense < sparse - 0.2, "{sparse} {dense}");
 }
 
 #[test]

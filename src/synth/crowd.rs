@@ -141,8 +141,8 @@ impl Crowd {
                 .min(population - crowd.people.len());
             let kind = crowd.draw_kind();
             let first = crowd.people.len();
-            for _ in 0..size {
-                let p = crowd.new_person(size);
+            for k in 0..size {
+                let p = crowd.new_person(k, size);
                 crowd.people.push(p);
             }
             let mut g = Group {
@@ -176,17 +176,22 @@ impl Crowd {
         }
     }
 
-    fn new_person(&mut self, group_size: usize) -> Person {
+    /// Member `k` of a group of `group_size`.
+    fn new_person(&mut self, k: usize, group_size: usize) -> Person {
         let c = &self.cfg;
         let height = self.rng.range(c.min_height as f64, c.max_height as f64) as f32;
         let aspect = c.aspect * self.rng.range(0.85, 1.15) as f32;
         let mean_h = (c.min_height + c.max_height) / 2.0;
-        // Side by side, a little spread in depth.
-        let spread = if group_size > 1 { 1.0 } else { 0.0 };
-        let offset = [
-            spread * self.rng.range(-0.25, 0.25) as f32 * mean_h * group_size as f32,
-            spread * self.rng.range(-0.12, 0.12) as f32 * mean_h,
-        ];
+        // Side by side, about a shoulder width apart, a little spread in depth.
+        let offset = if group_size > 1 {
+            let slot = k as f32 - (group_size - 1) as f32 / 2.0;
+            [
+                (slot * 0.45 + self.rng.range(-0.05, 0.05) as f32) * mean_h,
+                self.rng.range(-0.08, 0.08) as f32 * mean_h,
+            ]
+        } else {
+            [0.0, 0.0]
+        };
         let id = self.next_id;
         self.next_id += 1;
         Person {
@@ -342,14 +347,14 @@ impl Crowd {
                     pref
                 }
             };
-            for a in 0..2 {
-                g.vel[a] += (pref[a] - g.vel[a]) * relax;
-                g.pos[a] += g.vel[a] * dt;
+            for ((vel, pos), target) in g.vel.iter_mut().zip(&mut g.pos).zip(pref) {
+                *vel += (target - *vel) * relax;
+                *pos += *vel * dt;
             }
             let w = self.world;
             if g.pos[0] < w[0] || g.pos[0] > w[2] || g.pos[1] < w[1] || g.pos[1] > w[3] {
-                for k in g.first..g.first + g.size {
-                    self.people[k] = self.new_person(g.size);
+                for k in 0..g.size {
+                    self.people[g.first + k] = self.new_person(k, g.size);
                 }
                 self.start_group(g, false);
             }

@@ -166,8 +166,8 @@ fn ellipse(img: &mut RgbImage, cx: f32, cy: f32, rx: f32, ry: f32, c: Rgb, alpha
         let xb = ((cx + half - 0.5).ceil() as i64).min(w);
         for x in xa..xb {
             let p = img.get_pixel_mut(x as u32, y as u32);
-            for k in 0..3 {
-                p.0[k] = (p.0[k] as f32 * (1.0 - alpha) + c[k] as f32 * alpha) as u8;
+            for (v, &c) in p.0.iter_mut().zip(&c) {
+                *v = (*v as f32 * (1.0 - alpha) + c as f32 * alpha) as u8;
             }
         }
     }
