@@ -106,7 +106,12 @@ impl Crowd {
         let margin = 1.5 * cfg.max_height as f64 * max_scale + 2.0;
         let (mx, my) = (reach[0] + margin, reach[1] + margin);
         let world = [-mx, -my, width + mx, height + my];
-        let ratio = (width + 2.0 * mx) * (height + 2.0 * my) / (width * height);
+        // A box is in view when it overlaps the image: its centre lies in the view widened by
+        // half a mean box on each side. Walkers spread over the world; people drawn to hot
+        // spots (which lie in view) count fully.
+        let mean_h = (cfg.min_height + cfg.max_height) as f64 / 2.0;
+        let seen = (width + cfg.aspect as f64 * mean_h) * (height + mean_h);
+        let ratio = ((width + 2.0 * mx) * (height + 2.0 * my) / seen).max(1.0);
         let population = (objects as f64 * ratio).round() as usize;
         let mut rng = Rng::new(seed, stream::CROWD, 0);
         let n_spots = if cfg.hotspot_fraction > 0.0 {
@@ -134,12 +139,21 @@ impl Crowd {
             next_id: 1,
             time: 0.0,
         };
-        while crowd.people.len() < population {
+        let mut in_view = 0.0;
+        while in_view < objects as f64 - 0.5 && crowd.people.len() < population {
             let extra = crowd.rng.poisson(cfg.mean_group_size as f64 - 1.0);
+            let kind = crowd.draw_kind();
+            let weight = if kind == Kind::Hotspot {
+                1.0
+            } else {
+                1.0 / ratio
+            };
+            let room = ((objects as f64 - in_view) / weight).ceil().max(1.0) as usize;
             let size = (1 + extra)
                 .min(MAX_GROUP)
-                .min(population - crowd.people.len());
-            let kind = crowd.draw_kind();
+                .min(population - crowd.people.len())
+                .min(room);
+            in_view += size as f64 * weight;
             let first = crowd.people.len();
             for k in 0..size {
                 let p = crowd.new_person(k, size);

@@ -42,7 +42,7 @@ fn normalize(v: &mut [f32]) {
 
 fn random_unit(rng: &mut Rng, out: &mut [f32]) {
     for x in out.iter_mut() {
-        *x = rng.normal() as f32;
+        *x = rng.fast_normal();
     }
     normalize(out);
 }
@@ -192,14 +192,14 @@ impl Detector {
                 continue;
             }
             let vis = gt[d.2].visibility;
-            let sigma = (c.embedding_noise + c.embedding_occlusion_noise * (1.0 - vis)) as f64
-                / (dim as f64).sqrt();
+            let sigma = (c.embedding_noise + c.embedding_occlusion_noise * (1.0 - vis))
+                / (dim as f32).sqrt();
             let slot = slots[d.2];
             self.ensure_identity(slot, gt[d.2].id);
             let ident = &self.identity[slot * dim..(slot + 1) * dim];
             let row = &mut out.embeddings[row_range];
             for (x, base) in row.iter_mut().zip(ident) {
-                *x = base + (sigma * erng.normal()) as f32;
+                *x = base + sigma * erng.fast_normal();
             }
             normalize(row);
         }

@@ -72,6 +72,15 @@ impl Rng {
         r * c
     }
 
+    /// An approximately standard normal value, cheaply: the sum of four 16-bit uniforms
+    /// (Irwin-Hall), centred and scaled to unit variance (range +-3.46). For embedding noise,
+    /// where millions are drawn per frame.
+    pub fn fast_normal(&mut self) -> f32 {
+        let r = self.next_u64();
+        let sum = (r & 0xFFFF) + ((r >> 16) & 0xFFFF) + ((r >> 32) & 0xFFFF) + (r >> 48);
+        (sum as f32 * (1.0 / 65536.0) - 2.0) * 1.732_050_8
+    }
+
     /// Exponential with mean `mean`.
     pub fn exponential(&mut self, mean: f64) -> f64 {
         -mean * (1.0 - self.uniform()).ln()
@@ -127,5 +136,12 @@ mod tests {
         assert!((s2 / n as f64 - 1.0).abs() < 0.02);
         assert!((p as f64 / n as f64 - 3.0).abs() < 0.03);
         assert!((0..1000).all(|_| r.below(5) < 5));
+        let (mut f, mut f2) = (0.0f64, 0.0f64);
+        for _ in 0..n {
+            let z = r.fast_normal() as f64;
+            f += z;
+            f2 += z * z;
+        }
+        assert!((f / n as f64).abs() < 0.01 && (f2 / n as f64 - 1.0).abs() < 0.02);
     }
 }
