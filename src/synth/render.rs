@@ -190,88 +190,131 @@ const TROUSERS: [Rgb; 6] = [
 ];
 const HAIR: [Rgb; 4] = [[30, 22, 16], [70, 46, 26], [150, 110, 60], [120, 120, 120]];
 
-/// Draws person `id` filling box `b` (`[x, y, w, h]`).
+/// Fills the shape between rows `y0` and `y1` whose left and right edges run linearly from
+/// `top` (`[left, right]` at `y0`) to `bottom` (at `y1`).
+fn taper(img: &mut RgbImage, y0: f32, y1: f32, top: [f32; 2], bottom: [f32; 2], c: Rgb) {
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let ya = ((y0 - 0.5).ceil() as i64).max(0);
+    let yb = ((y1 - 0.5).ceil() as i64).min(h);
+    for y in ya..yb {
+        let t = ((y as f32 + 0.5 - y0) / (y1 - y0)).clamp(0.0, 1.0);
+        let l = top[0] + (bottom[0] - top[0]) * t;
+        let r = top[1] + (bottom[1] - top[1]) * t;
+        let xa = ((l - 0.5).ceil() as i64).max(0);
+        let xb = ((r - 0.5).ceil() as i64).min(w);
+        for x in xa..xb {
+            img.put_pixel(x as u32, y as u32, image::Rgb(c));
+        }
+    }
+}
+
+/// Draws person `id` standing in box `b` (`[x, y, w, h]`): shadow, legs in a stance that
+/// varies by person, shoes, arms, a tapering shaded torso, neck and head with hair.
 fn figure(img: &mut RgbImage, id: u64, b: [f32; 4]) {
     let [x, y, w, h] = b;
     let hsh = mix64(id ^ 0xC0FF_EE00);
     let shirt = hsv(
         (hsh & 0xFFFF) as f32 / 65536.0,
         0.45 + ((hsh >> 16) & 0xFF) as f32 / 600.0,
-        0.55 + ((hsh >> 24) & 0xFF) as f32 / 700.0,
+        0.45 + ((hsh >> 24) & 0xFF) as f32 / 600.0,
     );
     let skin = SKIN[(hsh >> 32) as usize % SKIN.len()];
     let trousers = TROUSERS[(hsh >> 40) as usize % TROUSERS.len()];
     let hair = HAIR[(hsh >> 48) as usize % HAIR.len()];
+    // Stride: 0 (feet together) .. 1 (mid-stride); which foot is ahead.
+    let stride = ((hsh >> 56) & 0x7F) as f32 / 127.0;
     let cx = x + w / 2.0;
-    ellipse(img, cx, y + 0.985 * h, 0.55 * w, 0.03 * h, [0, 0, 0], 0.35);
-    // Legs and shoes.
-    rect(
+    let u = |f: f32| f * h;
+    ellipse(img, cx, y + 0.985 * h, 0.5 * w, 0.025 * h, [0, 0, 0], 0.35);
+    // Legs from the hips to the ankles, spread by the stride; shoes.
+    let spread = 0.02 + 0.11 * stride;
+    let (hip, ankle) = (y + u(0.5), y + u(0.955));
+    for side in [-1.0f32, 1.0] {
+        let foot = cx + side * u(spread);
+        let inner = cx + side * u(0.008);
+        let outer = cx + side * u(0.095);
+        let (l0, r0) = if side < 0.0 {
+            (outer, inner)
+        } else {
+            (inner, outer)
+        };
+        taper(
+            img,
+            hip,
+            ankle,
+            [l0, r0],
+            [foot - u(0.035), foot + u(0.035)],
+            trousers,
+        );
+        ellipse(
+            img,
+            foot + side * u(0.01),
+            y + u(0.965),
+            u(0.05),
+            u(0.025),
+            [28, 26, 24],
+            1.0,
+        );
+    }
+    // Arms hang beside the torso, a little outwards; sleeves, then hands.
+    let sleeve = shade(shirt, 0.78);
+    for side in [-1.0f32, 1.0] {
+        let (a, b) = (cx + side * u(0.105), cx + side * u(0.155));
+        let (c, d) = (cx + side * u(0.125), cx + side * u(0.17));
+        let (t0, t1) = if side < 0.0 {
+            ([b, a], [d, c])
+        } else {
+            ([a, b], [c, d])
+        };
+        taper(img, y + u(0.165), y + u(0.47), t0, t1, sleeve);
+        ellipse(
+            img,
+            (c + d) / 2.0,
+            y + u(0.49),
+            u(0.024),
+            u(0.03),
+            skin,
+            1.0,
+        );
+    }
+    // Torso: shoulders to hips, darker at the sides.
+    let (top, bottom) = (y + u(0.155), y + u(0.52));
+    taper(
         img,
-        cx - 0.3 * w,
-        y + 0.53 * h,
-        cx - 0.03 * w,
-        y + 0.96 * h,
-        trousers,
+        top,
+        bottom,
+        [cx - u(0.13), cx + u(0.13)],
+        [cx - u(0.1), cx + u(0.1)],
+        shade(shirt, 0.82),
     );
-    rect(
+    taper(
         img,
-        cx + 0.03 * w,
-        y + 0.53 * h,
-        cx + 0.3 * w,
-        y + 0.96 * h,
-        trousers,
-    );
-    rect(
-        img,
-        cx - 0.33 * w,
-        y + 0.95 * h,
-        cx - 0.02 * w,
-        y + h,
-        [25, 25, 25],
-    );
-    rect(
-        img,
-        cx + 0.02 * w,
-        y + 0.95 * h,
-        cx + 0.33 * w,
-        y + h,
-        [25, 25, 25],
-    );
-    // Arms (with hands), torso with round shoulders.
-    let sleeve = shade(shirt, 0.8);
-    rect(img, x, y + 0.2 * h, x + 0.15 * w, y + 0.5 * h, sleeve);
-    rect(img, x + 0.85 * w, y + 0.2 * h, x + w, y + 0.5 * h, sleeve);
-    ellipse(
-        img,
-        x + 0.075 * w,
-        y + 0.52 * h,
-        0.08 * w,
-        0.03 * h,
-        skin,
-        1.0,
-    );
-    ellipse(
-        img,
-        x + 0.925 * w,
-        y + 0.52 * h,
-        0.08 * w,
-        0.03 * h,
-        skin,
-        1.0,
-    );
-    ellipse(img, cx, y + 0.21 * h, 0.4 * w, 0.05 * h, shirt, 1.0);
-    rect(
-        img,
-        cx - 0.36 * w,
-        y + 0.21 * h,
-        cx + 0.36 * w,
-        y + 0.56 * h,
+        top,
+        bottom,
+        [cx - u(0.09), cx + u(0.1)],
+        [cx - u(0.065), cx + u(0.075)],
         shirt,
     );
-    // Head: hair behind the face.
-    let (hr_x, hr_y) = (0.068 * h, 0.08 * h);
-    ellipse(img, cx, y + 0.08 * h, hr_x * 1.05, hr_y * 0.95, hair, 1.0);
-    ellipse(img, cx, y + 0.095 * h, hr_x * 0.9, hr_y * 0.85, skin, 1.0);
+    ellipse(
+        img,
+        cx,
+        top + u(0.012),
+        u(0.13),
+        u(0.025),
+        shade(shirt, 0.9),
+        1.0,
+    );
+    // Neck and head; hair on top and behind.
+    rect(
+        img,
+        cx - u(0.022),
+        y + u(0.115),
+        cx + u(0.022),
+        y + u(0.16),
+        shade(skin, 0.85),
+    );
+    ellipse(img, cx, y + u(0.066), u(0.058), u(0.064), hair, 1.0);
+    ellipse(img, cx, y + u(0.078), u(0.05), u(0.058), skin, 1.0);
 }
 
 #[cfg(test)]
