@@ -388,3 +388,111 @@ fn bytetrack_scores_well_and_worse_as_density_rises() {
     assert!(h[0] > 60.0, "{h:?}");
     assert!(h[0] > h[1] + 3.0 && h[1] > h[2] + 3.0, "{h:?}");
 }
+
+#[test]
+fn detector_scores_misses_and_embeddings_depend_on_occlusion() {
+    let seq = simulate(&SynthConfig {
+        width: Some(1920),
+        height: Some(1080),
+        embedding_dim: 32,
+        ..config(1200, 12, 6)
+    })
+    .unwrap();
+    let dim = 32;
+    let median = |mut v: Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        v[v.len() / 2]
+    };
+    let (mut visible, mut occluded, mut fp) = (Vec::new(), Vec::new(), Vec::new());
+    // Detection rate by visibility band: [0, 0.2), [0.8, 1].
+    let (mut found, mut total) = ([0usize; 2], [0usize; 2]);
+    let mut same = Vec::new();
+    let mut other = Vec::new();
+    let mut last: HashMap<u64, Vec<f32>> = HashMap::new();
+    let mut prev_id = 0;
+    for f in &seq.frames {
+        let vis: HashMap<u64, f32> = f.gt.iter().map(|g| (g.id, g.visibility)).collect();
+        for g in &f.gt {
+            let band = match g.visibility {
+                v if v < 0.2 => 0,
+                v if v >= 0.8 => 1,
+                _ => continue,
+            };
+            total[band] += 1;
+            found[band] += usize::from(f.det_ids.contains(&g.id));
+        }
+        for (k, (&id, &s)) in f.det_ids.iter().zip(&f.det_scores).enumerate() {
+            let row = f.embeddings[k * dim..(k + 1) * dim].to_vec();
+            if id == 0 {
+                fp.push(s);
+                continue;
+            }
+            match vis[&id] {
+                v if v >= 0.8 => visible.push(s),
+                v if v < 0.4 => occluded.push(s),
+                _ => {}
+            }
+            if vis[&id] >= 0.8 {
+                let dot = |a: &[f32]| a.iter().zip(&row).map(|(x, y)| x * y).sum::<f32>();
+                if let Some(prev) = last.get(&id) {
+                    same.push(dot(prev));
+                }
+                // Against a person seen earlier (the previous visible detection's person).
+                if let Some(o) = last.get(&prev_id).filter(|_| prev_id != id) {
+                    other.push(dot(o));
+                }
+                prev_id = id;
+                last.insert(id, row);
+            }
+        }
+    }
+    let (mv, mo, mf) = (median(visible.clone()), median(occluded), median(fp));
+    let rate = |b: usize| found[b] as f64 / total[b] as f64;
+    let (ms, mc) = (median(same.clone()), median(other.clone()));
+    eprintln!(
+        "median scores: visible {mv}, occluded {mo}, false positives {mf}; detected: {:.3} of \
+         visibility >= 0.8, {:.3} below 0.2; cosine same {ms}, other {mc}",
+        rate(1),
+        rate(0)
+    );
+    assert!(
+        (0.8..0.95).contains(&mv),
+        "visible people's median score {mv}"
+    );
+    let in_band = visible.iter().filter(|s| (0.5..=0.96).contains(*s)).count();
+    assert!(in_band as f64 > 0.9 * visible.len() as f64);
+    assert!(mo < mv - 0.2, "occluded {mo} vs visible {mv}");
+    assert!(mf < 0.3, "false positives' median score {mf}");
+    assert!(rate(1) > 0.9 && rate(0) < 0.3, "{} {}", rate(1), rate(0));
+    assert!(ms > 0.85 && mc < 0.6 && mc > 0.2, "same {ms}, other {mc}");
+}
+
+#[test]
+fn perspective_makes_far_people_smaller() {
+    let mean_heights = |perspective| {
+        let seq = simulate(&SynthConfig {
+            crowd: CrowdConfig {
+                perspective,
+                ..Default::default()
+            },
+            ..config(600, 2, 3)
+        })
+        .unwrap();
+        let (mut top, mut bottom) = (Vec::new(), Vec::new());
+        for g in &seq.frames[1].gt {
+            let foot = g.tlwh[1] + g.tlwh[3];
+            if foot < seq.height as f32 / 3.0 {
+                top.push(g.tlwh[3]);
+            } else if foot > 2.0 * seq.height as f32 / 3.0 {
+                bottom.push(g.tlwh[3]);
+            }
+        }
+        let mean = |v: &[f32]| v.iter().sum::<f32>() / v.len() as f32;
+        (mean(&top), mean(&bottom))
+    };
+    let (t0, b0) = mean_heights(0.0);
+    let (t1, b1) = mean_heights(0.6);
+    eprintln!("mean heights top / bottom third: {t0} / {b0} flat, {t1} / {b1} with perspective");
+    assert!((t0 / b0 - 1.0).abs() < 0.15, "{t0} {b0}");
+    assert!(t1 < 0.6 * b1, "{t1} {b1}");
+}

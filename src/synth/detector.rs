@@ -205,3 +205,24 @@ impl Detector {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn identities_share_the_configured_similarity() {
+        let cfg = DetectorConfig::default();
+        let mut d = Detector::new(&cfg, 4, 64, (40.0, 120.0), 0.41);
+        let mut dots = Vec::new();
+        for id in 1..200u64 {
+            d.ensure_identity(0, id);
+            let a = d.identity[..64].to_vec();
+            d.ensure_identity(1, id + 1000);
+            let b = &d.identity[64..128];
+            dots.push(a.iter().zip(b).map(|(x, y)| x * y).sum::<f32>());
+        }
+        let mean = dots.iter().sum::<f32>() / dots.len() as f32;
+        assert!((mean - cfg.embedding_similarity).abs() < 0.05, "{mean}");
+    }
+}
