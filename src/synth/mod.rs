@@ -28,6 +28,7 @@ mod camera;
 pub mod config;
 mod crowd;
 mod detector;
+mod knobs;
 pub mod occlusion;
 pub mod render;
 mod rng;
