@@ -18,9 +18,9 @@ pub struct SynthArgs {
     /// Number of frames.
     #[arg(long, value_name = "F")]
     pub frames: u32,
-    /// Random seed (the whole sequence follows from it).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Random seed (the whole sequence follows from it) [default: 0].
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Image width (with --height; default 1920x1080 up to 300 people, scaled by
     /// sqrt(N / 300) per side above, so the density stays the same).
     #[arg(long, value_name = "W", requires = "height")]
@@ -28,17 +28,17 @@ pub struct SynthArgs {
     /// Image height (with --width).
     #[arg(long, value_name = "H", requires = "width")]
     pub height: Option<u32>,
-    /// Camera motion: none, shake or pan.
-    #[arg(long, default_value = "none", value_parser = parse_camera)]
-    pub camera: CameraMotion,
-    /// Embedding dimension (0: none); written to det/embeddings.npy.
-    #[arg(long, value_name = "DIM", default_value_t = 0)]
-    pub embeddings: usize,
-    /// Frames per second.
-    #[arg(long, default_value_t = 30.0)]
-    pub fps: f64,
+    /// Camera motion: none, shake or pan [default: none].
+    #[arg(long, value_parser = parse_camera)]
+    pub camera: Option<CameraMotion>,
+    /// Embedding dimension, written to det/embeddings.npy [default: 0, none].
+    #[arg(long, value_name = "DIM")]
+    pub embeddings: Option<usize>,
+    /// Frames per second [default: 30].
+    #[arg(long)]
+    pub fps: Option<f64>,
     /// TOML file with further simulator knobs (`[crowd]`, `[detector]` tables, see
-    /// `crowdsort::synth::SynthConfig`); the options above override it.
+    /// `crowdsort::synth::SynthConfig`); the options given override it.
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
     /// Sequence (folder) name (default: synth-n<N>-s<SEED>).
@@ -69,10 +69,10 @@ pub fn run(args: &SynthArgs) -> Result<()> {
     };
     cfg.objects = args.objects;
     cfg.frames = args.frames;
-    cfg.seed = args.seed;
-    cfg.fps = args.fps;
-    cfg.camera = args.camera;
-    cfg.embedding_dim = args.embeddings;
+    cfg.seed = args.seed.unwrap_or(cfg.seed);
+    cfg.fps = args.fps.unwrap_or(cfg.fps);
+    cfg.camera = args.camera.unwrap_or(cfg.camera);
+    cfg.embedding_dim = args.embeddings.unwrap_or(cfg.embedding_dim);
     if args.width.is_some() {
         (cfg.width, cfg.height) = (args.width, args.height);
     }
