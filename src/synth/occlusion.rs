@@ -92,13 +92,21 @@ fn finish(b: &Xyxy, clip: Option<Xyxy>, s: &mut Scratch) -> f32 {
     ((area(&clip) - covered) / full).clamp(0.0, 1.0) as f32
 }
 
+/// A box in a grid cell: its corners (kept beside the index so that a cell's boxes are read
+/// from contiguous memory) and its index.
+#[derive(Clone, Copy)]
+struct Item {
+    b: Xyxy,
+    i: u32,
+}
+
 /// A uniform grid over the image: for each cell, the boxes overlapping it (CSR layout).
 struct Grid {
     cell: f32,
     nx: usize,
     ny: usize,
     starts: Vec<u32>,
-    items: Vec<u32>,
+    items: Vec<Item>,
 }
 
 impl Grid {
@@ -129,7 +137,7 @@ impl Grid {
         for k in 0..nx * ny {
             g.starts[k + 1] += g.starts[k];
         }
-        g.items = vec![0; g.starts[nx * ny] as usize];
+        g.items = vec![Item { b: [0.0; 4], i: 0 }; g.starts[nx * ny] as usize];
         let mut fill: Vec<u32> = g.starts[..nx * ny].to_vec();
         for (i, b) in boxes.iter().enumerate() {
             if intersect(b, image).is_none() {
@@ -139,7 +147,7 @@ impl Grid {
             for cy in y0..=y1 {
                 for cx in x0..=x1 {
                     let slot = &mut fill[cy * nx + cx];
-                    g.items[*slot as usize] = i as u32;
+                    g.items[*slot as usize] = Item { b: *b, i: i as u32 };
                     *slot += 1;
                 }
             }
@@ -158,7 +166,7 @@ impl Grid {
         (x0, y0, x1, y1)
     }
 
-    fn cell(&self, cx: usize, cy: usize) -> &[u32] {
+    fn cell(&self, cx: usize, cy: usize) -> &[Item] {
         let k = cy * self.nx + cx;
         &self.items[self.starts[k] as usize..self.starts[k + 1] as usize]
     }
@@ -166,18 +174,18 @@ impl Grid {
 
 fn visibility_of(i: usize, boxes: &[Xyxy], image: &Xyxy, grid: &Grid, s: &mut Scratch) -> f32 {
     let b = &boxes[i];
+    let nearer_than_b = |it: &Item| it.b[3] > b[3] || (it.b[3] == b[3] && it.i as usize > i);
     let clip = intersect(b, image);
     s.rects.clear();
     if let Some(clip) = clip {
         let (x0, y0, x1, y1) = grid.range(b);
         for cy in y0..=y1 {
             for cx in x0..=x1 {
-                for &j in grid.cell(cx, cy) {
-                    let j = j as usize;
-                    if j == i || !nearer(boxes, j, i) {
+                for it in grid.cell(cx, cy) {
+                    if it.i as usize == i || !nearer_than_b(it) {
                         continue;
                     }
-                    let o = &boxes[j];
+                    let o = &it.b;
                     // Count each pair once: in the cell holding the top-left corner of the overlap.
                     if grid.cell_of(b[0].max(o[0]), b[1].max(o[1])) != (cx, cy) {
                         continue;
