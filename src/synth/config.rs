@@ -23,6 +23,9 @@ pub const MAX_COVERAGE: f64 = 30.0;
 /// The most people a simulation may hold, whatever the scene size.
 pub const MAX_OBJECTS: usize = 10_000_000;
 
+/// The most embedding values (`objects * embedding_dim`) a frame may hold (1 GB of `f32`).
+pub const MAX_EMBEDDING_VALUES: usize = 250_000_000;
+
 /// Global camera motion: one 3x3 warp per frame (frame `k - 1` to `k`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -176,6 +179,13 @@ impl SynthConfig {
                 self.embedding_dim
             )));
         }
+        if self.objects.saturating_mul(self.embedding_dim) > MAX_EMBEDDING_VALUES {
+            return Err(invalid(format!(
+                "{} objects with {}-d embeddings make more than {MAX_EMBEDDING_VALUES} embedding \
+                 values per frame",
+                self.objects, self.embedding_dim
+            )));
+        }
         let c = &self.crowd;
         finite_in("crowd.min_height", c.min_height, 1.0, 10_000.0)?;
         finite_in("crowd.max_height", c.max_height, c.min_height, 10_000.0)?;
@@ -296,6 +306,14 @@ mod tests {
                     ..base.clone()
                 },
                 "fps",
+            ),
+            (
+                SynthConfig {
+                    objects: 100_000,
+                    embedding_dim: 4096,
+                    ..base.clone()
+                },
+                "embedding values",
             ),
             (
                 SynthConfig {

@@ -101,7 +101,7 @@ pub fn default_name(cfg: &SynthConfig) -> String {
 /// Simulates every frame of `cfg` and keeps them (use [`Simulator`] to stream instead).
 pub fn simulate(cfg: &SynthConfig) -> Result<SynthSequence> {
     let mut sim = Simulator::new(cfg)?;
-    let mut frames = Vec::with_capacity(cfg.frames as usize);
+    let mut frames = Vec::with_capacity(cfg.frames.min(10_000) as usize);
     while let Some(f) = sim.next_frame() {
         frames.push(f);
     }
