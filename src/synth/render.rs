@@ -1,7 +1,9 @@
 //! Draws simulated frames as pictures: a paved ground (tiles with grout and grain) fixed in the
 //! scene, so it moves with the camera, and every person as a simple figure (shadow, legs, shirt,
-//! arms, head) drawn back to front (smaller bottom edge first). The figures fill their
+//! arms, head) drawn back to front (smaller bottom edge first), legs swinging as they walk. The figures fill their
 //! ground-truth boxes, so trackers' annotated output can be shown on the frames.
+
+use std::collections::HashMap;
 
 use image::RgbImage;
 
@@ -22,6 +24,8 @@ pub struct Renderer {
     height: u32,
     quality: u8,
     pose: Affine,
+    /// Per person: distance walked (scene pixels) and last scene position, for the gait.
+    gait: HashMap<u64, (f64, [f64; 2])>,
 }
 
 type Rgb = [u8; 3];
@@ -68,6 +72,7 @@ impl Renderer {
             height,
             quality,
             pose: Affine::IDENTITY,
+            gait: HashMap::new(),
         })
     }
 
@@ -83,9 +88,27 @@ impl Renderer {
         let mut order: Vec<usize> = (0..f.gt.len()).collect();
         let bottom = |i: usize| f.gt[i].tlwh[1] + f.gt[i].tlwh[3];
         order.sort_by(|&a, &b| bottom(a).total_cmp(&bottom(b)).then(a.cmp(&b)));
+        // Legs swing with the distance walked: one stride per 0.5 body height.
+        let inv = self.pose.inverse();
+        let scale = self.pose.scale().max(1e-9);
+        let mut gait = HashMap::with_capacity(f.gt.len());
         for i in order {
-            figure(&mut img, f.gt[i].id, f.gt[i].tlwh);
+            let g = &f.gt[i];
+            let [x, y, w, h] = g.tlwh.map(f64::from);
+            let pos = {
+                let (wx, wy) = inv.apply(x + w / 2.0, y + h);
+                [wx, wy]
+            };
+            let walked = self
+                .gait
+                .get(&g.id)
+                .map_or(0.0, |&(d, p)| d + (pos[0] - p[0]).hypot(pos[1] - p[1]));
+            gait.insert(g.id, (walked, pos));
+            let offset = (mix64(g.id) >> 40) as f64 / (1u64 << 24) as f64;
+            let phase = std::f64::consts::PI * (walked * scale / (0.5 * h.max(1.0)) + offset);
+            figure(&mut img, g.id, g.tlwh, phase.sin().abs() as f32);
         }
+        self.gait = gait;
         img
     }
 
@@ -208,9 +231,9 @@ fn taper(img: &mut RgbImage, y0: f32, y1: f32, top: [f32; 2], bottom: [f32; 2], 
     }
 }
 
-/// Draws person `id` standing in box `b` (`[x, y, w, h]`): shadow, legs in a stance that
-/// varies by person, shoes, arms, a tapering shaded torso, neck and head with hair.
-fn figure(img: &mut RgbImage, id: u64, b: [f32; 4]) {
+/// Draws person `id` in box `b` (`[x, y, w, h]`): shadow, legs apart by `stride` (0: feet
+/// together, 1: mid-stride), shoes, arms, a tapering shaded torso, neck and head with hair.
+fn figure(img: &mut RgbImage, id: u64, b: [f32; 4], stride: f32) {
     let [x, y, w, h] = b;
     let hsh = mix64(id ^ 0xC0FF_EE00);
     let shirt = hsv(
@@ -221,8 +244,6 @@ fn figure(img: &mut RgbImage, id: u64, b: [f32; 4]) {
     let skin = SKIN[(hsh >> 32) as usize % SKIN.len()];
     let trousers = TROUSERS[(hsh >> 40) as usize % TROUSERS.len()];
     let hair = HAIR[(hsh >> 48) as usize % HAIR.len()];
-    // Stride: 0 (feet together) .. 1 (mid-stride); which foot is ahead.
-    let stride = ((hsh >> 56) & 0x7F) as f32 / 127.0;
     let cx = x + w / 2.0;
     let u = |f: f32| f * h;
     ellipse(img, cx, y + 0.985 * h, 0.5 * w, 0.025 * h, [0, 0, 0], 0.35);
