@@ -156,7 +156,8 @@ impl Grid {
     }
 
     fn cell_of(&self, x: f32, y: f32) -> (usize, usize) {
-        let c = |v: f32, n: usize| ((v / self.cell).floor().max(0.0) as usize).min(n - 1);
+        // Truncation is floor for the non-negative values kept (and avoids a libm call).
+        let c = |v: f32, n: usize| ((v / self.cell).max(0.0) as usize).min(n - 1);
         (c(x, self.nx), c(y, self.ny))
     }
 

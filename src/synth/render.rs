@@ -30,6 +30,17 @@ pub struct Renderer {
 
 type Rgb = [u8; 3];
 
+/// A value in `0..n` from the high bits of `h`.
+fn below(h: u64, n: u64) -> u64 {
+    ((h >> 32) * n) >> 32
+}
+
+/// `v.floor()` as an integer, without a libm call.
+fn floor(v: f64) -> i64 {
+    let i = v as i64;
+    if (i as f64) > v { i - 1 } else { i }
+}
+
 fn hash2(a: i64, b: i64, salt: u64) -> u64 {
     mix64((a as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ mix64(b as u64 ^ salt))
 }
@@ -112,17 +123,14 @@ impl Renderer {
         img
     }
 
-    /// [`Renderer::render`] encoded as JPEG.
+    /// [`Renderer::render`] encoded as JPEG (libjpeg-turbo through `mozjpeg`, baseline,
+    /// 4:2:0).
     pub fn render_jpeg(&mut self, f: &SynthFrame) -> Result<Vec<u8>> {
         let img = self.render(f);
-        let mut out = Vec::new();
-        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, self.quality)
-            .encode_image(&img)
-            .map_err(|e| Error::Image {
-                path: format!("frame {}", f.frame).into(),
-                msg: e.to_string(),
-            })?;
-        Ok(out)
+        encode_jpeg(&img, self.quality).map_err(|msg| Error::Image {
+            path: format!("frame {}", f.frame).into(),
+            msg,
+        })
     }
 
     fn background(&self, img: &mut RgbImage) {
@@ -134,29 +142,55 @@ impl Renderer {
                 inv[0][0] * 0.5 + inv[0][1] * yc + inv[0][2],
                 inv[1][0] * 0.5 + inv[1][1] * yc + inv[1][2],
             );
+            let mut tile = ((i64::MIN, i64::MIN), 0u64);
+            let mut grain = ((i64::MIN, i64::MIN), 0u64);
             for px in row.chunks_exact_mut(3) {
-                let ty = (wy / TILE).floor();
-                let shift = if (ty as i64) & 1 == 1 {
-                    TILE / 2.0
-                } else {
-                    0.0
-                };
-                let tx = ((wx + shift) / TILE).floor();
-                let fx = wx + shift - tx * TILE;
-                let fy = wy - ty * TILE;
+                let ty = floor(wy / TILE);
+                let shift = if ty & 1 == 1 { TILE / 2.0 } else { 0.0 };
+                let tx = floor((wx + shift) / TILE);
+                let fx = wx + shift - tx as f64 * TILE;
+                let fy = wy - ty as f64 * TILE;
                 let c = if fx < 2.5 || fy < 2.5 {
                     [92, 90, 86]
                 } else {
-                    let t = hash2(tx as i64, ty as i64, 1);
-                    let g = hash2((wx / 4.0).floor() as i64, (wy / 4.0).floor() as i64, 2);
-                    let base = 150.0 + (t % 40) as f32 + (g % 17) as f32 - 8.0;
-                    [base + 12.0, base + 6.0, base - 6.0].map(|v| v.clamp(0.0, 255.0) as u8)
+                    // Hashes change only from tile to tile and from grain cell to grain cell.
+                    if (tx, ty) != tile.0 {
+                        tile = ((tx, ty), below(hash2(tx, ty, 1), 40));
+                    }
+                    let cell = (floor(wx * 0.25), floor(wy * 0.25));
+                    if cell != grain.0 {
+                        grain = (cell, below(hash2(cell.0, cell.1, 2), 17));
+                    }
+                    let base = 142 + tile.1 + grain.1;
+                    [base + 12, base + 6, base - 6].map(|v| v.min(255) as u8)
                 };
                 px.copy_from_slice(&c);
                 wx += inv[0][0];
                 wy += inv[1][0];
             }
         }
+    }
+}
+
+/// Encodes `img` as a baseline JPEG with libjpeg's fastest settings. Fatal libjpeg errors
+/// unwind out of the C code (`mozjpeg-sys` is built with `-fexceptions`) and are caught here.
+fn encode_jpeg(img: &RgbImage, quality: u8) -> std::result::Result<Vec<u8>, String> {
+    let run = || -> std::io::Result<Vec<u8>> {
+        let mut comp = mozjpeg::Compress::new(mozjpeg::ColorSpace::JCS_RGB);
+        comp.set_size(img.width() as usize, img.height() as usize);
+        comp.set_fastest_defaults();
+        comp.set_quality(f32::from(quality));
+        let mut started = comp.start_compress(Vec::new())?;
+        started.write_scanlines(img.as_raw())?;
+        started.finish()
+    };
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {
+        Ok(result) => result.map_err(|e| format!("libjpeg: {e}")),
+        Err(payload) => Err(payload
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_else(|| "libjpeg failed".into())),
     }
 }
 
@@ -366,11 +400,18 @@ mod tests {
         for (x, y) in [(200, 200), (250, 30), (10, 230)] {
             assert_eq!(a.get_pixel(x, y), b.get_pixel(x + 7, y));
         }
-        assert!(
-            r.render_jpeg(&frame(3, 0.0))
-                .unwrap()
-                .starts_with(&[0xFF, 0xD8])
-        );
+        let jpeg = r.render_jpeg(&frame(3, 0.0)).unwrap();
+        let back = crate::io::images::decode_image(&jpeg, crate::io::JpegDecoder::Image).unwrap();
+        let drawn = r.render(&frame(4, 0.0));
+        assert_eq!(back.dimensions(), (320, 240));
+        let err: f64 = back
+            .as_raw()
+            .iter()
+            .zip(drawn.as_raw())
+            .map(|(&a, &b)| (a as f64 - b as f64).abs())
+            .sum::<f64>()
+            / back.as_raw().len() as f64;
+        assert!(err < 6.0, "mean JPEG error {err}");
         assert!(Renderer::new(100_000, 100_000, 90).is_err());
     }
 }
