@@ -1,0 +1,417 @@
+//! Draws simulated frames as pictures: a paved ground (tiles with grout and grain) fixed in the
+//! scene, so it moves with the camera, and every person as a simple figure (shadow, legs, shirt,
+//! arms, head) drawn back to front (smaller bottom edge first), legs swinging as they walk. The figures fill their
+//! ground-truth boxes, so trackers' annotated output can be shown on the frames.
+
+use std::collections::HashMap;
+
+use image::RgbImage;
+
+use super::SynthFrame;
+use super::camera::Affine;
+use super::rng::mix64;
+use crate::{Error, Result};
+
+/// Largest image drawn (pixels).
+pub const MAX_PIXELS: u64 = 50_000_000;
+/// Paving tile size in scene pixels.
+const TILE: f64 = 48.0;
+
+/// Frame renderer: follows the camera through the frames' warps.
+#[derive(Debug, Clone)]
+pub struct Renderer {
+    width: u32,
+    height: u32,
+    quality: u8,
+    pose: Affine,
+    /// Per person: distance walked (scene pixels) and last scene position, for the gait.
+    gait: HashMap<u64, (f64, [f64; 2])>,
+}
+
+type Rgb = [u8; 3];
+
+/// A value in `0..n` from the high bits of `h`.
+fn below(h: u64, n: u64) -> u64 {
+    ((h >> 32) * n) >> 32
+}
+
+/// `v.floor()` as an integer, without a libm call.
+fn floor(v: f64) -> i64 {
+    let i = v as i64;
+    if (i as f64) > v { i - 1 } else { i }
+}
+
+fn hash2(a: i64, b: i64, salt: u64) -> u64 {
+    mix64((a as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ mix64(b as u64 ^ salt))
+}
+
+fn hsv(h: f32, s: f32, v: f32) -> Rgb {
+    let c = v * s;
+    let hp = (h.rem_euclid(1.0)) * 6.0;
+    let x = c * (1.0 - (hp % 2.0 - 1.0).abs());
+    let (r, g, b) = match hp as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = v - c;
+    [r, g, b].map(|u| ((u + m) * 255.0).round() as u8)
+}
+
+fn shade(c: Rgb, k: f32) -> Rgb {
+    c.map(|u| (u as f32 * k).min(255.0) as u8)
+}
+
+impl Renderer {
+    /// A renderer for `width` x `height` frames, JPEG `quality` 1..=100.
+    pub fn new(width: u32, height: u32, quality: u8) -> Result<Renderer> {
+        if width as u64 * height as u64 > MAX_PIXELS {
+            return Err(Error::Invalid(format!(
+                "cannot render {width}x{height} frames (more than {MAX_PIXELS} pixels)"
+            )));
+        }
+        if !(1..=100).contains(&quality) {
+            return Err(Error::Invalid(format!(
+                "JPEG quality must be in 1..=100, got {quality}"
+            )));
+        }
+        Ok(Renderer {
+            width,
+            height,
+            quality,
+            pose: Affine::IDENTITY,
+            gait: HashMap::new(),
+        })
+    }
+
+    /// Draws frame `f` (frames must come in order: the camera pose accumulates their warps).
+    pub fn render(&mut self, f: &SynthFrame) -> RgbImage {
+        self.pose = if f.frame <= 1 {
+            Affine::IDENTITY
+        } else {
+            Affine::from_warp(&f.warp).after(&self.pose)
+        };
+        let mut img = RgbImage::new(self.width, self.height);
+        self.background(&mut img);
+        let mut order: Vec<usize> = (0..f.gt.len()).collect();
+        let bottom = |i: usize| f.gt[i].tlwh[1] + f.gt[i].tlwh[3];
+        order.sort_by(|&a, &b| bottom(a).total_cmp(&bottom(b)).then(a.cmp(&b)));
+        // Legs swing with the distance walked: one stride per 0.5 body height.
+        let inv = self.pose.inverse();
+        let scale = self.pose.scale().max(1e-9);
+        let mut gait = HashMap::with_capacity(f.gt.len());
+        for i in order {
+            let g = &f.gt[i];
+            let [x, y, w, h] = g.tlwh.map(f64::from);
+            let pos = {
+                let (wx, wy) = inv.apply(x + w / 2.0, y + h);
+                [wx, wy]
+            };
+            let walked = self
+                .gait
+                .get(&g.id)
+                .map_or(0.0, |&(d, p)| d + (pos[0] - p[0]).hypot(pos[1] - p[1]));
+            gait.insert(g.id, (walked, pos));
+            let offset = (mix64(g.id) >> 40) as f64 / (1u64 << 24) as f64;
+            let phase = std::f64::consts::PI * (walked * scale / (0.5 * h.max(1.0)) + offset);
+            figure(&mut img, g.id, g.tlwh, phase.sin().abs() as f32);
+        }
+        self.gait = gait;
+        img
+    }
+
+    /// [`Renderer::render`] encoded as JPEG (libjpeg-turbo through `mozjpeg`, baseline,
+    /// 4:2:0).
+    pub fn render_jpeg(&mut self, f: &SynthFrame) -> Result<Vec<u8>> {
+        let img = self.render(f);
+        encode_jpeg(&img, self.quality).map_err(|msg| Error::Image {
+            path: format!("frame {}", f.frame).into(),
+            msg,
+        })
+    }
+
+    fn background(&self, img: &mut RgbImage) {
+        let inv = self.pose.inverse().0;
+        let w = self.width as usize;
+        for (y, row) in img.chunks_exact_mut(w * 3).enumerate() {
+            let yc = y as f64 + 0.5;
+            let (mut wx, mut wy) = (
+                inv[0][0] * 0.5 + inv[0][1] * yc + inv[0][2],
+                inv[1][0] * 0.5 + inv[1][1] * yc + inv[1][2],
+            );
+            let mut tile = ((i64::MIN, i64::MIN), 0u64);
+            let mut grain = ((i64::MIN, i64::MIN), 0u64);
+            for px in row.chunks_exact_mut(3) {
+                let ty = floor(wy / TILE);
+                let shift = if ty & 1 == 1 { TILE / 2.0 } else { 0.0 };
+                let tx = floor((wx + shift) / TILE);
+                let fx = wx + shift - tx as f64 * TILE;
+                let fy = wy - ty as f64 * TILE;
+                let c = if fx < 2.5 || fy < 2.5 {
+                    [92, 90, 86]
+                } else {
+                    // Hashes change only from tile to tile and from grain cell to grain cell.
+                    if (tx, ty) != tile.0 {
+                        tile = ((tx, ty), below(hash2(tx, ty, 1), 40));
+                    }
+                    let cell = (floor(wx * 0.25), floor(wy * 0.25));
+                    if cell != grain.0 {
+                        grain = (cell, below(hash2(cell.0, cell.1, 2), 17));
+                    }
+                    let base = 142 + tile.1 + grain.1;
+                    [base + 12, base + 6, base - 6].map(|v| v.min(255) as u8)
+                };
+                px.copy_from_slice(&c);
+                wx += inv[0][0];
+                wy += inv[1][0];
+            }
+        }
+    }
+}
+
+/// Encodes `img` as a baseline JPEG with libjpeg's fastest settings. Fatal libjpeg errors
+/// unwind out of the C code (`mozjpeg-sys` is built with `-fexceptions`) and are caught here.
+fn encode_jpeg(img: &RgbImage, quality: u8) -> std::result::Result<Vec<u8>, String> {
+    let run = || -> std::io::Result<Vec<u8>> {
+        let mut comp = mozjpeg::Compress::new(mozjpeg::ColorSpace::JCS_RGB);
+        comp.set_size(img.width() as usize, img.height() as usize);
+        comp.set_fastest_defaults();
+        comp.set_quality(f32::from(quality));
+        let mut started = comp.start_compress(Vec::new())?;
+        started.write_scanlines(img.as_raw())?;
+        started.finish()
+    };
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(run)) {
+        Ok(result) => result.map_err(|e| format!("libjpeg: {e}")),
+        Err(payload) => Err(payload
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_else(|| "libjpeg failed".into())),
+    }
+}
+
+/// Fills `[x0, x1) x [y0, y1)` (pixel centres inside), clipped to the image.
+fn rect(img: &mut RgbImage, x0: f32, y0: f32, x1: f32, y1: f32, c: Rgb) {
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let xa = ((x0 - 0.5).ceil() as i64).max(0);
+    let xb = ((x1 - 0.5).ceil() as i64).min(w);
+    let ya = ((y0 - 0.5).ceil() as i64).max(0);
+    let yb = ((y1 - 0.5).ceil() as i64).min(h);
+    for y in ya..yb {
+        for x in xa..xb {
+            img.put_pixel(x as u32, y as u32, image::Rgb(c));
+        }
+    }
+}
+
+/// Fills an ellipse; with `alpha < 1` blends `c` over what is there.
+fn ellipse(img: &mut RgbImage, cx: f32, cy: f32, rx: f32, ry: f32, c: Rgb, alpha: f32) {
+    if rx <= 0.0 || ry <= 0.0 {
+        return;
+    }
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let ya = ((cy - ry - 0.5).ceil() as i64).max(0);
+    let yb = ((cy + ry - 0.5).ceil() as i64).min(h);
+    for y in ya..yb {
+        let dy = (y as f32 + 0.5 - cy) / ry;
+        let half = rx * (1.0 - dy * dy).max(0.0).sqrt();
+        let xa = ((cx - half - 0.5).ceil() as i64).max(0);
+        let xb = ((cx + half - 0.5).ceil() as i64).min(w);
+        for x in xa..xb {
+            let p = img.get_pixel_mut(x as u32, y as u32);
+            for (v, &c) in p.0.iter_mut().zip(&c) {
+                *v = (*v as f32 * (1.0 - alpha) + c as f32 * alpha) as u8;
+            }
+        }
+    }
+}
+
+const SKIN: [Rgb; 5] = [
+    [241, 194, 167],
+    [224, 172, 132],
+    [198, 134, 96],
+    [141, 85, 54],
+    [96, 60, 40],
+];
+const TROUSERS: [Rgb; 6] = [
+    [40, 48, 80],
+    [30, 30, 34],
+    [90, 90, 96],
+    [96, 72, 48],
+    [150, 132, 96],
+    [60, 80, 60],
+];
+const HAIR: [Rgb; 4] = [[30, 22, 16], [70, 46, 26], [150, 110, 60], [120, 120, 120]];
+
+/// Fills the shape between rows `y0` and `y1` whose left and right edges run linearly from
+/// `top` (`[left, right]` at `y0`) to `bottom` (at `y1`).
+fn taper(img: &mut RgbImage, y0: f32, y1: f32, top: [f32; 2], bottom: [f32; 2], c: Rgb) {
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let ya = ((y0 - 0.5).ceil() as i64).max(0);
+    let yb = ((y1 - 0.5).ceil() as i64).min(h);
+    for y in ya..yb {
+        let t = ((y as f32 + 0.5 - y0) / (y1 - y0)).clamp(0.0, 1.0);
+        let l = top[0] + (bottom[0] - top[0]) * t;
+        let r = top[1] + (bottom[1] - top[1]) * t;
+        let xa = ((l - 0.5).ceil() as i64).max(0);
+        let xb = ((r - 0.5).ceil() as i64).min(w);
+        for x in xa..xb {
+            img.put_pixel(x as u32, y as u32, image::Rgb(c));
+        }
+    }
+}
+
+/// Draws person `id` in box `b` (`[x, y, w, h]`): shadow, legs apart by `stride` (0: feet
+/// together, 1: mid-stride), shoes, arms, a tapering shaded torso, neck and head with hair.
+fn figure(img: &mut RgbImage, id: u64, b: [f32; 4], stride: f32) {
+    let [x, y, w, h] = b;
+    let hsh = mix64(id ^ 0xC0FF_EE00);
+    let shirt = hsv(
+        (hsh & 0xFFFF) as f32 / 65536.0,
+        0.45 + ((hsh >> 16) & 0xFF) as f32 / 600.0,
+        0.45 + ((hsh >> 24) & 0xFF) as f32 / 600.0,
+    );
+    let skin = SKIN[(hsh >> 32) as usize % SKIN.len()];
+    let trousers = TROUSERS[(hsh >> 40) as usize % TROUSERS.len()];
+    let hair = HAIR[(hsh >> 48) as usize % HAIR.len()];
+    let cx = x + w / 2.0;
+    let u = |f: f32| f * h;
+    ellipse(img, cx, y + 0.985 * h, 0.5 * w, 0.025 * h, [0, 0, 0], 0.35);
+    // Legs from the hips to the ankles, spread by the stride; shoes.
+    let spread = 0.02 + 0.11 * stride;
+    let (hip, ankle) = (y + u(0.5), y + u(0.955));
+    for side in [-1.0f32, 1.0] {
+        let foot = cx + side * u(spread);
+        let inner = cx + side * u(0.008);
+        let outer = cx + side * u(0.095);
+        let (l0, r0) = if side < 0.0 {
+            (outer, inner)
+        } else {
+            (inner, outer)
+        };
+        taper(
+            img,
+            hip,
+            ankle,
+            [l0, r0],
+            [foot - u(0.035), foot + u(0.035)],
+            trousers,
+        );
+        ellipse(
+            img,
+            foot + side * u(0.01),
+            y + u(0.965),
+            u(0.05),
+            u(0.025),
+            [28, 26, 24],
+            1.0,
+        );
+    }
+    // Arms hang beside the torso, a little outwards; sleeves, then hands.
+    let sleeve = shade(shirt, 0.78);
+    for side in [-1.0f32, 1.0] {
+        let (a, b) = (cx + side * u(0.105), cx + side * u(0.155));
+        let (c, d) = (cx + side * u(0.125), cx + side * u(0.17));
+        let (t0, t1) = if side < 0.0 {
+            ([b, a], [d, c])
+        } else {
+            ([a, b], [c, d])
+        };
+        taper(img, y + u(0.165), y + u(0.47), t0, t1, sleeve);
+        ellipse(
+            img,
+            (c + d) / 2.0,
+            y + u(0.49),
+            u(0.024),
+            u(0.03),
+            skin,
+            1.0,
+        );
+    }
+    // Torso: shoulders to hips, darker at the sides.
+    let (top, bottom) = (y + u(0.155), y + u(0.52));
+    taper(
+        img,
+        top,
+        bottom,
+        [cx - u(0.13), cx + u(0.13)],
+        [cx - u(0.1), cx + u(0.1)],
+        shade(shirt, 0.82),
+    );
+    taper(
+        img,
+        top,
+        bottom,
+        [cx - u(0.09), cx + u(0.1)],
+        [cx - u(0.065), cx + u(0.075)],
+        shirt,
+    );
+    ellipse(
+        img,
+        cx,
+        top + u(0.012),
+        u(0.13),
+        u(0.025),
+        shade(shirt, 0.9),
+        1.0,
+    );
+    // Neck and head; hair on top and behind.
+    rect(
+        img,
+        cx - u(0.022),
+        y + u(0.115),
+        cx + u(0.022),
+        y + u(0.16),
+        shade(skin, 0.85),
+    );
+    ellipse(img, cx, y + u(0.066), u(0.058), u(0.064), hair, 1.0);
+    ellipse(img, cx, y + u(0.078), u(0.05), u(0.058), skin, 1.0);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::GtBox;
+
+    #[test]
+    fn figures_cover_their_boxes_and_the_ground_moves() {
+        let frame = |n: u32, dx: f32| SynthFrame {
+            frame: n,
+            gt: vec![GtBox {
+                id: 3,
+                tlwh: [100.0, 50.0, 40.0, 100.0],
+                visibility: 1.0,
+            }],
+            det_tlwh: vec![],
+            det_scores: vec![],
+            det_ids: vec![],
+            embeddings: vec![],
+            warp: [[1.0, 0.0, dx], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        };
+        let mut r = Renderer::new(320, 240, 90).unwrap();
+        let a = r.render(&frame(1, 0.0));
+        let b = r.render(&frame(2, 7.0));
+        // The shirt is not the ground colour; the ground shifts by the warp's 7 pixels.
+        assert_ne!(a.get_pixel(120, 80), a.get_pixel(250, 200));
+        for (x, y) in [(200, 200), (250, 30), (10, 230)] {
+            assert_eq!(a.get_pixel(x, y), b.get_pixel(x + 7, y));
+        }
+        let jpeg = r.render_jpeg(&frame(3, 0.0)).unwrap();
+        let back = crate::io::images::decode_image(&jpeg, crate::io::JpegDecoder::Image).unwrap();
+        let drawn = r.render(&frame(4, 0.0));
+        assert_eq!(back.dimensions(), (320, 240));
+        let err: f64 = back
+            .as_raw()
+            .iter()
+            .zip(drawn.as_raw())
+            .map(|(&a, &b)| (a as f64 - b as f64).abs())
+            .sum::<f64>()
+            / back.as_raw().len() as f64;
+        assert!(err < 6.0, "mean JPEG error {err}");
+        assert!(Renderer::new(100_000, 100_000, 90).is_err());
+    }
+}
