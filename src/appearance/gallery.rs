@@ -84,6 +84,17 @@ impl Gallery {
         }
     }
 
+    /// Makes `feature` (already L2-normalised) the gallery's only embedding, reusing the
+    /// stored buffer when it has the same length (StrongSORT's EMA row after its update).
+    pub fn set_single(&mut self, kind: GalleryKind, feature: &[f32]) {
+        self.kind = kind;
+        let single = self.samples.len() == 1;
+        match self.samples.front_mut() {
+            Some(e) if single && e.len() == feature.len() => e.copy_from_slice(feature),
+            _ => self.samples = VecDeque::from([feature.to_vec()]),
+        }
+    }
+
     /// Smallest cosine distance `1 - dot` between the stored embeddings and `query` (which
     /// must be L2-normalised); `f32::INFINITY` when no stored embedding has its length.
     pub fn distance(&self, query: &[f32]) -> f32 {

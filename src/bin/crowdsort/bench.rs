@@ -10,6 +10,7 @@ use crowdsort::trackers::{self, SequenceDetections, TrackerKind};
 
 use crate::backend::BackendArgs;
 use crate::bench_kernels::{self, BenchKernelsArgs};
+use crate::bench_scale::{self, BenchScaleArgs};
 use crate::{table, track};
 
 /// Benchmarks.
@@ -19,6 +20,8 @@ pub enum BenchCommand {
     Trackers(BenchTrackersArgs),
     /// Time per call of every compute kernel on the CPU and the GPU, per size.
     Kernels(BenchKernelsArgs),
+    /// Tracker time per frame and peak memory against crowd size, on simulated crowds.
+    Scale(BenchScaleArgs),
 }
 
 /// Arguments of `crowdsort bench trackers`.
@@ -59,6 +62,7 @@ pub fn run(cmd: &BenchCommand) -> Result<()> {
     let args = match cmd {
         BenchCommand::Trackers(args) => args,
         BenchCommand::Kernels(args) => return bench_kernels::run(args),
+        BenchCommand::Scale(args) => return bench_scale::run(args),
     };
     let names = track::select_sequences(&args.dets, &args.det_file, args.seqs.as_deref())?;
     let mut seqs: Vec<(f64, SequenceDetections)> = Vec::new();

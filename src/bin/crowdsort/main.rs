@@ -4,6 +4,8 @@
 mod backend;
 mod bench;
 mod bench_kernels;
+mod bench_scale;
+mod bench_scale_plot;
 mod demo;
 mod detect;
 mod eval;

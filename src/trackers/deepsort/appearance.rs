@@ -12,13 +12,11 @@ pub(super) fn rows(data: &[f32], dim: usize) -> std::slice::ChunksExact<'_, f32>
     data.chunks_exact(dim.max(1))
 }
 
-/// A track's EMA embedding, or zeros when it has none of length `dim` (never the case: the
-/// embedding dimension is fixed per sequence); the EMA kernel then starts it afresh.
-pub(super) fn ema_row(g: &Gallery, dim: usize) -> Vec<f32> {
-    g.samples()
-        .next()
-        .filter(|s| s.len() == dim)
-        .map_or_else(|| vec![0.0; dim], <[f32]>::to_vec)
+/// A track's EMA embedding, or `None` when it has none of length `dim` (never the case: the
+/// embedding dimension is fixed per sequence); it then counts as zeros, and the EMA kernel
+/// starts it afresh.
+pub(super) fn ema_row(g: &Gallery, dim: usize) -> Option<&[f32]> {
+    g.samples().next().filter(|s| s.len() == dim)
 }
 
 /// The appearance cost `galleries x dets` on the backend: the minimum cosine distance over
@@ -46,7 +44,13 @@ pub(super) fn appearance_cost(
                 .call(|b| b.cosine_min_bank(dets, &bank, &owner, galleries.len(), dim, &mut out))?;
         }
         GalleryKind::Ema { .. } => {
-            let g: Vec<f32> = galleries.iter().flat_map(|g| ema_row(g, dim)).collect();
+            let mut g = Vec::with_capacity(galleries.len() * dim);
+            for gallery in galleries {
+                match ema_row(gallery, dim) {
+                    Some(e) => g.extend_from_slice(e),
+                    None => g.resize(g.len() + dim, 0.0),
+                }
+            }
             backend.call(|b| b.cosine_matrix(&g, dets, dim, &mut out))?;
         }
     }

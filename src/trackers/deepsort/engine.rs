@@ -100,6 +100,9 @@ pub(crate) struct Engine {
     backend: SharedBackend,
     /// Dense or sparse association.
     pub mode: AssociationMode,
+    /// Embedding buffers reused from frame to frame (a crowd's embeddings are megabytes:
+    /// fresh allocations would be paged in anew every frame).
+    scratch: [Vec<f32>; 3],
 }
 
 impl Engine {
@@ -115,6 +118,7 @@ impl Engine {
             frame: 0,
             backend,
             mode: AssociationMode::Auto,
+            scratch: Default::default(),
         }
     }
 
@@ -162,7 +166,9 @@ impl Engine {
                 .call(|b| b.update(&mut self.batch, &pairs, &dets.tlwh, &dets.scores))?;
             self.update_galleries(&dets, &assoc.matches)
         })?;
-        let new_feats = self.gathered(&dets, assoc.unmatched_detections.iter().copied())?;
+        let mut new_feats = std::mem::take(&mut self.scratch[1]);
+        let unmatched = assoc.unmatched_detections.iter().copied();
+        self.gathered(&dets, unmatched, &mut new_feats)?;
         let (frame, p) = (self.frame, &self.params);
         for &(k, d) in &assoc.matches {
             let t = &mut self.tracks[k];
@@ -189,6 +195,8 @@ impl Engine {
             });
             self.next_id += 1;
         }
+        self.scratch[0] = dets.features;
+        self.scratch[1] = new_feats;
         self.remove_deleted();
         Ok(self
             .tracks
@@ -203,7 +211,7 @@ impl Engine {
     }
 
     /// Checks the frame and keeps the detections the official app passes to its tracker.
-    fn select(&self, input: &FrameInput<'_>) -> Result<FrameDets> {
+    fn select(&mut self, input: &FrameInput<'_>) -> Result<FrameDets> {
         let d = &input.detections;
         d.validate(input.frame)?;
         let dim = d.embedding_dim;
@@ -226,11 +234,11 @@ impl Engine {
         let boxes: Vec<[f32; 4]> = kept.iter().map(|&i| d.tlwh[i]).collect();
         let scores: Vec<f32> = kept.iter().map(|&i| d.scores[i]).collect();
         let order = nms_order(&boxes, &scores, p.nms_max_overlap);
-        let mut features: Vec<f32> = order
-            .iter()
-            .flat_map(|&o| &emb[kept[o] * dim..(kept[o] + 1) * dim])
-            .copied()
-            .collect();
+        let mut features = std::mem::take(&mut self.scratch[0]);
+        features.clear();
+        for &o in &order {
+            features.extend_from_slice(&emb[kept[o] * dim..(kept[o] + 1) * dim]);
+        }
         self.backend.call(|b| b.l2_normalize(&mut features, dim))?;
         Ok(FrameDets {
             tlwh: order.iter().map(|&o| boxes[o]).collect(),
@@ -242,36 +250,57 @@ impl Engine {
 
     /// The embeddings of detections `ds`, L2-normalised again as each gallery stores them
     /// (the official `Track` normalises every feature it keeps).
-    fn gathered(&self, dets: &FrameDets, ds: impl Iterator<Item = usize>) -> Result<Vec<f32>> {
-        let mut f: Vec<f32> = ds
-            .flat_map(|d| &dets.features[d * dets.dim..(d + 1) * dets.dim])
-            .copied()
-            .collect();
-        self.backend.call(|b| b.l2_normalize(&mut f, dets.dim))?;
-        Ok(f)
+    fn gathered(
+        &self,
+        dets: &FrameDets,
+        ds: impl Iterator<Item = usize>,
+        out: &mut Vec<f32>,
+    ) -> Result<()> {
+        out.clear();
+        for d in ds {
+            out.extend_from_slice(&dets.features[d * dets.dim..(d + 1) * dets.dim]);
+        }
+        self.backend.call(|b| b.l2_normalize(out, dets.dim))
     }
 
     /// Adds the matched detections' embeddings to their tracks' galleries: appended to the
     /// bank, or blended into the EMA embedding by the backend's EMA kernel.
     fn update_galleries(&mut self, dets: &FrameDets, matches: &[(usize, usize)]) -> Result<()> {
-        let feats = self.gathered(dets, matches.iter().map(|m| m.1))?;
+        let [_, mut feats, mut g] = std::mem::take(&mut self.scratch);
+        let result = self.update_galleries_with(dets, matches, &mut feats, &mut g);
+        self.scratch[1] = feats;
+        self.scratch[2] = g;
+        result
+    }
+
+    fn update_galleries_with(
+        &mut self,
+        dets: &FrameDets,
+        matches: &[(usize, usize)],
+        feats: &mut Vec<f32>,
+        g: &mut Vec<f32>,
+    ) -> Result<()> {
+        self.gathered(dets, matches.iter().map(|m| m.1), feats)?;
         let dim = dets.dim;
         match self.params.gallery {
             GalleryKind::Bank { .. } => {
-                for (&(k, _), f) in matches.iter().zip(rows(&feats, dim)) {
+                for (&(k, _), f) in matches.iter().zip(rows(feats, dim)) {
                     self.tracks[k].gallery.push_normalized(f.to_vec());
                 }
             }
             kind @ GalleryKind::Ema { alpha } => {
-                let mut g: Vec<f32> = matches
-                    .iter()
-                    .flat_map(|&(k, _)| ema_row(&self.tracks[k].gallery, dim))
-                    .collect();
+                g.clear();
+                for &(k, _) in matches {
+                    match ema_row(&self.tracks[k].gallery, dim) {
+                        Some(e) => g.extend_from_slice(e),
+                        None => g.resize(g.len() + dim, 0.0),
+                    }
+                }
                 let idx: Vec<usize> = (0..matches.len()).collect();
                 self.backend
-                    .call(|b| b.ema_update(&mut g, &idx, &feats, dim, alpha))?;
-                for (&(k, _), e) in matches.iter().zip(rows(&g, dim)) {
-                    self.tracks[k].gallery = Gallery::from_normalized(kind, e.to_vec());
+                    .call(|b| b.ema_update(g, &idx, feats, dim, alpha))?;
+                for (&(k, _), e) in matches.iter().zip(rows(g, dim)) {
+                    self.tracks[k].gallery.set_single(kind, e);
                 }
             }
         }

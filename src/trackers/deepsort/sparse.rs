@@ -99,8 +99,10 @@ impl SparseFrame {
                     continue;
                 }
                 let feat = &dets.features[d * dets.dim..(d + 1) * dets.dim];
-                let app = match &ema {
-                    Some(e) => 1.0 - dot(e, feat),
+                let app = match ema {
+                    // A missing EMA row counts as zeros, as on the dense path: `1 - 0`.
+                    Some(None) => 1.0,
+                    Some(Some(e)) => 1.0 - dot(e, feat),
                     None => gallery.samples().filter(|s| s.len() == dets.dim).fold(
                         f32::INFINITY,
                         |m, s| {

@@ -1,0 +1,344 @@
+//! `crowdsort bench scale`: tracker-only time per frame and peak memory against crowd size, on
+//! simulated scenes (`crowdsort::synth`, constant density: the scene grows with the crowd),
+//! per tracker and compute backend, split into phases (predict, candidates + costs,
+//! assignment, update, the rest). Each configuration runs in a child process of this binary
+//! so that its peak resident memory is its own. Prints a table, the fitted scaling exponent
+//! per tracker/backend and the CPU/GPU crossover, and optionally writes JSON and a log-log
+//! SVG plot.
+
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::Args;
+use crowdsort::compute::{BackendChoice, open_backend};
+use crowdsort::synth::{CameraMotion, Simulator, SynthConfig};
+use crowdsort::trackers::phases::{self, Phase};
+use crowdsort::trackers::{Detections, FrameInput, TrackerKind, build};
+use serde_json::{Value, json};
+
+use crate::{bench_scale_plot, table, track};
+
+/// Arguments of `crowdsort bench scale`.
+#[derive(Args, Debug)]
+pub struct BenchScaleArgs {
+    /// Comma-separated crowd sizes (people per frame).
+    #[arg(long, value_delimiter = ',', default_value = "100,1000,10000,100000")]
+    pub objects: Vec<usize>,
+    /// Comma-separated trackers.
+    #[arg(long, value_delimiter = ',', default_value = "sort,bytetrack,ocsort,deepsort,strongsort", value_parser = track::parse_kind)]
+    pub tracker: Vec<TrackerKind>,
+    /// Comma-separated compute backends: cpu, gpu.
+    #[arg(long, value_delimiter = ',', default_value = "cpu", value_parser = ["cpu", "gpu"])]
+    pub backend: Vec<String>,
+    /// Frames per configuration (default: 100 up to 3,000 people, fewer above, at least 10;
+    /// the first 3 are a warm-up and not timed).
+    #[arg(long)]
+    pub frames: Option<u32>,
+    /// Independent streams (cameras) per configuration, each with its own tracker and crowd;
+    /// times are per frame of all streams together.
+    #[arg(long, default_value_t = 1)]
+    pub streams: usize,
+    /// Embedding length given to DeepSORT and StrongSORT (simulated identity embeddings).
+    #[arg(long, default_value_t = 128)]
+    pub embedding_dim: usize,
+    /// Seed of the simulated scenes.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Vulkan adapter name (substring) for the GPU backend.
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
+    /// Write the results here as JSON.
+    #[arg(long, value_name = "F.json")]
+    pub json: Option<PathBuf>,
+    /// Write a log-log plot of ms per frame against objects here (SVG).
+    #[arg(long, value_name = "F.svg")]
+    pub plot: Option<PathBuf>,
+    /// Internal: run one `TRACKER/BACKEND/OBJECTS` configuration and print its JSON line.
+    #[arg(long, hide = true, value_name = "T/B/N")]
+    pub one: Option<String>,
+}
+
+/// Warm-up frames (tracks are born and confirmed) before timing starts.
+const WARMUP: u32 = 3;
+
+fn frames_for(args: &BenchScaleArgs, objects: usize) -> u32 {
+    args.frames
+        .unwrap_or_else(|| (300_000 / objects.max(1)).clamp(10, 100) as u32)
+        .max(WARMUP + 1)
+}
+
+/// Runs `crowdsort bench scale`.
+pub fn run(args: &BenchScaleArgs) -> Result<()> {
+    if let Some(one) = &args.one {
+        let line = run_one(args, one)?;
+        println!("{line}");
+        return Ok(());
+    }
+    if args.objects.is_empty() || args.objects.contains(&0) || args.streams == 0 {
+        bail!("--objects needs positive sizes and --streams at least 1");
+    }
+    if args.backend.iter().any(|b| b == "gpu") {
+        // Fail before the first configuration when no adapter opens.
+        let b = open_backend(BackendChoice::Gpu, args.adapter.as_deref())
+            .context("--backend gpu: no Vulkan adapter")?;
+        eprintln!("crowdsort: GPU backend: {}", b.name());
+    }
+    let mut configs = Vec::new();
+    for &n in &args.objects {
+        for t in &args.tracker {
+            for b in &args.backend {
+                configs.push((*t, b.clone(), n));
+            }
+        }
+    }
+    let bar = indicatif::ProgressBar::new(configs.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let exe = std::env::current_exe().context("locating the crowdsort binary")?;
+    let mut results = Vec::new();
+    for (t, b, n) in configs {
+        bar.set_message(format!("{} {b} {n} objects", t.name()));
+        let mut cmd = Command::new(&exe);
+        cmd.args(["bench", "scale", "--one", &format!("{}/{b}/{n}", t.name())])
+            .args(["--frames", &frames_for(args, n).to_string()])
+            .args(["--streams", &args.streams.to_string()])
+            .args(["--embedding-dim", &args.embedding_dim.to_string()])
+            .args(["--seed", &args.seed.to_string()]);
+        if let Some(a) = &args.adapter {
+            cmd.args(["--adapter", a]);
+        }
+        let out = cmd.output().context("running a benchmark configuration")?;
+        if !out.status.success() {
+            bar.abandon();
+            bail!(
+                "{} on {b} with {n} objects failed: {}",
+                t.name(),
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
+        }
+        let text = String::from_utf8_lossy(&out.stdout);
+        let v: Value = serde_json::from_str(text.trim())
+            .with_context(|| format!("reading the result of {} {b} {n}: {text}", t.name()))?;
+        results.push(v);
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    report(args, &results)
+}
+
+/// Simulates and tracks one configuration; returns its JSON result line.
+fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
+    let parts: Vec<&str> = spec.split('/').collect();
+    let [t, b, n] = parts[..] else {
+        bail!("--one takes TRACKER/BACKEND/OBJECTS, got {spec}");
+    };
+    let kind: TrackerKind = t.parse()?;
+    let objects: usize = n.parse().with_context(|| format!("objects in {spec}"))?;
+    let choice = match b {
+        "cpu" => BackendChoice::Cpu,
+        "gpu" => BackendChoice::Gpu,
+        _ => bail!("backend {b} is not cpu or gpu"),
+    };
+    let backend = open_backend(choice, args.adapter.as_deref())?;
+    let frames = frames_for(args, objects);
+    let appearance = matches!(kind, TrackerKind::DeepSort | TrackerKind::StrongSort);
+    let dim = if appearance { args.embedding_dim } else { 0 };
+    let mut streams = Vec::new();
+    for s in 0..args.streams {
+        let cfg = SynthConfig {
+            objects,
+            frames,
+            seed: args.seed.wrapping_add(s as u64),
+            camera: CameraMotion::None,
+            embedding_dim: dim,
+            ..SynthConfig::default()
+        };
+        let sim = Simulator::new(&cfg)?;
+        let tracker = build(kind, None, cfg.fps, &backend)?;
+        streams.push((sim, tracker));
+    }
+    phases::enable(true);
+    let (mut spent, mut timed_frames, mut rows) = (Duration::ZERO, 0u32, 0usize);
+    for f in 1..=frames {
+        if f == WARMUP + 1 {
+            phases::take();
+        }
+        let mut frame_time = Duration::ZERO;
+        for (sim, tracker) in &mut streams {
+            let frame = sim
+                .next_frame()
+                .ok_or_else(|| anyhow!("the simulator ended before frame {f}"))?;
+            let input = FrameInput {
+                frame: f,
+                detections: Detections {
+                    tlwh: &frame.det_tlwh,
+                    scores: &frame.det_scores,
+                    embeddings: (dim > 0).then_some(&frame.embeddings[..]),
+                    embedding_dim: dim,
+                },
+                warp: None,
+            };
+            let start = Instant::now();
+            rows += tracker.update(&input)?.len();
+            frame_time += start.elapsed();
+        }
+        if f > WARMUP {
+            spent += frame_time;
+            timed_frames += 1;
+        }
+    }
+    let p = phases::take();
+    let ms = |d: Duration| d.as_secs_f64() * 1000.0 / f64::from(timed_frames);
+    let known: Duration = p.spent.iter().sum();
+    let total_ms = ms(spent);
+    Ok(json!({
+        "tracker": kind.name(),
+        "backend": b,
+        "device": backend.name(),
+        "objects": objects,
+        "streams": args.streams,
+        "frames": timed_frames,
+        "fps": f64::from(timed_frames) / spent.as_secs_f64(),
+        "ms_per_frame": total_ms,
+        "phases_ms": {
+            "predict": ms(p.get(Phase::Predict)),
+            "costs": ms(p.get(Phase::Costs)),
+            "assign": ms(p.get(Phase::Assign)),
+            "update": ms(p.get(Phase::Update)),
+            "other": (total_ms - ms(known)).max(0.0),
+        },
+        "rows": rows,
+        "peak_rss_mb": peak_rss_mb(),
+    })
+    .to_string())
+}
+
+/// The process's peak resident set (`VmHWM`) in MB, or NaN where `/proc` has none.
+fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find_map(|l| l.strip_prefix("VmHWM:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+        })
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+/// Least-squares slope of `ln(ms)` on `ln(objects)` over the sizes of at least 1,000 when
+/// there are two or more, else over all sizes; `None` with fewer than two points.
+pub fn exponent(points: &[(f64, f64)]) -> Option<f64> {
+    let big: Vec<(f64, f64)> = points.iter().copied().filter(|p| p.0 >= 1000.0).collect();
+    let pts = if big.len() >= 2 { big } else { points.to_vec() };
+    if pts.len() < 2 {
+        return None;
+    }
+    let logs: Vec<(f64, f64)> = pts.iter().map(|&(n, m)| (n.ln(), m.ln())).collect();
+    let k = logs.len() as f64;
+    let (mx, my) = (
+        logs.iter().map(|p| p.0).sum::<f64>() / k,
+        logs.iter().map(|p| p.1).sum::<f64>() / k,
+    );
+    let sxy: f64 = logs.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = logs.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
+}
+
+fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
+    let f = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    let devices: Vec<String> = {
+        let mut d: Vec<String> = results
+            .iter()
+            .map(|r| {
+                format!(
+                    "{}: {}",
+                    r["backend"].as_str().unwrap_or("?"),
+                    r["device"].as_str().unwrap_or("?")
+                )
+            })
+            .collect();
+        d.sort();
+        d.dedup();
+        d
+    };
+    let rows: Vec<(String, Vec<String>)> = results
+        .iter()
+        .map(|r| {
+            let ph = &r["phases_ms"];
+            let c = |x: f64| format!("{x:.2}");
+            (
+                r["tracker"].as_str().unwrap_or("?").to_string(),
+                vec![
+                    r["backend"].as_str().unwrap_or("?").to_string(),
+                    format!("{}", r["objects"]),
+                    format!("{:.1}", f(r, "fps")),
+                    c(f(r, "ms_per_frame")),
+                    c(f(ph, "predict")),
+                    c(f(ph, "costs")),
+                    c(f(ph, "assign")),
+                    c(f(ph, "update")),
+                    c(f(ph, "other")),
+                    format!("{:.0}", f(r, "peak_rss_mb")),
+                ],
+            )
+        })
+        .collect();
+    let title = format!(
+        "bench scale ({} stream(s), tracker only, ms per frame; {})",
+        args.streams,
+        devices.join(", ")
+    );
+    let header = [
+        "backend", "objects", "FPS", "ms/frame", "predict", "costs", "assign", "update", "other",
+        "peak MB",
+    ];
+    println!("{title}");
+    print!("{}", table::render("tracker", &header, &rows));
+    let mut exponents = serde_json::Map::new();
+    let mut series = Vec::new();
+    for t in &args.tracker {
+        for b in &args.backend {
+            let pts: Vec<(f64, f64)> = results
+                .iter()
+                .filter(|r| r["tracker"] == t.name() && r["backend"] == b.as_str())
+                .map(|r| (f(r, "objects"), f(r, "ms_per_frame")))
+                .collect();
+            if let Some(e) = exponent(&pts) {
+                println!("scaling exponent {}/{b}: {e:.2}", t.name());
+                exponents.insert(format!("{}/{b}", t.name()), json!(e));
+            }
+            series.push((format!("{} {b}", t.name()), b == "gpu", pts));
+        }
+        let ms_of = |b: &str, n: usize| {
+            results
+                .iter()
+                .find(|r| r["tracker"] == t.name() && r["backend"] == b && r["objects"] == n)
+                .map(|r| f(r, "ms_per_frame"))
+        };
+        if args.backend.len() > 1 {
+            let cross = args.objects.iter().find(
+                |&&n| matches!((ms_of("gpu", n), ms_of("cpu", n)), (Some(g), Some(c)) if g < c),
+            );
+            match cross {
+                Some(n) => println!("{}: the GPU is ahead from {n} objects", t.name()),
+                None => println!("{}: no CPU/GPU crossover in the sizes run", t.name()),
+            }
+        }
+    }
+    if let Some(path) = &args.json {
+        let doc = json!({"results": results, "exponents": exponents});
+        let text = serde_json::to_string_pretty(&doc)?;
+        crowdsort::io::write_atomic(path, text.as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.plot {
+        let svg = bench_scale_plot::svg(&series, &devices.join(", "));
+        crowdsort::io::write_atomic(path, svg.as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
