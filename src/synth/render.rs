@@ -87,24 +87,36 @@ impl Renderer {
         })
     }
 
-    /// Draws frame `f` (frames must come in order: the camera pose accumulates their warps).
+    /// Draws frame `f` (frames must come in order: the camera pose accumulates their warps;
+    /// use [`Renderer::advance`] for frames that are not drawn).
     pub fn render(&mut self, f: &SynthFrame) -> RgbImage {
-        self.pose = if f.frame <= 1 {
-            Affine::IDENTITY
-        } else {
-            Affine::from_warp(&f.warp).after(&self.pose)
-        };
+        let phases = self.advance(f);
         let mut img = RgbImage::new(self.width, self.height);
         self.background(&mut img);
         let mut order: Vec<usize> = (0..f.gt.len()).collect();
         let bottom = |i: usize| f.gt[i].tlwh[1] + f.gt[i].tlwh[3];
         order.sort_by(|&a, &b| bottom(a).total_cmp(&bottom(b)).then(a.cmp(&b)));
+        for i in order {
+            let g = &f.gt[i];
+            figure(&mut img, g.id, g.tlwh, phases[i]);
+        }
+        img
+    }
+
+    /// Follows frame `f` without drawing it (camera pose and gaits), as [`Renderer::render`]
+    /// does before it draws; returns each person's leg phase in `f.gt` order.
+    pub fn advance(&mut self, f: &SynthFrame) -> Vec<f32> {
+        self.pose = if f.frame <= 1 {
+            Affine::IDENTITY
+        } else {
+            Affine::from_warp(&f.warp).after(&self.pose)
+        };
         // Legs swing with the distance walked: one stride per 0.5 body height.
         let inv = self.pose.inverse();
         let scale = self.pose.scale().max(1e-9);
         let mut gait = HashMap::with_capacity(f.gt.len());
-        for i in order {
-            let g = &f.gt[i];
+        let mut phases = Vec::with_capacity(f.gt.len());
+        for g in &f.gt {
             let [x, y, w, h] = g.tlwh.map(f64::from);
             let pos = {
                 let (wx, wy) = inv.apply(x + w / 2.0, y + h);
@@ -117,10 +129,10 @@ impl Renderer {
             gait.insert(g.id, (walked, pos));
             let offset = (mix64(g.id) >> 40) as f64 / (1u64 << 24) as f64;
             let phase = std::f64::consts::PI * (walked * scale / (0.5 * h.max(1.0)) + offset);
-            figure(&mut img, g.id, g.tlwh, phase.sin().abs() as f32);
+            phases.push(phase.sin().abs() as f32);
         }
         self.gait = gait;
-        img
+        phases
     }
 
     /// [`Renderer::render`] encoded as JPEG (libjpeg-turbo through `mozjpeg`, baseline,

@@ -1,51 +1,65 @@
-//! `crowdsort demo`: the built-in showcase. Runs all five trackers on the synthetic crowd in
-//! `assets/demo` (detections, embeddings and camera warps included), scores each with the
-//! TrackEval-exact metrics, prints a comparison table and draws it as an SVG bar chart.
+//! `crowdsort demo`: the built-in showcase, with no files and no models. It simulates a dense
+//! crowd (`crowdsort::synth`: a few thousand people, camera shake, appearance embeddings),
+//! runs all five trackers on the CPU and, when a Vulkan adapter opens, on the GPU, scores
+//! each against the simulated ground truth with the TrackEval-exact metrics, prints a table
+//! with the tracker-only speed, and writes the results, the simulated sequence (so that
+//! `track --dets` and `eval` can be rerun on it), a bar chart (SVG) and a contact sheet of
+//! the crowd with its tracks (PNG).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
-use clap::Args;
-use crowdsort::eval::{Benchmark, Metrics, Split};
+use anyhow::{Context, Result};
+use clap::{Args, ValueEnum};
+use crowdsort::compute::{BackendChoice, SharedBackend, open_backend};
+use crowdsort::eval::{Benchmark, Metrics};
+use crowdsort::io::MotRecord;
+use crowdsort::synth::{CameraMotion, SynthConfig, SynthSequence, simulate};
 use crowdsort::trackers::{self, TrackerKind};
 
-use crate::backend::BackendArgs;
-use crate::{eval as eval_cmd, table, track};
+use crate::{demo_sheet, table};
+
+/// Whether the demo also runs on the GPU.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum GpuChoice {
+    /// When a Vulkan adapter opens.
+    Auto,
+    /// Always (fails without an adapter).
+    On,
+    /// Never.
+    Off,
+}
 
 /// Arguments of `crowdsort demo`.
 #[derive(Args, Debug)]
 pub struct DemoArgs {
-    /// Demo data folder (default: the crate's `assets/demo`).
-    #[arg(long, value_name = "DIR")]
-    pub data: Option<PathBuf>,
-    /// Where results and the chart go.
+    /// Where results, the simulated sequence, the chart and the contact sheet go.
     #[arg(long, value_name = "OUT_DIR", default_value = "target/demo")]
     pub out: PathBuf,
-    /// Compute backend.
-    #[command(flatten)]
-    pub compute: BackendArgs,
+    /// People in view per frame.
+    #[arg(long, default_value_t = 2000)]
+    pub objects: usize,
+    /// Frames to simulate.
+    #[arg(long, default_value_t = 200)]
+    pub frames: u32,
+    /// Seed of the simulation.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Also run every tracker on the GPU.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub gpu: GpuChoice,
+    /// Vulkan adapter name (substring) for the GPU runs.
+    #[arg(long, value_name = "NAME")]
+    pub adapter: Option<String>,
 }
 
-fn data_dir(args: &DemoArgs) -> Result<PathBuf> {
-    let candidates = match &args.data {
-        Some(d) => vec![d.clone()],
-        None => vec![
-            PathBuf::from("assets/demo"),
-            Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo"),
-        ],
-    };
-    for c in candidates {
-        if c.join("gt").is_dir() {
-            return Ok(c);
-        }
-    }
-    bail!("demo data not found (expected assets/demo/gt; pass --data DIR)")
-}
+/// Embedding length of the simulated appearance.
+const DEMO_DIM: usize = 64;
 
-/// One tracker's demo result.
-struct Row {
-    name: &'static str,
+/// One tracker's demo result on one backend.
+pub struct Row {
+    /// `"<tracker>"` on the CPU, `"<tracker> (gpu)"` on the GPU.
+    pub name: String,
     metrics: Metrics,
     fps: f64,
 }
@@ -57,54 +71,89 @@ fn field(m: &Metrics, name: &str) -> f64 {
         .map_or(f64::NAN, |(_, v)| v.as_f64())
 }
 
+/// The backends to run on: the CPU, and the GPU as `--gpu` says.
+fn backends(args: &DemoArgs) -> Result<Vec<(&'static str, SharedBackend)>> {
+    let mut out = vec![("cpu", SharedBackend::cpu())];
+    match args.gpu {
+        GpuChoice::Off => {}
+        GpuChoice::On => out.push(("gpu", open_backend(BackendChoice::Gpu, args.adapter.as_deref())?)),
+        GpuChoice::Auto => match open_backend(BackendChoice::Gpu, args.adapter.as_deref()) {
+            Ok(b) => out.push(("gpu", b)),
+            Err(e) => eprintln!("crowdsort: no GPU run ({e}); pass --gpu off to silence this"),
+        },
+    }
+    Ok(out)
+}
+
 /// Runs `crowdsort demo`.
 pub fn run(args: &DemoArgs) -> Result<()> {
-    let data = data_dir(args)?;
-    let gt = data.join("gt");
-    let det_file = Path::new("det/det.txt");
-    let seqs = track::select_sequences(&gt, det_file, None)?;
-    let mut loaded = Vec::new();
-    for name in &seqs {
-        loaded.push(
-            track::load_sequence(
-                &gt.join(name),
-                det_file,
-                Some(Path::new("reference/features.npy")),
-                Some(Path::new("reference/ecc.json")),
-                None,
-            )
-            .with_context(|| format!("demo sequence {name}"))?,
-        );
-    }
-    let backend = args.compute.open()?;
+    let started = Instant::now();
+    let cfg = SynthConfig {
+        objects: args.objects,
+        frames: args.frames,
+        seed: args.seed,
+        camera: CameraMotion::Shake,
+        embedding_dim: DEMO_DIM,
+        ..SynthConfig::default()
+    };
+    let seq = simulate(&cfg).context("simulating the demo crowd")?;
+    let folder = seq.write_mot(&args.out.join("data"))?;
+    let dets = seq.detections();
+    let backends = backends(args)?;
+    let bar = indicatif::ProgressBar::new((backends.len() * TrackerKind::ALL.len()) as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
     let mut rows = Vec::new();
-    for kind in TrackerKind::ALL {
-        let out = args.out.join(kind.name());
-        let started = Instant::now();
-        let mut frames = 0usize;
-        for (name, (info, seq)) in seqs.iter().zip(&loaded) {
-            let mut t = trackers::build(kind, None, info.frame_rate, &backend)?;
-            let res = trackers::run_sequence(t.as_mut(), seq)?;
-            frames += seq.frames.len();
-            crowdsort::io::write_results(&out.join(format!("{name}.txt")), &res)?;
+    let mut sheet_tracks: Option<Vec<MotRecord>> = None;
+    for (label, backend) in &backends {
+        eprintln!("crowdsort: compute backend {label}: {}", backend.name());
+        for kind in TrackerKind::ALL {
+            bar.set_message(format!("{} on {label}", kind.name()));
+            let mut t = trackers::build(kind, None, seq.fps, backend)?;
+            let t0 = Instant::now();
+            let res = trackers::run_sequence(t.as_mut(), &dets)?;
+            let fps = f64::from(seq.frames.len() as u32) / t0.elapsed().as_secs_f64();
+            let out = args.out.join(label).join(kind.name());
+            crowdsort::io::write_results(&out.join(format!("{}.txt", seq.name)), &res)?;
+            let metrics = seq.evaluate(&res, Benchmark::Mot17)?;
+            let name = match *label {
+                "cpu" => kind.name().to_string(),
+                other => format!("{} ({other})", kind.name()),
+            };
+            if kind == TrackerKind::StrongSort && *label == "cpu" {
+                sheet_tracks = Some(res);
+            }
+            rows.push(Row { name, metrics, fps });
+            bar.inc(1);
         }
-        let fps = frames as f64 / started.elapsed().as_secs_f64();
-        let (_, combined) = eval_cmd::score(&gt, &out, &seqs, Benchmark::Mot17, Split::Full)?;
-        rows.push(Row {
-            name: kind.name(),
-            metrics: combined,
-            fps,
-        });
     }
-    let cols = [
-        "HOTA",
-        "DetA",
-        "AssA",
-        "MOTA",
-        "IDF1",
-        "IDSW",
-        "fps (incl. writing)",
-    ];
+    bar.finish_and_clear();
+    print_table(&seq, &rows);
+    let svg_path = args.out.join("demo.svg");
+    crowdsort::io::write_atomic(&svg_path, chart(&rows).as_bytes())?;
+    let sheet_path = args.out.join("demo.png");
+    if let Some(tracks) = &sheet_tracks {
+        demo_sheet::write(&seq, tracks, &sheet_path)?;
+    }
+    println!(
+        "simulated sequence in {} (track --dets / eval --gt {} read it)",
+        folder.display(),
+        args.out.join("data").display()
+    );
+    println!(
+        "results in {}/<backend>/<tracker>/, chart {}, contact sheet {} ({:.1} s in all)",
+        args.out.display(),
+        svg_path.display(),
+        sheet_path.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+fn print_table(seq: &SynthSequence, rows: &[Row]) {
+    let cols = ["HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW", "FPS (tracker)"];
     let cells: Vec<(String, Vec<String>)> = rows
         .iter()
         .map(|r| {
@@ -114,24 +163,21 @@ pub fn run(args: &DemoArgs) -> Result<()> {
                 .collect();
             c.push(format!("{}", field(&r.metrics, "IDSW")));
             c.push(format!("{:.0}", r.fps));
-            (r.name.to_string(), c)
+            (r.name.clone(), c)
         })
         .collect();
+    let dets: usize = seq.frames.iter().map(|f| f.det_tlwh.len()).sum();
     println!(
-        "crowdsort demo: {} synthetic sequences from {}, benchmark MOT17 rules\n",
-        seqs.len(),
-        data.display()
+        "crowdsort demo: simulated crowd {} ({}x{}, {} frames, {:.0} people and {:.0} detections a frame, \
+         camera shake, {DEMO_DIM}-d embeddings), MOT17 rules\n",
+        seq.name,
+        seq.width,
+        seq.height,
+        seq.frames.len(),
+        seq.frames.iter().map(|f| f.gt.len()).sum::<usize>() as f64 / seq.frames.len().max(1) as f64,
+        dets as f64 / seq.frames.len().max(1) as f64,
     );
     println!("{}", table::render("tracker", &cols, &cells));
-    let svg = chart(&rows);
-    let svg_path = args.out.join("demo.svg");
-    crowdsort::io::write_atomic(&svg_path, svg.as_bytes())?;
-    println!(
-        "results in {}/<tracker>/, chart in {}",
-        args.out.display(),
-        svg_path.display()
-    );
-    Ok(())
 }
 
 /// A grouped bar chart (HOTA, MOTA, IDF1 per tracker) as a standalone SVG.
@@ -141,14 +187,15 @@ fn chart(rows: &[Row]) -> String {
         ("MOTA", "#f28e2b"),
         ("IDF1", "#59a14f"),
     ];
-    let (w, h, left, bottom, top) = (640.0, 360.0, 50.0, 40.0, 40.0);
+    let (h, left, bottom, top) = (380.0, 50.0, 50.0, 40.0);
+    let w = (110.0 * rows.len() as f64 + 70.0).max(640.0);
     let plot_h = h - bottom - top;
     let group_w = (w - left - 20.0) / rows.len() as f64;
     let bar_w = group_w / (metrics.len() as f64 + 1.0);
     let mut s = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n\
          <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
-         <text x=\"{left}\" y=\"22\" font-size=\"15\">crowdsort demo: trackers on the synthetic crowd (MOT17 rules)</text>\n"
+         <text x=\"{left}\" y=\"22\" font-size=\"15\">crowdsort demo: trackers on the simulated crowd (MOT17 rules)</text>\n"
     );
     for tick in (0..=100).step_by(20) {
         let y = top + plot_h * (1.0 - tick as f64 / 100.0);
@@ -173,10 +220,14 @@ fn chart(rows: &[Row]) -> String {
             ));
         }
         s.push_str(&format!(
-            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{}</text>\n",
+            "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">{}</text>\n\
+             <text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\" fill=\"#555\">{:.0} FPS</text>\n",
             x0 + bar_w * metrics.len() as f64 / 2.0,
-            h - bottom + 18.0,
-            r.name
+            h - bottom + 16.0,
+            r.name,
+            x0 + bar_w * metrics.len() as f64 / 2.0,
+            h - bottom + 31.0,
+            r.fps
         ));
     }
     for (i, (name, colour)) in metrics.iter().enumerate() {

@@ -7,6 +7,7 @@ mod bench_kernels;
 mod bench_scale;
 mod bench_scale_plot;
 mod demo;
+mod demo_sheet;
 mod detect;
 mod eval;
 mod frames;
@@ -31,7 +32,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// The built-in showcase: all trackers on the synthetic demo crowd, scored and charted.
+    /// The built-in showcase: a simulated dense crowd, every tracker on the CPU (and the GPU
+    /// when an adapter opens), scored, charted and drawn.
     Demo(demo::DemoArgs),
     /// Score tracker results against MOTChallenge ground truth (HOTA, CLEAR, Identity), exactly
     /// as TrackEval does.
