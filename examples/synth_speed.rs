@@ -18,7 +18,9 @@ fn main() -> crowdsort::Result<()> {
         .collect();
     let frames: u32 = args.get(1).map_or(20, |s| s.parse().expect("FRAMES"));
     let dim: usize = args.get(2).map_or(0, |s| s.parse().expect("EMBEDDING_DIM"));
-    println!("objects  scene          setup_ms  ms/frame  gt/frame  dets/frame");
+    println!(
+        "objects  scene          setup_ms  ms/frame  frame1_ms  later_ms/frame  gt/frame  dets/frame"
+    );
     for objects in sizes {
         let cfg = SynthConfig {
             objects,
@@ -32,13 +34,19 @@ fn main() -> crowdsort::Result<()> {
         let setup = t0.elapsed().as_secs_f64() * 1e3;
         let (mut gt, mut dets) = (0usize, 0usize);
         let t1 = Instant::now();
+        let mut first = 0.0;
         while let Some(f) = sim.next_frame() {
             gt += f.gt.len();
             dets += f.det_tlwh.len();
+            if f.frame == 1 {
+                first = t1.elapsed().as_secs_f64() * 1e3;
+            }
         }
-        let per_frame = t1.elapsed().as_secs_f64() * 1e3 / f64::from(frames);
+        let total = t1.elapsed().as_secs_f64() * 1e3;
+        let per_frame = total / f64::from(frames);
+        let later = (total - first) / f64::from(frames - 1).max(1.0);
         println!(
-            "{objects:>7}  {:>13}  {setup:>8.1}  {per_frame:>8.2}  {:>8}  {:>10}",
+            "{objects:>7}  {:>13}  {setup:>8.1}  {per_frame:>8.2}  {first:>9.2}  {later:>14.2}  {:>8}  {:>10}",
             format!("{}x{}", sim.width(), sim.height()),
             gt / frames as usize,
             dets / frames as usize

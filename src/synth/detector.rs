@@ -36,7 +36,8 @@ pub(crate) struct Detector {
 fn normalize(v: &mut [f32]) {
     let n = v.iter().map(|x| x * x).sum::<f32>().sqrt();
     if n > 0.0 {
-        v.iter_mut().for_each(|x| *x /= n);
+        let inv = 1.0 / n;
+        v.iter_mut().for_each(|x| *x *= inv);
     }
 }
 
@@ -183,26 +184,49 @@ impl Detector {
             return;
         }
         let dim = self.dim;
-        out.embeddings.resize(found.len() * dim, 0.0);
-        let mut erng = Rng::new(self.seed, stream::IDENTITY, u64::MAX - 1 - u64::from(frame));
-        for (k, d) in found.iter().enumerate() {
-            let row_range = k * dim..(k + 1) * dim;
-            if d.2 == usize::MAX {
-                random_unit(&mut erng, &mut out.embeddings[row_range]);
-                continue;
-            }
-            let vis = gt[d.2].visibility;
-            let sigma = (c.embedding_noise + c.embedding_occlusion_noise * (1.0 - vis))
-                / (dim as f32).sqrt();
-            let slot = slots[d.2];
-            self.ensure_identity(slot, gt[d.2].id);
-            let ident = &self.identity[slot * dim..(slot + 1) * dim];
-            let row = &mut out.embeddings[row_range];
-            for (x, base) in row.iter_mut().zip(ident) {
-                *x = base + sigma * erng.fast_normal();
-            }
-            normalize(row);
+        for d in found.iter().filter(|d| d.2 != usize::MAX) {
+            self.ensure_identity(slots[d.2], gt[d.2].id);
         }
+        out.embeddings.resize(found.len() * dim, 0.0);
+        // Each row draws from its own stream, so rows can be made on several threads and the
+        // result does not depend on how they are split.
+        let (seed, identity) = (self.seed, &self.identity);
+        let make_rows = |first: usize, rows: &mut [f32]| {
+            for (r, row) in rows.chunks_exact_mut(dim).enumerate() {
+                let k = first + r;
+                let mut rng =
+                    Rng::new(seed, stream::EMBEDDING, (u64::from(frame) << 32) | k as u64);
+                let d = &found[k];
+                if d.2 == usize::MAX {
+                    random_unit(&mut rng, row);
+                    continue;
+                }
+                let vis = gt[d.2].visibility;
+                let sigma = (c.embedding_noise + c.embedding_occlusion_noise * (1.0 - vis))
+                    / (dim as f32).sqrt();
+                let slot = slots[d.2];
+                let ident = &identity[slot * dim..(slot + 1) * dim];
+                for (x, base) in row.iter_mut().zip(ident) {
+                    *x = base + sigma * rng.fast_normal();
+                }
+                normalize(row);
+            }
+        };
+        let threads = std::thread::available_parallelism()
+            .map_or(1, |n| n.get())
+            .min(8);
+        // At least 64k values per thread.
+        let per = found.len().div_ceil(threads).max(65_536 / dim).max(1);
+        if found.len() <= per {
+            make_rows(0, &mut out.embeddings);
+            return;
+        }
+        std::thread::scope(|scope| {
+            for (t, rows) in out.embeddings.chunks_mut(per * dim).enumerate() {
+                let make_rows = &make_rows;
+                scope.spawn(move || make_rows(t * per, rows));
+            }
+        });
     }
 }
 

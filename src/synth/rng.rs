@@ -15,6 +15,7 @@ pub(crate) mod stream {
     pub const CAMERA: u64 = 2;
     pub const DETECTOR: u64 = 3;
     pub const IDENTITY: u64 = 4;
+    pub const EMBEDDING: u64 = 5;
 }
 
 /// SplitMix64 generator.
