@@ -496,3 +496,76 @@ fn perspective_makes_far_people_smaller() {
     assert!((t0 / b0 - 1.0).abs() < 0.15, "{t0} {b0}");
     assert!(t1 < 0.6 * b1, "{t1} {b1}");
 }
+
+#[test]
+fn rendered_frames_feed_track_source() {
+    let Some(model) = common::shared_path("models/yolov8n_int8.onnx") else {
+        return;
+    };
+    if !common::ort_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("synth");
+    let o = common::crowdsort(&[
+        "synth",
+        "--objects",
+        "12",
+        "--frames",
+        "4",
+        "--width",
+        "640",
+        "--height",
+        "360",
+        "--seed",
+        "3",
+        "--camera",
+        "shake",
+        "--render",
+        "--name",
+        "R",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    common::ok(&o);
+    let res = dir.path().join("res");
+    let ann = dir.path().join("ann");
+    let o = common::crowdsort(&[
+        "track",
+        "--source",
+        out.join("R").to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--tracker",
+        "bytetrack",
+        "--out",
+        res.to_str().unwrap(),
+        "--save-frames",
+        ann.to_str().unwrap(),
+    ]);
+    common::ok(&o);
+    // Named by seqinfo.ini, one annotated frame per frame.
+    assert!(res.join("R.txt").is_file());
+    assert_eq!(io::list_images(&ann).unwrap().len(), 4);
+    // YOLO sees the figures as people: some person boxes overlap the ground truth.
+    let o = common::crowdsort(&[
+        "detect",
+        "--source",
+        out.join("R/img1/000001.jpg").to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--conf",
+        "0.2",
+        "--json",
+        dir.path().join("d.json").to_str().unwrap(),
+    ]);
+    common::ok(&o);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("d.json")).unwrap()).unwrap();
+    let found = json[0]["boxes"].as_array().unwrap().len();
+    eprintln!("YOLO finds {found} people at conf 0.2 in a rendered frame of about 12 people");
+    assert!(
+        found >= 3,
+        "{found} people found by YOLO on the rendered frame"
+    );
+}
