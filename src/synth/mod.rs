@@ -14,7 +14,14 @@
 //!
 //! Scene size: without an explicit `width` and `height` the scene is 1920x1080 up to 300
 //! people and grows by `sqrt(objects / 300)` per side above that, so the density is the same
-//! for every `objects`.
+//! for every `objects`. `objects` is the mean number of people whose box overlaps the image
+//! (the ground-truth boxes per frame).
+//!
+//! Determinism: everything follows from `seed` through independent SplitMix64 streams; the
+//! same configuration gives bit-identical frames from the same build (however many threads
+//! the occlusion and embedding steps use). Cost per frame is linear in `objects` (the spatial
+//! grid never tests all pairs) and [`Simulator`] holds only the current state, so sequences of
+//! any length stream in constant memory.
 //!
 //! ```
 //! use crowdsort::synth::{SynthConfig, simulate};
