@@ -11,7 +11,7 @@ use crowdsort::compute::SharedBackend;
 use crowdsort::eval::{Benchmark, Metrics};
 use crowdsort::io;
 use crowdsort::synth::{
-    CameraMotion, CrowdConfig, DetectorConfig, Simulator, SynthConfig, SynthFrame, occlusion,
+    self, CameraMotion, CrowdConfig, DetectorConfig, Simulator, SynthConfig, SynthFrame, occlusion,
     simulate,
 };
 use crowdsort::trackers::{self, TrackerKind};
@@ -73,9 +73,34 @@ fn same_seed_gives_identical_frames_and_another_seed_does_not() {
     for (x, y) in fa.iter().zip(&fc) {
         assert_ne!(x, y);
     }
-    // Streaming gives the same frames as collecting.
+    // Streaming gives the same frames as collecting, and the same tracker input.
     let streamed: Vec<_> = Simulator::new(&cfg).unwrap().map(|f| bits(&f)).collect();
     assert_eq!(streamed, fa);
+    let (all, lean) = (a.detections(), synth::simulate_detections(&cfg).unwrap());
+    assert_eq!(
+        (
+            &all.frames,
+            &all.tlwh,
+            &all.scores,
+            &all.embeddings,
+            &all.warps
+        ),
+        (
+            &lean.frames,
+            &lean.tlwh,
+            &lean.scores,
+            &lean.embeddings,
+            &lean.warps
+        )
+    );
+    assert_eq!(lean.embedding_dim, 8);
+    let input = a.frames[3].tracker_input(8, true);
+    assert_eq!(input.detections.tlwh, &a.frames[3].det_tlwh[..]);
+    assert_eq!(input.warp, Some(a.frames[3].warp));
+    assert_eq!(
+        input.detections.embedding(0),
+        Some(&a.frames[3].embeddings[..8])
+    );
     // Every detection has an embedding row of unit length.
     for f in &a.frames {
         assert_eq!(f.embeddings.len(), f.det_tlwh.len() * 8);

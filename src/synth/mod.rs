@@ -49,7 +49,7 @@ pub use write::MotWriter;
 use crate::Result;
 use crate::eval::{Benchmark, Metrics, Split};
 use crate::io::{MotRecord, SeqInfo};
-use crate::trackers::SequenceDetections;
+use crate::trackers::{Detections, FrameInput, SequenceDetections};
 
 /// One ground-truth box.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -98,6 +98,50 @@ pub struct SynthSequence {
     pub camera: CameraMotion,
     /// Frames `1..=n` in order.
     pub frames: Vec<SynthFrame>,
+}
+
+impl SynthFrame {
+    /// The frame as a tracker's input (borrowing the detections), for feeding a tracker while
+    /// streaming: `embedding_dim` as configured (0: no embeddings), `warp` when the camera moves.
+    pub fn tracker_input(&self, embedding_dim: usize, warp: bool) -> FrameInput<'_> {
+        FrameInput {
+            frame: self.frame,
+            detections: Detections {
+                tlwh: &self.det_tlwh,
+                scores: &self.det_scores,
+                embeddings: (embedding_dim > 0).then_some(self.embeddings.as_slice()),
+                embedding_dim,
+            },
+            warp: (warp && self.frame > 1).then_some(self.warp),
+        }
+    }
+}
+
+/// Simulates `cfg` and keeps only what a tracker needs (detections, embeddings, warps), frame
+/// by frame, without the ground truth: [`SynthSequence::detections`] at a fraction of the
+/// memory.
+pub fn simulate_detections(cfg: &SynthConfig) -> Result<SequenceDetections> {
+    let mut sim = Simulator::new(cfg)?;
+    let mut seq = SequenceDetections {
+        seq_length: cfg.frames,
+        embedding_dim: cfg.embedding_dim,
+        embeddings: (cfg.embedding_dim > 0).then(Vec::new),
+        warps: (cfg.camera != CameraMotion::None).then(Vec::new),
+        ..Default::default()
+    };
+    while let Some(f) = sim.next_frame() {
+        let start = seq.tlwh.len();
+        seq.frames.push((start..start + f.det_tlwh.len()).collect());
+        seq.tlwh.extend_from_slice(&f.det_tlwh);
+        seq.scores.extend_from_slice(&f.det_scores);
+        if let Some(e) = &mut seq.embeddings {
+            e.extend_from_slice(&f.embeddings);
+        }
+        if let Some(w) = &mut seq.warps {
+            w.push((f.frame > 1).then_some(f.warp));
+        }
+    }
+    Ok(seq)
 }
 
 /// The default sequence name, from the object count and the seed: `synth-n{objects}-s{seed}`.
