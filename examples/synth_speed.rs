@@ -1,8 +1,10 @@
 //! Time per simulated frame of `crowdsort::synth` (crowd step, projection, grid occlusion,
-//! detector; nothing written) at several crowd sizes, default scene sizes (constant density).
+//! detector, embeddings; nothing written) at several crowd sizes in default scene sizes
+//! (constant density). Frame 1 (which also makes every identity vector) is timed apart; the
+//! fastest of `REPEAT` runs is reported.
 //!
-//! `cargo run --release --example synth_speed -- [OBJECTS,...] [FRAMES] [EMBEDDING_DIM]`
-//! (default `1000,10000,100000 20 0`).
+//! `cargo run --release --example synth_speed -- [OBJECTS,...] [FRAMES] [EMBEDDING_DIM] [REPEAT]`
+//! (default `1000,10000,100000 20 0 3`).
 
 use std::time::Instant;
 
@@ -18,38 +20,45 @@ fn main() -> crowdsort::Result<()> {
         .collect();
     let frames: u32 = args.get(1).map_or(20, |s| s.parse().expect("FRAMES"));
     let dim: usize = args.get(2).map_or(0, |s| s.parse().expect("EMBEDDING_DIM"));
-    println!(
-        "objects  scene          setup_ms  ms/frame  frame1_ms  later_ms/frame  gt/frame  dets/frame"
-    );
+    let repeat: usize = args.get(3).map_or(3, |s| s.parse().expect("REPEAT")).max(1);
+    println!("objects  scene          setup_ms  frame1_ms  later_ms/frame  gt/frame  dets/frame");
     for objects in sizes {
         let cfg = SynthConfig {
             objects,
-            frames,
+            frames: frames.max(2),
             seed: 1,
             embedding_dim: dim,
             ..Default::default()
         };
-        let t0 = Instant::now();
-        let mut sim = Simulator::new(&cfg)?;
-        let setup = t0.elapsed().as_secs_f64() * 1e3;
-        let (mut gt, mut dets) = (0usize, 0usize);
-        let t1 = Instant::now();
-        let mut first = 0.0;
-        while let Some(f) = sim.next_frame() {
-            gt += f.gt.len();
-            dets += f.det_tlwh.len();
-            if f.frame == 1 {
-                first = t1.elapsed().as_secs_f64() * 1e3;
+        let mut best = (f64::INFINITY, f64::INFINITY, f64::INFINITY);
+        let (mut gt, mut dets, mut size) = (0usize, 0usize, (0, 0));
+        for _ in 0..repeat {
+            let t0 = Instant::now();
+            let mut sim = Simulator::new(&cfg)?;
+            let setup = t0.elapsed().as_secs_f64() * 1e3;
+            size = (sim.width(), sim.height());
+            (gt, dets) = (0, 0);
+            let t1 = Instant::now();
+            let mut first = 0.0;
+            while let Some(f) = sim.next_frame() {
+                gt += f.gt.len();
+                dets += f.det_tlwh.len();
+                if f.frame == 1 {
+                    first = t1.elapsed().as_secs_f64() * 1e3;
+                }
             }
+            let later = (t1.elapsed().as_secs_f64() * 1e3 - first) / f64::from(cfg.frames - 1);
+            best = (best.0.min(setup), best.1.min(first), best.2.min(later));
         }
-        let total = t1.elapsed().as_secs_f64() * 1e3;
-        let per_frame = total / f64::from(frames);
-        let later = (total - first) / f64::from(frames - 1).max(1.0);
+        let n = cfg.frames as usize;
         println!(
-            "{objects:>7}  {:>13}  {setup:>8.1}  {per_frame:>8.2}  {first:>9.2}  {later:>14.2}  {:>8}  {:>10}",
-            format!("{}x{}", sim.width(), sim.height()),
-            gt / frames as usize,
-            dets / frames as usize
+            "{objects:>7}  {:>13}  {:>8.1}  {:>9.2}  {:>14.2}  {:>8}  {:>10}",
+            format!("{}x{}", size.0, size.1),
+            best.0,
+            best.1,
+            best.2,
+            gt / n,
+            dets / n
         );
     }
     Ok(())
