@@ -10,7 +10,7 @@
 //! (jitter, misses and scores that depend on occlusion, false positives); and optional
 //! appearance embeddings. [`simulate`] collects a whole [`SynthSequence`], which converts to
 //! tracker input ([`SynthSequence::detections`]), to ground-truth records and to a
-//! MOTChallenge folder ([`write`], optionally with rendered frames: [`render`]).
+//! MOTChallenge folder ([`mod@write`], optionally with rendered frames: [`render`]).
 //!
 //! Scene size: without an explicit `width` and `height` the scene is 1920x1080 up to 300
 //! people and grows by `sqrt(objects / 300)` per side above that, so the density is the same
