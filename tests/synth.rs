@@ -11,7 +11,7 @@ use crowdsort::compute::SharedBackend;
 use crowdsort::eval::{Benchmark, Metrics};
 use crowdsort::io;
 use crowdsort::synth::{
-    CameraMotion, CrowdConfig, DetectorConfig, Simulator, SynthConfig, SynthFrame, occlusion,
+    self, CameraMotion, CrowdConfig, DetectorConfig, Simulator, SynthConfig, SynthFrame, occlusion,
     simulate,
 };
 use crowdsort::trackers::{self, TrackerKind};
@@ -73,9 +73,34 @@ fn same_seed_gives_identical_frames_and_another_seed_does_not() {
     for (x, y) in fa.iter().zip(&fc) {
         assert_ne!(x, y);
     }
-    // Streaming gives the same frames as collecting.
+    // Streaming gives the same frames as collecting, and the same tracker input.
     let streamed: Vec<_> = Simulator::new(&cfg).unwrap().map(|f| bits(&f)).collect();
     assert_eq!(streamed, fa);
+    let (all, lean) = (a.detections(), synth::simulate_detections(&cfg).unwrap());
+    assert_eq!(
+        (
+            &all.frames,
+            &all.tlwh,
+            &all.scores,
+            &all.embeddings,
+            &all.warps
+        ),
+        (
+            &lean.frames,
+            &lean.tlwh,
+            &lean.scores,
+            &lean.embeddings,
+            &lean.warps
+        )
+    );
+    assert_eq!(lean.embedding_dim, 8);
+    let input = a.frames[3].tracker_input(8, true);
+    assert_eq!(input.detections.tlwh, &a.frames[3].det_tlwh[..]);
+    assert_eq!(input.warp, Some(a.frames[3].warp));
+    assert_eq!(
+        input.detections.embedding(0),
+        Some(&a.frames[3].embeddings[..8])
+    );
     // Every detection has an embedding row of unit length.
     for f in &a.frames {
         assert_eq!(f.embeddings.len(), f.det_tlwh.len() * 8);
@@ -495,4 +520,77 @@ fn perspective_makes_far_people_smaller() {
     eprintln!("mean heights top / bottom third: {t0} / {b0} flat, {t1} / {b1} with perspective");
     assert!((t0 / b0 - 1.0).abs() < 0.15, "{t0} {b0}");
     assert!(t1 < 0.6 * b1, "{t1} {b1}");
+}
+
+#[test]
+fn rendered_frames_feed_track_source() {
+    let Some(model) = common::shared_path("models/yolov8n_int8.onnx") else {
+        return;
+    };
+    if !common::ort_available() {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("synth");
+    let o = common::crowdsort(&[
+        "synth",
+        "--objects",
+        "12",
+        "--frames",
+        "4",
+        "--width",
+        "640",
+        "--height",
+        "360",
+        "--seed",
+        "3",
+        "--camera",
+        "shake",
+        "--render",
+        "--name",
+        "R",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    common::ok(&o);
+    let res = dir.path().join("res");
+    let ann = dir.path().join("ann");
+    let o = common::crowdsort(&[
+        "track",
+        "--source",
+        out.join("R").to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--tracker",
+        "bytetrack",
+        "--out",
+        res.to_str().unwrap(),
+        "--save-frames",
+        ann.to_str().unwrap(),
+    ]);
+    common::ok(&o);
+    // Named by seqinfo.ini, one annotated frame per frame.
+    assert!(res.join("R.txt").is_file());
+    assert_eq!(io::list_images(&ann).unwrap().len(), 4);
+    // YOLO sees the figures as people: some person boxes overlap the ground truth.
+    let o = common::crowdsort(&[
+        "detect",
+        "--source",
+        out.join("R/img1/000001.jpg").to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--conf",
+        "0.2",
+        "--json",
+        dir.path().join("d.json").to_str().unwrap(),
+    ]);
+    common::ok(&o);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("d.json")).unwrap()).unwrap();
+    let found = json[0]["boxes"].as_array().unwrap().len();
+    eprintln!("YOLO finds {found} people at conf 0.2 in a rendered frame of about 12 people");
+    assert!(
+        found >= 3,
+        "{found} people found by YOLO on the rendered frame"
+    );
 }

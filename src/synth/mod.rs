@@ -10,11 +10,18 @@
 //! (jitter, misses and scores that depend on occlusion, false positives); and optional
 //! appearance embeddings. [`simulate`] collects a whole [`SynthSequence`], which converts to
 //! tracker input ([`SynthSequence::detections`]), to ground-truth records and to a
-//! MOTChallenge folder ([`write`], optionally with rendered frames: [`render`]).
+//! MOTChallenge folder ([`mod@write`], optionally with rendered frames: [`render`]).
 //!
 //! Scene size: without an explicit `width` and `height` the scene is 1920x1080 up to 300
 //! people and grows by `sqrt(objects / 300)` per side above that, so the density is the same
-//! for every `objects`.
+//! for every `objects`. `objects` is the mean number of people whose box overlaps the image
+//! (the ground-truth boxes per frame).
+//!
+//! Determinism: everything follows from `seed` through independent SplitMix64 streams; the
+//! same configuration gives bit-identical frames from the same build (however many threads
+//! the occlusion and embedding steps use). Cost per frame is linear in `objects` (the spatial
+//! grid never tests all pairs) and [`Simulator`] holds only the current state, so sequences of
+//! any length stream in constant memory.
 //!
 //! ```
 //! use crowdsort::synth::{SynthConfig, simulate};
@@ -42,7 +49,7 @@ pub use write::MotWriter;
 use crate::Result;
 use crate::eval::{Benchmark, Metrics, Split};
 use crate::io::{MotRecord, SeqInfo};
-use crate::trackers::SequenceDetections;
+use crate::trackers::{Detections, FrameInput, SequenceDetections};
 
 /// One ground-truth box.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -91,6 +98,50 @@ pub struct SynthSequence {
     pub camera: CameraMotion,
     /// Frames `1..=n` in order.
     pub frames: Vec<SynthFrame>,
+}
+
+impl SynthFrame {
+    /// The frame as a tracker's input (borrowing the detections), for feeding a tracker while
+    /// streaming: `embedding_dim` as configured (0: no embeddings), `warp` when the camera moves.
+    pub fn tracker_input(&self, embedding_dim: usize, warp: bool) -> FrameInput<'_> {
+        FrameInput {
+            frame: self.frame,
+            detections: Detections {
+                tlwh: &self.det_tlwh,
+                scores: &self.det_scores,
+                embeddings: (embedding_dim > 0).then_some(self.embeddings.as_slice()),
+                embedding_dim,
+            },
+            warp: (warp && self.frame > 1).then_some(self.warp),
+        }
+    }
+}
+
+/// Simulates `cfg` and keeps only what a tracker needs (detections, embeddings, warps), frame
+/// by frame, without the ground truth: [`SynthSequence::detections`] at a fraction of the
+/// memory.
+pub fn simulate_detections(cfg: &SynthConfig) -> Result<SequenceDetections> {
+    let mut sim = Simulator::new(cfg)?;
+    let mut seq = SequenceDetections {
+        seq_length: cfg.frames,
+        embedding_dim: cfg.embedding_dim,
+        embeddings: (cfg.embedding_dim > 0).then(Vec::new),
+        warps: (cfg.camera != CameraMotion::None).then(Vec::new),
+        ..Default::default()
+    };
+    while let Some(f) = sim.next_frame() {
+        let start = seq.tlwh.len();
+        seq.frames.push((start..start + f.det_tlwh.len()).collect());
+        seq.tlwh.extend_from_slice(&f.det_tlwh);
+        seq.scores.extend_from_slice(&f.det_scores);
+        if let Some(e) = &mut seq.embeddings {
+            e.extend_from_slice(&f.embeddings);
+        }
+        if let Some(w) = &mut seq.warps {
+            w.push((f.frame > 1).then_some(f.warp));
+        }
+    }
+    Ok(seq)
 }
 
 /// The default sequence name, from the object count and the seed: `synth-n{objects}-s{seed}`.
