@@ -10,7 +10,8 @@ use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use crowdsort::compute::workload::unit;
-use crowdsort::compute::{GpuDetect, GpuOptions, device_label};
+use crowdsort::compute::{GpuOptions, device_label};
+use crowdsort::detect::GpuDetect;
 use crowdsort::detect::Letterbox;
 use crowdsort::detect::decode::{self, HeadShape, NmsParams};
 use crowdsort::io::JpegDecoder;

@@ -15,7 +15,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use common::{ort_available, skip};
-use crowdsort::compute::{GpuDetect, GpuOptions};
+use crowdsort::compute::GpuOptions;
+use crowdsort::detect::GpuDetect;
 use crowdsort::detect::decode::{self, HeadShape, NmsParams};
 use crowdsort::detect::{DetectConfig, Detector, Letterbox};
 use crowdsort::io::load_image;

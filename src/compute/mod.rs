@@ -24,7 +24,7 @@ mod shared;
 pub mod workload;
 
 pub use cpu::{CpuBackend, cosine_min_bank, ema_update};
-pub use gpu::{GpuBackend, GpuDetect, GpuOptions, TransferTimes, device_label};
+pub use gpu::{GpuBackend, GpuOptions, TransferTimes, device_label};
 pub use multi::MultiStream;
 pub use shared::{BackendChoice, SharedBackend, open_backend};
 

@@ -7,7 +7,7 @@ use std::collections::{HashMap, VecDeque};
 
 use image::RgbImage;
 
-use crate::trackers::TrackOutput;
+use crate::io::TrackOutput;
 
 /// Digits 0-9 of a 3x5 bitmap font, row-major, the most significant of the 15 bits first.
 const DIGITS: [u16; 10] = [

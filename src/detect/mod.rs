@@ -5,18 +5,21 @@
 //! per-class NMS, mapping back to image pixels), [`session`] (model checks and the ONNX
 //! Runtime run), [`ortlib`] (finding the ONNX Runtime library), [`config`] (settings and class
 //! names), [`draw`] (box outlines for annotated images) and [`annotate`] (tracks: ids, colours,
-//! trails). Frames are read by [`crate::io::images`].
+//! trails). [`gpu`] is the WGSL twin of the letterbox and the head decoding, on the device
+//! context of [`crate::compute::gpu`]. Frames are read by [`crate::io::images`].
 
 pub mod annotate;
 pub mod config;
 pub mod decode;
 pub mod draw;
+pub mod gpu;
 pub mod letterbox;
 pub mod ortlib;
 pub mod session;
 
 pub use config::{ClassSelector, DetectConfig, GraphOptimization};
 pub use decode::Detection;
+pub use gpu::GpuDetect;
 pub use image::RgbImage;
 pub use letterbox::Letterbox;
 pub use session::{Detector, StageTimes};

@@ -21,7 +21,7 @@ use super::config::{DetectConfig, GraphOptimization, class_names};
 use super::decode::{Detection, HeadShape, NmsParams, postprocess};
 use super::letterbox::Letterbox;
 use super::ortlib;
-use crate::compute::GpuDetect;
+use super::gpu::GpuDetect;
 use crate::{Error, Result};
 
 /// Name of the image input of Ultralytics exports.

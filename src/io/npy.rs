@@ -5,8 +5,7 @@
 
 use std::path::Path;
 
-use super::{SeqInfo, read_detections};
-use crate::trackers::SequenceDetections;
+use super::{SeqInfo, SequenceDetections, read_detections};
 use crate::{Error, Result};
 
 const MAGIC: &[u8] = b"\x93NUMPY";

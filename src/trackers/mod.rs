@@ -21,7 +21,8 @@ pub mod sort;
 pub mod strongsort;
 
 pub use registry::{TrackerKind, build, parameters_help};
-pub use runner::{SequenceDetections, run_sequence, run_sequence_with};
+pub use crate::io::{SequenceDetections, TrackOutput};
+pub use runner::{run_sequence, run_sequence_with};
 
 /// The detections of one frame, as a tracker receives them.
 #[derive(Debug, Clone, Copy)]
@@ -97,17 +98,6 @@ pub struct FrameInput<'a> {
     /// Camera-motion warp from the previous frame to this one (3x3, StrongSORT's convention),
     /// when camera-motion compensation is in use.
     pub warp: Option<[[f32; 3]; 3]>,
-}
-
-/// One track reported for a frame.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TrackOutput {
-    /// Track id, unique within a tracker's lifetime (since the last reset), starting at 1.
-    pub id: u64,
-    /// Box as `[x, y, w, h]`.
-    pub tlwh: [f32; 4],
-    /// Score of the detection last associated with the track.
-    pub score: f32,
 }
 
 /// What a tracker matches against what in one association stage, in the order it runs them.

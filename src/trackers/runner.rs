@@ -2,78 +2,12 @@
 //! frame (keeping file order inside a frame), feeds every frame `1..=seq_length` (empty ones
 //! too) and collects the outputs as MOTChallenge result rows.
 
-use super::{Detections, FrameInput, Tracker};
+use super::{Detections, FrameInput, SequenceDetections, Tracker};
+use crate::Result;
 use crate::io::MotRecord;
-use crate::{Error, Result};
 
-/// Detections of a sequence, grouped by frame, with optional embeddings and warps.
-#[derive(Debug, Clone, Default)]
-pub struct SequenceDetections {
-    /// Number of frames (`seqLength`).
-    pub seq_length: u32,
-    /// Per frame (index `frame - 1`): indices into the detection rows, in file order.
-    pub frames: Vec<Vec<usize>>,
-    /// Boxes `[x, y, w, h]` per detection row.
-    pub tlwh: Vec<[f32; 4]>,
-    /// Score per detection row.
-    pub scores: Vec<f32>,
-    /// Embeddings, one row of `embedding_dim` per detection row, when available.
-    pub embeddings: Option<Vec<f32>>,
-    /// Embedding length (0 without embeddings).
-    pub embedding_dim: usize,
-    /// Per frame (index `frame - 1`): the camera warp from the previous frame, when available.
-    pub warps: Option<Vec<Option<[[f32; 3]; 3]>>>,
-}
-
+// The type lives in `io` (below the trackers); the synthetic embeddings stay with the runner.
 impl SequenceDetections {
-    /// Groups detection rows by frame; rows scoring below `min_score` are dropped. Errors when a
-    /// row lies outside `1..=seq_length`.
-    pub fn from_records(
-        records: &[MotRecord],
-        seq_length: u32,
-        min_score: Option<f32>,
-    ) -> Result<Self> {
-        let mut frames = vec![Vec::new(); seq_length as usize];
-        let mut tlwh = Vec::with_capacity(records.len());
-        let mut scores = Vec::with_capacity(records.len());
-        for (row, r) in records.iter().enumerate() {
-            if r.frame == 0 || r.frame > seq_length {
-                return Err(Error::Invalid(format!(
-                    "detection row {} is in frame {}, outside the sequence (1..={seq_length})",
-                    row + 1,
-                    r.frame
-                )));
-            }
-            let s = r.conf as f32;
-            if min_score.is_some_and(|m| s < m) {
-                continue;
-            }
-            frames[r.frame as usize - 1].push(tlwh.len());
-            tlwh.push([r.x as f32, r.y as f32, r.w as f32, r.h as f32]);
-            scores.push(s);
-        }
-        Ok(Self {
-            seq_length,
-            frames,
-            tlwh,
-            scores,
-            embeddings: None,
-            embedding_dim: 0,
-            warps: None,
-        })
-    }
-}
-
-impl SequenceDetections {
-    /// Stops feeding detections scoring below `min_score` to the tracker (the rows, and any
-    /// embeddings attached to them, stay in place).
-    pub fn drop_below(&mut self, min_score: f32) {
-        let scores = &self.scores;
-        for rows in &mut self.frames {
-            rows.retain(|&i| scores[i] >= min_score);
-        }
-    }
-
     /// Attaches seeded pseudo-random unit embeddings of length `dim` to every detection row:
     /// the same work for an appearance tracker as real embeddings, for benchmarks and tests
     /// without a ReID model.

@@ -9,7 +9,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
-use crowdsort::compute::{GpuDetect, GpuOptions};
+use crowdsort::compute::GpuOptions;
+use crowdsort::detect::GpuDetect;
 use crowdsort::detect::draw::draw_detections;
 use crowdsort::detect::{ClassSelector, DetectConfig, Detection, Detector};
 use crowdsort::io::JpegDecoder;

@@ -15,8 +15,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use crowdsort::compute::{GpuDetect, SharedBackend};
-use crowdsort::detect::{ClassSelector, DetectConfig, Detector, Letterbox, RgbImage};
+use crowdsort::compute::SharedBackend;
+use crowdsort::detect::{ClassSelector, DetectConfig, Detector, GpuDetect, Letterbox, RgbImage};
 use crowdsort::eval::Split;
 use crowdsort::io::{self, MotRecord};
 use crowdsort::trackers::{self, Detections, FrameInput, TrackOutput};
@@ -264,7 +264,7 @@ fn run_sequence(
             .collect();
         times.tracking += t0.elapsed();
         let t1 = Instant::now();
-        rows.extend(tracks.iter().map(|t| record(frame, t)));
+        rows.extend(tracks.iter().map(|t| t.record(frame)));
         log.push(frame, &tracks);
         // A failed writer stops taking frames; tracking goes on and its error is reported
         // after the results are written.
@@ -316,18 +316,4 @@ fn run_sequence(
     );
     times.print(frame, start.elapsed());
     Ok(())
-}
-
-fn record(frame: u32, t: &TrackOutput) -> MotRecord {
-    MotRecord {
-        frame,
-        id: t.id as i64,
-        x: f64::from(t.tlwh[0]),
-        y: f64::from(t.tlwh[1]),
-        w: f64::from(t.tlwh[2]),
-        h: f64::from(t.tlwh[3]),
-        conf: f64::from(t.score),
-        class: -1,
-        visibility: -1.0,
-    }
 }

@@ -2,8 +2,9 @@
 //! (`shaders/`), with the structure of the wgpu `hello_compute` example: `context`
 //! (instance / adapter / device), `pipelines` (compiled once per device) and
 //! `buffers` (persistent, doubling storage), plus `exec` (chunked dispatch) and
-//! `backend` (the trait implementation). `detect` holds the YOLOv8 letterbox and head
-//! decoding kernels ([`GpuDetect`]), which own their device.
+//! `backend` (the trait implementation), and `resident` (buffers and a bind group kept
+//! between calls of one pipeline). The context, the pipeline builder and the resident buffers
+//! are also what the detector's GPU pre/post-processing (`crate::detect::gpu`) is built on.
 //!
 //! Data flow per call: the host gathers the rows a kernel needs (all tracks for predict,
 //! the matched tracks for update, the requested tracks for gating, the touched gallery
@@ -23,13 +24,14 @@ mod backend;
 mod buffers;
 mod context;
 mod cosine;
-mod detect;
 mod exec;
 mod pipelines;
 mod resident;
 
 pub use context::{GpuOptions, device_label};
-pub use detect::GpuDetect;
+pub(crate) use context::GpuContext;
+pub(crate) use pipelines::pipeline;
+pub(crate) use resident::{Resident, padded};
 
 use std::time::Instant;
 
@@ -37,7 +39,6 @@ use super::BoxPair;
 use crate::motion::{MotionModel, TrackBatch};
 use crate::{GpuError, Result};
 use buffers::{Buffers, COVS, MEANS};
-use context::GpuContext;
 use exec::{Params, bind, run};
 use pipelines::Pipelines;
 

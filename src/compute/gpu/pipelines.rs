@@ -27,7 +27,7 @@ pub(crate) struct Pipelines {
 }
 
 /// Compile `source` and build a pipeline for `entry` (shared with the detector's kernels).
-pub(super) fn pipeline(
+pub(crate) fn pipeline(
     device: &wgpu::Device,
     label: &str,
     source: &str,

@@ -66,7 +66,7 @@ impl<const N: usize> Resident<N> {
         }
         if self.staging.as_ref().is_none_or(|b| b.size() < staging) {
             self.staging = Some(ctx.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("detect read-back"),
+                label: Some("resident read-back"),
                 size: staging,
                 usage: wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
                 mapped_at_creation: false,
@@ -111,7 +111,7 @@ impl<const N: usize> Resident<N> {
         let bufs: Vec<&wgpu::Buffer> = self.bufs.iter().flatten().collect();
         let staging = self.staging.as_ref();
         let (Some(staging), true) = (staging, bufs.len() == N) else {
-            return Err(GpuError::Validation("detect buffers not allocated".into()).into());
+            return Err(GpuError::Validation("resident buffers not allocated".into()).into());
         };
         let group = self.group.get_or_insert_with(|| {
             let entries: Vec<wgpu::BindGroupEntry> = bufs

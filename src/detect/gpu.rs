@@ -1,7 +1,8 @@
-//! GPU pre- and post-processing of YOLOv8 detection: `shaders/letterbox.wgsl` (Ultralytics
+//! GPU pre- and post-processing of YOLOv8 detection, on the device context, pipeline
+//! builder and persistent buffers of [`crate::compute::gpu`]: `shaders/letterbox.wgsl` (Ultralytics
 //! `LetterBox` with OpenCV `INTER_LINEAR` 8-bit fixed point, twin of
 //! [`Letterbox::fill_chw`]) and `shaders/yolo_decode.wgsl` (YOLOv8 head decoding, twin of
-//! [`decode_anchor`](crate::detect::decode::decode_anchor)).
+//! [`decode_anchor`](decode::decode_anchor)).
 //!
 //! Both are bit exact with the CPU: the letterbox uploads the CPU's own integer taps and a
 //! `v / 255` table, so only integer arithmetic runs on the device; the decode compacts the
@@ -12,11 +13,9 @@
 
 use std::sync::Mutex;
 
-use super::context::{GpuContext, GpuOptions};
-use super::pipelines::pipeline;
-use super::resident::{Resident, padded};
-use crate::detect::decode::{self, Candidate, Detection, HeadShape, NmsParams};
-use crate::detect::letterbox::Letterbox;
+use super::decode::{self, Candidate, Detection, HeadShape, NmsParams};
+use super::letterbox::Letterbox;
+use crate::compute::gpu::{GpuContext, GpuOptions, Resident, padded, pipeline};
 use crate::{Error, GpuError, Result};
 
 /// Threads per workgroup side of the letterbox (8 x 8) and of the decode (64).
@@ -94,13 +93,13 @@ impl GpuDetect {
         let letterbox = pipeline(
             &ctx.device,
             "letterbox",
-            include_str!("../../../shaders/letterbox.wgsl"),
+            include_str!("../../shaders/letterbox.wgsl"),
             "main",
         );
         let decode = pipeline(
             &ctx.device,
             "yolo_decode",
-            include_str!("../../../shaders/yolo_decode.wgsl"),
+            include_str!("../../shaders/yolo_decode.wgsl"),
             "main",
         );
         if let Some(e) = pollster::block_on(scope.pop()) {
