@@ -19,9 +19,9 @@ use ort::value::{Outlet, TensorElementType, TensorRef};
 
 use super::config::{DetectConfig, GraphOptimization, class_names};
 use super::decode::{Detection, HeadShape, NmsParams, postprocess};
+use super::gpu::GpuDetect;
 use super::letterbox::Letterbox;
 use super::ortlib;
-use super::gpu::GpuDetect;
 use crate::{Error, Result};
 
 /// Name of the image input of Ultralytics exports.

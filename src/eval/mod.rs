@@ -83,18 +83,30 @@ pub fn load_sequence(
     split: Split,
 ) -> Result<SeqData> {
     let info = crate::io::read_seqinfo(seqinfo)?;
-    let gt = crate::io::read_gt(gt, info.seq_length)?;
-    let tracker = crate::io::read_results(tracker, info.seq_length)?;
-    prepare_sequence(&info, &gt, &tracker, benchmark, split)
+    // The two files are read and parsed side by side.
+    let (gt, tracker) = std::thread::scope(|s| {
+        let gt = s.spawn(|| crate::io::read_gt(gt, info.seq_length));
+        let tracker = crate::io::read_results(tracker, info.seq_length);
+        (gt.join(), tracker)
+    });
+    let gt = gt.map_err(|_| Error::Invalid("ground-truth reader panicked".into()))??;
+    prepare_sequence(&info, &gt, &tracker?, benchmark, split)
 }
 
-/// Computes all metrics of one sequence.
+/// Computes all metrics of one sequence (HOTA, CLEAR and Identity on three threads: they
+/// only read `data`).
 pub fn evaluate(data: &SeqData) -> Result<Metrics> {
-    let (mut solver, mut matcher) = (Solver::new(), matching::Matcher::default());
+    let (hota, clear, identity) = std::thread::scope(|s| {
+        let hota = s.spawn(|| hota::eval_hota(data, &mut matching::Matcher::default()));
+        let clear = s.spawn(|| clear::eval_clear(data, &mut matching::Matcher::default()));
+        let identity = identity::eval_identity(data, &mut Solver::new());
+        (hota.join(), clear.join(), identity)
+    });
+    let panicked = |_| Error::Invalid("metric thread panicked".into());
     Ok(Metrics {
-        hota: hota::eval_hota(data, &mut matcher)?,
-        clear: clear::eval_clear(data, &mut matcher)?,
-        identity: identity::eval_identity(data, &mut solver)?,
+        hota: hota.map_err(panicked)??,
+        clear: clear.map_err(panicked)??,
+        identity: identity?,
         count: Count {
             dets: data.num_tracker_dets() as u64,
             gt_dets: data.num_gt_dets() as u64,
@@ -121,22 +133,55 @@ pub fn load_sequences(
     benchmark: Benchmark,
     split: Split,
 ) -> Result<Vec<SeqData>> {
-    par_map(files, |f| {
+    let order: Vec<usize> = (0..files.len()).collect();
+    par_map(files, &order, 0, |f| {
         load_sequence(&f.seqinfo, &f.gt, &f.tracker, benchmark, split)
     })
 }
 
 /// Computes the metrics of several sequences in parallel; results are in input order.
 pub fn evaluate_all(seqs: &[SeqData]) -> Result<Vec<Metrics>> {
-    par_map(seqs, evaluate)
+    let order: Vec<usize> = (0..seqs.len()).collect();
+    par_map(seqs, &order, 0, evaluate)
 }
 
-/// Maps `f` over `items` on scoped threads (one per available core), keeping input order.
-fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> Result<R> + Sync) -> Result<Vec<R>> {
+/// Loads and scores every sequence of `files` on `threads` worker threads (0: one per core),
+/// each worker taking the next sequence, largest files first, from reading to metrics; results
+/// are in input order. Every sequence is computed on its own, so the results do not depend on
+/// the number of threads or on which thread took which sequence.
+pub fn evaluate_files(
+    files: &[SeqFiles],
+    benchmark: Benchmark,
+    split: Split,
+    threads: usize,
+) -> Result<Vec<Metrics>> {
+    let size = |f: &SeqFiles| {
+        [&f.gt, &f.tracker]
+            .iter()
+            .map(|p| std::fs::metadata(p).map_or(0, |m| m.len()))
+            .sum::<u64>()
+    };
+    let sizes: Vec<u64> = files.iter().map(size).collect();
+    let mut order: Vec<usize> = (0..files.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(sizes[i]));
+    par_map(files, &order, threads, |f| {
+        evaluate(&load_sequence(
+            &f.seqinfo, &f.gt, &f.tracker, benchmark, split,
+        )?)
+    })
+}
+
+/// Maps `f` over `items` on scoped threads (`threads`, 0: one per available core), handing
+/// out the items in `order`; results are in input order.
+fn par_map<T: Sync, R: Send>(
+    items: &[T],
+    order: &[usize],
+    threads: usize,
+    f: impl Fn(&T) -> Result<R> + Sync,
+) -> Result<Vec<R>> {
     use std::sync::atomic::{AtomicUsize, Ordering};
-    let workers = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(items.len());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let workers = if threads == 0 { cores } else { threads }.min(items.len());
     if workers <= 1 {
         return items.iter().map(f).collect();
     }
@@ -147,9 +192,9 @@ fn par_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> Result<R> + Sync) ->
                 s.spawn(|| {
                     let mut out = Vec::new();
                     loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(item) = items.get(i) else { break out };
-                        out.push((i, f(item)));
+                        let k = next.fetch_add(1, Ordering::Relaxed);
+                        let Some(&i) = order.get(k) else { break out };
+                        out.push((i, f(&items[i])));
                     }
                 })
             })

@@ -167,22 +167,7 @@ impl<'a> Preprocessor<'a> {
                     .iter()
                     .map(|&s| if s < 0.5 - EPS { 0.0 } else { s }),
             );
-            // Only a match to a distractor row removes anything: skip frames without one.
-            let distractor_hit = (0..ng).any(|i| {
-                self.is_distractor(gt[i].class)
-                    && self.scores[i * nt..(i + 1) * nt].iter().any(|&s| s > EPS)
-            });
-            if distractor_hit {
-                self.matcher
-                    .solve_max(&self.scores, ng, nt, &mut self.matches)?;
-            } else {
-                self.matches.clear();
-            }
-            for &(r, c) in &self.matches {
-                if self.scores[r * nt + c] > EPS && self.is_distractor(gt[r].class) {
-                    self.removed[c] = true;
-                }
-            }
+            self.remove_distractor_matches(gt, nt)?;
         }
 
         // Keep ground truth that is not zero-marked (TrackEval truncates the column to int)
@@ -207,6 +192,47 @@ impl<'a> Preprocessor<'a> {
             tracker: self.raw_tracker_ids.len(),
             sim: d.similarity.len(),
         });
+        Ok(())
+    }
+
+    /// Marks in `removed` the tracker boxes that the Hungarian matching on `scores` pairs with
+    /// a distractor row. A positive pair alone in its row and its column belongs to every
+    /// optimal assignment (swapping it in would raise the total otherwise), so when every
+    /// positive entry of the distractor rows is such a pair the solver is not needed and the
+    /// result is exactly TrackEval's; any other frame runs the SciPy-exact solver.
+    fn remove_distractor_matches(&mut self, gt: &[MotRecord], nt: usize) -> Result<()> {
+        let ng = gt.len();
+        let positive = |s: f64| s > 0.0;
+        let mut any = false;
+        let mut isolated = true;
+        for (i, g) in gt.iter().enumerate() {
+            if !self.is_distractor(g.class) {
+                continue;
+            }
+            let row = &self.scores[i * nt..(i + 1) * nt];
+            let mut hits = row.iter().enumerate().filter(|(_, s)| positive(**s));
+            let Some((c, _)) = hits.next() else {
+                continue;
+            };
+            any = true;
+            let alone_in_column = (0..ng).all(|r| r == i || !positive(self.scores[r * nt + c]));
+            if hits.next().is_some() || !alone_in_column {
+                isolated = false;
+                break;
+            }
+            self.removed[c] = true;
+        }
+        if !any || isolated {
+            return Ok(());
+        }
+        self.removed.iter_mut().for_each(|r| *r = false);
+        self.matcher
+            .solve_max(&self.scores, ng, nt, &mut self.matches)?;
+        for &(r, c) in &self.matches {
+            if self.scores[r * nt + c] > EPS && self.is_distractor(gt[r].class) {
+                self.removed[c] = true;
+            }
+        }
         Ok(())
     }
 

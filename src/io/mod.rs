@@ -8,6 +8,7 @@ pub mod atomic;
 pub mod images;
 pub mod mot;
 pub mod npy;
+mod number;
 pub mod seqinfo;
 pub mod sequence;
 pub mod warps;

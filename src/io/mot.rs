@@ -57,28 +57,37 @@ fn read_text(path: &Path) -> Result<String> {
 
 /// Parses the numeric fields of one line into `out`; returns the number of fields.
 fn split_numbers(line: &str, out: &mut Vec<f64>) -> std::result::Result<(), String> {
+    if super::number::parse_csv_line(line, out) {
+        return Ok(());
+    }
     out.clear();
-    let sep: &[char] = if line.contains(',') {
-        &[',']
-    } else {
-        &[' ', '\t']
-    };
-    for (col, field) in line
-        .split(sep)
-        .map(str::trim)
-        .filter(|f| sep.len() == 1 || !f.is_empty())
-        .enumerate()
-    {
-        let v: f64 = field
-            .parse()
-            .map_err(|_| format!("column {}: not a number: {field:?}", col + 1))?;
+    let mut push = |col: usize, field: &str| {
+        // ASCII trimming first (the common case), Unicode whitespace as TrackEval strips it.
+        let v = super::number::parse_f64(field.trim_ascii())
+            .or_else(|| super::number::parse_f64(field.trim()))
+            .ok_or_else(|| format!("column {}: not a number: {:?}", col + 1, field.trim()))?;
         if !v.is_finite() {
             return Err(format!(
-                "column {}: value must be finite, got {field}",
-                col + 1
+                "column {}: value must be finite, got {}",
+                col + 1,
+                field.trim()
             ));
         }
         out.push(v);
+        Ok(())
+    };
+    if line.contains(',') {
+        for (col, field) in line.split(',').enumerate() {
+            push(col, field)?;
+        }
+    } else {
+        for (col, field) in line
+            .split([' ', '\t'])
+            .filter(|f| !f.is_empty())
+            .enumerate()
+        {
+            push(col, field)?;
+        }
     }
     Ok(())
 }
@@ -88,10 +97,16 @@ fn parse(text: &str, path: &Path, kind: Kind, seq_length: Option<u32>) -> Result
         Kind::Gt | Kind::Detections => 7,
         Kind::Results => 6,
     };
-    let mut rows = Vec::with_capacity(text.len() / 40);
+    let mut rows = Vec::with_capacity(text.bytes().filter(|&b| b == b'\n').count() + 1);
     let mut vals = Vec::with_capacity(10);
     for (n, raw) in text.lines().enumerate() {
-        let line = raw.trim();
+        // ASCII trimming, then Unicode trimming only where a line ends in a non-ASCII byte.
+        let ascii = raw.trim_ascii();
+        let ends = ascii.as_bytes();
+        let line = match (ends.first(), ends.last()) {
+            (Some(a), Some(b)) if a.is_ascii() && b.is_ascii() => ascii,
+            _ => ascii.trim(),
+        };
         if line.is_empty() {
             continue;
         }
@@ -154,28 +169,34 @@ fn parse(text: &str, path: &Path, kind: Kind, seq_length: Option<u32>) -> Result
 
 /// TrackEval rejects a file in which one id appears twice in the same frame; so do we.
 fn check_unique_ids(rows: &[MotRecord], text: &str, path: &Path) -> Result<()> {
-    let mut seen = HashSet::with_capacity(rows.len());
-    for r in rows {
-        if !seen.insert((r.frame, r.id)) {
-            let line = text
-                .lines()
-                .enumerate()
-                .filter(|(_, l)| !l.trim().is_empty())
-                .filter_map(|(n, l)| {
-                    let mut v = Vec::new();
-                    split_numbers(l.trim(), &mut v).ok()?;
-                    (v[0] as u32 == r.frame && v[1] as i64 == r.id).then_some(n + 1)
-                })
-                .nth(1)
-                .unwrap_or(0);
-            return Err(Error::Parse {
-                path: path.to_path_buf(),
-                line,
-                msg: format!("id {} appears more than once in frame {}", r.id, r.frame),
-            });
-        }
-    }
-    Ok(())
+    let mut keys: Vec<(u32, i64)> = rows.iter().map(|r| (r.frame, r.id)).collect();
+    keys.sort_unstable();
+    let Some(&(frame, id)) = keys.windows(2).find(|w| w[0] == w[1]).map(|w| &w[0]) else {
+        return Ok(());
+    };
+    // The first row that repeats an earlier (frame, id), in file order.
+    let mut seen = HashSet::new();
+    let r = rows
+        .iter()
+        .find(|r| (r.frame, r.id) == (frame, id) && !seen.insert((r.frame, r.id)))
+        .copied()
+        .unwrap_or(rows[0]);
+    let line = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .filter_map(|(n, l)| {
+            let mut v = Vec::new();
+            split_numbers(l.trim(), &mut v).ok()?;
+            (v[0] as u32 == r.frame && v[1] as i64 == r.id).then_some(n + 1)
+        })
+        .nth(1)
+        .unwrap_or(0);
+    Err(Error::Parse {
+        path: path.to_path_buf(),
+        line,
+        msg: format!("id {} appears more than once in frame {}", r.id, r.frame),
+    })
 }
 
 /// Reads a ground-truth file (`gt/gt.txt`); frames must lie in `1..=seq_length`.

@@ -20,8 +20,8 @@ pub mod runner;
 pub mod sort;
 pub mod strongsort;
 
-pub use registry::{TrackerKind, build, parameters_help};
 pub use crate::io::{SequenceDetections, TrackOutput};
+pub use registry::{TrackerKind, build, parameters_help};
 pub use runner::{run_sequence, run_sequence_with};
 
 /// The detections of one frame, as a tracker receives them.

@@ -89,7 +89,7 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             crowdsort::io::write_results(&out.join(format!("{name}.txt")), &res)?;
         }
         let fps = frames as f64 / started.elapsed().as_secs_f64();
-        let (_, combined) = eval_cmd::score(&gt, &out, &seqs, Benchmark::Mot17, Split::Full)?;
+        let (_, combined) = eval_cmd::score(&gt, &out, &seqs, Benchmark::Mot17, Split::Full, 0)?;
         rows.push(Row {
             name: kind.name(),
             metrics: combined,

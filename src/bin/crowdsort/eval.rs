@@ -31,6 +31,10 @@ pub struct EvalArgs {
     /// Also write `{"sequences": {SEQ: {FIELD: value}}, "combined": {FIELD: value}}` here.
     #[arg(long, value_name = "OUT.json")]
     pub json: Option<PathBuf>,
+    /// Worker threads, one sequence each at a time (0: one per core); the results do not
+    /// depend on it.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
 }
 
 /// Parses a benchmark name for clap.
@@ -92,6 +96,7 @@ pub fn score(
     seqs: &[String],
     benchmark: Benchmark,
     split: Split,
+    threads: usize,
 ) -> Result<(Vec<Metrics>, Metrics)> {
     let files: Vec<SeqFiles> = seqs
         .iter()
@@ -101,8 +106,7 @@ pub fn score(
             tracker: tracker.join(format!("{s}.txt")),
         })
         .collect();
-    let data = eval::load_sequences(&files, benchmark, split)?;
-    let per_seq = eval::evaluate_all(&data)?;
+    let per_seq = eval::evaluate_files(&files, benchmark, split, threads)?;
     let combined = Metrics::combine(&per_seq);
     Ok((per_seq, combined))
 }
@@ -164,7 +168,14 @@ pub fn to_json(seqs: &[String], per_seq: &[Metrics], combined: &Metrics) -> serd
 pub fn run(args: &EvalArgs) -> Result<()> {
     let seqs = select_sequences(&args.gt, &args.tracker, args.seqs.as_deref())?;
     let started = std::time::Instant::now();
-    let (per_seq, combined) = score(&args.gt, &args.tracker, &seqs, args.benchmark, args.split)?;
+    let (per_seq, combined) = score(
+        &args.gt,
+        &args.tracker,
+        &seqs,
+        args.benchmark,
+        args.split,
+        args.threads,
+    )?;
     print_tables(&seqs, &per_seq, &combined);
     eprintln!(
         "evaluated {} sequence(s) in {:.3} s",

@@ -190,7 +190,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     }
     if let Some(gt) = &args.eval {
         let (per_seq, combined) =
-            eval_cmd::score(gt, &args.out, &names, args.benchmark, Split::Full)?;
+            eval_cmd::score(gt, &args.out, &names, args.benchmark, Split::Full, 0)?;
         eval_cmd::print_tables(&names, &per_seq, &combined);
     }
     Ok(())

@@ -216,7 +216,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     }
     if let Some(gt) = &args.eval {
         let (per_seq, combined) =
-            eval_cmd::score(gt, &args.out, &seqs, args.benchmark, Split::Full)?;
+            eval_cmd::score(gt, &args.out, &seqs, args.benchmark, Split::Full, 0)?;
         eval_cmd::print_tables(&seqs, &per_seq, &combined);
     }
     Ok(())

@@ -28,8 +28,8 @@ mod exec;
 mod pipelines;
 mod resident;
 
-pub use context::{GpuOptions, device_label};
 pub(crate) use context::GpuContext;
+pub use context::{GpuOptions, device_label};
 pub(crate) use pipelines::pipeline;
 pub(crate) use resident::{Resident, padded};
 
