@@ -1,8 +1,9 @@
 //! `crowdsort bench kernels`: time per call of every compute kernel on the CPU reference and
 //! on the Vulkan backend for several sizes, with the GPU's upload and read-back shares,
-//! printed as a table (the adapter's name next to every GPU figure), written as JSON
-//! (atomically) and plotted log-log as SVG. A fitted `t(n) = overhead + n * per_item` per
-//! kernel and backend gives the size at which the GPU would catch up with the CPU.
+//! printed as a table (the devices named once above it), written as JSON (atomically) and
+//! plotted as one small log-log panel per kernel (SVG). A least-squares fit
+//! `t(n) = overhead + n * per_item` over all sizes per kernel and backend ([`crate::fit`])
+//! gives the size at which the GPU would catch up with the CPU.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -13,7 +14,7 @@ use crowdsort::compute::{Backend, CpuBackend, GpuBackend, GpuOptions};
 use serde_json::json;
 
 use crate::kernels::{KERNELS, Workload};
-use crate::{plot, table};
+use crate::{fit, plot, table};
 
 /// Arguments of `crowdsort bench kernels`.
 #[derive(Args, Debug)]
@@ -27,8 +28,9 @@ pub struct BenchKernelsArgs {
     /// Comma-separated sizes: tracks (gallery or bank rows for cosine, min_bank and ema).
     #[arg(long, value_delimiter = ',', default_value = "100,1000,10000,100000")]
     pub tracks: Vec<usize>,
-    /// Comma-separated kernels (default: all).
-    #[arg(long, value_delimiter = ',')]
+    /// Comma-separated kernels (default: all of predict_xyah, predict_xysr, update, gating,
+    /// iou, cosine, min_bank, ema).
+    #[arg(long, value_delimiter = ',', value_parser = KERNELS)]
     pub kernels: Option<Vec<String>>,
     /// Detections per frame (the columns of every matrix kernel).
     #[arg(long, default_value_t = 100)]
@@ -105,20 +107,6 @@ fn measure(w: &mut Workload, u: &mut Under, min_time: f64) -> Result<(usize, f64
     Ok((calls, us(busy) / calls as f64, tr))
 }
 
-/// `t(n) = overhead + n * per_item` from the measured points (ascending `n`): `per_item` is
-/// the slope between the two largest sizes (the marginal cost once overheads are amortised),
-/// `overhead` what remains of the smallest size's time (at least 0).
-fn fit(points: &[(f64, f64)]) -> Option<(f64, f64)> {
-    let (Some(first), [.., p, q]) = (points.first(), points) else {
-        return None;
-    };
-    if q.0 <= p.0 {
-        return None;
-    }
-    let per_item = ((q.1 - p.1) / (q.0 - p.0)).max(0.0);
-    Some(((first.1 - per_item * first.0).max(0.0), per_item))
-}
-
 /// Runs `crowdsort bench kernels`.
 pub fn run(args: &BenchKernelsArgs) -> Result<()> {
     let kernels: Vec<String> = match &args.kernels {
@@ -146,10 +134,7 @@ pub fn run(args: &BenchKernelsArgs) -> Result<()> {
         for &n in &args.tracks {
             for (name, u) in under.iter_mut() {
                 let Some(mut w) = Workload::new(kernel, n, args.dets, args.dim) else {
-                    bail!(
-                        "unknown kernel {kernel:?} (expected one of {})",
-                        KERNELS.join(", ")
-                    );
+                    bail!("unknown kernel {kernel:?}");
                 };
                 let (calls, total_us, tr) = measure(&mut w, u, args.min_time)?;
                 samples.push(Sample {
@@ -197,11 +182,12 @@ pub fn run(args: &BenchKernelsArgs) -> Result<()> {
     Ok(())
 }
 
+/// The devices, once, then one row per kernel, size and backend.
 fn print_table(samples: &[Sample], gpu_label: &str) {
+    println!("devices: cpu = the CPU reference (this machine), gpu = {gpu_label}");
     let rows: Vec<(String, Vec<String>)> = samples
         .iter()
         .map(|s| {
-            let dev = if s.backend == "gpu" { gpu_label } else { "cpu" };
             let (up, rb, disp) = match s.transfers {
                 Some((u, r)) => (
                     format!("{u:.1}"),
@@ -211,9 +197,10 @@ fn print_table(samples: &[Sample], gpu_label: &str) {
                 None => ("-".into(), "-".into(), "-".into()),
             };
             (
-                format!("{} n={}", s.kernel, s.n),
+                s.kernel.clone(),
                 vec![
-                    format!("{} ({dev})", s.backend),
+                    s.n.to_string(),
+                    s.backend.to_string(),
                     format!("{:.1}", s.total_us),
                     up,
                     disp,
@@ -224,6 +211,7 @@ fn print_table(samples: &[Sample], gpu_label: &str) {
         })
         .collect();
     let header = [
+        "n",
         "backend",
         "us/call",
         "upload",
@@ -265,15 +253,20 @@ fn crossovers(
             .zip(&cpu)
             .map(|(g, c)| format!("n={}: {:.2}x", g.0, g.1 / c.1.max(1e-9)))
             .collect();
-        let (fc, fg) = (fit(&cpu), fit(&gpu));
+        let (fc, fg) = (fit::fit(&cpu), fit::fit(&gpu));
         for (b, f) in [("cpu", fc), ("gpu", fg)] {
-            if let Some((a, s)) = f {
-                fits.push(json!({"kernel": k, "backend": b, "overhead_us": a, "per_item_us": s}));
+            if let Some(f) = f {
+                fits.push(json!({"kernel": k, "backend": b, "overhead_us": f.overhead,
+                    "per_item_us": f.per_item, "rms_relative_residual": f.residual}));
             }
         }
-        let (Some((ac, bc)), Some((ag, bg))) = (fc, fg) else {
+        let (Some(c), Some(g)) = (fc, fg) else {
+            if let Some(c) = fc {
+                notes.push(format!("{k}: cpu {}", c.describe()));
+            }
             continue;
         };
+        let (ac, bc, ag, bg) = (c.overhead, c.per_item, g.overhead, g.per_item);
         let measured = if bg < bc {
             let n = ((ag - ac) / (bc - bg)).max(0.0);
             format!("the fitted lines cross at n ~ {n:.0}")
@@ -293,9 +286,10 @@ fn crossovers(
             "the CPU's per-item cost is too small to measure".to_string()
         };
         notes.push(format!(
-            "{k}: GPU/CPU time {} ({gpu_label}); cpu {ac:.1} us + {bc:.4} us/item, gpu {ag:.1} \
-             us + {bg:.4} us/item; {measured}; {hypothetical}",
-            ratios.join(", ")
+            "{k}: GPU/CPU time {}; cpu {}, gpu {}; {measured}; {hypothetical}",
+            ratios.join(", "),
+            c.describe(),
+            g.describe()
         ));
     }
     (fits, notes)

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use crowdsort::eval::{self, Benchmark, Metrics, SeqFiles, Split};
 
 use crate::table;
@@ -20,8 +20,8 @@ pub struct EvalArgs {
     pub tracker: PathBuf,
     /// Evaluation rules: MOT15 (no preprocessing), or MOT16/MOT17/MOT20 (pedestrians only,
     /// distractor-matched tracker boxes removed).
-    #[arg(long, default_value = "MOT17", value_parser = parse_benchmark)]
-    pub benchmark: Benchmark,
+    #[arg(long, value_enum, default_value_t = BenchmarkArg::Mot17)]
+    pub benchmark: BenchmarkArg,
     /// Comma-separated sequence names (default: every sequence in GT_DIR with a tracker file).
     #[arg(long, value_delimiter = ',')]
     pub seqs: Option<Vec<String>>,
@@ -37,9 +37,32 @@ pub struct EvalArgs {
     pub threads: usize,
 }
 
-/// Parses a benchmark name for clap.
-pub fn parse_benchmark(s: &str) -> Result<Benchmark, String> {
-    s.parse().map_err(|e: crowdsort::Error| e.to_string())
+/// The MOTChallenge benchmark whose rules apply (`--benchmark`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BenchmarkArg {
+    /// No preprocessing beyond dropping zero-marked ground truth (2D MOT 2015).
+    #[value(name = "MOT15", alias = "mot15")]
+    Mot15,
+    /// Pedestrians only; tracker boxes matched to distractors removed.
+    #[value(name = "MOT16", alias = "mot16")]
+    Mot16,
+    /// The MOT16 rules.
+    #[value(name = "MOT17", alias = "mot17")]
+    Mot17,
+    /// The MOT16 rules, non-MOT vehicles also distractors.
+    #[value(name = "MOT20", alias = "mot20")]
+    Mot20,
+}
+
+impl From<BenchmarkArg> for Benchmark {
+    fn from(b: BenchmarkArg) -> Self {
+        match b {
+            BenchmarkArg::Mot15 => Benchmark::Mot15,
+            BenchmarkArg::Mot16 => Benchmark::Mot16,
+            BenchmarkArg::Mot17 => Benchmark::Mot17,
+            BenchmarkArg::Mot20 => Benchmark::Mot20,
+        }
+    }
 }
 
 fn parse_split(s: &str) -> Result<Split, String> {
@@ -172,7 +195,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
         &args.gt,
         &args.tracker,
         &seqs,
-        args.benchmark,
+        args.benchmark.into(),
         args.split,
         args.threads,
     )?;

@@ -11,7 +11,7 @@ use anyhow::{Context, Result, bail};
 use crowdsort::detect::RgbImage;
 use crowdsort::io::images::IMAGE_EXTENSIONS;
 use crowdsort::io::{JpegDecoder, list_images, load_image_with, read_seqinfo};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::{ProgressBar, ProgressState, ProgressStyle};
 
 /// Frame rate assumed when neither `seqinfo.ini` nor the video says.
 pub const DEFAULT_FRAME_RATE: f64 = 30.0;
@@ -188,13 +188,28 @@ pub fn progress_bar(info: &SourceInfo) -> ProgressBar {
         Some(_) => ProgressBar::hidden(),
         None => ProgressBar::new_spinner(),
     };
-    bar.set_style(
-        ProgressStyle::with_template("{prefix:>16} [{bar:30}] {pos}/{len} frames {per_sec}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
+    bar.set_style(progress_style());
     bar.set_prefix(info.name.clone());
     bar
+}
+
+/// A rate as a whole number per second, e.g. `19824/s`.
+pub fn whole_rate(per_sec: f64) -> String {
+    format!("{:.0}/s", per_sec.max(0.0))
+}
+
+/// The style of every per-sequence progress bar: name, bar, frames done and the rate in whole
+/// frames per second.
+pub fn progress_style() -> ProgressStyle {
+    ProgressStyle::with_template("{prefix:>16} [{bar:30}] {pos}/{len} frames {rate}")
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .with_key(
+            "rate",
+            |state: &ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = w.write_str(&whole_rate(state.per_sec()));
+            },
+        )
+        .progress_chars("=> ")
 }
 
 /// Decodes the frames of a [`FrameList`] one at a time.
@@ -295,6 +310,13 @@ mod tests {
                 .save(dir.join(format!("{i:06}.png")))
                 .unwrap();
         }
+    }
+
+    #[test]
+    fn rates_are_whole_numbers() {
+        assert_eq!(whole_rate(19_824.4397), "19824/s");
+        assert_eq!(whole_rate(0.4), "0/s");
+        assert_eq!(whole_rate(2.5001), "3/s");
     }
 
     #[test]

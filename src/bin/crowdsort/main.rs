@@ -4,13 +4,17 @@
 mod backend;
 mod bench;
 mod bench_kernels;
+mod checks;
 mod demo;
 mod detect;
 mod eval;
+mod fit;
 mod frames;
 mod kernels;
 mod outputs;
 mod plot;
+mod presets;
+mod runtime_dir;
 mod source;
 mod table;
 mod track;
@@ -39,12 +43,14 @@ enum Command {
     /// Speed benchmarks.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
-    /// Detect objects in an image or a folder of images with a YOLO ONNX model.
+    /// Detect objects in an image, a folder of images or a video with a YOLO ONNX model.
     Detect(detect::DetectArgs),
 }
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
+    // SAFETY: nothing before this point (argument parsing) starts a thread.
+    let _runtime_dir = unsafe { runtime_dir::ensure() };
     let result = match cli.command {
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),

@@ -16,17 +16,19 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use crowdsort::compute::SharedBackend;
-use crowdsort::detect::{ClassSelector, DetectConfig, Detector, GpuDetect, Letterbox, RgbImage};
+use crowdsort::detect::{
+    ClassSelector, DetectConfig, Detection, Detector, GpuDetect, Letterbox, RgbImage,
+};
 use crowdsort::eval::Split;
-use crowdsort::io::{self, MotRecord};
-use crowdsort::trackers::{self, Detections, FrameInput, TrackOutput};
+use crowdsort::io::{self, MotRecord, TrackOutput};
+use crowdsort::trackers::{self, Detections, FrameInput};
 
 use crate::detect::{self, Backend as DetectBackend, JpegArg};
 use crate::eval as eval_cmd;
 use crate::frames::{self, FrameReader, SourceInfo};
 use crate::outputs::{Annotated, StageTimes, TrackLog, writer_thread};
 use crate::track::{TrackArgs, finish};
-use crate::video_out;
+use crate::{checks, presets, video_out};
 
 /// Detector options of `crowdsort track --source` (flattened into `TrackArgs`).
 #[derive(Args, Debug, Clone)]
@@ -35,8 +37,13 @@ pub struct SourceArgs {
     /// images in name order (a MOTChallenge `img1/`, `seqinfo.ini` beside it naming the
     /// sequence), a sequence folder with `seqinfo.ini`, or a video file/URL (needs `ffmpeg`).
     /// Several sources are tracked one after the other.
-    #[arg(long, value_name = "PATH", num_args = 1.., conflicts_with = "dets")]
+    #[arg(long, value_name = "PATH", num_args = 1..)]
     pub source: Vec<PathBuf>,
+    /// Name of the sequence of a single --source: its result is `OUT_DIR/SEQ.txt` and, with
+    /// --eval, its ground truth `GT_DIR/SEQ/` (default: `seqinfo.ini`'s name, else the folder's
+    /// or file's stem).
+    #[arg(long, value_name = "SEQ", requires = "source")]
+    pub name: Option<String>,
     /// YOLOv8-family ONNX model for `--source`.
     #[arg(long, value_name = "M.onnx", requires = "source")]
     pub model: Option<PathBuf>,
@@ -159,38 +166,49 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         bail!("--features-file, --warps-file and --seqs apply to --dets only");
     }
     let single = [&src.jsonl, &src.save_frames, &src.save_video];
-    if src.source.len() > 1 && single.iter().any(|o| o.is_some()) {
-        bail!("--jsonl, --save-frames and --save-video take a single --source");
+    if src.source.len() > 1 && (single.iter().any(|o| o.is_some()) || src.name.is_some()) {
+        bail!("--name, --jsonl, --save-frames and --save-video take a single --source");
     }
-    let sources: Vec<SourceInfo> = src
+    // Everything that can fail is checked before the first frame: configuration, sources,
+    // output folders, ground truth, ffmpeg, the model and the GPU.
+    let config = crate::track::read_config(args)?;
+    checks::tracker_config(args.tracker, config.as_deref(), args.config.as_deref())?;
+    let mut sources: Vec<SourceInfo> = src
         .source
         .iter()
         .map(|p| frames::resolve(p))
         .collect::<Result<_>>()?;
+    if let (Some(name), [info]) = (&src.name, sources.as_mut_slice()) {
+        info.name = name.clone();
+    }
+    let names: Vec<String> = sources.iter().map(|i| i.name.clone()).collect();
+    checks::writable_dir(&args.out, "--out")?;
+    if let Some(dir) = &src.save_frames {
+        checks::writable_dir(dir, "--save-frames")?;
+    }
+    if let Some(f) = &src.jsonl {
+        checks::writable_file(f, "--jsonl")?;
+    }
+    if let Some(gt) = &args.eval {
+        checks::ground_truth(gt, &names)?;
+    }
     if let Some(v) = &src.save_video {
+        checks::writable_file(v, "--save-video")?;
         video_out::require_ffmpeg(&format!("--save-video {}", v.display()))?;
     }
-    let config = match &args.config {
-        Some(p) => Some(
-            std::fs::read_to_string(p)
-                .with_context(|| format!("reading config {}", p.display()))?,
-        ),
-        None => None,
-    };
-    let gpu = detect::open_gpu(src.detect_backend, args.compute.adapter.as_deref())?;
     let detector = Detector::new(model, &detector_config(src))
         .with_context(|| format!("loading detector {}", model.display()))?;
+    let gpu = detect::open_gpu(src.detect_backend, args.compute.adapter.as_deref())?;
     let mut detector = detect::with_gpu(detector, gpu);
     let backend = args.compute.open()?;
-    let mut names = Vec::new();
     for info in &sources {
         run_sequence(args, info, config.as_deref(), &mut detector, &backend)
             .with_context(|| format!("sequence {}", info.name))?;
-        names.push(info.name.clone());
     }
     if let Some(gt) = &args.eval {
+        let benchmark = args.benchmark.into();
         let (per_seq, combined) =
-            eval_cmd::score(gt, &args.out, &names, args.benchmark, Split::Full, 0)?;
+            eval_cmd::score(gt, &args.out, &names, benchmark, Split::Full, 0)?;
         eval_cmd::print_tables(&names, &per_seq, &combined);
     }
     Ok(())
@@ -228,6 +246,7 @@ fn run_sequence(
     let mut rows: Vec<MotRecord> = Vec::new();
     let (mut tlwh, mut scores) = (Vec::new(), Vec::new());
     let mut frame = 0u32;
+    let mut all_scores: Vec<f32> = Vec::new();
     let mut drawing = annotate;
     for item in rx {
         let p = item?;
@@ -243,10 +262,13 @@ fn run_sequence(
         let t0 = Instant::now();
         tlwh.clear();
         scores.clear();
-        for d in dets.iter().filter(|d| d.w > 0.0 && d.h > 0.0) {
+        let keep =
+            |d: &&Detection| d.w > 0.0 && d.h > 0.0 && args.min_score.is_none_or(|m| d.score >= m);
+        for d in dets.iter().filter(keep) {
             tlwh.push(d.tlwh());
             scores.push(d.score);
         }
+        all_scores.extend_from_slice(&scores);
         let input = FrameInput {
             frame,
             detections: Detections {
@@ -308,12 +330,11 @@ fn run_sequence(
             )
         })?;
     }
-    eprintln!(
-        "{}: {frame} frames, {} boxes -> {}",
-        info.name,
-        rows.len(),
-        out.display()
-    );
+    eprintln!("{}", crate::track::summary(&info.name, frame, &rows, &out));
+    let hint = presets::hint(args.tracker, config, args.config.as_deref(), &all_scores);
+    if let Some(h) = hint {
+        eprintln!("{h}");
+    }
     times.print(frame, start.elapsed());
     Ok(())
 }

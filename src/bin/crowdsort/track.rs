@@ -5,24 +5,35 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
-use crowdsort::eval::{Benchmark, Split};
+use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
+use clap::{ArgGroup, Args};
+use crowdsort::eval::Split;
 use crowdsort::io::{self, MotRecord};
 use crowdsort::trackers::{self, SequenceDetections, TrackerKind, postprocess};
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 
 use crate::backend::BackendArgs;
-use crate::eval as eval_cmd;
+use crate::eval::{self as eval_cmd, BenchmarkArg};
+use crate::{checks, frames, presets};
+
+/// The two forms of `crowdsort track`, shown in its usage line.
+const USAGE: &str = "crowdsort track --dets DET_DIR --tracker TRACKER --out OUT_DIR [OPTIONS]
+       crowdsort track --source PATH.. --model M.onnx --tracker TRACKER --out OUT_DIR [OPTIONS]";
 
 /// Arguments of `crowdsort track`.
 #[derive(Args, Debug)]
-#[command(after_long_help = trackers::parameters_help())]
+#[command(
+    override_usage = USAGE,
+    after_long_help = long_help(),
+    group(ArgGroup::new("input").required(true).args(["dets", "source"])),
+)]
 pub struct TrackArgs {
     /// Folder with `<SEQ>/det/det.txt` and `<SEQ>/seqinfo.ini` per sequence.
-    #[arg(long, value_name = "DET_DIR", required_unless_present = "source")]
+    #[arg(long, value_name = "DET_DIR")]
     pub dets: Option<PathBuf>,
-    /// Tracker: sort, deepsort, bytetrack, ocsort or strongsort.
-    #[arg(long, value_parser = parse_kind)]
+    /// The tracker. deepsort and strongsort need appearance embeddings (--features-file, so
+    /// --dets only); sort, bytetrack and ocsort use boxes and scores alone.
+    #[arg(long, value_name = "TRACKER", value_parser = tracker_parser())]
     pub tracker: TrackerKind,
     /// TOML file with tracker parameters (the tracker's fields at top level; unknown keys are an
     /// error). Parameters not given keep their defaults, listed below.
@@ -60,8 +71,8 @@ pub struct TrackArgs {
     #[arg(long, value_name = "GT_DIR")]
     pub eval: Option<PathBuf>,
     /// Benchmark rules for `--eval`.
-    #[arg(long, default_value = "MOT17", value_parser = eval_cmd::parse_benchmark)]
-    pub benchmark: Benchmark,
+    #[arg(long, value_enum, default_value_t = BenchmarkArg::Mot17)]
+    pub benchmark: BenchmarkArg,
     /// Compute backend.
     #[command(flatten)]
     pub compute: BackendArgs,
@@ -73,6 +84,77 @@ pub struct TrackArgs {
 /// Parses a tracker name for clap.
 pub fn parse_kind(s: &str) -> Result<TrackerKind, String> {
     s.parse().map_err(|e: crowdsort::Error| e.to_string())
+}
+
+/// `--tracker`'s values, each with what it needs.
+fn tracker_parser() -> impl TypedValueParser<Value = TrackerKind> {
+    let values = TrackerKind::ALL.map(|k| {
+        let needs = if k.uses_embeddings() {
+            "boxes, scores and appearance embeddings (--features-file)"
+        } else {
+            "boxes and scores"
+        };
+        PossibleValue::new(k.name()).help(needs)
+    });
+    PossibleValuesParser::new(values).try_map(|s| s.parse::<TrackerKind>())
+}
+
+/// The long help's tail: every tracker's parameters (Rust doc links as plain names) and the
+/// YOLOv8 presets.
+fn long_help() -> String {
+    format!(
+        "{}\n{}",
+        plain_doc(
+            &trackers::parameters_help()
+                .replace("see [`OutputFilter`]", "the `filter.*` keys below")
+        ),
+        presets::help()
+    )
+}
+
+/// `text` with rustdoc links (``[`Name`]``, ``[`Name`](path)``) turned into `` `Name` ``.
+///
+/// ```text
+/// plain_doc("see [`A`] and [`B`](crate::b)") == "see `A` and `B`"
+/// ```
+pub fn plain_doc(text: &str) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(start) = rest.find("[`") {
+        let Some(len) = rest[start + 2..].find("`]") else {
+            break;
+        };
+        out.push_str(&rest[..start]);
+        out.push('`');
+        out.push_str(&rest[start + 2..start + 2 + len]);
+        out.push('`');
+        rest = &rest[start + 2 + len + 2..];
+        if rest.starts_with('(')
+            && let Some(end) = rest.find(')')
+        {
+            rest = &rest[end + 1..];
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+/// The text of `--config`, if given.
+pub fn read_config(args: &TrackArgs) -> Result<Option<String>> {
+    args.config
+        .as_ref()
+        .map(|p| {
+            std::fs::read_to_string(p).with_context(|| format!("reading config {}", p.display()))
+        })
+        .transpose()
+}
+
+/// Number of distinct track ids in `rows`.
+pub fn distinct_ids(rows: &[MotRecord]) -> usize {
+    let mut ids: Vec<i64> = rows.iter().map(|r| r.id).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    ids.len()
 }
 
 /// Sequence folders of `dir` holding `det_file` (or the named ones, which must).
@@ -162,44 +244,44 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     let Some(dets) = &args.dets else {
         return crate::source::run(args);
     };
-    let config = match &args.config {
-        Some(p) => Some(
-            std::fs::read_to_string(p)
-                .with_context(|| format!("reading config {}", p.display()))?,
-        ),
-        None => None,
-    };
+    let config = read_config(args)?;
     if args.tracker.uses_embeddings() && args.features_file.is_none() {
         bail!(
             "{} needs appearance embeddings: pass --features-file (e.g. reference/osnet_x0_25.npy)",
             args.tracker.name()
         );
     }
+    if args.input.name.is_some() {
+        bail!("--name names the sequence of a single --source; --dets uses the folder names");
+    }
+    // Everything that can fail is checked before the first frame: configuration, output
+    // folder, ground truth, and every sequence's input files.
+    checks::tracker_config(args.tracker, config.as_deref(), args.config.as_deref())?;
     let seqs = select_sequences(dets, &args.det_file, args.seqs.as_deref())?;
+    checks::writable_dir(&args.out, "--out")?;
+    if let Some(gt) = &args.eval {
+        checks::ground_truth(gt, &seqs)?;
+    }
+    let loaded = seqs
+        .iter()
+        .map(|name| {
+            load_sequence(
+                &dets.join(name),
+                &args.det_file,
+                args.features_file.as_deref(),
+                args.warps_file.as_deref(),
+                args.min_score,
+            )
+            .with_context(|| format!("sequence {name}"))
+        })
+        .collect::<Result<Vec<_>>>()?;
     let backend = args.compute.open()?;
-    for name in &seqs {
-        let dir = dets.join(name);
-        let (info, seq) = load_sequence(
-            &dir,
-            &args.det_file,
-            args.features_file.as_deref(),
-            args.warps_file.as_deref(),
-            args.min_score,
-        )
-        .with_context(|| format!("sequence {name}"))?;
+    for (name, (info, seq)) in seqs.iter().zip(&loaded) {
         let mut tracker =
-            trackers::build(args.tracker, config.as_deref(), info.frame_rate, &backend)
-                .with_context(|| match &args.config {
-                    Some(p) => format!("config {}", p.display()),
-                    None => "tracker configuration".into(),
-                })?;
-        let bar = ProgressBar::new(u64::from(info.seq_length)).with_style(
-            ProgressStyle::with_template("{prefix:>16} [{bar:30}] {pos}/{len} frames {per_sec}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar())
-                .progress_chars("=> "),
-        );
+            trackers::build(args.tracker, config.as_deref(), info.frame_rate, &backend)?;
+        let bar = ProgressBar::new(u64::from(info.seq_length)).with_style(frames::progress_style());
         bar.set_prefix(name.clone());
-        let rows = trackers::run_sequence_with(tracker.as_mut(), &seq, &mut |f| {
+        let rows = trackers::run_sequence_with(tracker.as_mut(), seq, &mut |f| {
             bar.set_position(u64::from(f))
         })
         .with_context(|| format!("sequence {name}"))?;
@@ -207,17 +289,39 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         let rows = finish(rows, args).with_context(|| format!("sequence {name}"))?;
         let out = args.out.join(format!("{name}.txt"));
         io::write_results(&out, &rows)?;
-        eprintln!(
-            "{name}: {} frames, {} boxes -> {}",
-            info.seq_length,
-            rows.len(),
-            out.display()
-        );
+        eprintln!("{}", summary(name, info.seq_length, &rows, &out));
     }
     if let Some(gt) = &args.eval {
-        let (per_seq, combined) =
-            eval_cmd::score(gt, &args.out, &seqs, args.benchmark, Split::Full, 0)?;
+        let benchmark = args.benchmark.into();
+        let (per_seq, combined) = eval_cmd::score(gt, &args.out, &seqs, benchmark, Split::Full, 0)?;
         eval_cmd::print_tables(&seqs, &per_seq, &combined);
     }
     Ok(())
+}
+
+/// The line printed per finished sequence: frames, result rows, distinct ids, file.
+pub fn summary(name: &str, frames: u32, rows: &[MotRecord], out: &Path) -> String {
+    format!(
+        "{name}: {frames} frames, {} result rows, {} track ids -> {}",
+        rows.len(),
+        distinct_ids(rows),
+        out.display()
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn doc_links_become_plain_names() {
+        assert_eq!(
+            plain_doc("see [`A`] and [`B`](crate::b)."),
+            "see `A` and `B`."
+        );
+        assert_eq!(plain_doc("no [link here"), "no [link here");
+        let help = long_help();
+        assert!(!help.contains("[`"), "{help}");
+        assert!(help.contains("the `filter.*` keys below"));
+    }
 }
