@@ -1,27 +1,15 @@
 //! Track annotations drawn straight into an RGB8 buffer for `crowdsort track --source`
-//! (`--save-frames`, `--save-video`): box outlines, the track id in digits of a built-in 3x5
-//! bitmap font (no font files), one stable colour per id (golden-ratio hues, as in common MOT
-//! visualisers) and a trail through the last centres of each track.
+//! (`--save-frames`, `--save-video`): box outlines, the track id on a tag in the built-in
+//! bitmap font of [`super::paint`] (sizes scaled with the frame height), one stable colour per
+//! id (golden-ratio hues, as in common MOT visualisers) and, for the tracks reported in the
+//! frame, a trail through their last centres.
 
 use std::collections::{HashMap, VecDeque};
 
 use image::RgbImage;
 
+use super::paint::{fill, label};
 use crate::io::TrackOutput;
-
-/// Digits 0-9 of a 3x5 bitmap font, row-major, the most significant of the 15 bits first.
-const DIGITS: [u16; 10] = [
-    0b111_101_101_101_111,
-    0b010_110_010_010_111,
-    0b111_001_111_100_111,
-    0b111_001_111_001_111,
-    0b101_101_111_001_001,
-    0b111_100_111_001_111,
-    0b111_100_111_101_111,
-    0b111_001_001_001_001,
-    0b111_101_111_101_111,
-    0b111_101_111_001_111,
-];
 
 /// The colour of track `id`: hue `frac(id * 0.618..)` at saturation 0.85 and value 0.95, so
 /// consecutive ids get well separated colours and an id keeps its colour for the whole video.
@@ -43,35 +31,12 @@ pub fn id_colour(id: u64) -> [u8; 3] {
     [q(r), q(g), q(b)]
 }
 
-/// Fills the rectangle `[x0, x1) x [y0, y1)`, clipped to the image.
-fn fill(img: &mut RgbImage, [x0, y0, x1, y1]: [i64; 4], colour: [u8; 3]) {
-    let (w, h) = img.dimensions();
-    for y in y0.max(0)..y1.min(i64::from(h)) {
-        for x in x0.max(0)..x1.min(i64::from(w)) {
-            img.put_pixel(x as u32, y as u32, image::Rgb(colour));
-        }
-    }
-}
-
-/// Draws the decimal digits of `n` with their top-left corner at `(x, y)`, each font pixel a
-/// `scale` x `scale` square, one font pixel between digits.
-pub fn draw_number(img: &mut RgbImage, n: u64, x: i64, y: i64, scale: i64, colour: [u8; 3]) {
-    for (k, ch) in n.to_string().bytes().enumerate() {
-        let glyph = DIGITS[usize::from(ch - b'0')];
-        let left = x + k as i64 * 4 * scale;
-        for bit in 0..15 {
-            if (glyph >> (14 - bit)) & 1 == 1 {
-                let (gx, gy) = (left + (bit % 3) * scale, y + (bit / 3) * scale);
-                fill(img, [gx, gy, gx + scale, gy + scale], colour);
-            }
-        }
-    }
-}
-
-/// Width in pixels of `n` drawn by [`draw_number`] at `scale`.
-pub fn number_width(n: u64, scale: i64) -> i64 {
-    let digits = n.to_string().len() as i64;
-    (digits * 4 - 1) * scale
+/// Outline width and text scale (font pixel size) for frames `height` pixels high: about 1/270
+/// of the height each, so tags stay readable on 1080p (4 px lines, 28 px tall digits) and
+/// small on 480p (2 px, 14 px).
+pub fn sizes_for_height(height: u32) -> (i64, i64) {
+    let s = (f64::from(height) / 270.0).round().max(1.0) as i64;
+    (s, s)
 }
 
 /// Draws a line `thickness` pixels wide from `a` to `b` (Bresenham).
@@ -112,13 +77,13 @@ impl TrackPainter {
         }
     }
 
-    /// Draws `tracks` (the tracker's output for `frame`) on `img`: outline, id label and trail.
-    /// Tracks with non-finite boxes are skipped; trails of ids unseen for `trail_len` frames
-    /// are forgotten.
+    /// Draws `tracks` (the tracker's output for `frame`) on `img`: outline, id tag and trail.
+    /// Only the tracks reported here get a trail (a track not shown keeps its history for when
+    /// it comes back); tracks with non-finite boxes are skipped; trails of ids unseen for
+    /// `trail_len` frames are forgotten.
     pub fn draw(&mut self, img: &mut RgbImage, frame: u32, tracks: &[TrackOutput]) {
         let (_, h) = img.dimensions();
-        let thickness = i64::from(h / 540).max(1) + 1;
-        let scale = i64::from(h / 360).max(1) + 1;
+        let (thickness, scale) = sizes_for_height(h);
         for t in tracks {
             if !t.tlwh.iter().all(|v| v.is_finite() && v.abs() < 1e7) {
                 continue;
@@ -135,7 +100,8 @@ impl TrackPainter {
         let trail_len = self.trail_len as u32;
         self.trails
             .retain(|_, (last, _)| frame.saturating_sub(*last) < trail_len.max(1));
-        for (id, (_, pts)) in &self.trails {
+        let shown = |id: &u64| tracks.iter().any(|t| t.id == *id);
+        for (id, (_, pts)) in self.trails.iter().filter(|(id, _)| shown(id)) {
             let colour = id_colour(*id);
             for (a, b) in pts.iter().zip(pts.iter().skip(1)) {
                 line(img, *a, *b, thickness, colour);
@@ -151,10 +117,7 @@ impl TrackPainter {
             fill(img, [x, y + bh - thickness, x + w, y + bh], colour);
             fill(img, [x, y, x + thickness, y + bh], colour);
             fill(img, [x + w - thickness, y, x + w, y + bh], colour);
-            let (lw, lh) = (number_width(t.id, scale) + 2 * scale, 7 * scale);
-            let top = if y - lh >= 0 { y - lh } else { y };
-            fill(img, [x, top, x + lw, top + lh], colour);
-            draw_number(img, t.id, x + scale, top + scale, scale, [255, 255, 255]);
+            label(img, &t.id.to_string(), (x, y), scale, colour);
         }
     }
 }
@@ -172,15 +135,44 @@ mod tests {
     }
 
     #[test]
-    fn digits_are_drawn_pixel_exact() {
-        let mut img = RgbImage::new(16, 8);
-        draw_number(&mut img, 17, 0, 0, 1, [255, 255, 255]);
-        let on = |x, y| img.get_pixel(x, y).0 == [255, 255, 255];
-        // "1": middle column lit on every row, top-left notch on row 1.
-        assert!(on(1, 0) && on(1, 4) && on(0, 1) && !on(0, 0));
-        // "7" starts at x = 4: full top row, right column below.
-        assert!(on(4, 0) && on(6, 0) && on(6, 4) && !on(4, 4));
-        assert_eq!(number_width(17, 1), 7);
+    fn sizes_scale_with_the_frame_height() {
+        assert_eq!(sizes_for_height(1080), (4, 4));
+        assert_eq!(sizes_for_height(720), (3, 3));
+        assert_eq!(sizes_for_height(480), (2, 2));
+        assert_eq!(sizes_for_height(100), (1, 1));
+        // A 1080p tag: digits 7 font pixels of 4 px, on a tag 9 x 4 px high above the box.
+        let mut img = RgbImage::new(1920, 1080);
+        let mut painter = TrackPainter::new(30);
+        painter.draw(&mut img, 1, &[track(12, [500.0, 500.0, 100.0, 200.0])]);
+        let c = id_colour(12);
+        assert_eq!(img.get_pixel(500, 500 - 36).0, c); // top-left of the tag
+        assert_ne!(img.get_pixel(500, 500 - 37).0, c);
+        let tag_w = super::super::paint::text_width("12", 4) + 8;
+        assert_eq!(img.get_pixel(500 + tag_w as u32 - 1, 480).0, c);
+        assert_ne!(img.get_pixel(500 + tag_w as u32, 480).0, c);
+        assert_eq!(img.get_pixel(503, 600).0, c); // 4 px outline
+        assert_eq!(img.get_pixel(504, 600).0, [0, 0, 0]);
+    }
+
+    #[test]
+    fn trails_only_for_tracks_reported_in_the_frame() {
+        let t = |id, x| track(id, [x, 40.0, 20.0, 30.0]);
+        let mut painter = TrackPainter::new(30);
+        let mut img = RgbImage::new(200, 100);
+        painter.draw(&mut img, 1, &[t(3, 10.0), t(4, 120.0)]);
+        painter.draw(&mut img, 2, &[t(3, 40.0), t(4, 150.0)]);
+        // Both trails on frame 2 (between the centres 20 -> 50 and 130 -> 160, at y = 55).
+        assert_eq!(img.get_pixel(35, 55).0, id_colour(3));
+        assert_eq!(img.get_pixel(145, 55).0, id_colour(4));
+        // Frame 3 reports only track 4: no trail of track 3 is drawn.
+        let mut img = RgbImage::new(200, 100);
+        painter.draw(&mut img, 3, &[t(4, 160.0)]);
+        assert_eq!(img.get_pixel(35, 55).0, [0, 0, 0]);
+        assert_eq!(img.get_pixel(145, 55).0, id_colour(4));
+        // Track 3 returns: its trail joins its old centres again.
+        let mut img = RgbImage::new(200, 100);
+        painter.draw(&mut img, 4, &[t(3, 60.0), t(4, 170.0)]);
+        assert_eq!(img.get_pixel(35, 55).0, id_colour(3));
     }
 
     #[test]

@@ -4,8 +4,8 @@
 //! [`letterbox`] (OpenCV `INTER_LINEAR` resize, grey 114 padding), [`decode`] (head decoding,
 //! per-class NMS, mapping back to image pixels), [`session`] (model checks and the ONNX
 //! Runtime run), [`ortlib`] (finding the ONNX Runtime library), [`config`] (settings and class
-//! names), [`draw`] (box outlines for annotated images) and [`annotate`] (tracks: ids, colours,
-//! trails). [`gpu`] is the WGSL twin of the letterbox and the head decoding, on the device
+//! names), [`draw`] (boxes with class label and score for annotated images), [`annotate`]
+//! (tracks: ids, colours, trails) and [`paint`] (their rectangles and bitmap font). [`gpu`] is the WGSL twin of the letterbox and the head decoding, on the device
 //! context of [`crate::compute::gpu`]. Frames are read by [`crate::io::images`].
 
 pub mod annotate;
@@ -15,6 +15,7 @@ pub mod draw;
 pub mod gpu;
 pub mod letterbox;
 pub mod ortlib;
+pub mod paint;
 pub mod session;
 
 pub use config::{ClassSelector, DetectConfig, GraphOptimization};

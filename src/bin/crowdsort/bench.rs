@@ -1,5 +1,7 @@
-//! `crowdsort bench trackers` (and the dispatch to `bench kernels`): tracker-only speed with detections preloaded, printed as a table
-//! and optionally written as JSON `{"trackers": {NAME: {"fps", "frames", "seconds", "detections"}}}`.
+//! `crowdsort bench trackers` (and the dispatch to `bench kernels`): tracker-only speed with
+//! detections preloaded, printed as a table that says which embeddings the appearance trackers
+//! ran on, and optionally written as JSON
+//! `{"trackers": {NAME: {"fps", "frames", "seconds", "detections", "embeddings"}}}`.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -54,6 +56,16 @@ pub struct BenchTrackersArgs {
     pub compute: BackendArgs,
 }
 
+/// What the `embeddings` column says for `kind`: `-` for the trackers without appearance,
+/// `random 512-d` for synthetic embeddings, `file` for `--features-file`.
+pub fn embeddings_label(kind: TrackerKind, synthetic: bool, dim: usize) -> String {
+    match (kind.uses_embeddings(), synthetic) {
+        (false, _) => "-".into(),
+        (true, true) => format!("random {dim}-d"),
+        (true, false) => "file".into(),
+    }
+}
+
 /// Runs `crowdsort bench ...`.
 pub fn run(cmd: &BenchCommand) -> Result<()> {
     let args = match cmd {
@@ -79,6 +91,7 @@ pub fn run(cmd: &BenchCommand) -> Result<()> {
     let backend = args.compute.open()?;
     let frames: usize = seqs.iter().map(|(_, s)| s.frames.len()).sum();
     let detections: usize = seqs.iter().map(|(_, s)| s.tlwh.len()).sum();
+    let synthetic = args.features_file.is_none();
     let mut rows = Vec::new();
     let mut doc = serde_json::Map::new();
     for &kind in &args.tracker {
@@ -92,6 +105,7 @@ pub fn run(cmd: &BenchCommand) -> Result<()> {
             best = best.min(started.elapsed().as_secs_f64());
         }
         let fps = frames as f64 / best;
+        let embeddings = embeddings_label(kind, synthetic, args.embedding_dim);
         rows.push((
             kind.name().to_string(),
             vec![
@@ -99,21 +113,29 @@ pub fn run(cmd: &BenchCommand) -> Result<()> {
                 frames.to_string(),
                 format!("{best:.4}"),
                 detections.to_string(),
+                embeddings.clone(),
             ],
         ));
         doc.insert(
             kind.name().to_string(),
-            serde_json::json!({"fps": fps, "frames": frames, "seconds": best, "detections": detections}),
+            serde_json::json!({"fps": fps, "frames": frames, "seconds": best,
+                "detections": detections, "embeddings": embeddings}),
         );
     }
     println!(
         "{}",
         table::render(
             &format!("tracker ({})", backend.name()),
-            &["fps", "frames", "seconds", "detections"],
+            &["fps", "frames", "seconds", "detections", "embeddings"],
             &rows
         )
     );
+    if synthetic && args.tracker.iter().any(|k| k.uses_embeddings()) {
+        println!(
+            "random: seeded random unit vectors (no --features-file); the appearance trackers \
+             do the work of real embeddings but their tracks mean nothing"
+        );
+    }
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&serde_json::json!({ "trackers": doc }))?;
         crowdsort::io::write_atomic(path, text.as_bytes())?;

@@ -1,6 +1,7 @@
 //! `crowdsort detect`: runs a YOLO ONNX detector (Ultralytics YOLOv8 pre- and post-processing,
-//! see `crowdsort::detect`) over an image or a folder of images, writes the boxes as JSON and
-//! optionally annotated images, and prints per-stage timings.
+//! see `crowdsort::detect`) over an image, a folder of images or a video, prints a summary
+//! (boxes per class; every box of a single image) on stdout, writes the boxes as JSON and
+//! optionally annotated images (boxes, labels and scores), and prints per-stage timings.
 
 use std::io::Cursor;
 use std::path::PathBuf;
@@ -11,11 +12,12 @@ use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use crowdsort::compute::GpuOptions;
 use crowdsort::detect::GpuDetect;
-use crowdsort::detect::draw::draw_detections;
+use crowdsort::detect::draw::{draw_detections, line_width};
 use crowdsort::detect::{ClassSelector, DetectConfig, Detection, Detector};
 use crowdsort::io::JpegDecoder;
 use serde::Serialize;
 
+use crate::checks;
 use crate::frames::{self, FrameList, FrameReader};
 
 /// Where the pre- and post-processing run.
@@ -126,7 +128,8 @@ pub struct DetectArgs {
     /// Write `[{"frame": 1, "boxes": [{"x", "y", "w", "h", "score", "class", "label"}]}]` here.
     #[arg(long, value_name = "OUT.json")]
     pub json: Option<PathBuf>,
-    /// Write annotated copies of the images (box outlines, one colour per class) here.
+    /// Write annotated copies of the images here (box outlines in one colour per class with
+    /// class name and score; line width and text scaled with the image).
     #[arg(long, value_name = "DIR")]
     pub save: Option<PathBuf>,
 }
@@ -181,7 +184,14 @@ impl Timings {
 
 /// Runs `crowdsort detect`.
 pub fn run(args: &DetectArgs) -> Result<()> {
-    let gpu = open_gpu(args.backend, args.adapter.as_deref())?;
+    // Cheap checks first: the source, the output paths; then the model and the GPU.
+    let info = frames::resolve(&args.source)?;
+    if let Some(dir) = &args.save {
+        checks::writable_dir(dir, "--save")?;
+    }
+    if let Some(path) = &args.json {
+        checks::writable_file(path, "--json")?;
+    }
     let config = DetectConfig {
         input_size: args.imgsz,
         conf: args.conf,
@@ -195,22 +205,19 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         intra_threads: args.threads,
         ..DetectConfig::default()
     };
-    let mut detector = with_gpu(Detector::new(&args.model, &config)?, gpu);
-    let info = frames::resolve(&args.source)?;
+    let detector = Detector::new(&args.model, &config)?;
+    let gpu = open_gpu(args.backend, args.adapter.as_deref())?;
+    let mut detector = with_gpu(detector, gpu);
     let files = match &info.list {
         FrameList::Images(files) => Some(files.clone()),
         FrameList::Video { .. } => None,
     };
     let mut reader = FrameReader::open(&info.list, args.jpeg_decoder.into())?;
     let names = detector.names().to_vec();
-    if let Some(dir) = &args.save {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    }
     let bar = frames::progress_bar(&info);
 
     let mut timings = Timings::default();
     let mut frames = Vec::new();
-    let mut total_boxes = 0;
     loop {
         let t = Instant::now();
         let Some(mut img) = reader.next_frame()? else {
@@ -230,9 +237,8 @@ pub fn run(args: &DetectArgs) -> Result<()> {
         timings.preprocess += times.preprocess;
         timings.inference += times.inference;
         timings.postprocess += times.postprocess;
-        total_boxes += dets.len();
         if let Some(dir) = &args.save {
-            save_annotated(&mut img, &dets, dir, &file)?;
+            save_annotated(&mut img, &dets, &names, dir, &file)?;
         }
         frames.push(JsonFrame {
             frame: i + 1,
@@ -245,22 +251,56 @@ pub fn run(args: &DetectArgs) -> Result<()> {
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&frames)?;
         crowdsort::io::write_atomic(path, text.as_bytes())?;
+        eprintln!("wrote {}", path.display());
     }
-    eprintln!(
-        "{} frames, {total_boxes} boxes ({:.2} per frame)",
+    if let Some(dir) = &args.save {
+        eprintln!(
+            "wrote {} annotated frame(s) to {}",
+            frames.len(),
+            dir.display()
+        );
+    }
+    print!("{}", summary(&frames));
+    timings.print(frames.len());
+    Ok(())
+}
+
+/// The stdout summary: frames and boxes, boxes per class, and every box of a single frame.
+fn summary(frames: &[JsonFrame<'_>]) -> String {
+    let boxes: Vec<&JsonBox<'_>> = frames.iter().flat_map(|f| &f.boxes).collect();
+    let mut s = format!(
+        "{} frame(s), {} boxes ({:.2} per frame)\n",
         frames.len(),
-        total_boxes as f64 / frames.len().max(1) as f64
+        boxes.len(),
+        boxes.len() as f64 / frames.len().max(1) as f64
     );
-    if frames.len() == 1 {
-        for b in &frames[0].boxes {
-            eprintln!(
-                "  {:<14} {:.3}  x {:.1} y {:.1} w {:.1} h {:.1}",
+    let mut classes: Vec<(usize, &str, usize)> = Vec::new();
+    for b in &boxes {
+        match classes.iter_mut().find(|c| c.0 == b.class) {
+            Some(c) => c.2 += 1,
+            None => classes.push((b.class, b.label, 1)),
+        }
+    }
+    classes.sort_by_key(|c| (std::cmp::Reverse(c.2), c.0));
+    if !classes.is_empty() {
+        let per: Vec<String> = classes
+            .iter()
+            .map(|(id, label, n)| match label {
+                &"" => format!("class {id}: {n}"),
+                l => format!("{l}: {n}"),
+            })
+            .collect();
+        s += &format!("per class: {}\n", per.join(", "));
+    }
+    if let [one] = frames {
+        for b in &one.boxes {
+            s += &format!(
+                "  {:<14} {:.3}  x {:.1} y {:.1} w {:.1} h {:.1}\n",
                 b.label, b.score, b.x, b.y, b.w, b.h
             );
         }
     }
-    timings.print(frames.len());
-    Ok(())
+    s
 }
 
 fn json_box<'a>(d: &Detection, names: &'a [String]) -> JsonBox<'a> {
@@ -280,10 +320,12 @@ fn json_box<'a>(d: &Detection, names: &'a [String]) -> JsonBox<'a> {
 fn save_annotated(
     img: &mut image::RgbImage,
     dets: &[Detection],
+    names: &[String],
     dir: &std::path::Path,
     source: &std::path::Path,
 ) -> Result<()> {
-    draw_detections(img, dets, 2);
+    let (w, h) = img.dimensions();
+    draw_detections(img, dets, names, line_width(w, h));
     let name = source
         .file_name()
         .context("image path without a file name")?;

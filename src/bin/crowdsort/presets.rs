@@ -65,10 +65,11 @@ pub fn hint(
         format!("for YOLOv8 detections try --config {preset}")
     };
     Some(format!(
-        "hint: {:.0}% of the {} detections score below {}'s {key} = {thresh} and {effect}; {advice}",
+        "hint: {:.0}% of the {} detections score below {}'s {key} = {} and {effect}; {advice}",
         100.0 * below as f64 / scores.len() as f64,
         scores.len(),
         kind.name(),
+        thresh as f32,
     ))
 }
 
