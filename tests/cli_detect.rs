@@ -57,6 +57,19 @@ fn json_and_annotated_images_for_a_folder() {
         stderr.contains("inference") && stderr.contains("ms/frame"),
         "{stderr}"
     );
+    // A summary on stdout, and a `wrote` line per output on stderr.
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.starts_with("2 frame(s), 6 boxes (3.00 per frame)\n"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("per class: cat: 6"), "{stdout}");
+    assert!(
+        stderr.contains(&format!("wrote {}", json.display())),
+        "{stderr}"
+    );
+    let wrote_save = format!("wrote 2 annotated frame(s) to {}", save.display());
+    assert!(stderr.contains(&wrote_save), "{stderr}");
 
     let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let frames_json = v.as_array().unwrap();
@@ -81,9 +94,12 @@ fn json_and_annotated_images_for_a_folder() {
 
 #[test]
 fn missing_library_gives_one_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let img = dir.path().join("a.png");
+    image::RgbImage::new(8, 8).save(&img).unwrap();
     let out = crowdsort(&[
         "--source",
-        tiny_model().to_str().unwrap(), // any existing file: the model is loaded first
+        img.to_str().unwrap(),
         "--model",
         tiny_model().to_str().unwrap(),
     ])
@@ -104,7 +120,11 @@ fn missing_library_gives_one_clear_error() {
 fn gpu_backend_without_adapter_is_an_error() {
     let model = tiny_model();
     let model = model.to_str().unwrap();
-    let out = crowdsort(&["--source", model, "--model", model, "--backend", "gpu"])
+    let dir = tempfile::tempdir().unwrap();
+    let img = dir.path().join("a.png");
+    image::RgbImage::new(8, 8).save(&img).unwrap();
+    let img = img.to_str().unwrap();
+    let out = crowdsort(&["--source", img, "--model", model, "--backend", "gpu"])
         .env("CROWDSORT_ADAPTER", "no-such-adapter")
         .output()
         .unwrap();

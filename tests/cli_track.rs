@@ -176,3 +176,167 @@ fn bench_trackers_writes_the_documented_json() {
         assert!(t["detections"].as_u64().unwrap() > 1000);
     }
 }
+
+#[test]
+fn one_of_dets_or_source_is_required_and_the_usage_shows_both_forms() {
+    let forms = [
+        "Usage: crowdsort track --dets DET_DIR --tracker TRACKER --out OUT_DIR [OPTIONS]",
+        "       crowdsort track --source PATH.. --model M.onnx --tracker TRACKER --out OUT_DIR",
+    ];
+    let o = crowdsort(&["track", "--tracker", "sort", "--out", "x"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert!(
+        err.contains("<--dets <DET_DIR>|--source <PATH>...>"),
+        "{err}"
+    );
+    let o = crowdsort(&[
+        "track",
+        "--dets",
+        "a",
+        "--source",
+        "b",
+        "--tracker",
+        "sort",
+        "--out",
+        "x",
+    ]);
+    let conflict = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        conflict.contains("'--dets <DET_DIR>' cannot be used with '--source <PATH>...'"),
+        "{conflict}"
+    );
+    for text in [&err, &conflict] {
+        for form in forms {
+            assert!(text.contains(form), "{form:?} missing from\n{text}");
+        }
+    }
+}
+
+#[test]
+fn summary_counts_result_rows_and_track_ids() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    #[rustfmt::skip]
+    let o = crowdsort(&[
+        "track", "--dets", "assets/demo/gt", "--seqs", "DEMO-01", "--tracker", "sort",
+        "--out", out.to_str().unwrap(),
+    ]);
+    ok(&o);
+    let rows = crowdsort::io::read_results(&out.join("DEMO-01.txt"), 150).unwrap();
+    let mut ids: Vec<i64> = rows.iter().map(|r| r.id).collect();
+    ids.sort_unstable();
+    ids.dedup();
+    assert!(rows.len() > ids.len() && ids.len() > 1);
+    let want = format!(
+        "DEMO-01: 150 frames, {} result rows, {} track ids -> {}",
+        rows.len(),
+        ids.len(),
+        out.join("DEMO-01.txt").display()
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(&want), "{want:?} not in\n{err}");
+}
+
+#[test]
+fn bad_outputs_and_missing_ground_truth_fail_before_tracking() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, empty_gt, file) = (
+        dir.path().join("out"),
+        dir.path().join("gt"),
+        dir.path().join("a-file"),
+    );
+    std::fs::create_dir_all(&empty_gt).unwrap();
+    std::fs::write(&file, "x").unwrap();
+    let run = |out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "track",
+            "--dets",
+            "assets/demo/gt",
+            "--tracker",
+            "bytetrack",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let o = crowdsort(&args);
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let err = run(&out, &["--eval", empty_gt.to_str().unwrap()]);
+    assert!(
+        err.contains("--eval") && err.contains("DEMO-01") && err.contains("seqinfo.ini"),
+        "{err}"
+    );
+    // Nothing was tracked: no result file, no summary line.
+    assert!(
+        !out.join("DEMO-01.txt").exists() && !err.contains("frames,"),
+        "{err}"
+    );
+    let err = run(&file, &[]);
+    assert!(
+        err.contains("--out") && err.contains("not a folder"),
+        "{err}"
+    );
+    let err = run(&out, &["--config", "assets/configs/ocsort_yolov8.toml"]);
+    assert!(
+        err.contains("det_thresh") && !out.join("DEMO-01.txt").exists(),
+        "{err}"
+    );
+}
+
+#[test]
+fn bench_trackers_says_when_embeddings_are_random() {
+    #[rustfmt::skip]
+    let out = ok(&crowdsort(&[
+        "bench", "trackers", "--dets", "assets/demo/gt", "--seqs", "DEMO-01", "--repeat", "1",
+        "--tracker", "sort,deepsort",
+    ]));
+    let row = |name: &str| {
+        out.lines()
+            .find(|l| l.starts_with(name))
+            .unwrap_or_else(|| panic!("{out}"))
+            .split_whitespace()
+            .skip(5)
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    assert_eq!(row("sort "), "-");
+    assert_eq!(row("deepsort"), "random 512-d");
+    assert!(out.contains("random: seeded random unit vectors"), "{out}");
+    #[rustfmt::skip]
+    let out = ok(&crowdsort(&[
+        "bench", "trackers", "--dets", "assets/demo/gt", "--seqs", "DEMO-01", "--repeat", "1",
+        "--tracker", "deepsort", "--features-file", "reference/features.npy",
+    ]));
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("deepsort") && l.ends_with("file")),
+        "{out}"
+    );
+    assert!(!out.contains("random"), "{out}");
+}
+
+#[test]
+fn help_lists_values_presets_and_no_doc_links() {
+    let help = ok(&crowdsort(&["track", "--help"]));
+    assert!(!help.contains("[`"), "rustdoc link in help");
+    for v in ["MOT15", "MOT16", "MOT17", "MOT20"] {
+        assert!(help.contains(&format!("- {v}:")), "{v}");
+    }
+    assert!(
+        help.contains("- deepsort:   boxes, scores and appearance embeddings (--features-file)")
+    );
+    assert!(help.contains("- sort:       boxes and scores"));
+    for t in ["sort", "deepsort", "bytetrack", "ocsort", "strongsort"] {
+        assert!(
+            help.contains(&format!("assets/configs/{t}_yolov8.toml")),
+            "{t}"
+        );
+    }
+    let top = ok(&crowdsort(&["--help"]));
+    assert!(
+        top.contains("an image, a folder of images or a video"),
+        "{top}"
+    );
+}

@@ -145,3 +145,103 @@ fn dets_or_source_is_required() {
     assert!(!res.status.success());
     assert!(stderr.contains("--dets"), "{stderr}");
 }
+
+/// A clip folder of `n` MOT17-09 frames (1920x1080) in a temporary folder.
+fn clip(mini: &Path, n: usize) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let frames = dir.path().join("clip/img1");
+    std::fs::create_dir_all(&frames).unwrap();
+    for i in 1..=n {
+        let f = format!("{i:06}.jpg");
+        std::fs::copy(mini.join("MOT17-09-FRCNN/img1").join(&f), frames.join(&f)).unwrap();
+    }
+    dir
+}
+
+#[test]
+fn missing_ground_truth_fails_before_the_first_frame() {
+    // No model is needed to find out: the check comes before the model is loaded.
+    let dir = tempfile::tempdir().unwrap();
+    let frames = dir.path().join("clip/img1");
+    std::fs::create_dir_all(&frames).unwrap();
+    image::RgbImage::new(8, 8)
+        .save(frames.join("000001.png"))
+        .unwrap();
+    let (out, gt) = (dir.path().join("out"), dir.path().join("gt"));
+    std::fs::create_dir_all(gt.join("clip")).unwrap();
+    #[rustfmt::skip]
+    let res = track(&[
+        "--source", s(&frames), "--model", "no-such-model.onnx", "--tracker", "sort",
+        "--out", s(&out), "--eval", s(&gt), "--name", "NAMED",
+    ]);
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert!(!res.status.success());
+    // `--name` names the ground-truth folder too.
+    assert!(
+        err.contains("sequence NAMED") && err.contains("NAMED/seqinfo.ini"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("no-such-model") && !out.join("NAMED.txt").exists(),
+        "{err}"
+    );
+    #[rustfmt::skip]
+    let res = track(&[
+        "--source", s(&frames), s(&frames), "--model", "m.onnx", "--tracker", "sort",
+        "--out", s(&out), "--name", "X",
+    ]);
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert!(
+        err.contains("--name, --jsonl, --save-frames and --save-video take a single --source"),
+        "{err}"
+    );
+}
+
+#[test]
+fn name_and_hint_when_thresholds_drop_most_detections() {
+    let Some((model, mini)) = inputs() else {
+        return;
+    };
+    let dir = clip(&mini, 3);
+    let (frames, out) = (dir.path().join("clip/img1"), dir.path().join("out"));
+    let run = |extra: &[&str]| {
+        #[rustfmt::skip]
+        let mut args = vec![
+            "--source", s(&frames), "--model", s(&model), "--tracker", "ocsort",
+            "--classes", "person", "--out", s(&out), "--name", "MY-SEQ",
+        ];
+        args.extend(extra);
+        let res = track(&args);
+        let err = String::from_utf8_lossy(&res.stderr).into_owned();
+        assert!(res.status.success(), "{err}");
+        err
+    };
+    let err = run(&[]);
+    let hint = err
+        .lines()
+        .find(|l| l.starts_with("hint: "))
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(
+        hint.contains("detections score below ocsort's det_thresh = 0.6 and are not associated")
+            && hint.ends_with("try --config assets/configs/ocsort_yolov8.toml"),
+        "{hint}"
+    );
+    let pct: f64 = hint["hint: ".len()..]
+        .split('%')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(pct > 50.0 && pct <= 100.0, "{hint}");
+    let default_rows = crowdsort::io::read_results(&out.join("MY-SEQ.txt"), 3).unwrap();
+    // The preset keeps most of them: no hint, and more people tracked.
+    let err = run(&["--config", "assets/configs/ocsort_yolov8.toml"]);
+    assert!(!err.contains("hint:"), "{err}");
+    let preset_rows = crowdsort::io::read_results(&out.join("MY-SEQ.txt"), 3).unwrap();
+    assert!(
+        preset_rows.len() > default_rows.len(),
+        "{} vs {}",
+        preset_rows.len(),
+        default_rows.len()
+    );
+}
