@@ -209,13 +209,13 @@ mod tests {
             HEADER + 2.0 * PANEL_H + MARGIN,
         );
         assert!(svg.contains(&format!("width=\"{w}\" height=\"{h}\"")));
-        for attr in ["x=\"", "x1=\"", "x2=\"", "cx=\""] {
+        for attr in [" x=\"", " x1=\"", " x2=\"", " cx=\""] {
             for v in svg.split(attr).skip(1) {
                 let v: f64 = v.split('"').next().unwrap().parse().unwrap();
                 assert!((0.0..=w).contains(&v), "{attr}{v}");
             }
         }
-        for attr in ["y=\"", "y1=\"", "y2=\"", "cy=\""] {
+        for attr in [" y=\"", " y1=\"", " y2=\"", " cy=\""] {
             for v in svg.split(attr).skip(1) {
                 let v: f64 = v.split('"').next().unwrap().parse().unwrap();
                 assert!((0.0..=h).contains(&v), "{attr}{v}");
