@@ -38,18 +38,38 @@ pub fn prepare_sequence(
         Split::ValHalf => (n / 2 + 2, n.saturating_sub(n / 2 + 1)),
     };
     let mut pre = Preprocessor::new(&info.name, benchmark);
-    let (gt, gt_starts) = group_by_frame(gt, first, num_timesteps);
-    let (tr, tr_starts) = group_by_frame(tracker, first, num_timesteps);
+    let (gt_order, gt_starts) = group_by_frame(gt, first, num_timesteps);
+    let (tr_order, tr_starts) = group_by_frame(tracker, first, num_timesteps);
+    // An upper bound of the similarity entries (every gt row against every tracker box), so
+    // that the flat array is never moved while it grows.
+    let bound: usize = (0..num_timesteps as usize)
+        .map(|t| (gt_starts[t + 1] - gt_starts[t]) * (tr_starts[t + 1] - tr_starts[t]))
+        .sum();
+    pre.data.similarity.reserve(bound);
+    // Each frame's rows are gathered into reused buffers, in file order.
+    let (mut gt_t, mut tr_t) = (Vec::new(), Vec::new());
     for t in 0..num_timesteps as usize {
-        let gt_t = &gt[gt_starts[t]..gt_starts[t + 1]];
-        pre.frame(t, gt_t, &tr[tr_starts[t]..tr_starts[t + 1]])?;
+        gt_t.clear();
+        gt_t.extend(
+            gt_order[gt_starts[t]..gt_starts[t + 1]]
+                .iter()
+                .map(|&i| gt[i]),
+        );
+        tr_t.clear();
+        tr_t.extend(
+            tr_order[tr_starts[t]..tr_starts[t + 1]]
+                .iter()
+                .map(|&i| tracker[i]),
+        );
+        pre.frame(t, &gt_t, &tr_t)?;
     }
     Ok(pre.finish())
 }
 
-/// Stable sort of the records of frames `first..first + count` by frame (file order kept within
-/// a frame); returns them with the start offset of each frame (renumbered from 0).
-fn group_by_frame(records: &[MotRecord], first: u32, count: u32) -> (Vec<MotRecord>, Vec<usize>) {
+/// Stable order of the records of frames `first..first + count` by frame (file order kept
+/// within a frame): the record indices, with the start offset of each frame (renumbered
+/// from 0) into them.
+fn group_by_frame(records: &[MotRecord], first: u32, count: u32) -> (Vec<usize>, Vec<usize>) {
     let slot = |r: &MotRecord| {
         let t = i64::from(r.frame) - i64::from(first);
         (0..i64::from(count)).contains(&t).then_some(t as usize)
@@ -72,8 +92,7 @@ fn group_by_frame(records: &[MotRecord], first: u32, count: u32) -> (Vec<MotReco
         order[fill[t]] = i;
         fill[t] += 1;
     }
-    let sorted = order.iter().map(|&i| records[i]).collect();
-    (sorted, starts)
+    (order, starts)
 }
 
 /// Frame-by-frame MotChallenge2DBox preprocessing with reused buffers.
@@ -88,7 +107,7 @@ struct Preprocessor<'a> {
     scores: Vec<f64>,
     matches: Vec<(usize, usize)>,
     ids: Vec<i64>,
-    corners: Vec<([f64; 4], f64)>,
+    corners: Corners,
     removed: Vec<bool>,
     keep_gt: Vec<usize>,
     keep_tr: Vec<usize>,
@@ -112,7 +131,7 @@ impl<'a> Preprocessor<'a> {
             scores: Vec::new(),
             matches: Vec::new(),
             ids: Vec::new(),
-            corners: Vec::new(),
+            corners: Corners::default(),
             removed: Vec::new(),
             keep_gt: Vec::new(),
             keep_tr: Vec::new(),
@@ -264,34 +283,54 @@ fn relabel(raw: &[i64]) -> (Vec<u32>, usize) {
     (ids, unique.len())
 }
 
+/// Tracker boxes of one frame as corner and area columns, for [`box_ious`].
+#[derive(Default)]
+struct Corners {
+    x0: Vec<f64>,
+    y0: Vec<f64>,
+    x1: Vec<f64>,
+    y1: Vec<f64>,
+    area: Vec<f64>,
+}
+
 /// IoU matrix (rows: gt, cols: tracker) of xywh boxes, exactly as TrackEval's
 /// `_calculate_box_ious`: corners as `x + w`, areas from the corners, zero IoU where an area or
-/// the union is not above machine epsilon.
-fn box_ious(
-    gt: &[MotRecord],
-    tr: &[MotRecord],
-    corners: &mut Vec<([f64; 4], f64)>,
-    out: &mut Vec<f64>,
-) {
+/// the union is not above machine epsilon. The tracker boxes are laid out as columns so that
+/// the inner loop has no branch (the same operations, selected afterwards) and vectorises.
+fn box_ious(gt: &[MotRecord], tr: &[MotRecord], c: &mut Corners, out: &mut Vec<f64>) {
     let corner = |r: &MotRecord| {
         let (x1, y1) = (r.x + r.w, r.y + r.h);
         ([r.x, r.y, x1, y1], (x1 - r.x) * (y1 - r.y))
     };
-    corners.clear();
-    corners.extend(tr.iter().map(corner));
+    c.x0.clear();
+    c.y0.clear();
+    c.x1.clear();
+    c.y1.clear();
+    c.area.clear();
+    for r in tr {
+        let (b, area) = corner(r);
+        c.x0.push(b[0]);
+        c.y0.push(b[1]);
+        c.x1.push(b[2]);
+        c.y1.push(b[3]);
+        c.area.push(area);
+    }
     out.clear();
-    for g in gt {
+    out.resize(gt.len() * tr.len(), 0.0);
+    if tr.is_empty() {
+        return;
+    }
+    for (g, row) in gt.iter().zip(out.chunks_exact_mut(tr.len())) {
         let (a, area_a) = corner(g);
-        out.extend(corners.iter().map(|&(b, area_b)| {
-            let iw = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
-            let ih = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+        let cols = c.x0.iter().zip(&c.y0).zip(&c.x1).zip(&c.y1).zip(&c.area);
+        for (o, ((((&bx0, &by0), &bx1), &by1), &area_b)) in row.iter_mut().zip(cols) {
+            let iw = (a[2].min(bx1) - a[0].max(bx0)).max(0.0);
+            let ih = (a[3].min(by1) - a[1].max(by0)).max(0.0);
             let inter = iw * ih;
             let union = area_a + area_b - inter;
-            if area_a <= EPS || area_b <= EPS || union <= EPS {
-                0.0
-            } else {
-                inter / union
-            }
-        }));
+            let iou = inter / union;
+            let degenerate = area_a <= EPS || area_b <= EPS || union <= EPS;
+            *o = if degenerate { 0.0 } else { iou };
+        }
     }
 }
