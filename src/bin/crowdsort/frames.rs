@@ -314,7 +314,7 @@ mod tests {
 
     #[test]
     fn rates_are_whole_numbers() {
-        assert_eq!(whole_rate(19_824.4397), "19824/s");
+        assert_eq!(whole_rate(19_824.439_7), "19824/s");
         assert_eq!(whole_rate(0.4), "0/s");
         assert_eq!(whole_rate(2.5001), "3/s");
     }
