@@ -18,6 +18,8 @@ mod preprocess;
 mod results;
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_fast_paths;
 
 use std::path::{Path, PathBuf};
 use std::str::FromStr;

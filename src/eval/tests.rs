@@ -5,7 +5,7 @@ use super::*;
 use crate::association::assignment::linear_sum_assignment;
 use crate::io::{MotRecord, SeqInfo};
 
-fn info(len: u32) -> SeqInfo {
+pub(super) fn info(len: u32) -> SeqInfo {
     SeqInfo {
         name: "SEQ".into(),
         im_dir: "img1".into(),
@@ -18,7 +18,7 @@ fn info(len: u32) -> SeqInfo {
 }
 
 /// A record `frame, id, x, y, w, h, conf, class`.
-fn rec(frame: u32, id: i64, x: f64, w: f64, conf: f64, class: i64) -> MotRecord {
+pub(super) fn rec(frame: u32, id: i64, x: f64, w: f64, conf: f64, class: i64) -> MotRecord {
     MotRecord {
         frame,
         id,
@@ -335,95 +335,4 @@ fn matcher_shortcut_keeps_scipy_positive_pairs() {
         let want = crate::association::assignment::linear_sum_assignment_max(&score, rows, cols);
         assert_eq!(positive(&out), positive(&want.unwrap()), "case {case}");
     }
-}
-
-#[test]
-fn parallel_evaluation_does_not_depend_on_the_thread_count() {
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo");
-    // Both demo sequences, listed twice so that three workers share four jobs.
-    let files: Vec<SeqFiles> = ["DEMO-01", "DEMO-02", "DEMO-02", "DEMO-01"]
-        .iter()
-        .map(|s| SeqFiles {
-            seqinfo: root.join("gt").join(s).join("seqinfo.ini"),
-            gt: root.join("gt").join(s).join("gt/gt.txt"),
-            tracker: root.join("tracker").join(format!("{s}.txt")),
-        })
-        .collect();
-    let serial = evaluate_files(&files, Benchmark::Mot17, Split::Full, 1).unwrap();
-    let staged = evaluate_all(&load_sequences(&files, Benchmark::Mot17, Split::Full).unwrap());
-    assert_eq!(serial, staged.unwrap());
-    assert_eq!(serial[0], serial[3]);
-    assert_ne!(serial[0], serial[1]);
-    for threads in [2, 3, 8] {
-        let par = evaluate_files(&files, Benchmark::Mot17, Split::Full, threads).unwrap();
-        assert_eq!(par, serial, "{threads} threads");
-        assert_eq!(Metrics::combine(&par), Metrics::combine(&serial));
-    }
-    assert!(serial[0].hota.hota[0] > 0.0);
-}
-
-#[test]
-fn distractor_shortcut_equals_the_full_matching() {
-    // Seeded frames of pedestrians (1), distractors (2, 7, 8, 12) and cars (3) with tracker
-    // boxes near them, some doubled, so that both isolated and contested distractor pairs occur.
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move |n: u64| {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state % n
-    };
-    let frames = 300u32;
-    let (mut gt, mut tr) = (Vec::new(), Vec::new());
-    for f in 1..=frames {
-        for g in 0..1 + next(6) as i64 {
-            let class = [1, 1, 2, 7, 8, 12, 3][next(7) as usize];
-            let x = (g * 14 + next(6) as i64) as f64;
-            gt.push(rec(f, g + 1, x, 10.0, 1.0, class));
-            for k in 0..next(3) as i64 {
-                let jitter = next(5) as f64 - 2.0;
-                tr.push(rec(f, g * 3 + k + 1, x + jitter, 10.0, 1.0, 1));
-            }
-        }
-    }
-    let d = prepare_sequence(&info(frames), &gt, &tr, Benchmark::Mot17, Split::Full).unwrap();
-    let iou = |a: &MotRecord, b: &MotRecord| {
-        let inter = ((a.x + a.w).min(b.x + b.w) - a.x.max(b.x)).max(0.0) * 10.0;
-        inter / (a.w * 10.0 + b.w * 10.0 - inter)
-    };
-    let (mut contested, mut isolated) = (0, 0);
-    for f in 1..=frames {
-        let g: Vec<&MotRecord> = gt.iter().filter(|r| r.frame == f).collect();
-        let t: Vec<&MotRecord> = tr.iter().filter(|r| r.frame == f).collect();
-        let mut cost = Vec::new();
-        for a in &g {
-            cost.extend(t.iter().map(|b| {
-                let s = iou(a, b);
-                if s < 0.5 - f64::EPSILON { 0.0 } else { -s }
-            }));
-        }
-        let distractor = |c: i64| [2, 7, 8, 12].contains(&c);
-        let removed = if t.is_empty() {
-            0
-        } else {
-            linear_sum_assignment(&cost, g.len(), t.len())
-                .unwrap()
-                .iter()
-                .filter(|&&(r, c)| cost[r * t.len() + c] < -f64::EPSILON && distractor(g[r].class))
-                .count()
-        };
-        let hits = |r: usize| {
-            (0..t.len())
-                .filter(|&c| cost[r * t.len() + c] < 0.0)
-                .count()
-        };
-        if (0..g.len()).any(|r| distractor(g[r].class) && hits(r) > 1) {
-            contested += 1;
-        } else if removed > 0 {
-            isolated += 1;
-        }
-        let kept = d.frame(f as usize - 1).unwrap().tracker_ids.len();
-        assert_eq!(kept, t.len() - removed, "frame {f}");
-    }
-    assert!(contested > 10 && isolated > 10, "{contested} {isolated}");
 }
