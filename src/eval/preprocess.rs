@@ -323,9 +323,14 @@ fn box_ious(gt: &[MotRecord], tr: &[MotRecord], c: &mut Corners, out: &mut Vec<f
     for (g, row) in gt.iter().zip(out.chunks_exact_mut(tr.len())) {
         let (a, area_a) = corner(g);
         let cols = c.x0.iter().zip(&c.y0).zip(&c.x1).zip(&c.y1).zip(&c.area);
+        // Plain comparisons (the inputs are finite: no NaN rule needed) compile to vector
+        // min/max; a tie between +0 and -0 can only give a zero of the other sign, which no
+        // later step tells apart.
+        let min = |a: f64, b: f64| if a < b { a } else { b };
+        let max = |a: f64, b: f64| if a > b { a } else { b };
         for (o, ((((&bx0, &by0), &bx1), &by1), &area_b)) in row.iter_mut().zip(cols) {
-            let iw = (a[2].min(bx1) - a[0].max(bx0)).max(0.0);
-            let ih = (a[3].min(by1) - a[1].max(by0)).max(0.0);
+            let iw = max(min(a[2], bx1) - max(a[0], bx0), 0.0);
+            let ih = max(min(a[3], by1) - max(a[1], by0), 0.0);
             let inter = iw * ih;
             let union = area_a + area_b - inter;
             let iou = inter / union;

@@ -97,3 +97,44 @@ fn distractor_shortcut_equals_the_full_matching() {
     }
     assert!(contested > 10 && isolated > 10, "{contested} {isolated}");
 }
+
+#[test]
+fn component_matching_equals_the_solver_also_with_ties() {
+    // Seeded sparse matrices with chains and blocks of overlaps; scores drawn from a small
+    // set in half the cases, so that exact ties (which must go to the solver) are common.
+    let mut state = 0x1234_5678_9abc_def1u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut matcher = matching::Matcher::default();
+    let mut out = Vec::new();
+    for case in 0..6000 {
+        let (rows, cols) = (1 + (next() * 12.0) as usize, 1 + (next() * 12.0) as usize);
+        let density = [0.05, 0.12, 0.3, 0.6][case % 4];
+        let discrete = case % 2 == 0;
+        let score: Vec<f64> = (0..rows * cols)
+            .map(|_| match (next() < density, discrete) {
+                (false, _) => 0.0,
+                (true, true) => [0.5, 1.0, 1.5][(next() * 3.0) as usize],
+                (true, false) => 0.5 + next(),
+            })
+            .collect();
+        let positive = |pairs: &[(usize, usize)]| -> Vec<(usize, usize)> {
+            pairs
+                .iter()
+                .copied()
+                .filter(|&(r, c)| score[r * cols + c] > 0.0)
+                .collect()
+        };
+        matcher.solve_max(&score, rows, cols, &mut out).unwrap();
+        let want = crate::association::assignment::linear_sum_assignment_max(&score, rows, cols);
+        assert_eq!(
+            positive(&out),
+            positive(&want.unwrap()),
+            "case {case}: {score:?}"
+        );
+    }
+}

@@ -97,7 +97,9 @@ fn parse(text: &str, path: &Path, kind: Kind, seq_length: Option<u32>) -> Result
         Kind::Gt | Kind::Detections => 7,
         Kind::Results => 6,
     };
-    let mut rows = Vec::with_capacity(text.bytes().filter(|&b| b == b'\n').count() + 1);
+    // At least 16 bytes per line (`1,1,1,1,1,1,1,...`): never a reallocation, and the pages
+    // reserved beyond the rows are never touched.
+    let mut rows = Vec::with_capacity(text.len() / 16 + 1);
     let mut vals = Vec::with_capacity(10);
     for (n, raw) in text.lines().enumerate() {
         // ASCII trimming, then Unicode trimming only where a line ends in a non-ASCII byte.
@@ -169,9 +171,29 @@ fn parse(text: &str, path: &Path, kind: Kind, seq_length: Option<u32>) -> Result
 
 /// TrackEval rejects a file in which one id appears twice in the same frame; so do we.
 fn check_unique_ids(rows: &[MotRecord], text: &str, path: &Path) -> Result<()> {
-    let mut keys: Vec<(u32, i64)> = rows.iter().map(|r| (r.frame, r.id)).collect();
-    keys.sort_unstable();
-    let Some(&(frame, id)) = keys.windows(2).find(|w| w[0] == w[1]).map(|w| &w[0]) else {
+    // Rows bucketed by frame (counting sort), then each frame's ids sorted: linear in the rows
+    // but for the small per-frame sorts.
+    let frames = rows.iter().map(|r| r.frame as usize).max().unwrap_or(0);
+    let mut starts = vec![0usize; frames + 2];
+    for r in rows {
+        starts[r.frame as usize + 1] += 1;
+    }
+    for f in 0..=frames {
+        starts[f + 1] += starts[f];
+    }
+    let mut ids = vec![0i64; rows.len()];
+    let mut fill = starts.clone();
+    for r in rows {
+        ids[fill[r.frame as usize]] = r.id;
+        fill[r.frame as usize] += 1;
+    }
+    let repeated = (0..=frames).find_map(|f| {
+        let frame_ids = &mut ids[starts[f]..starts[f + 1]];
+        frame_ids.sort_unstable();
+        let w = frame_ids.windows(2).find(|w| w[0] == w[1])?;
+        Some((f as u32, w[0]))
+    });
+    let Some((frame, id)) = repeated else {
         return Ok(());
     };
     // The first row that repeats an earlier (frame, id), in file order.

@@ -47,50 +47,48 @@ fn fast(field: &str) -> Option<f64> {
 pub(crate) fn parse_csv_line(line: &str, out: &mut Vec<f64>) -> bool {
     out.clear();
     let bytes = line.as_bytes();
-    let mut i = 0;
+    let (n, mut i) = (bytes.len(), 0);
     loop {
-        while bytes.get(i) == Some(&b' ') {
+        while i < n && bytes[i] == b' ' {
             i += 1;
         }
-        let negative = match bytes.get(i) {
-            Some(b'-') => {
-                i += 1;
-                true
-            }
-            Some(b'+') => {
-                i += 1;
-                false
-            }
-            _ => false,
-        };
-        let (mut mantissa, mut digits, mut fraction) = (0u64, 0usize, None::<usize>);
-        while let Some(&c) = bytes.get(i) {
-            match c {
-                b'0'..=b'9' => {
-                    mantissa = mantissa * 10 + u64::from(c - b'0');
-                    digits += 1;
-                    if let Some(f) = &mut fraction {
-                        *f += 1;
-                    }
-                }
-                b'.' if fraction.is_none() => fraction = Some(0),
-                _ => break,
-            }
+        let negative = i < n && bytes[i] == b'-';
+        if i < n && (bytes[i] == b'-' || bytes[i] == b'+') {
             i += 1;
+        }
+        let first = i;
+        let mut mantissa = 0u64;
+        while i < n && bytes[i].is_ascii_digit() {
+            mantissa = mantissa.wrapping_mul(10) + u64::from(bytes[i] - b'0');
+            i += 1;
+        }
+        let mut digits = i - first;
+        let mut fraction = 0;
+        if i < n && bytes[i] == b'.' {
+            i += 1;
+            let start = i;
+            while i < n && bytes[i].is_ascii_digit() {
+                mantissa = mantissa.wrapping_mul(10) + u64::from(bytes[i] - b'0');
+                i += 1;
+            }
+            fraction = i - start;
+            digits += fraction;
         }
         if digits == 0 || digits > 15 {
             return false;
         }
-        let value = mantissa as f64 / POW10[fraction.unwrap_or(0)];
+        let value = mantissa as f64 / POW10[fraction];
         out.push(if negative { -value } else { value });
-        while bytes.get(i) == Some(&b' ') {
+        while i < n && bytes[i] == b' ' {
             i += 1;
         }
-        match bytes.get(i) {
-            None => return true,
-            Some(b',') => i += 1,
-            Some(_) => return false,
+        if i == n {
+            return true;
         }
+        if bytes[i] != b',' {
+            return false;
+        }
+        i += 1;
     }
 }
 
