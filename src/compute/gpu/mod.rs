@@ -4,7 +4,7 @@
 //! `buffers` (persistent, doubling storage), plus `exec` (chunked dispatch) and
 //! `backend` (the trait implementation), and `resident` (buffers and a bind group kept
 //! between calls of one pipeline). The context, the pipeline builder and the resident buffers
-//! are also what the detector's GPU pre/post-processing (`crate::detect::gpu`) is built on.
+//! are also the building blocks of the crate's other GPU code, which `compute` does not know.
 //!
 //! Data flow per call: the host gathers the rows a kernel needs (all tracks for predict,
 //! the matched tracks for update, the requested tracks for gating, the touched gallery

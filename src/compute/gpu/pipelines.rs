@@ -26,7 +26,7 @@ pub(crate) struct Pipelines {
     pub ema: wgpu::ComputePipeline,
 }
 
-/// Compile `source` and build a pipeline for `entry` (shared with the detector's kernels).
+/// Compile `source` and build a pipeline for `entry` (also used by the crate's other GPU code).
 pub(crate) fn pipeline(
     device: &wgpu::Device,
     label: &str,
