@@ -20,9 +20,9 @@ pub mod runner;
 pub mod sort;
 pub mod strongsort;
 
-pub use crate::io::{SequenceDetections, TrackOutput};
+pub use crate::io::TrackOutput;
 pub use registry::{TrackerKind, build, parameters_help};
-pub use runner::{run_sequence, run_sequence_with};
+pub use runner::{SequenceDetections, run_sequence, run_sequence_with};
 
 /// The detections of one frame, as a tracker receives them.
 #[derive(Debug, Clone, Copy)]

@@ -2,9 +2,10 @@
 //! frame (keeping file order inside a frame), feeds every frame `1..=seq_length` (empty ones
 //! too) and collects the outputs as MOTChallenge result rows.
 
-use super::{Detections, FrameInput, SequenceDetections, Tracker};
+use super::{Detections, FrameInput, Tracker};
 use crate::Result;
 use crate::io::MotRecord;
+pub use crate::io::SequenceDetections;
 
 // The type lives in `io` (below the trackers); the synthetic embeddings stay with the runner.
 impl SequenceDetections {
