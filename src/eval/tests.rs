@@ -5,7 +5,7 @@ use super::*;
 use crate::association::assignment::linear_sum_assignment;
 use crate::io::{MotRecord, SeqInfo};
 
-fn info(len: u32) -> SeqInfo {
+pub(super) fn info(len: u32) -> SeqInfo {
     SeqInfo {
         name: "SEQ".into(),
         im_dir: "img1".into(),
@@ -18,7 +18,7 @@ fn info(len: u32) -> SeqInfo {
 }
 
 /// A record `frame, id, x, y, w, h, conf, class`.
-fn rec(frame: u32, id: i64, x: f64, w: f64, conf: f64, class: i64) -> MotRecord {
+pub(super) fn rec(frame: u32, id: i64, x: f64, w: f64, conf: f64, class: i64) -> MotRecord {
     MotRecord {
         frame,
         id,

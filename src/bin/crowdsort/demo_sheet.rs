@@ -22,7 +22,7 @@ const WINDOW: (u32, u32) = (1280, 720);
 const CAPTION: u32 = 22;
 
 /// Writes the contact sheet of `tracks` (one tracker's result rows) on `seq` to `path`. Each
-/// tile is captioned with its frame number and, in blue, the number of tracks in it.
+/// tile is captioned with its frame number and the number of tracks in it.
 pub fn write(seq: &SynthSequence, tracks: &[MotRecord], path: &Path) -> Result<()> {
     let n = seq.frames.len() as u32;
     let tiles = GRID.0 * GRID.1;
@@ -76,12 +76,8 @@ pub fn write(seq: &SynthSequence, tracks: &[MotRecord], path: &Path) -> Result<(
     Ok(())
 }
 
-/// `frame N  ids M` in the built-in digit font: the frame number, then the tracks shown.
+/// `FRAME N: M TRACKS` in the built-in bitmap font.
 fn caption(sheet: &mut RgbImage, x: u32, y: u32, frame: u32, tracks: u64) {
-    use crowdsort::detect::annotate::{draw_number, number_width};
-    let dark = [40, 40, 40];
-    let (x, y) = (i64::from(x), i64::from(y));
-    draw_number(sheet, u64::from(frame), x, y, 2, dark);
-    let gap = number_width(u64::from(frame), 2) + 24;
-    draw_number(sheet, tracks, x + gap, y, 2, [30, 110, 200]);
+    let text = format!("frame {frame}: {tracks} tracks");
+    crowdsort::detect::paint::draw_text(sheet, &text, i64::from(x), i64::from(y), 2, [40, 40, 40]);
 }

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
+use clap::{Args, ValueEnum};
 use crowdsort::eval::{self, Benchmark, Metrics, SeqFiles, Split};
 
 use crate::table;
@@ -20,8 +20,8 @@ pub struct EvalArgs {
     pub tracker: PathBuf,
     /// Evaluation rules: MOT15 (no preprocessing), or MOT16/MOT17/MOT20 (pedestrians only,
     /// distractor-matched tracker boxes removed).
-    #[arg(long, default_value = "MOT17", value_parser = parse_benchmark)]
-    pub benchmark: Benchmark,
+    #[arg(long, value_enum, default_value_t = BenchmarkArg::Mot17)]
+    pub benchmark: BenchmarkArg,
     /// Comma-separated sequence names (default: every sequence in GT_DIR with a tracker file).
     #[arg(long, value_delimiter = ',')]
     pub seqs: Option<Vec<String>>,
@@ -31,11 +31,38 @@ pub struct EvalArgs {
     /// Also write `{"sequences": {SEQ: {FIELD: value}}, "combined": {FIELD: value}}` here.
     #[arg(long, value_name = "OUT.json")]
     pub json: Option<PathBuf>,
+    /// Worker threads, one sequence each at a time (0: one per core); the results do not
+    /// depend on it.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
 }
 
-/// Parses a benchmark name for clap.
-pub fn parse_benchmark(s: &str) -> Result<Benchmark, String> {
-    s.parse().map_err(|e: crowdsort::Error| e.to_string())
+/// The MOTChallenge benchmark whose rules apply (`--benchmark`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum BenchmarkArg {
+    /// No preprocessing beyond dropping zero-marked ground truth (2D MOT 2015).
+    #[value(name = "MOT15", alias = "mot15")]
+    Mot15,
+    /// Pedestrians only; tracker boxes matched to distractors removed.
+    #[value(name = "MOT16", alias = "mot16")]
+    Mot16,
+    /// The MOT16 rules.
+    #[value(name = "MOT17", alias = "mot17")]
+    Mot17,
+    /// The MOT16 rules, non-MOT vehicles also distractors.
+    #[value(name = "MOT20", alias = "mot20")]
+    Mot20,
+}
+
+impl From<BenchmarkArg> for Benchmark {
+    fn from(b: BenchmarkArg) -> Self {
+        match b {
+            BenchmarkArg::Mot15 => Benchmark::Mot15,
+            BenchmarkArg::Mot16 => Benchmark::Mot16,
+            BenchmarkArg::Mot17 => Benchmark::Mot17,
+            BenchmarkArg::Mot20 => Benchmark::Mot20,
+        }
+    }
 }
 
 fn parse_split(s: &str) -> Result<Split, String> {
@@ -92,6 +119,7 @@ pub fn score(
     seqs: &[String],
     benchmark: Benchmark,
     split: Split,
+    threads: usize,
 ) -> Result<(Vec<Metrics>, Metrics)> {
     let files: Vec<SeqFiles> = seqs
         .iter()
@@ -101,8 +129,7 @@ pub fn score(
             tracker: tracker.join(format!("{s}.txt")),
         })
         .collect();
-    let data = eval::load_sequences(&files, benchmark, split)?;
-    let per_seq = eval::evaluate_all(&data)?;
+    let per_seq = eval::evaluate_files(&files, benchmark, split, threads)?;
     let combined = Metrics::combine(&per_seq);
     Ok((per_seq, combined))
 }
@@ -164,7 +191,14 @@ pub fn to_json(seqs: &[String], per_seq: &[Metrics], combined: &Metrics) -> serd
 pub fn run(args: &EvalArgs) -> Result<()> {
     let seqs = select_sequences(&args.gt, &args.tracker, args.seqs.as_deref())?;
     let started = std::time::Instant::now();
-    let (per_seq, combined) = score(&args.gt, &args.tracker, &seqs, args.benchmark, args.split)?;
+    let (per_seq, combined) = score(
+        &args.gt,
+        &args.tracker,
+        &seqs,
+        args.benchmark.into(),
+        args.split,
+        args.threads,
+    )?;
     print_tables(&seqs, &per_seq, &combined);
     eprintln!(
         "evaluated {} sequence(s) in {:.3} s",

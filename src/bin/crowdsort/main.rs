@@ -6,14 +6,18 @@ mod bench;
 mod bench_kernels;
 mod bench_scale;
 mod bench_scale_plot;
+mod checks;
 mod demo;
 mod demo_sheet;
 mod detect;
 mod eval;
+mod fit;
 mod frames;
 mod kernels;
 mod outputs;
 mod plot;
+mod presets;
+mod runtime_dir;
 mod source;
 mod synth;
 mod table;
@@ -44,7 +48,7 @@ enum Command {
     /// Speed benchmarks.
     #[command(subcommand)]
     Bench(bench::BenchCommand),
-    /// Detect objects in an image or a folder of images with a YOLO ONNX model.
+    /// Detect objects in an image, a folder of images or a video with a YOLO ONNX model.
     Detect(detect::DetectArgs),
     /// Simulate a dense crowd with ground truth, detections, embeddings and camera motion,
     /// written as a MOTChallenge sequence.
@@ -53,6 +57,8 @@ enum Command {
 
 fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
+    // SAFETY: nothing before this point (argument parsing) starts a thread.
+    let _runtime_dir = unsafe { runtime_dir::ensure() };
     let result = match cli.command {
         Command::Demo(args) => demo::run(&args),
         Command::Eval(args) => eval::run(&args),
