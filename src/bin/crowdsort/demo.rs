@@ -37,7 +37,7 @@ pub struct DemoArgs {
     #[arg(long, value_name = "OUT_DIR", default_value = "target/demo")]
     pub out: PathBuf,
     /// People in view per frame.
-    #[arg(long, default_value_t = 2000)]
+    #[arg(long, default_value_t = 1000)]
     pub objects: usize,
     /// Frames to simulate.
     #[arg(long, default_value_t = 200)]
@@ -76,7 +76,10 @@ fn backends(args: &DemoArgs) -> Result<Vec<(&'static str, SharedBackend)>> {
     let mut out = vec![("cpu", SharedBackend::cpu())];
     match args.gpu {
         GpuChoice::Off => {}
-        GpuChoice::On => out.push(("gpu", open_backend(BackendChoice::Gpu, args.adapter.as_deref())?)),
+        GpuChoice::On => out.push((
+            "gpu",
+            open_backend(BackendChoice::Gpu, args.adapter.as_deref())?,
+        )),
         GpuChoice::Auto => match open_backend(BackendChoice::Gpu, args.adapter.as_deref()) {
             Ok(b) => out.push(("gpu", b)),
             Err(e) => eprintln!("crowdsort: no GPU run ({e}); pass --gpu off to silence this"),
@@ -88,6 +91,9 @@ fn backends(args: &DemoArgs) -> Result<Vec<(&'static str, SharedBackend)>> {
 /// Runs `crowdsort demo`.
 pub fn run(args: &DemoArgs) -> Result<()> {
     let started = Instant::now();
+    if args.objects == 0 || args.frames == 0 {
+        anyhow::bail!("demo: --objects and --frames must be at least 1");
+    }
     let cfg = SynthConfig {
         objects: args.objects,
         frames: args.frames,
@@ -107,6 +113,9 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     );
     let mut rows = Vec::new();
     let mut sheet_tracks: Option<Vec<MotRecord>> = None;
+    let mut identical = 0;
+    let mut cpu_rows: std::collections::HashMap<&str, (Vec<MotRecord>, Metrics)> =
+        std::collections::HashMap::new();
     for (label, backend) in &backends {
         eprintln!("crowdsort: compute backend {label}: {}", backend.name());
         for kind in TrackerKind::ALL {
@@ -117,7 +126,16 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             let fps = f64::from(seq.frames.len() as u32) / t0.elapsed().as_secs_f64();
             let out = args.out.join(label).join(kind.name());
             crowdsort::io::write_results(&out.join(format!("{}.txt", seq.name)), &res)?;
-            let metrics = seq.evaluate(&res, Benchmark::Mot17)?;
+            // A GPU run that gave exactly the CPU's rows has the CPU's metrics.
+            let same = cpu_rows.get(kind.name()).filter(|(rows, _)| *rows == res);
+            identical += usize::from(same.is_some());
+            let metrics = match same {
+                Some((_, m)) => *m,
+                None => seq.evaluate(&res, Benchmark::Mot17)?,
+            };
+            if *label == "cpu" {
+                cpu_rows.insert(kind.name(), (res.clone(), metrics));
+            }
             let name = match *label {
                 "cpu" => kind.name().to_string(),
                 other => format!("{} ({other})", kind.name()),
@@ -131,8 +149,18 @@ pub fn run(args: &DemoArgs) -> Result<()> {
     }
     bar.finish_and_clear();
     print_table(&seq, &rows);
+    let devices: Vec<String> = backends
+        .iter()
+        .map(|(l, b)| format!("{l}: {}", b.name()))
+        .collect();
+    if backends.len() > 1 {
+        println!(
+            "GPU runs that wrote exactly the CPU's result rows: {identical} of {} trackers",
+            TrackerKind::ALL.len()
+        );
+    }
     let svg_path = args.out.join("demo.svg");
-    crowdsort::io::write_atomic(&svg_path, chart(&rows).as_bytes())?;
+    crowdsort::io::write_atomic(&svg_path, chart(&rows, &devices.join(", ")).as_bytes())?;
     let sheet_path = args.out.join("demo.png");
     if let Some(tracks) = &sheet_tracks {
         demo_sheet::write(&seq, tracks, &sheet_path)?;
@@ -153,7 +181,15 @@ pub fn run(args: &DemoArgs) -> Result<()> {
 }
 
 fn print_table(seq: &SynthSequence, rows: &[Row]) {
-    let cols = ["HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW", "FPS (tracker)"];
+    let cols = [
+        "HOTA",
+        "DetA",
+        "AssA",
+        "MOTA",
+        "IDF1",
+        "IDSW",
+        "FPS (tracker)",
+    ];
     let cells: Vec<(String, Vec<String>)> = rows
         .iter()
         .map(|r| {
@@ -174,20 +210,21 @@ fn print_table(seq: &SynthSequence, rows: &[Row]) {
         seq.width,
         seq.height,
         seq.frames.len(),
-        seq.frames.iter().map(|f| f.gt.len()).sum::<usize>() as f64 / seq.frames.len().max(1) as f64,
+        seq.frames.iter().map(|f| f.gt.len()).sum::<usize>() as f64
+            / seq.frames.len().max(1) as f64,
         dets as f64 / seq.frames.len().max(1) as f64,
     );
     println!("{}", table::render("tracker", &cols, &cells));
 }
 
 /// A grouped bar chart (HOTA, MOTA, IDF1 per tracker) as a standalone SVG.
-fn chart(rows: &[Row]) -> String {
+fn chart(rows: &[Row], devices: &str) -> String {
     let metrics = [
         ("HOTA", "#4e79a7"),
         ("MOTA", "#f28e2b"),
         ("IDF1", "#59a14f"),
     ];
-    let (h, left, bottom, top) = (380.0, 50.0, 50.0, 40.0);
+    let (h, left, bottom, top) = (390.0, 50.0, 50.0, 50.0);
     let w = (110.0 * rows.len() as f64 + 70.0).max(640.0);
     let plot_h = h - bottom - top;
     let group_w = (w - left - 20.0) / rows.len() as f64;
@@ -195,7 +232,9 @@ fn chart(rows: &[Row]) -> String {
     let mut s = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n\
          <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
-         <text x=\"{left}\" y=\"22\" font-size=\"15\">crowdsort demo: trackers on the simulated crowd (MOT17 rules)</text>\n"
+         <text x=\"{left}\" y=\"22\" font-size=\"15\">crowdsort demo: trackers on the simulated crowd (MOT17 rules)</text>\n\
+         <text x=\"{left}\" y=\"36\" fill=\"#555\">{}</text>\n",
+        devices.replace('&', "&amp;").replace('<', "&lt;")
     );
     for tick in (0..=100).step_by(20) {
         let y = top + plot_h * (1.0 - tick as f64 / 100.0);

@@ -57,13 +57,21 @@ pub fn write(seq: &SynthSequence, tracks: &[MotRecord], path: &Path) -> Result<(
         let shifted: Vec<TrackOutput> = outs
             .iter()
             .map(|t| TrackOutput {
-                tlwh: [t.tlwh[0] - x0 as f32, t.tlwh[1] - y0 as f32, t.tlwh[2], t.tlwh[3]],
+                tlwh: [
+                    t.tlwh[0] - x0 as f32,
+                    t.tlwh[1] - y0 as f32,
+                    t.tlwh[2],
+                    t.tlwh[3],
+                ],
                 ..*t
             })
             .collect();
         painter.draw(&mut window, f.frame, &shifted);
         let tile = imageops::resize(&window, TILE.0, TILE.1, imageops::FilterType::Triangle);
-        let (tx, ty) = ((slot % GRID.0) * TILE.0, (slot / GRID.0) * (TILE.1 + CAPTION));
+        let (tx, ty) = (
+            (slot % GRID.0) * TILE.0,
+            (slot / GRID.0) * (TILE.1 + CAPTION),
+        );
         imageops::replace(&mut sheet, &tile, i64::from(tx), i64::from(ty + CAPTION));
         caption(&mut sheet, tx + 6, ty + 4, f.frame, outs.len() as u64);
         slot += 1;
