@@ -191,6 +191,17 @@ impl SparseCosts {
         let mut col_pos = vec![0usize; self.cols];
         for comp in rest.components() {
             let (k, m) = (comp.rows.len(), comp.cols.len());
+            if k == 1 || m == 1 {
+                // One row or one column: the solver assigns it its cheapest pair (the lowest
+                // index among equal costs, as SciPy's scan does); every pair of such a
+                // component is a candidate, so the fill value never competes.
+                let best = comp.entries.iter().fold(None::<Entry>, |b, e| match b {
+                    Some(b) if b.cost <= e.cost => Some(b),
+                    _ => Some(*e),
+                });
+                out.extend(best);
+                continue;
+            }
             for (j, &c) in comp.cols.iter().enumerate() {
                 col_pos[c] = j;
             }

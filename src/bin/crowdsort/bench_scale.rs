@@ -229,7 +229,8 @@ fn peak_rss_mb() -> f64 {
         .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 
-/// Least-squares slope of `ln(ms)` on `ln(objects)` over the sizes of at least 1,000 when
+/// Least-squares slope of `ln(ms)` on `ln(objects)` (the JSON's `exponents`) over the sizes of
+/// at least 1,000 when
 /// there are two or more, else over all sizes; `None` with fewer than two points.
 pub fn exponent(points: &[(f64, f64)]) -> Option<f64> {
     let big: Vec<(f64, f64)> = points.iter().copied().filter(|p| p.0 >= 1000.0).collect();
@@ -308,7 +309,18 @@ fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
                 .map(|r| (f(r, "objects"), f(r, "ms_per_frame")))
                 .collect();
             if let Some(e) = exponent(&pts) {
-                println!("scaling exponent {}/{b}: {e:.2}", t.name());
+                let steps: Vec<String> = pts
+                    .windows(2)
+                    .map(|w| {
+                        let e = (w[1].1 / w[0].1).ln() / (w[1].0 / w[0].0).ln();
+                        format!("{} -> {}: {e:.2}", w[0].0, w[1].0)
+                    })
+                    .collect();
+                println!(
+                    "scaling exponent {}/{b}: {e:.2} (per step: {})",
+                    t.name(),
+                    steps.join(", ")
+                );
                 exponents.insert(format!("{}/{b}", t.name()), json!(e));
             }
             series.push((format!("{} {b}", t.name()), b == "gpu", pts));
