@@ -5,13 +5,22 @@
 //! noise for the appearance trackers, camera shake for StrongSORT), compared frame by frame:
 //! same ids, bit-identical boxes and scores.
 //!
+//! The same holds on the real MOT17 FRCNN sequences (SORT, ByteTrack, OC-SORT) and on the three
+//! MOT15 sequences with the reference yolov8n detections, OSNet embeddings and ECC warps
+//! (DeepSORT, StrongSORT), where the default `Auto` mode takes the dense path for small frames.
+//!
 //! OC-SORT runs with `inertia = 0` here: its first round's direction term is added to pairs
 //! without overlap on the dense path only (the documented deviation of the sparse path), so
 //! the two agree exactly when the term is off; the BYTE and OCR rounds are exact either way.
 
+mod common;
+
 use crowdsort::compute::SharedBackend;
+use crowdsort::io::npy::appearance_sequence;
+use crowdsort::io::{read_detections, read_seqinfo};
 use crowdsort::trackers::{
-    AssociationMode, Detections, FrameInput, TrackOutput, TrackerKind, build,
+    AssociationMode, Detections, FrameInput, SequenceDetections, TrackOutput, TrackerKind, build,
+    run_sequence,
 };
 
 /// xorshift64* in `[0, 1)`.
@@ -179,4 +188,62 @@ fn deepsort_sparse_equals_dense() {
 #[test]
 fn strongsort_sparse_equals_dense() {
     check(TrackerKind::StrongSort, "min_confidence = 0.3");
+}
+
+/// Dense and sparse result rows of `kind` on one sequence must be identical.
+fn same_on(
+    kind: TrackerKind,
+    config: &str,
+    seq: &SequenceDetections,
+    fps: f64,
+    name: &str,
+) -> usize {
+    let mut rows = Vec::new();
+    for mode in [AssociationMode::Dense, AssociationMode::Sparse] {
+        let mut t = build(kind, Some(config), fps, &SharedBackend::cpu()).unwrap();
+        t.set_association(mode);
+        rows.push(run_sequence(t.as_mut(), seq).unwrap());
+    }
+    assert_eq!(rows[0], rows[1], "{kind:?} on {name}");
+    rows[0].len()
+}
+
+#[test]
+fn sparse_equals_dense_on_mot17_and_mot15() {
+    let (Some(mot17), Some(frames)) = (
+        common::shared_path("data/MOT17"),
+        common::shared_path("data/frames"),
+    ) else {
+        return;
+    };
+    let mut rows = 0;
+    for s in ["02", "04", "05", "09", "10", "11", "13"] {
+        let dir = mot17.join(format!("MOT17-{s}-FRCNN"));
+        let info = read_seqinfo(&dir.join("seqinfo.ini")).unwrap();
+        let dets = read_detections(&dir.join("det/det.txt")).unwrap();
+        let seq = SequenceDetections::from_records(&dets, info.seq_length, None).unwrap();
+        for (kind, config) in [
+            (TrackerKind::Sort, ""),
+            (TrackerKind::ByteTrack, ""),
+            (TrackerKind::OcSort, "inertia = 0.0"),
+        ] {
+            rows += same_on(kind, config, &seq, info.frame_rate, &info.name);
+        }
+    }
+    for s in ["ADL-Rundle-6", "TUD-Campus", "PETS09-S3MF1"] {
+        let dir = frames.join(s);
+        let info = read_seqinfo(&dir.join("seqinfo.ini")).unwrap();
+        let r = dir.join("reference");
+        let seq = appearance_sequence(
+            &info,
+            &r.join("det_yolov8n_int8.txt"),
+            &r.join("osnet_x0_25.npy"),
+            Some(&r.join("ecc.json")),
+        )
+        .unwrap();
+        for kind in [TrackerKind::DeepSort, TrackerKind::StrongSort] {
+            rows += same_on(kind, "", &seq, info.frame_rate, s);
+        }
+    }
+    assert!(rows > 100_000, "only {rows} rows");
 }

@@ -25,12 +25,21 @@ use crate::{Error, Result};
 /// round) stays dense below it.
 pub const DENSE_MAX_PAIRS: usize = 250_000;
 
+/// On the CPU, IoU stages of at most this many pairs stay dense in
+/// [`AssociationMode::Auto`]: below about 64 x 64 the grid costs more than the matrix
+/// (measured with SORT and ByteTrack on random walkers; MOT17's frames are smaller).
+pub const CPU_IOU_DENSE_MAX_PAIRS: usize = 4096;
+
+/// The CPU crossover of an IoU stage, for [`AssociationMode::sparse`].
+pub const IOU_STAGE: Option<usize> = Some(CPU_IOU_DENSE_MAX_PAIRS);
+
 /// Which path a tracker's association stages take. Both give the same tracks; see the
 /// module docs.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum AssociationMode {
-    /// Sparse on the CPU backend; on a GPU backend dense (the cost matrices are GPU kernels)
-    /// up to [`DENSE_MAX_PAIRS`] pairs a stage, sparse above.
+    /// On the CPU, sparse above each stage's crossover (appearance stages always, IoU stages
+    /// above [`CPU_IOU_DENSE_MAX_PAIRS`]); on a GPU backend dense (the cost matrices are GPU
+    /// kernels) up to [`DENSE_MAX_PAIRS`] pairs a stage, sparse above.
     #[default]
     Auto,
     /// Always the dense `tracks x detections` matrices.
@@ -40,15 +49,24 @@ pub enum AssociationMode {
 }
 
 impl AssociationMode {
-    /// Whether a `rows x cols` stage running on `backend` takes the sparse path. `exact`
-    /// says whether the stage's sparse form gives the dense result; when it does not,
-    /// `Auto` keeps it dense up to [`DENSE_MAX_PAIRS`] pairs on every backend.
-    pub fn sparse(self, backend: &SharedBackend, rows: usize, cols: usize, exact: bool) -> bool {
-        let large = rows.saturating_mul(cols) > DENSE_MAX_PAIRS;
+    /// Whether a `rows x cols` stage running on `backend` takes the sparse path.
+    /// `cpu_above` is the stage's crossover on the CPU (sparse above that many pairs), or
+    /// `None` when its sparse form does not give the dense result: `Auto` then keeps it dense
+    /// up to [`DENSE_MAX_PAIRS`] pairs on every backend.
+    pub fn sparse(
+        self,
+        backend: &SharedBackend,
+        rows: usize,
+        cols: usize,
+        cpu_above: Option<usize>,
+    ) -> bool {
+        let pairs = rows.saturating_mul(cols);
         match self {
             Self::Dense => false,
             Self::Sparse => true,
-            Self::Auto => large || (exact && backend.is_cpu()),
+            Self::Auto => {
+                pairs > DENSE_MAX_PAIRS || cpu_above.is_some_and(|m| pairs > m && backend.is_cpu())
+            }
         }
     }
 }

@@ -255,11 +255,9 @@ fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
         let mut d: Vec<String> = results
             .iter()
             .map(|r| {
-                format!(
-                    "{}: {}",
-                    r["backend"].as_str().unwrap_or("?"),
-                    r["device"].as_str().unwrap_or("?")
-                )
+                let d = r["device"].as_str().unwrap_or("?");
+                let d = if d == "cpu" { "this machine's CPU" } else { d };
+                format!("{}: {d}", r["backend"].as_str().unwrap_or("?"))
             })
             .collect();
         d.sort();

@@ -313,7 +313,7 @@ impl Engine {
     fn associate(&mut self, dets: &FrameDets) -> Result<StageResult> {
         let sparse = self
             .mode
-            .sparse(&self.backend, self.tracks.len(), dets.tlwh.len(), true);
+            .sparse(&self.backend, self.tracks.len(), dets.tlwh.len(), Some(0));
         let Self {
             params: p,
             tracks,

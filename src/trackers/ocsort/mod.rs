@@ -41,6 +41,7 @@ use super::sort::{
 };
 use super::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker, kernels};
 use crate::association::assignment::{Solver, linear_sum_assignment};
+use crate::association::sparse::CPU_IOU_DENSE_MAX_PAIRS;
 use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::{MotionModel, TrackBatch};
@@ -138,7 +139,12 @@ impl OcSort {
     fn sparse(&self, rows: usize, cols: usize, iou_only: bool, exact: bool) -> bool {
         (iou_only || self.cfg.asso_func == AssoFunc::Iou)
             && self.cfg.iou_threshold > 0.0
-            && self.mode.sparse(&self.backend, rows, cols, exact)
+            && self.mode.sparse(
+                &self.backend,
+                rows,
+                cols,
+                exact.then_some(CPU_IOU_DENSE_MAX_PAIRS),
+            )
     }
 
     /// `asso_func` similarity `dets x boxes`: IoU on the backend, the others on the host.

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 use super::phases::{Phase, timed};
 use super::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker, kernels};
 use crate::association::assignment::Solver;
+use crate::association::sparse::IOU_STAGE;
 use crate::compute::SharedBackend;
 use crate::geometry::{tlwh_to_xyxy, xysr_to_xyxy};
 use crate::motion::{MotionModel, TrackBatch};
@@ -136,7 +137,7 @@ impl Tracker for Sort {
         let a = if thr > 0.0
             && self
                 .mode
-                .sparse(&self.backend, det_xyxy.len(), trk_xyxy.len(), true)
+                .sparse(&self.backend, det_xyxy.len(), trk_xyxy.len(), IOU_STAGE)
         {
             associate_sparse(&det_xyxy, &trk_xyxy, thr, |_, _| 0.0, &mut self.solver)?
         } else {
