@@ -15,7 +15,7 @@ REPEAT="${REPEAT:-3}"
 OUT=$(mktemp -d)
 trap 'rm -rf "$OUT"' EXIT
 VENV="${CROWDSORT_VENV:-.cache/venv}"
-if [ ! -x "$VENV/bin/python" ] || ! "$VENV/bin/python" -c "import trackeval" 2>/dev/null; then
+if [ ! -x "$VENV/bin/python" ] || ! "$VENV/bin/python" -c "import trackeval" >/dev/null 2>&1; then
   python3 -m venv "$VENV"
   "$VENV/bin/pip" install -q --no-deps trackeval==1.3.0
   "$VENV/bin/pip" install -q numpy scipy tabulate

@@ -92,16 +92,69 @@ fn split_numbers(line: &str, out: &mut Vec<f64>) -> std::result::Result<(), Stri
     Ok(())
 }
 
+/// Files larger than this are parsed in two halves on two threads.
+const SPLIT_BYTES: usize = 1 << 20;
+
 fn parse(text: &str, path: &Path, kind: Kind, seq_length: Option<u32>) -> Result<Vec<MotRecord>> {
+    // At least 16 bytes per line (`1,1,1,1,1,1,1,...`): never a reallocation, and the pages
+    // reserved beyond the rows are never touched.
+    let mut rows = Vec::with_capacity(text.len() / 16 + 1);
+    match split_at_line(text) {
+        // The halves give the same rows and, the first half's first, the same first error as
+        // one pass would.
+        Some((head, tail, tail_line)) => {
+            let (a, b) = std::thread::scope(|s| {
+                let b = s.spawn(|| {
+                    let mut rows = Vec::with_capacity(tail.len() / 16 + 1);
+                    parse_lines(tail, tail_line, path, kind, seq_length, &mut rows).map(|()| rows)
+                });
+                (
+                    parse_lines(head, 0, path, kind, seq_length, &mut rows),
+                    b.join(),
+                )
+            });
+            a?;
+            let b =
+                b.map_err(|_| Error::Invalid(format!("{}: parser panicked", path.display())))?;
+            rows.extend(b?);
+        }
+        None => parse_lines(text, 0, path, kind, seq_length, &mut rows)?,
+    }
+    if kind != Kind::Detections {
+        check_unique_ids(&rows, text, path)?;
+    }
+    Ok(rows)
+}
+
+/// `text` cut after the newline nearest its middle, with the number of lines in the first
+/// part; `None` for a text under [`SPLIT_BYTES`].
+fn split_at_line(text: &str) -> Option<(&str, &str, usize)> {
+    if text.len() < SPLIT_BYTES {
+        return None;
+    }
+    let cut = text.as_bytes()[text.len() / 2..]
+        .iter()
+        .position(|&b| b == b'\n')?;
+    let (head, tail) = text.split_at(text.len() / 2 + cut + 1);
+    Some((head, tail, head.lines().count()))
+}
+
+/// Parses the lines of `text`, the first of which is line `first_line + 1` of the file, into
+/// `rows`.
+fn parse_lines(
+    text: &str,
+    first_line: usize,
+    path: &Path,
+    kind: Kind,
+    seq_length: Option<u32>,
+    rows: &mut Vec<MotRecord>,
+) -> Result<()> {
     let min_cols = match kind {
         Kind::Gt | Kind::Detections => 7,
         Kind::Results => 6,
     };
-    // At least 16 bytes per line (`1,1,1,1,1,1,1,...`): never a reallocation, and the pages
-    // reserved beyond the rows are never touched.
-    let mut rows = Vec::with_capacity(text.len() / 16 + 1);
     let mut vals = Vec::with_capacity(10);
-    for (n, raw) in text.lines().enumerate() {
+    for (n, raw) in (first_line..).zip(text.lines()) {
         // ASCII trimming, then Unicode trimming only where a line ends in a non-ASCII byte.
         let ascii = raw.trim_ascii();
         let ends = ascii.as_bytes();
@@ -163,10 +216,7 @@ fn parse(text: &str, path: &Path, kind: Kind, seq_length: Option<u32>) -> Result
             visibility: vals.get(8).copied().unwrap_or(-1.0),
         });
     }
-    if kind != Kind::Detections {
-        check_unique_ids(&rows, text, path)?;
-    }
-    Ok(rows)
+    Ok(())
 }
 
 /// TrackEval rejects a file in which one id appears twice in the same frame; so do we.
@@ -260,124 +310,4 @@ pub fn write_results(path: &Path, rows: &[MotRecord]) -> Result<()> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn p() -> &'static Path {
-        Path::new("t.txt")
-    }
-
-    #[test]
-    fn reads_seven_and_ten_column_detections() {
-        let seven = parse(
-            "2,-1,1,2,3,4,0.9\n1,-1,5,6,7,8,1\n",
-            p(),
-            Kind::Detections,
-            None,
-        );
-        let seven = seven.unwrap();
-        assert_eq!(seven.len(), 2);
-        assert_eq!(seven[0].frame, 2, "file order is kept");
-        assert_eq!(seven[1].class, -1);
-        let ten = parse("1,-1,1,2,3,4,-0.5,-1,-1,-1\n", p(), Kind::Detections, None).unwrap();
-        assert_eq!(ten[0].conf, -0.5);
-    }
-
-    #[test]
-    fn gt_columns() {
-        let r = parse("3,7,10,20,30,40,0,7,0.25\n", p(), Kind::Gt, Some(5)).unwrap();
-        assert_eq!((r[0].frame, r[0].id, r[0].class), (3, 7, 7));
-        assert_eq!((r[0].conf, r[0].visibility), (0.0, 0.25));
-    }
-
-    #[test]
-    fn errors_name_file_and_line() {
-        let cases = [
-            (
-                "1,1,1,2,3,4,1\n1,2,1,2\n",
-                Kind::Results,
-                "t.txt:2: expected at least 6",
-            ),
-            (
-                "1,1,1,2,3,4,1\n1,2,x,2,3,4,1\n",
-                Kind::Results,
-                "t.txt:2: column 3: not a number",
-            ),
-            (
-                "1,1,NaN,2,3,4,1\n",
-                Kind::Results,
-                "t.txt:1: column 3: value must be finite",
-            ),
-            ("1,1,1,2,0,4,1\n", Kind::Results, "t.txt:1: box width"),
-            ("1,1,1,2,-3,4,1\n", Kind::Detections, "t.txt:1: box width"),
-            (
-                "9,1,1,2,3,4,1\n",
-                Kind::Results,
-                "t.txt:1: frame 9 is outside",
-            ),
-            ("0,1,1,2,3,4,1\n", Kind::Results, "t.txt:1: frame must be"),
-            (
-                "1,1,1,2,3,4,1\n\n1,1,5,5,3,4,1\n",
-                Kind::Results,
-                "t.txt:3: id 1 appears",
-            ),
-            (
-                "1,1.5,1,2,3,4,1\n",
-                Kind::Gt,
-                "t.txt:1: id must be an integer",
-            ),
-        ];
-        for (text, kind, want) in cases {
-            let e = parse(text, p(), kind, Some(5)).unwrap_err().to_string();
-            assert!(e.starts_with(want), "{e:?} should start with {want:?}");
-        }
-    }
-
-    #[test]
-    fn missing_file_names_the_path() {
-        let e = read_gt(Path::new("/nonexistent/gt.txt"), 10).unwrap_err();
-        assert!(e.to_string().contains("/nonexistent/gt.txt"));
-    }
-
-    #[test]
-    fn results_round_trip() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("S.txt");
-        let rows = vec![
-            MotRecord {
-                frame: 2,
-                id: 1,
-                x: 1.5,
-                y: 2.0,
-                w: 3.0,
-                h: 4.0,
-                conf: 0.5,
-                class: -1,
-                visibility: -1.0,
-            },
-            MotRecord {
-                frame: 1,
-                id: 3,
-                x: -1.0,
-                y: 0.0,
-                w: 10.25,
-                h: 4.0,
-                conf: 1.0,
-                class: -1,
-                visibility: -1.0,
-            },
-        ];
-        write_results(&path, &rows).unwrap();
-        let back = read_results(&path, 2).unwrap();
-        assert_eq!(back.len(), 2);
-        assert_eq!(back[0].frame, 1);
-        assert_eq!(back[0].w, 10.25);
-        assert_eq!(back[1].tlwh(), [1.5, 2.0, 3.0, 4.0]);
-    }
-
-    #[test]
-    fn whitespace_separated() {
-        let r = parse("1 1 1 2 3 4 1\n", p(), Kind::Results, None).unwrap();
-        assert_eq!(r[0].h, 4.0);
-    }
-}
+mod tests;
