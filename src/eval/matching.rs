@@ -7,7 +7,7 @@
 //! component's best matching is unique, by a margin that floating-point rounding cannot bridge,
 //! those matchings are what SciPy returns, and no solver is needed: a component of one pair is
 //! that pair; a small one (at most 16 rows, 16 columns, 64 pairs) is searched exhaustively
-//! (branch and bound, at most 20,000 steps). Any
+//! (branch and bound, at most 2,000 steps). Any
 //! other matrix (a tie, a large component, a negative or NaN score) goes to the SciPy-exact
 //! solver on the whole matrix, whose tie-breaking then decides.
 
@@ -18,7 +18,7 @@ use crate::association::assignment::{Pairs, Solver};
 const MAX_SIDE: usize = 16;
 const MAX_EDGES: usize = 64;
 /// Search steps allowed per component before giving up (to the solver).
-const MAX_STEPS: usize = 20_000;
+const MAX_STEPS: usize = 2_000;
 /// Best and second-best totals closer than this (relative) count as a tie.
 const TIE: f64 = 1e-9;
 
