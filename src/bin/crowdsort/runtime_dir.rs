@@ -32,6 +32,7 @@ pub unsafe fn ensure() -> Option<RuntimeDir> {
     let dir = std::env::temp_dir().join(format!("crowdsort-runtime-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let mut builder = std::fs::DirBuilder::new();
+    #[cfg(unix)]
     std::os::unix::fs::DirBuilderExt::mode(&mut builder, 0o700);
     builder.create(&dir).ok()?;
     // SAFETY: the caller guarantees that no other thread reads or writes the environment.
