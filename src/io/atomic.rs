@@ -9,33 +9,9 @@ use crate::{Error, Result};
 
 /// Writes `bytes` to `path` atomically (temporary file in the same folder + rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let io_err = |source| Error::Io {
-        path: path.to_path_buf(),
-        cause: source,
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    std::fs::create_dir_all(dir).map_err(io_err)?;
-    let name = path
-        .file_name()
-        .ok_or_else(|| Error::Invalid(format!("{}: not a file path", path.display())))?;
-    let tmp = dir.join(format!(
-        ".{}.{}.tmp",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.map_err(io_err)
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(bytes).map_err(|cause| f.error(cause))?;
+    f.commit()
 }
 
 /// A file written piece by piece (buffered) into a temporary file beside `path`, renamed over
@@ -64,7 +40,7 @@ impl AtomicFile {
             .file_name()
             .ok_or_else(|| Error::Invalid(format!("{}: not a file path", path.display())))?;
         let tmp = dir.join(format!(
-            ".{}.{}.part.tmp",
+            ".{}.{}.tmp",
             name.to_string_lossy(),
             std::process::id()
         ));
