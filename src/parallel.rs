@@ -7,7 +7,40 @@
 //! The thread count is `CROWDSORT_THREADS` when set to a positive integer, else the
 //! machine's available parallelism.
 
+use std::cell::Cell;
 use std::sync::OnceLock;
+
+thread_local! {
+    /// Set on the workers of an outer parallel loop, whose nested [`join`]s then run in turn.
+    static WORKER: Cell<bool> = const { Cell::new(false) };
+}
+
+/// Runs `f` as a worker of an outer parallel loop (one thread per core already busy): the
+/// [`join`]s inside it run on this thread instead of spawning more.
+pub fn as_worker<R>(f: impl FnOnce() -> R) -> R {
+    let was = WORKER.with(|w| w.replace(true));
+    let r = f();
+    WORKER.with(|w| w.set(was));
+    r
+}
+
+/// Runs `a` on this thread and `b` beside it on a scoped thread, unless this thread is already
+/// a worker of an outer parallel loop or one thread is configured (then `b` runs after `a`).
+/// `b`'s panic comes back as its `Err`, as `JoinHandle::join` gives it.
+pub fn join<A, B: Send>(
+    a: impl FnOnce() -> A,
+    b: impl FnOnce() -> B + Send,
+) -> (A, std::thread::Result<B>) {
+    if threads() == 1 || WORKER.with(Cell::get) {
+        let ra = a();
+        return (ra, Ok(b()));
+    }
+    std::thread::scope(|s| {
+        let hb = s.spawn(b);
+        let ra = a();
+        (ra, hb.join())
+    })
+}
 
 /// Threads the loops may use (at least 1).
 pub fn threads() -> usize {

@@ -86,24 +86,27 @@ pub fn load_sequence(
 ) -> Result<SeqData> {
     let info = crate::io::read_seqinfo(seqinfo)?;
     // The two files are read and parsed side by side.
-    let (gt, tracker) = std::thread::scope(|s| {
-        let gt = s.spawn(|| crate::io::read_gt(gt, info.seq_length));
-        let tracker = crate::io::read_results(tracker, info.seq_length);
-        (gt.join(), tracker)
-    });
+    let (tracker, gt) = crate::parallel::join(
+        || crate::io::read_results(tracker, info.seq_length),
+        || crate::io::read_gt(gt, info.seq_length),
+    );
     let gt = gt.map_err(|_| Error::Invalid("ground-truth reader panicked".into()))??;
     prepare_sequence(&info, &gt, &tracker?, benchmark, split)
 }
 
-/// Computes all metrics of one sequence (HOTA, CLEAR and Identity on three threads: they
-/// only read `data`).
+/// Computes all metrics of one sequence (HOTA, CLEAR and Identity on three threads, they
+/// only read `data`; in turn inside a worker of [`evaluate_files`], whose workers already
+/// take one core each).
 pub fn evaluate(data: &SeqData) -> Result<Metrics> {
-    let (hota, clear, identity) = std::thread::scope(|s| {
-        let hota = s.spawn(|| hota::eval_hota(data, &mut matching::Matcher::default()));
-        let clear = s.spawn(|| clear::eval_clear(data, &mut matching::Matcher::default()));
-        let identity = identity::eval_identity(data, &mut Solver::new());
-        (hota.join(), clear.join(), identity)
-    });
+    let ((identity, hota), clear) = crate::parallel::join(
+        || {
+            crate::parallel::join(
+                || identity::eval_identity(data, &mut Solver::new()),
+                || hota::eval_hota(data, &mut matching::Matcher::default()),
+            )
+        },
+        || clear::eval_clear(data, &mut matching::Matcher::default()),
+    );
     let panicked = |_| Error::Invalid("metric thread panicked".into());
     Ok(Metrics {
         hota: hota.map_err(panicked)??,
@@ -192,12 +195,14 @@ fn par_map<T: Sync, R: Send>(
         let handles: Vec<_> = (0..workers)
             .map(|_| {
                 s.spawn(|| {
-                    let mut out = Vec::new();
-                    loop {
-                        let k = next.fetch_add(1, Ordering::Relaxed);
-                        let Some(&i) = order.get(k) else { break out };
-                        out.push((i, f(&items[i])));
-                    }
+                    crate::parallel::as_worker(|| {
+                        let mut out = Vec::new();
+                        loop {
+                            let k = next.fetch_add(1, Ordering::Relaxed);
+                            let Some(&i) = order.get(k) else { break out };
+                            out.push((i, f(&items[i])));
+                        }
+                    })
                 })
             })
             .collect();

@@ -92,7 +92,8 @@ fn split_numbers(line: &str, out: &mut Vec<f64>) -> std::result::Result<(), Stri
     Ok(())
 }
 
-/// Files larger than this are parsed in two halves on two threads.
+/// Files larger than this are parsed in two halves on two threads (one after the other inside
+/// a worker of an outer parallel loop, see [`crate::parallel::join`]).
 const SPLIT_BYTES: usize = 1 << 20;
 
 fn parse(text: &str, path: &Path, kind: Kind, seq_length: Option<u32>) -> Result<Vec<MotRecord>> {
@@ -103,16 +104,13 @@ fn parse(text: &str, path: &Path, kind: Kind, seq_length: Option<u32>) -> Result
         // The halves give the same rows and, the first half's first, the same first error as
         // one pass would.
         Some((head, tail, tail_line)) => {
-            let (a, b) = std::thread::scope(|s| {
-                let b = s.spawn(|| {
+            let (a, b) = crate::parallel::join(
+                || parse_lines(head, 0, path, kind, seq_length, &mut rows),
+                || {
                     let mut rows = Vec::with_capacity(tail.len() / 16 + 1);
                     parse_lines(tail, tail_line, path, kind, seq_length, &mut rows).map(|()| rows)
-                });
-                (
-                    parse_lines(head, 0, path, kind, seq_length, &mut rows),
-                    b.join(),
-                )
-            });
+                },
+            );
             a?;
             let b =
                 b.map_err(|_| Error::Invalid(format!("{}: parser panicked", path.display())))?;
