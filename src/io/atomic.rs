@@ -39,8 +39,12 @@ impl AtomicFile {
         let name = path
             .file_name()
             .ok_or_else(|| Error::Invalid(format!("{}: not a file path", path.display())))?;
+        // The process id and a per-process counter: two writers of the same path, in two
+        // processes or two threads of one, never share a temporary file.
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let tmp = dir.join(format!(
-            ".{}.{}.tmp",
+            ".{}.{}-{n}.tmp",
             name.to_string_lossy(),
             std::process::id()
         ));
@@ -140,6 +144,46 @@ mod tests {
         g.write_all(b"zzz").unwrap();
         drop(g);
         assert_eq!(std::fs::read(&p).unwrap(), b"abc");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+
+    #[test]
+    fn a_failing_rename_keeps_the_target_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        // A non-empty folder stands where the file should go: the rename fails.
+        let blocked = dir.path().join("d");
+        std::fs::create_dir_all(blocked.join("inside")).unwrap();
+        let err = write_atomic(&blocked, b"new").unwrap_err();
+        assert!(err.to_string().contains("d"), "{err}");
+        assert!(blocked.join("inside").is_dir());
+        let names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["d"]);
+    }
+
+    #[test]
+    fn two_writers_of_one_path_in_one_process_do_not_clash() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("e.txt");
+        let mut a = AtomicFile::create(&p).unwrap();
+        let mut b = AtomicFile::create(&p).unwrap();
+        a.write_all(b"first").unwrap();
+        b.write_all(b"second").unwrap();
+        a.commit().unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"first");
+        b.commit().unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"second");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        std::thread::scope(|s| {
+            for k in 0..8u8 {
+                let p = &p;
+                s.spawn(move || write_atomic(p, &[k; 64]).unwrap());
+            }
+        });
+        let last = std::fs::read(&p).unwrap();
+        assert!(last.len() == 64 && last.iter().all(|&v| v == last[0]));
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 }
