@@ -19,6 +19,23 @@ pub fn iou_cost(tracks_xyxy: &[[f32; 4]], dets_xyxy: &[[f32; 4]], plus_one: bool
     m
 }
 
+/// `(a, b, IoU)` for the pairs of `xyxy` boxes with a positive IoU only, sorted by `a` then
+/// `b`, the same `f32` values as [`iou_matrix`] (`plus_one`: the `cython_bbox` convention).
+pub fn iou_pairs(a_xyxy: &[[f32; 4]], b_xyxy: &[[f32; 4]], plus_one: bool) -> Vec<(u32, u32, f32)> {
+    let (pad, f) = if plus_one {
+        (1.0, iou_plus_one as fn([f32; 4], [f32; 4]) -> f32)
+    } else {
+        (0.0, iou as fn([f32; 4], [f32; 4]) -> f32)
+    };
+    overlapping_pairs(a_xyxy, b_xyxy, pad)
+        .into_iter()
+        .filter_map(|(i, j)| {
+            let v = f(a_xyxy[i as usize], b_xyxy[j as usize]);
+            (v > 0.0).then_some((i, j, v))
+        })
+        .collect()
+}
+
 /// The sparse twin of [`iou_cost`]: `(track, detection, 1 - IoU)` for the pairs with a
 /// positive IoU only (every other pair costs exactly 1), sorted by track then detection, the
 /// same `f32` values as the dense matrix.
@@ -27,18 +44,11 @@ pub fn iou_cost_pairs(
     dets_xyxy: &[[f32; 4]],
     plus_one: bool,
 ) -> Vec<(u32, u32, f32)> {
-    let (pad, f) = if plus_one {
-        (1.0, iou_plus_one as fn([f32; 4], [f32; 4]) -> f32)
-    } else {
-        (0.0, iou as fn([f32; 4], [f32; 4]) -> f32)
-    };
-    overlapping_pairs(tracks_xyxy, dets_xyxy, pad)
-        .into_iter()
-        .filter_map(|(t, d)| {
-            let v = f(tracks_xyxy[t as usize], dets_xyxy[d as usize]);
-            (v > 0.0).then_some((t, d, 1.0 - v))
-        })
-        .collect()
+    let mut pairs = iou_pairs(tracks_xyxy, dets_xyxy, plus_one);
+    for p in &mut pairs {
+        p.2 = 1.0 - p.2;
+    }
+    pairs
 }
 
 /// ByteTrack `fuse_score`: `cost = 1 - (1 - cost) * score[col]` for a row-major matrix

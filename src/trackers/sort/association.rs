@@ -17,8 +17,8 @@
 
 use crate::Result;
 use crate::association::assignment::{Solver, linear_sum_assignment};
+use crate::association::cost::iou_pairs;
 use crate::association::sparse::{Entry, SparseCosts, unmatched};
-use crate::geometry::{iou, overlapping_pairs};
 use crate::trackers::phases::{Phase, timed};
 
 /// Outcome of one SORT-style association between detections (rows) and tracks (columns).
@@ -120,20 +120,17 @@ fn overlap_costs(
     trk_xyxy: &[[f32; 4]],
     extra: impl Fn(usize, usize) -> f64,
 ) -> (SparseCosts, Vec<f32>) {
-    let mut sim = Vec::new();
+    let pairs = iou_pairs(det_xyxy, trk_xyxy, false);
     let mut costs = SparseCosts::new(det_xyxy.len(), trk_xyxy.len());
-    for (d, t) in overlapping_pairs(det_xyxy, trk_xyxy, 0.0) {
-        let v = iou(det_xyxy[d as usize], trk_xyxy[t as usize]);
-        if v > 0.0 {
-            sim.push(v);
-            costs.entries.push(Entry {
-                row: d,
-                col: t,
-                cost: -(f64::from(v) + extra(d as usize, t as usize)),
-            });
-        }
-    }
-    (costs, sim)
+    costs.entries = pairs
+        .iter()
+        .map(|&(d, t, v)| Entry {
+            row: d,
+            col: t,
+            cost: -(f64::from(v) + extra(d as usize, t as usize)),
+        })
+        .collect();
+    (costs, pairs.into_iter().map(|p| p.2).collect())
 }
 
 /// The assignment of every component (non-candidates weigh 0), keeping the pairs whose IoU
