@@ -53,11 +53,11 @@ fn folder_of_frames_gives_results_jsonl_and_annotated_frames() {
     assert!(res.status.success(), "{stderr}");
     for stage in [
         "decode",
-        "preprocess",
-        "inference",
+        "letterbox",
+        "detect",
         "postprocess",
-        "tracking",
-        "writing",
+        "track",
+        "write",
     ] {
         assert!(stderr.contains(stage), "{stage} missing from\n{stderr}");
     }

@@ -1,8 +1,10 @@
 //! Appearance: per-track embedding galleries and the appearance cost between tracks and
 //! detections, as DeepSORT (Wojke et al. 2017, `deep_sort/nn_matching.py`) and StrongSORT
-//! (Du et al. 2023, EMA feature update in `deep_sort/track.py`) keep and compare them.
+//! (Du et al. 2023, EMA feature update in `deep_sort/track.py`) keep and compare them, and
+//! the [`reid`] models that compute the embeddings from frames.
 
 pub mod gallery;
+pub mod reid;
 
 pub use gallery::{Gallery, GalleryKind};
 

@@ -164,16 +164,7 @@ impl Letterbox {
 
     /// The fixed-point bilinear sample at column taps `tx` and row taps `ty`.
     fn sample(&self, rgb: &[u8], tx: Tap, ty: Tap) -> [u8; 3] {
-        let stride = self.src_w as usize * 3;
-        let at = |yy: usize, xx: usize, c: usize| i32::from(rgb[yy * stride + xx * 3 + c]);
-        let mut out = [0u8; 3];
-        for (c, o) in out.iter_mut().enumerate() {
-            let h0 = at(ty.i0, tx.i0, c) * tx.w0 + at(ty.i0, tx.i1, c) * tx.w1;
-            let h1 = at(ty.i1, tx.i0, c) * tx.w0 + at(ty.i1, tx.i1, c) * tx.w1;
-            let v = (((h0 >> 4) * ty.w0) >> 16) + (((h1 >> 4) * ty.w1) >> 16);
-            *o = ((v + 2) >> 2).clamp(0, 255) as u8;
-        }
-        out
+        bilinear(rgb, self.src_w as usize * 3, tx, ty)
     }
 
     /// Letterboxes the RGB8 image `rgb` into `out`, the network input in CHW order
@@ -212,6 +203,20 @@ impl Letterbox {
         }
         Ok(())
     }
+}
+
+/// OpenCV's 8-bit fixed-point bilinear sample of the RGB8 image `rgb` (rows `stride` bytes
+/// apart) at column taps `tx` and row taps `ty`: the letterbox's and the ReID crops' resize.
+pub(crate) fn bilinear(rgb: &[u8], stride: usize, tx: Tap, ty: Tap) -> [u8; 3] {
+    let at = |yy: usize, xx: usize, c: usize| i32::from(rgb[yy * stride + xx * 3 + c]);
+    let mut out = [0u8; 3];
+    for (c, o) in out.iter_mut().enumerate() {
+        let h0 = at(ty.i0, tx.i0, c) * tx.w0 + at(ty.i0, tx.i1, c) * tx.w1;
+        let h1 = at(ty.i1, tx.i0, c) * tx.w0 + at(ty.i1, tx.i1, c) * tx.w1;
+        let v = (((h0 >> 4) * ty.w0) >> 16) + (((h1 >> 4) * ty.w1) >> 16);
+        *o = ((v + 2) >> 2).clamp(0, 255) as u8;
+    }
+    out
 }
 
 #[cfg(test)]

@@ -52,19 +52,19 @@ pub struct Detector {
     gpu: Option<Arc<GpuDetect>>,
 }
 
-fn model_err(tensor: &str, msg: impl Into<String>) -> Error {
+pub(crate) fn model_err(tensor: &str, msg: impl Into<String>) -> Error {
     Error::Model {
         tensor: tensor.into(),
         msg: msg.into(),
     }
 }
 
-fn runtime_err(what: &str) -> impl Fn(String) -> Error + '_ {
+pub(crate) fn runtime_err(what: &str) -> impl Fn(String) -> Error + '_ {
     move |e| Error::Runtime(format!("{what}: {e}"))
 }
 
 /// The f32 tensor shape of `outlet`, or an error naming it.
-fn f32_shape(outlet: &Outlet, role: &str) -> Result<Vec<i64>> {
+pub(crate) fn f32_shape(outlet: &Outlet, role: &str) -> Result<Vec<i64>> {
     let dtype = outlet.dtype();
     match (dtype.tensor_type(), dtype.tensor_shape()) {
         (Some(TensorElementType::Float32), Some(shape)) => Ok(shape.to_vec()),

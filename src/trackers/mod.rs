@@ -130,4 +130,26 @@ pub trait Tracker {
     /// Chooses the association path (dense matrices or sparse candidate pairs; the tracks
     /// are the same). The default is [`AssociationMode::Auto`].
     fn set_association(&mut self, mode: AssociationMode);
+    /// Which detections the tracker reads an appearance embedding of, so that a pipeline
+    /// computes only those (`None`: the tracker uses no appearance).
+    fn appearance(&self) -> Option<EmbedFilter> {
+        None
+    }
+}
+
+/// The detections a tracker reads embeddings of: those it keeps (DeepSORT's and StrongSORT's
+/// `min_confidence` and `min_detection_height`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EmbedFilter {
+    /// Lowest score kept.
+    pub min_score: f32,
+    /// Lowest box height kept, in pixels.
+    pub min_height: f32,
+}
+
+impl EmbedFilter {
+    /// Whether the detection with box `tlwh` and `score` is kept (and needs an embedding).
+    pub fn wants(&self, tlwh: [f32; 4], score: f32) -> bool {
+        score >= self.min_score && tlwh[3] >= self.min_height
+    }
 }

@@ -39,6 +39,12 @@ pub struct StageTimes {
     pub inference: Duration,
     /// Head decoding and NMS.
     pub postprocess: Duration,
+    /// ReID crops into the batch tensor.
+    pub crops: Duration,
+    /// ReID inference and normalisation.
+    pub reid: Duration,
+    /// Camera-motion estimation.
+    pub cmc: Duration,
     /// The tracker's update.
     pub tracking: Duration,
     /// Results, JSON lines, drawing and encoding (partly on the writer thread).
@@ -46,21 +52,41 @@ pub struct StageTimes {
 }
 
 impl StageTimes {
-    /// Prints mean ms/frame and share per stage, then the end-to-end rate against the
-    /// inference-bound rate `1000 / inference ms`.
+    /// Adds the times of `other` to these.
+    pub fn add(&mut self, other: &StageTimes) {
+        self.decode += other.decode;
+        self.preprocess += other.preprocess;
+        self.inference += other.inference;
+        self.postprocess += other.postprocess;
+        self.crops += other.crops;
+        self.reid += other.reid;
+        self.cmc += other.cmc;
+        self.tracking += other.tracking;
+        self.writing += other.writing;
+    }
+
+    /// Prints mean ms/frame and share per stage (the ReID and camera-motion stages only when
+    /// they ran), then the end-to-end rate against the model-bound rate
+    /// `1000 / (detector inference ms + ReID ms)`.
     pub fn print(&self, frames: u32, wall: Duration) {
         let stages = [
-            ("decode", self.decode),
-            ("preprocess", self.preprocess),
-            ("inference", self.inference),
-            ("postprocess", self.postprocess),
-            ("tracking", self.tracking),
-            ("writing", self.writing),
+            ("decode", self.decode, true),
+            ("letterbox", self.preprocess, true),
+            ("detect", self.inference, true),
+            ("postprocess", self.postprocess, true),
+            ("cmc", self.cmc, !self.cmc.is_zero()),
+            ("reid crops", self.crops, !self.crops.is_zero()),
+            ("reid", self.reid, !self.reid.is_zero()),
+            ("track", self.tracking, true),
+            ("write", self.writing, true),
         ];
         let n = f64::from(frames.max(1));
-        let total: f64 = stages.iter().map(|(_, d)| d.as_secs_f64()).sum();
+        let total: f64 = stages.iter().map(|(_, d, _)| d.as_secs_f64()).sum();
         eprintln!("per-stage time (mean over {frames} frames; stages overlap across threads):");
-        for (name, d) in stages {
+        for (name, d, shown) in stages {
+            if !shown {
+                continue;
+            }
             let share = if total > 0.0 {
                 100.0 * d.as_secs_f64() / total
             } else {
@@ -72,10 +98,15 @@ impl StageTimes {
             );
         }
         let fps = n / wall.as_secs_f64().max(1e-9);
-        let infer_ms = self.inference.as_secs_f64() * 1e3 / n;
-        let bound = 1000.0 / infer_ms.max(1e-9);
+        let model_ms = (self.inference + self.reid).as_secs_f64() * 1e3 / n;
+        let bound = 1000.0 / model_ms.max(1e-9);
+        let what = if self.reid.is_zero() {
+            "the inference bound"
+        } else {
+            "the model bound (detect + ReID)"
+        };
         eprintln!(
-            "end to end: {fps:.2} FPS ({:.1}% of the inference bound {bound:.2} FPS)",
+            "end to end: {fps:.2} FPS ({:.1}% of {what} {bound:.2} FPS)",
             100.0 * fps / bound
         );
     }

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::appearance::GalleryKind;
 use crate::compute::SharedBackend;
-use crate::trackers::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker};
+use crate::trackers::{AssociationMode, EmbedFilter, FrameInput, StageSpec, TrackOutput, Tracker};
 use crate::{Error, Result};
 use engine::{Engine, EngineParams};
 
@@ -158,6 +158,14 @@ impl Tracker for DeepSort {
 
     fn set_association(&mut self, mode: AssociationMode) {
         self.engine.mode = mode;
+    }
+
+    fn appearance(&self) -> Option<EmbedFilter> {
+        let p = self.engine.params();
+        Some(EmbedFilter {
+            min_score: p.min_confidence,
+            min_height: p.min_detection_height,
+        })
     }
 }
 

@@ -12,7 +12,7 @@ use crate::appearance::GalleryKind;
 use crate::compute::SharedBackend;
 use crate::trackers::deepsort::engine::{Engine, EngineParams};
 use crate::trackers::deepsort::{check_finite, iou_stage};
-use crate::trackers::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker};
+use crate::trackers::{AssociationMode, EmbedFilter, FrameInput, StageSpec, TrackOutput, Tracker};
 use crate::{Error, Result};
 
 /// StrongSORT settings; `Default` gives the official values of `opts.py` for
@@ -194,5 +194,13 @@ impl Tracker for StrongSort {
 
     fn set_association(&mut self, mode: AssociationMode) {
         self.engine.mode = mode;
+    }
+
+    fn appearance(&self) -> Option<EmbedFilter> {
+        let p = self.engine.params();
+        Some(EmbedFilter {
+            min_score: p.min_confidence,
+            min_height: p.min_detection_height,
+        })
     }
 }

@@ -1,0 +1,183 @@
+//! GPU ReID crops: `shaders/reid_crop.wgsl`, the WGSL twin of [`crop::fill_batch`], on the
+//! device context, pipeline builder and persistent buffers of [`crate::compute::gpu`]. All
+//! boxes of a frame are cropped in one dispatch (more only when the batch tensor would exceed
+//! the device's storage-binding limit). The kernel gets the CPU's own integer taps and
+//! normalisation table, so only integer arithmetic and table look-ups run on the device and
+//! the output is bit for bit the CPU's.
+
+use std::sync::Mutex;
+
+use super::crop::{self, CropRect, NormTable};
+use crate::compute::gpu::{GpuContext, GpuOptions, Resident, padded, pipeline};
+use crate::{Error, GpuError, Result};
+
+/// Threads per workgroup (one per output pixel of one box).
+const WG: u32 = 64;
+
+/// Uniform block of `reid_crop.wgsl`.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct CropParams {
+    src_w: u32,
+    out_w: u32,
+    out_h: u32,
+    boxes: u32,
+}
+
+/// ReID crops on a Vulkan device (its own device and pipeline); buffers are kept between
+/// frames and re-created only when a frame or batch needs more room.
+pub struct GpuCrops {
+    ctx: GpuContext,
+    pipe: wgpu::ComputePipeline,
+    state: Mutex<Resident<6>>,
+}
+
+impl GpuCrops {
+    /// Opens a Vulkan adapter chosen by `opts` and builds the pipeline.
+    pub fn new(opts: &GpuOptions) -> Result<Self, GpuError> {
+        let ctx = GpuContext::new(opts)?;
+        let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let src = include_str!("../../../shaders/reid_crop.wgsl");
+        let pipe = pipeline(&ctx.device, "reid_crop", src, "main");
+        if let Some(e) = pollster::block_on(scope.pop()) {
+            return Err(GpuError::Shader(e.to_string()));
+        }
+        Ok(Self {
+            ctx,
+            pipe,
+            state: Mutex::default(),
+        })
+    }
+
+    /// The adapter's description (name, backend, device type).
+    pub fn adapter_info(&self) -> &wgpu::AdapterInfo {
+        &self.ctx.info
+    }
+
+    /// GPU twin of [`crop::fill_batch`]: the `[boxes, 3, H, W]` batch tensor of the crops of
+    /// `boxes` (tlwh) in the RGB8 frame `rgb` of `size`, written into `out`.
+    pub fn crops(
+        &self,
+        rgb: &[u8],
+        size: (u32, u32),
+        boxes: &[[f32; 4]],
+        out_size: (u32, u32),
+        table: &NormTable,
+        out: &mut Vec<f32>,
+    ) -> Result<()> {
+        crop::check_frame(rgb, size.0, size.1)?;
+        let rects = boxes
+            .iter()
+            .map(|&b| CropRect::new(b, size.0, size.1))
+            .collect::<Result<Vec<_>>>()?;
+        let per_box = 3 * out_size.0 as usize * out_size.1 as usize;
+        out.resize(per_box * boxes.len(), 0.0);
+        if boxes.is_empty() {
+            return Ok(());
+        }
+        let limit = self.ctx.limits.max_storage_buffer_binding_size as usize;
+        let groups_max = self.ctx.limits.max_compute_workgroups_per_dimension as usize;
+        let chunk = (limit / (per_box * 4)).min(groups_max).max(1);
+        let mut state = self.state.lock().map_err(|_| {
+            Error::from(GpuError::Validation(
+                "crop state poisoned by an earlier panic".into(),
+            ))
+        })?;
+        let mut uploaded = false;
+        for (rects, dst) in rects.chunks(chunk).zip(out.chunks_mut(chunk * per_box)) {
+            self.run(
+                &mut state, rgb, size.0, rects, out_size, table, dst, uploaded,
+            )?;
+            uploaded = true;
+        }
+        Ok(())
+    }
+
+    /// One dispatch over `rects`; the frame and table are uploaded unless `uploaded`.
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &self,
+        res: &mut Resident<6>,
+        rgb: &[u8],
+        src_w: u32,
+        rects: &[CropRect],
+        (out_w, out_h): (u32, u32),
+        table: &NormTable,
+        out: &mut [f32],
+        uploaded: bool,
+    ) -> Result<()> {
+        let n = rects.len();
+        let xt: Vec<[i32; 4]> = rects
+            .iter()
+            .flat_map(|r| (0..out_w).map(move |d| tap_words(r.x_tap(d, out_w))))
+            .collect();
+        let yt: Vec<[i32; 4]> = rects
+            .iter()
+            .flat_map(|r| (0..out_h).map(move |d| tap_words(r.y_tap(d, out_h))))
+            .collect();
+        let out_bytes = std::mem::size_of_val(out);
+        let storage = wgpu::BufferUsages::STORAGE;
+        res.fit(
+            &self.ctx,
+            [
+                "crop params",
+                "crop rgb",
+                "crop x taps",
+                "crop y taps",
+                "crop norm",
+                "crop out",
+            ],
+            [
+                padded(std::mem::size_of::<CropParams>()),
+                padded(rgb.len()),
+                padded(xt.len() * 16),
+                padded(yt.len() * 16),
+                padded(768 * 4),
+                padded(out_bytes),
+            ],
+            [
+                wgpu::BufferUsages::UNIFORM,
+                storage,
+                storage,
+                storage,
+                storage,
+                storage | wgpu::BufferUsages::COPY_SRC,
+            ],
+            padded(out_bytes),
+        )?;
+        // Each call sends its frame and table once (again if a buffer was re-created).
+        if res.key.is_none() || !uploaded {
+            let flat: Vec<f32> = table.0.iter().flatten().copied().collect();
+            res.write(&self.ctx, 4, bytemuck::cast_slice(&flat))?;
+            res.write(&self.ctx, 1, rgb)?;
+            res.key = Some([src_w, 0, 0, 0]);
+        }
+        let params = CropParams {
+            src_w,
+            out_w,
+            out_h,
+            boxes: n as u32,
+        };
+        res.write(&self.ctx, 0, bytemuck::bytes_of(&params))?;
+        res.write(&self.ctx, 2, bytemuck::cast_slice(&xt))?;
+        res.write(&self.ctx, 3, bytemuck::cast_slice(&yt))?;
+        let groups = ((out_w * out_h).div_ceil(WG), n as u32);
+        res.run(
+            &self.ctx,
+            &self.pipe,
+            groups,
+            &[(5, out_bytes as u64)],
+            |parts| {
+                let src: &[u8] = parts[0];
+                for (o, b) in out.iter_mut().zip(src.chunks_exact(4)) {
+                    *o = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
+                }
+            },
+        )
+    }
+}
+
+/// A tap as the `vec4<i32>` the kernel reads (`i0, i1, w0, w1`).
+fn tap_words(t: crate::detect::letterbox::Tap) -> [i32; 4] {
+    [t.i0 as i32, t.i1 as i32, t.w0, t.w1]
+}

@@ -1,0 +1,303 @@
+//! The threads of `crowdsort track --source`, so that each stage overlaps the others: a
+//! reader (decode + letterbox), a detector (ONNX Runtime, head decoding, NMS) and the calling
+//! thread (ReID crops and embeddings, tracking, results), with a writer for annotated output.
+//! Frames travel through bounded channels, so ReID of frame k runs while the detector works
+//! on frame k+1 and memory stays bounded.
+
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::thread;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use crowdsort::appearance::reid::ReidModel;
+use crowdsort::compute::SharedBackend;
+use crowdsort::detect::{Detection, Detector, GpuDetect, Letterbox, RgbImage};
+use crowdsort::io::{self, MotRecord, TrackOutput};
+use crowdsort::trackers::{self, Detections, EmbedFilter, FrameInput};
+
+use super::features::FeaturesOut;
+use crate::frames::{self, FrameReader, SourceInfo};
+use crate::outputs::{Annotated, StageTimes, TrackLog, writer_thread};
+use crate::presets;
+use crate::track::{TrackArgs, finish};
+
+/// One decoded and letterboxed frame from the reader thread.
+struct Prepared {
+    img: RgbImage,
+    lb: Letterbox,
+    input: Vec<f32>,
+    decode: Duration,
+    preprocess: Duration,
+}
+
+/// One frame with its detections, from the detector thread.
+struct Detected {
+    img: RgbImage,
+    dets: Vec<Detection>,
+    times: StageTimes,
+}
+
+/// Reads and preprocesses every frame of `source` into `tx`, reusing the input buffers sent
+/// back on `recycle`.
+fn reader_thread(
+    mut reader: FrameReader,
+    input_size: (u32, u32),
+    gpu: Option<Arc<GpuDetect>>,
+    tx: SyncSender<Result<Prepared>>,
+    recycle: Receiver<Vec<f32>>,
+) {
+    let (iw, ih) = input_size;
+    loop {
+        let t0 = Instant::now();
+        let img = match reader.next_frame() {
+            Ok(Some(img)) => img,
+            Ok(None) => return,
+            Err(e) => {
+                let _ = tx.send(Err(e));
+                return;
+            }
+        };
+        let t1 = Instant::now();
+        let mut input = recycle.try_recv().unwrap_or_default();
+        input.resize(3 * iw as usize * ih as usize, 0.0);
+        let (w, h) = img.dimensions();
+        let lb = Letterbox::new(w, h, iw, ih).and_then(|lb| {
+            match &gpu {
+                Some(g) => g.letterbox(&lb, img.as_raw(), &mut input)?,
+                None => lb.fill_chw(img.as_raw(), &mut input)?,
+            }
+            Ok(lb)
+        });
+        let item = lb.map_err(anyhow::Error::from).map(|lb| Prepared {
+            img,
+            lb,
+            input,
+            decode: t1 - t0,
+            preprocess: t1.elapsed(),
+        });
+        if tx.send(item).is_err() {
+            return;
+        }
+    }
+}
+
+/// Runs the detector on every prepared frame of `rx` into `tx`, sending the input buffers
+/// back on `recycle`. Stops at the first error (sent on) or when the receiver is gone.
+fn detector_thread(
+    detector: &mut Detector,
+    rx: Receiver<Result<Prepared>>,
+    recycle: SyncSender<Vec<f32>>,
+    tx: SyncSender<Result<Detected>>,
+) {
+    for (k, item) in rx.into_iter().enumerate() {
+        let result = item.and_then(|p| {
+            let (dets, t) = detector
+                .detect_prepared(&p.input, &p.lb)
+                .with_context(|| format!("frame {}", k + 1))?;
+            let _ = recycle.try_send(p.input);
+            let times = StageTimes {
+                decode: p.decode,
+                preprocess: p.preprocess,
+                inference: t.inference,
+                postprocess: t.postprocess,
+                ..StageTimes::default()
+            };
+            Ok(Detected {
+                img: p.img,
+                dets,
+                times,
+            })
+        });
+        let failed = result.is_err();
+        if tx.send(result).is_err() || failed {
+            return;
+        }
+    }
+}
+
+/// The models and devices one `track --source` run shares across its sequences.
+pub struct Models<'a> {
+    /// The detector.
+    pub detector: &'a mut Detector,
+    /// The ReID model, for trackers that use appearance.
+    pub reid: Option<&'a mut ReidModel>,
+    /// The tracker's compute backend.
+    pub backend: &'a SharedBackend,
+}
+
+/// Embeddings of one frame: a `n x dim` matrix with a row for every detection, computed for
+/// those `filter` keeps (the others stay zero, as the tracker drops them unread).
+fn embed(
+    reid: &mut ReidModel,
+    img: &RgbImage,
+    tlwh: &[[f32; 4]],
+    scores: &[f32],
+    filter: Option<EmbedFilter>,
+    out: &mut Vec<f32>,
+    times: &mut StageTimes,
+) -> Result<()> {
+    let dim = reid.dim();
+    let keep: Vec<usize> = (0..tlwh.len())
+        .filter(|&i| filter.is_none_or(|f| f.wants(tlwh[i], scores[i])))
+        .collect();
+    let boxes: Vec<[f32; 4]> = keep.iter().map(|&i| tlwh[i]).collect();
+    let (w, h) = img.dimensions();
+    let (emb, t) = reid.embed_timed(img.as_raw(), w, h, &boxes)?;
+    times.crops += t.crop;
+    times.reid += t.inference;
+    out.clear();
+    out.resize(tlwh.len() * dim, 0.0);
+    for (row, &i) in emb.chunks_exact(dim).zip(&keep) {
+        out[i * dim..(i + 1) * dim].copy_from_slice(row);
+    }
+    Ok(())
+}
+
+/// Detects, describes and tracks one sequence and writes its outputs.
+pub fn run_sequence(
+    args: &TrackArgs,
+    info: &SourceInfo,
+    config: Option<&str>,
+    models: Models<'_>,
+) -> Result<()> {
+    let src = &args.input;
+    let start = Instant::now();
+    let Models {
+        detector,
+        mut reid,
+        backend,
+    } = models;
+    let mut tracker = trackers::build(args.tracker, config, info.frame_rate, backend)
+        .context("tracker configuration")?;
+    let filter = tracker.appearance();
+    let reader = FrameReader::open(&info.list, src.jpeg_decoder.into())?;
+    let annotate = src.save_frames.is_some() || src.save_video.is_some();
+    let mut features = src
+        .features_out
+        .as_ref()
+        .map(|dir| FeaturesOut::new(dir, info, reid.as_ref().map_or(0, |r| r.dim())))
+        .transpose()?;
+    let bar = frames::progress_bar(info);
+    let mut times = StageTimes::default();
+    let mut log = TrackLog::new(src.jsonl.is_some());
+    let mut rows: Vec<MotRecord> = Vec::new();
+    let (mut tlwh, mut scores, mut emb) = (Vec::new(), Vec::new(), Vec::new());
+    let mut all_scores: Vec<f32> = Vec::new();
+    let mut frame = 0u32;
+    let drawn = thread::scope(|s| -> Result<Option<Result<Duration>>> {
+        let (tx, rx) = sync_channel(2);
+        let (recycle_tx, recycle_rx) = sync_channel(4);
+        let (det_tx, det_rx) = sync_channel(2);
+        let input_size = detector.input_size();
+        let gpu = detector.gpu().cloned();
+        s.spawn(move || reader_thread(reader, input_size, gpu, tx, recycle_rx));
+        s.spawn(move || detector_thread(detector, rx, recycle_tx, det_tx));
+        let (draw_tx, draw_rx) = sync_channel::<Annotated>(4);
+        let writer = annotate.then(|| {
+            let (frames_dir, video) = (src.save_frames.clone(), src.save_video.clone());
+            let rate = info.frame_rate;
+            s.spawn(move || writer_thread(draw_rx, frames_dir, video, rate))
+        });
+        let mut drawing = annotate;
+        for item in det_rx {
+            let d = item?;
+            frame += 1;
+            times.add(&d.times);
+            tlwh.clear();
+            scores.clear();
+            let keep = |d: &&Detection| {
+                d.w > 0.0 && d.h > 0.0 && args.min_score.is_none_or(|m| d.score >= m)
+            };
+            for det in d.dets.iter().filter(keep) {
+                tlwh.push(det.tlwh());
+                scores.push(det.score);
+            }
+            all_scores.extend_from_slice(&scores);
+            let dim = match reid.as_deref_mut() {
+                Some(r) => {
+                    embed(r, &d.img, &tlwh, &scores, filter, &mut emb, &mut times)
+                        .with_context(|| format!("frame {frame}: ReID"))?;
+                    r.dim()
+                }
+                None => 0,
+            };
+            if let Some(f) = &mut features {
+                f.push(frame, d.img.dimensions(), &tlwh, &scores, &emb)?;
+            }
+            let t1 = Instant::now();
+            let input = FrameInput {
+                frame,
+                detections: Detections {
+                    tlwh: &tlwh,
+                    scores: &scores,
+                    embeddings: (dim > 0).then_some(emb.as_slice()),
+                    embedding_dim: dim,
+                },
+                warp: None,
+            };
+            let tracks: Vec<TrackOutput> = tracker
+                .update(&input)
+                .with_context(|| format!("frame {frame}"))?
+                .into_iter()
+                .filter(|t| {
+                    t.tlwh.iter().all(|v| v.is_finite()) && t.tlwh[2] > 0.0 && t.tlwh[3] > 0.0
+                })
+                .collect();
+            let t2 = Instant::now();
+            times.tracking += t2 - t1;
+            rows.extend(tracks.iter().map(|t| t.record(frame)));
+            log.push(frame, &tracks);
+            // A failed writer stops taking frames; tracking goes on and its error is
+            // reported after the results are written.
+            if drawing {
+                let img = d.img;
+                drawing = draw_tx.send(Annotated { frame, img, tracks }).is_ok();
+            }
+            times.writing += t2.elapsed();
+            bar.inc(1);
+        }
+        drop(draw_tx);
+        bar.finish_and_clear();
+        writer
+            .map(|w| {
+                w.join()
+                    .map_err(|_| anyhow::anyhow!("the writer thread panicked"))
+            })
+            .transpose()
+    })?;
+    if frame == 0 {
+        bail!("no frames decoded");
+    }
+    let t = Instant::now();
+    let rows = finish(rows, args)?;
+    let out = args.out.join(format!("{}.txt", info.name));
+    io::write_results(&out, &rows)?;
+    if let Some(path) = &src.jsonl {
+        log.write(path)?;
+    }
+    if let Some(f) = features {
+        let dir = f.finish()?;
+        eprintln!(
+            "{}: detections and embeddings -> {}",
+            info.name,
+            dir.display()
+        );
+    }
+    times.writing += t.elapsed();
+    if let Some(spent) = drawn {
+        times.writing += spent.with_context(|| {
+            format!(
+                "annotated output failed (the tracks are in {})",
+                out.display()
+            )
+        })?;
+    }
+    eprintln!("{}", crate::track::summary(&info.name, frame, &rows, &out));
+    let hint = presets::hint(args.tracker, config, args.config.as_deref(), &all_scores);
+    if let Some(h) = hint {
+        eprintln!("{h}");
+    }
+    times.print(frame, start.elapsed());
+    Ok(())
+}
