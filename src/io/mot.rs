@@ -175,6 +175,16 @@ fn parse_lines(
                 vals.len()
             )));
         }
+        if let Some(c) = vals
+            .iter()
+            .position(|v| !v.is_finite() || v.abs() > f64::from(f32::MAX))
+        {
+            return Err(err(format!(
+                "column {} is {:e}, not a finite number within f32 range",
+                c + 1,
+                vals[c]
+            )));
+        }
         let (frame, id) = (vals[0], vals[1]);
         if frame.fract() != 0.0 || frame < 1.0 || frame > u32::MAX as f64 {
             return Err(err(format!(
@@ -284,6 +294,12 @@ pub fn read_results(path: &Path, seq_length: u32) -> Result<Vec<MotRecord>> {
 /// Scores may be any finite number (DPM margins are negative); boxes must have positive size.
 pub fn read_detections(path: &Path) -> Result<Vec<MotRecord>> {
     parse(&read_text(path)?, path, Kind::Detections, None)
+}
+
+/// [`read_detections`] for a sequence of `seq_length` frames: a row outside `1..=seq_length`
+/// is an error naming the file and line.
+pub fn read_detections_in(path: &Path, seq_length: u32) -> Result<Vec<MotRecord>> {
+    parse(&read_text(path)?, path, Kind::Detections, Some(seq_length))
 }
 
 /// Formats tracker results as MOTChallenge text, `frame,id,x,y,w,h,conf,-1,-1,-1`, sorted by

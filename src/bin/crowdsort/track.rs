@@ -183,6 +183,21 @@ pub fn select_sequences(
         .collect();
     found.sort();
     if found.is_empty() {
+        let without_seqinfo: Vec<String> = std::fs::read_dir(dir)
+            .with_context(|| format!("reading {}", dir.display()))?
+            .filter_map(|e| e.ok())
+            .filter(|e| e.path().join(det_file).is_file())
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .collect();
+        if let Some(first) = without_seqinfo.first() {
+            bail!(
+                "{}: no seqinfo.ini (each sequence folder needs one beside {}; {} folder(s) \
+                 lack it)",
+                dir.join(first).display(),
+                det_file.display(),
+                without_seqinfo.len()
+            );
+        }
         bail!(
             "no sequence folder of {} has {}",
             dir.display(),
@@ -202,7 +217,10 @@ pub fn load_sequence(
 ) -> Result<(io::SeqInfo, SequenceDetections)> {
     let info = io::read_seqinfo(&dir.join("seqinfo.ini"))?;
     let det_path = dir.join(det_file);
-    let records = io::read_detections(&det_path)?;
+    let records = io::mot::read_detections_in(&det_path, info.seq_length)?;
+    if records.is_empty() {
+        eprintln!("warning: {} holds no detections", det_path.display());
+    }
     let mut seq = SequenceDetections::from_records(&records, info.seq_length, None)?;
     if let Some(f) = features {
         let npy = dir.join(f);
@@ -275,6 +293,16 @@ pub fn run(args: &TrackArgs) -> Result<()> {
             .with_context(|| format!("sequence {name}"))
         })
         .collect::<Result<Vec<_>>>()?;
+    if loaded
+        .iter()
+        .all(|(_, seq)| seq.frames.iter().all(Vec::is_empty))
+    {
+        bail!(
+            "no detections in any sequence of {} ({})",
+            dets.display(),
+            args.det_file.display()
+        );
+    }
     let backend = args.compute.open()?;
     for (name, (info, seq)) in seqs.iter().zip(&loaded) {
         let mut tracker =
