@@ -17,7 +17,7 @@ mod common;
 
 use crowdsort::compute::SharedBackend;
 use crowdsort::io::npy::appearance_sequence;
-use crowdsort::io::{read_detections, read_seqinfo};
+use crowdsort::io::{self, read_detections, read_seqinfo};
 use crowdsort::trackers::{
     AssociationMode, Detections, FrameInput, SequenceDetections, TrackOutput, TrackerKind, build,
     run_sequence,
@@ -40,7 +40,7 @@ struct Frame {
     tlwh: Vec<[f32; 4]>,
     scores: Vec<f32>,
     emb: Vec<f32>,
-    warp: Option<[[f32; 3]; 3]>,
+    warp: Option<glam::Mat3>,
 }
 
 const DIM: usize = 16;
@@ -110,7 +110,11 @@ fn scene(seed: u64, frames: usize) -> Vec<Frame> {
                     (r.next() - 0.5) * 6.0,
                     (r.next() - 0.5) * 6.0,
                 );
-                f.warp = Some([[1.0, -a, tx], [a, 1.0, ty], [0.0, 0.0, 1.0]]);
+                f.warp = Some(io::warps::warp_from_rows([
+                    [1.0, -a, tx],
+                    [a, 1.0, ty],
+                    [0.0, 0.0, 1.0],
+                ]));
             }
             f
         })

@@ -37,7 +37,12 @@ fn bits(f: &SynthFrame) -> Vec<u64> {
     v.extend(f.det_scores.iter().map(|x| u64::from(x.to_bits())));
     v.extend(f.det_ids.iter().copied());
     v.extend(f.embeddings.iter().map(|x| u64::from(x.to_bits())));
-    v.extend(f.warp.iter().flatten().map(|x| u64::from(x.to_bits())));
+    v.extend(
+        f.warp
+            .to_cols_array()
+            .iter()
+            .map(|x| u64::from(x.to_bits())),
+    );
     v
 }
 
@@ -374,8 +379,7 @@ fn camera_warp_moves_the_boxes_as_it_says() {
             for (b, id) in cur.det_tlwh.iter().zip(&cur.det_ids) {
                 let Some(old) = before.get(id) else { continue };
                 let (x, y) = centre(old);
-                let wx = w[0][0] * x + w[0][1] * y + w[0][2];
-                let wy = w[1][0] * x + w[1][1] * y + w[1][2];
+                let glam::Vec2 { x: wx, y: wy } = w.transform_point2(glam::vec2(x, y));
                 let (cx, cy) = centre(b);
                 assert!(
                     (wx - cx).abs() < 0.02 && (wy - cy).abs() < 0.02,

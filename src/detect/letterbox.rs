@@ -125,7 +125,13 @@ impl Letterbox {
     /// OpenCV `INTER_LINEAR` taps for output coordinate `d` of an axis resized from `src` to
     /// `dst` samples: the two source indices and their 11-bit fixed-point weights.
     pub(crate) fn taps(d: u32, src: u32, dst: u32) -> Tap {
-        let scale = 1.0 / (f64::from(dst) / f64::from(src));
+        Self::taps_with_scale(d, src, 1.0 / (f64::from(dst) / f64::from(src)))
+    }
+
+    /// [`Letterbox::taps`] for an explicit source-per-output `scale`, as `cv2.resize` uses
+    /// when called with factors (`fx = 0.1` resizes with scale `1 / 0.1 = 10`, whatever the
+    /// rounded output size).
+    pub(crate) fn taps_with_scale(d: u32, src: u32, scale: f64) -> Tap {
         let f = ((f64::from(d) + 0.5) * scale - 0.5) as f32;
         let i = f.floor();
         let last = src as i64 - 1;

@@ -22,7 +22,7 @@ pub struct SequenceDetections {
     /// Embedding length (0 without embeddings).
     pub embedding_dim: usize,
     /// Per frame (index `frame - 1`): the camera warp from the previous frame, when available.
-    pub warps: Option<Vec<Option<[[f32; 3]; 3]>>>,
+    pub warps: Option<Vec<Option<glam::Mat3>>>,
 }
 
 impl SequenceDetections {

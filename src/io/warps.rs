@@ -3,15 +3,55 @@
 //! `{SEQ: {"k": [[a, b, c], [d, e, f], [g, h, i]]}}`, where the 3x3 matrix for frame `k`
 //! (1-based, usually `k >= 2`) maps boxes of frame `k - 1` into frame `k`. Every error names
 //! the file and, where one is concerned, the frame.
+//!
+//! In memory a warp is a column-major [`glam::Mat3`]; the row-major JSON layout is converted
+//! only here ([`warp_from_rows`], [`warp_to_rows`]). [`warps_json`] writes the same layout.
 
+use std::fmt::Write as _;
 use std::path::Path;
 
 use serde_json::Value;
 
 use crate::{Error, Result};
 
-/// One 3x3 warp matrix, row-major.
-pub type Warp = [[f32; 3]; 3];
+/// One 3x3 warp matrix (`glam` is column-major: `m.col(2)` holds the translation).
+pub type Warp = glam::Mat3;
+
+/// The warp whose row `r` is `rows[r]` (the `ecc.json` layout).
+pub fn warp_from_rows(rows: [[f32; 3]; 3]) -> Warp {
+    glam::Mat3::from_cols_array_2d(&rows).transpose()
+}
+
+/// The rows of `warp` (the `ecc.json` layout).
+pub fn warp_to_rows(warp: &Warp) -> [[f32; 3]; 3] {
+    warp.transpose().to_cols_array_2d()
+}
+
+/// The `ecc.json` text of one sequence: `{seq: {"k": rows}}` for every `(k, warp)` of
+/// `warps`, in the given order, numbers in Rust's shortest round-trip form.
+pub fn warps_json(seq: &str, warps: &[(u32, Warp)]) -> String {
+    let mut out = String::new();
+    let _ = write!(out, "{{{}: {{", Value::from(seq));
+    for (i, (frame, w)) in warps.iter().enumerate() {
+        let r = warp_to_rows(w);
+        let _ = write!(
+            out,
+            "{}\"{frame}\": [[{}, {}, {}], [{}, {}, {}], [{}, {}, {}]]",
+            if i == 0 { "" } else { ", " },
+            r[0][0],
+            r[0][1],
+            r[0][2],
+            r[1][0],
+            r[1][1],
+            r[1][2],
+            r[2][0],
+            r[2][1],
+            r[2][2]
+        );
+    }
+    out.push_str("}}\n");
+    out
+}
 
 /// Reads the warps of sequence `seq` from an `ecc.json` file, as a vector indexed by
 /// `frame - 1` (`seq_length` entries; frames without a warp are `None`).
@@ -78,7 +118,7 @@ fn parse_matrix(value: &Value) -> std::result::Result<Warp, String> {
             m[r][c] = x as f32;
         }
     }
-    Ok(m)
+    Ok(warp_from_rows(m))
 }
 
 #[cfg(test)]
@@ -93,14 +133,23 @@ mod tests {
         let w = parse_warps(&text, "S", 5).unwrap();
         assert_eq!(w.len(), 5);
         assert!(w[0].is_none() && w[2].is_none() && w[4].is_none());
-        assert_eq!(w[1].unwrap()[0], [1.0, 0.0, 2.5]);
-        assert_eq!(w[3].unwrap()[1], [0.0, 1.0, -1.0]);
+        assert_eq!(warp_to_rows(&w[1].unwrap())[0], [1.0, 0.0, 2.5]);
+        assert_eq!(w[3].unwrap().row(1).to_array(), [0.0, 1.0, -1.0]);
+        assert_eq!(w[1].unwrap().col(2).to_array(), [2.5, -1.0, 1.0]);
         assert!(
             parse_warps(&text, "T", 3)
                 .unwrap()
                 .iter()
                 .all(Option::is_none)
         );
+    }
+
+    #[test]
+    fn json_round_trip() {
+        let a = warp_from_rows([[1.0, 0.25, 3.5], [-0.25, 1.0, -7.0], [0.0, 0.0, 1.0]]);
+        let text = warps_json("S\"Q", &[(2, a), (3, Warp::IDENTITY)]);
+        let back = parse_warps(&text, "S\"Q", 3).unwrap();
+        assert_eq!(back, vec![None, Some(a), Some(Warp::IDENTITY)]);
     }
 
     #[test]

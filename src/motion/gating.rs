@@ -146,11 +146,11 @@ mod tests {
                 }
                 if k % 3 == 0 {
                     let a = (rng(&mut state) - 0.5) * 0.4;
-                    let w = [
+                    let w = crate::io::warps::warp_from_rows([
                         [a.cos(), -a.sin(), 3.0],
                         [a.sin(), a.cos(), -2.0],
                         [0.0, 0.0, 1.0],
-                    ];
+                    ]);
                     crate::motion::apply_warp(&mut b, s, &w);
                 }
                 let g = b.gate(s, false).unwrap();

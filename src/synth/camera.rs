@@ -61,18 +61,18 @@ impl Affine {
     }
 
     /// As a 3x3 `f32` matrix with the last row `[0, 0, 1]`.
-    pub fn to_warp(self) -> [[f32; 3]; 3] {
+    pub fn to_warp(self) -> glam::Mat3 {
         let m = self.0;
-        [
+        crate::io::warps::warp_from_rows([
             [m[0][0] as f32, m[0][1] as f32, m[0][2] as f32],
             [m[1][0] as f32, m[1][1] as f32, m[1][2] as f32],
             [0.0, 0.0, 1.0],
-        ]
+        ])
     }
 
     /// From a 3x3 warp (the last row is ignored).
-    pub fn from_warp(w: &[[f32; 3]; 3]) -> Affine {
-        let r = |i: usize| [w[i][0] as f64, w[i][1] as f64, w[i][2] as f64];
+    pub fn from_warp(w: &glam::Mat3) -> Affine {
+        let r = |i: usize| w.row(i).as_dvec3().to_array();
         Affine([r(0), r(1)])
     }
 }

@@ -78,7 +78,7 @@ pub struct SynthFrame {
     /// Embeddings: `det_tlwh.len()` rows of the embedding dimension, empty when it is 0.
     pub embeddings: Vec<f32>,
     /// Camera warp from frame `frame - 1` to this one (identity for frame 1 and a fixed camera).
-    pub warp: [[f32; 3]; 3],
+    pub warp: glam::Mat3,
 }
 
 /// A whole simulated sequence.

@@ -154,7 +154,7 @@ impl MotWriter {
             if f.frame > 2 {
                 self.ecc.push_str(", ");
             }
-            let w = &f.warp;
+            let w = crate::io::warps::warp_to_rows(&f.warp);
             let _ = write!(
                 self.ecc,
                 "\"{}\": [[{}, {}, {}], [{}, {}, {}], [{}, {}, {}]]",

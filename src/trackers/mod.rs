@@ -99,7 +99,7 @@ pub struct FrameInput<'a> {
     pub detections: Detections<'a>,
     /// Camera-motion warp from the previous frame to this one (3x3, StrongSORT's convention),
     /// when camera-motion compensation is in use.
-    pub warp: Option<[[f32; 3]; 3]>,
+    pub warp: Option<glam::Mat3>,
 }
 
 /// What a tracker matches against what in one association stage, in the order it runs them.

@@ -4,6 +4,8 @@
 //! the `dead_code` allowance.
 #![allow(dead_code)]
 
+pub mod pan;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 

@@ -7,6 +7,7 @@ mod bench_kernels;
 mod bench_scale;
 mod bench_scale_plot;
 mod checks;
+mod cmc;
 mod demo;
 mod demo_sheet;
 mod detect;
@@ -50,6 +51,9 @@ enum Command {
     Bench(bench::BenchCommand),
     /// Detect objects in an image, a folder of images or a video with a YOLO ONNX model.
     Detect(detect::DetectArgs),
+    /// Estimate the camera motion of a frame folder (ECC as StrongSORT, or phase correlation)
+    /// and write it as `ecc.json`.
+    Cmc(cmc::CmcArgs),
     /// Simulate a dense crowd with ground truth, detections, embeddings and camera motion,
     /// written as a MOTChallenge sequence.
     Synth(synth::SynthArgs),
@@ -66,6 +70,7 @@ fn main() -> std::process::ExitCode {
         Command::Bench(cmd) => bench::run(&cmd),
         Command::Detect(args) => detect::run(&args),
         Command::Synth(args) => synth::run(&args),
+        Command::Cmc(args) => cmc::run(&args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -205,7 +205,7 @@ mod tests {
             det_scores: vec![],
             det_ids: vec![],
             embeddings: vec![],
-            warp: [[1.0, 0.0, dx], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+            warp: glam::Mat3::from_translation(glam::vec2(dx, 0.0)),
         };
         let mut r = Renderer::new(320, 240, 90).unwrap();
         let a = r.render(&frame(1, 0.0));

@@ -18,7 +18,7 @@ fn step(
     t: &mut dyn Tracker,
     frame: u32,
     dets: &(Vec<[f32; 4]>, Vec<f32>, Vec<f32>),
-    warp: Option<[[f32; 3]; 3]>,
+    warp: Option<glam::Mat3>,
 ) -> Vec<TrackOutput> {
     let input = FrameInput {
         frame,
@@ -123,7 +123,7 @@ fn missing_embeddings_are_an_error() {
 #[test]
 fn camera_warp_keeps_ids_through_a_camera_jump() {
     const JUMP: f32 = 60.0;
-    let shift = [[1.0, 0.0, JUMP], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let shift = glam::Mat3::from_translation(glam::vec2(JUMP, 0.0));
     for ecc in [true, false] {
         let cfg = StrongSortConfig {
             ecc,

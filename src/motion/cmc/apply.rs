@@ -6,22 +6,23 @@
 //! warps), and `mean[:4]` is rebuilt from the warped corners. Velocities and covariance are
 //! unchanged.
 
-use super::{MotionModel, TrackBatch};
-use crate::geometry::{tlwh_to_xyxy, xyxy_to_xysr};
+use glam::Mat3;
 
-/// Map `(x, y, 1)` with rows 0 and 1 of `warp`.
-fn warp_point(warp: &[[f32; 3]; 3], x: f32, y: f32) -> (f32, f32) {
-    (
-        warp[0][0] * x + warp[0][1] * y + warp[0][2],
-        warp[1][0] * x + warp[1][1] * y + warp[1][2],
-    )
+use crate::geometry::{tlwh_to_xyxy, xyxy_to_xysr};
+use crate::motion::{MotionModel, TrackBatch};
+
+/// Map `(x, y, 1)` with rows 0 and 1 of `warp` (in the official code's operation order).
+fn warp_point(warp: &Mat3, x: f32, y: f32) -> (f32, f32) {
+    let (c0, c1, c2) = (warp.x_axis, warp.y_axis, warp.z_axis);
+    (c0.x * x + c1.x * y + c2.x, c0.y * x + c1.y * y + c2.y)
 }
 
 /// StrongSORT `get_matrix`: `warp` if its Frobenius distance to the identity is below
 /// `max_dist` (official: `100`) and all entries are finite, otherwise the identity.
-pub fn warp_or_identity(warp: &[[f32; 3]; 3], max_dist: f32) -> [[f32; 3]; 3] {
+pub fn warp_or_identity(warp: &Mat3, max_dist: f32) -> Mat3 {
+    let rows = warp.transpose().to_cols_array_2d();
     let mut d2 = 0.0f32;
-    for (r, row) in warp.iter().enumerate() {
+    for (r, row) in rows.iter().enumerate() {
         for (c, v) in row.iter().enumerate() {
             let e = v - if r == c { 1.0 } else { 0.0 };
             d2 += e * e;
@@ -30,14 +31,14 @@ pub fn warp_or_identity(warp: &[[f32; 3]; 3], max_dist: f32) -> [[f32; 3]; 3] {
     if d2.sqrt() < max_dist {
         *warp
     } else {
-        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        Mat3::IDENTITY
     }
 }
 
 /// Warp slot `i`'s current box by `warp` and rebuild `mean[:4]`: `[cx, cy, w/h, h]` for
 /// xyah (aspect `0` when the warped height is not positive), `[cx, cy, w*h, w/h]` for
 /// xysr. Does nothing for an out-of-range `i` or when the result would not be finite.
-pub fn apply_warp(batch: &mut TrackBatch, i: usize, warp: &[[f32; 3]; 3]) {
+pub fn apply_warp(batch: &mut TrackBatch, i: usize, warp: &Mat3) {
     if i >= batch.len() {
         return;
     }
@@ -58,7 +59,7 @@ pub fn apply_warp(batch: &mut TrackBatch, i: usize, warp: &[[f32; 3]; 3]) {
 }
 
 /// [`apply_warp`] on every track of the batch.
-pub fn apply_warp_all(batch: &mut TrackBatch, warp: &[[f32; 3]; 3]) {
+pub fn apply_warp_all(batch: &mut TrackBatch, warp: &Mat3) {
     for i in 0..batch.len() {
         apply_warp(batch, i, warp);
     }
@@ -67,8 +68,9 @@ pub fn apply_warp_all(batch: &mut TrackBatch, warp: &[[f32; 3]; 3]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::warps::warp_from_rows;
 
-    const SHIFT: [[f32; 3]; 3] = [[1.0, 0.0, 5.0], [0.0, 1.0, -3.0], [0.0, 0.0, 1.0]];
+    const SHIFT: Mat3 = Mat3::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 5.0, -3.0, 1.0]);
 
     #[test]
     fn translation_moves_box_and_keeps_velocity() {
@@ -89,7 +91,7 @@ mod tests {
     fn scaling_matches_hand_computation() {
         let mut b = TrackBatch::new(MotionModel::Xyah(Default::default()));
         b.push([10.0, 20.0, 30.0, 60.0]);
-        let s = [[2.0, 0.0, 1.0], [0.0, 0.5, 0.0], [0.0, 0.0, 1.0]];
+        let s = warp_from_rows([[2.0, 0.0, 1.0], [0.0, 0.5, 0.0], [0.0, 0.0, 1.0]]);
         apply_warp_all(&mut b, &s);
         // corners (10,20),(40,80) -> (21,10),(81,40): w 60, h 30
         let m = b.mean(0);
@@ -101,16 +103,16 @@ mod tests {
         let mut b = TrackBatch::new(MotionModel::Xyah(Default::default()));
         b.push([10.0, 20.0, 30.0, 60.0]);
         let before = *b.mean(0);
-        apply_warp(&mut b, 0, &[[f32::NAN; 3]; 3]);
+        apply_warp(&mut b, 0, &Mat3::NAN);
         assert_eq!(*b.mean(0), before);
         apply_warp(&mut b, 7, &SHIFT);
-        apply_warp(&mut b, 0, &[[0.0; 3]; 3]);
+        apply_warp(&mut b, 0, &Mat3::ZERO);
         assert!(b.mean(0).iter().all(|v| v.is_finite()));
-        assert_eq!(warp_or_identity(&[[1e3; 3]; 3], 100.0)[0], [1.0, 0.0, 0.0]);
         assert_eq!(
-            warp_or_identity(&[[f32::NAN; 3]; 3], 100.0)[0],
-            [1.0, 0.0, 0.0]
+            warp_or_identity(&Mat3::from_cols_array(&[1e3; 9]), 100.0),
+            Mat3::IDENTITY
         );
+        assert_eq!(warp_or_identity(&Mat3::NAN, 100.0), Mat3::IDENTITY);
         assert_eq!(warp_or_identity(&SHIFT, 100.0), SHIFT);
     }
 }

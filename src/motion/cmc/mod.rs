@@ -1,0 +1,240 @@
+//! Camera-motion compensation (CMC): estimating one global warp per frame from the pixels and
+//! applying it to track states.
+//!
+//! * [`apply`]: StrongSORT's `camera_update` (Du 2023), warping Kalman means by a 3x3 matrix.
+//! * [`CameraMotion`]: the per-frame estimator the CLI drives. With [`CmcMethod::Ecc`] it
+//!   reproduces StrongSORT's ECC helper: grey, resize by `scale` ([`prepare`]), OpenCV-style
+//!   `findTransformECC` from the identity with the previous frame as template ([`ecc`]),
+//!   translation divided by `scale` (the official conversion to full resolution, which ignores
+//!   the half-pixel offset of the resize), last row `0 0 1`. [`CmcMethod::Phase`] measures the
+//!   translation by phase correlation ([`phase`]) and, with `phase_refine`, starts ECC from it
+//!   (for large per-frame motion). When ECC does not converge (OpenCV raises `StsNoConv`;
+//!   StrongSORT's helper then returns no matrix and the tracks stay unwarped) the warp is the
+//!   identity and [`CameraMotion::failures`] counts it.
+
+pub mod apply;
+pub mod ecc;
+pub mod frames;
+pub mod phase;
+pub mod prepare;
+
+use std::fmt;
+use std::str::FromStr;
+
+use glam::{Affine2, Mat3, Vec2};
+use serde::{Deserialize, Serialize};
+
+pub use apply::{apply_warp, apply_warp_all, warp_or_identity};
+pub use ecc::EccMotion;
+use ecc::{EccCriteria, EccError, EccInput, find_transform_ecc};
+pub use frames::{corner_error, sequence_warps};
+use phase::PhaseCorrelator;
+use prepare::{GreyImage, prepare_grey};
+
+use crate::{Error, Result};
+
+/// How camera motion is estimated from the frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum CmcMethod {
+    /// No estimation (every warp is absent).
+    None,
+    /// ECC on the downscaled grey frames (StrongSORT).
+    #[default]
+    Ecc,
+    /// Phase correlation (translation), optionally refined by ECC.
+    Phase,
+}
+
+impl CmcMethod {
+    /// Every method with its lower-case name.
+    pub const ALL: [(&'static str, CmcMethod); 3] = [
+        ("none", CmcMethod::None),
+        ("ecc", CmcMethod::Ecc),
+        ("phase", CmcMethod::Phase),
+    ];
+}
+
+impl fmt::Display for CmcMethod {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let name = Self::ALL.iter().find(|(_, m)| m == self).map(|(n, _)| *n);
+        f.write_str(name.unwrap_or("?"))
+    }
+}
+
+impl FromStr for CmcMethod {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        Self::ALL
+            .iter()
+            .find(|(n, _)| *n == s)
+            .map(|(_, m)| *m)
+            .ok_or_else(|| format!("unknown camera-motion method {s:?} (none, ecc, phase)"))
+    }
+}
+
+/// Settings of [`CameraMotion`]; the defaults are StrongSORT's ECC settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CmcConfig {
+    /// Resize factor before estimation, in `(0, 1]` (StrongSORT: `0.1`).
+    pub scale: f64,
+    /// ECC motion model (StrongSORT: euclidean).
+    pub motion: EccMotion,
+    /// ECC iteration limit (StrongSORT: 100).
+    pub max_iterations: u32,
+    /// ECC stops when the correlation changes by less than this (StrongSORT: `1e-5`).
+    pub eps: f64,
+    /// [`CmcMethod::Phase`]: refine the phase-correlation shift by ECC (`motion`) started
+    /// from it.
+    pub phase_refine: bool,
+}
+
+impl Default for CmcConfig {
+    fn default() -> Self {
+        Self {
+            scale: 0.1,
+            motion: EccMotion::Euclidean,
+            max_iterations: 100,
+            eps: 1e-5,
+            phase_refine: true,
+        }
+    }
+}
+
+impl CmcConfig {
+    /// Errors on a scale outside `(0, 1]`, no iterations, or a negative or NaN `eps`.
+    pub fn validate(&self) -> Result<()> {
+        if self.scale == 0.0 || !(0.0..=1.0).contains(&self.scale) {
+            return Err(Error::Invalid(format!(
+                "cmc: scale {} is outside (0, 1]",
+                self.scale
+            )));
+        }
+        if self.max_iterations == 0 || self.eps.is_nan() || self.eps < 0.0 {
+            return Err(Error::Invalid(format!(
+                "cmc: max_iterations must be positive and eps non-negative (got {} and {})",
+                self.max_iterations, self.eps
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Streaming camera-motion estimator: feed it every frame in order.
+#[derive(Debug, Clone)]
+pub struct CameraMotion {
+    method: CmcMethod,
+    cfg: CmcConfig,
+    /// The previous prepared frame (empty before the first).
+    prev: GreyImage,
+    cur: GreyImage,
+    input: EccInput,
+    phase: Option<PhaseCorrelator>,
+    frame: u32,
+    failures: u32,
+}
+
+impl CameraMotion {
+    /// An estimator using `method` with `cfg` (checked by [`CmcConfig::validate`]).
+    pub fn new(method: CmcMethod, cfg: &CmcConfig) -> Result<Self> {
+        cfg.validate()?;
+        Ok(Self {
+            method,
+            cfg: *cfg,
+            prev: GreyImage::default(),
+            cur: GreyImage::default(),
+            input: EccInput::default(),
+            phase: None,
+            frame: 0,
+            failures: 0,
+        })
+    }
+
+    /// The method in use.
+    pub fn method(&self) -> CmcMethod {
+        self.method
+    }
+
+    /// Frames so far where the estimate failed and the identity was returned.
+    pub fn failures(&self) -> u32 {
+        self.failures
+    }
+
+    /// Forgets the previous frame (the next [`CameraMotion::push`] returns `None`).
+    pub fn reset(&mut self) {
+        self.prev.pixels.clear();
+        self.phase = None;
+        self.frame = 0;
+    }
+
+    /// Adds the next frame (tightly packed RGB8, `width * height * 3` bytes) and returns the
+    /// warp mapping the previous frame's pixels into this one's (StrongSORT's `ecc.json`
+    /// convention): `None` for the first frame and for [`CmcMethod::None`]. Errors (naming the
+    /// frame) on a buffer of the wrong size or a frame size that differs from the previous.
+    pub fn push(&mut self, rgb: &[u8], width: u32, height: u32) -> Result<Option<Mat3>> {
+        self.frame += 1;
+        if self.method == CmcMethod::None {
+            return Ok(None);
+        }
+        let frame = self.frame;
+        let (w, h) = (width as usize, height as usize);
+        prepare_grey(rgb, w, h, self.cfg.scale, &mut self.cur)
+            .map_err(|e| Error::Invalid(format!("frame {frame}: {e}")))?;
+        if self.prev.pixels.is_empty() {
+            std::mem::swap(&mut self.prev, &mut self.cur);
+            if self.method == CmcMethod::Phase {
+                let mut pc = PhaseCorrelator::new(self.prev.width, self.prev.height);
+                pc.push(&self.prev);
+                self.phase = Some(pc);
+            }
+            return Ok(None);
+        }
+        if (self.cur.width, self.cur.height) != (self.prev.width, self.prev.height) {
+            return Err(Error::Invalid(format!(
+                "camera motion, frame {frame}: {width}x{height} differs from the previous frame's size"
+            )));
+        }
+        let warp = self.estimate();
+        std::mem::swap(&mut self.prev, &mut self.cur);
+        let warp = match warp {
+            Ok(a) => a,
+            Err(EccError::NotConverged { .. }) => {
+                self.failures += 1;
+                Affine2::IDENTITY
+            }
+            Err(e) => return Err(Error::Invalid(format!("camera motion, frame {frame}: {e}"))),
+        };
+        let t = warp.translation.as_dvec2() / self.cfg.scale;
+        let mut m = Mat3::from(warp);
+        m.z_axis = t.as_vec2().extend(1.0);
+        Ok(Some(m))
+    }
+
+    /// The warp of `self.cur` against `self.prev`, in prepared pixels.
+    fn estimate(&mut self) -> std::result::Result<Affine2, EccError> {
+        let criteria = EccCriteria {
+            max_iterations: self.cfg.max_iterations,
+            eps: self.cfg.eps,
+        };
+        let mut init = Affine2::IDENTITY;
+        if let Some(pc) = &mut self.phase {
+            let Some(s) = pc.push(&self.cur) else {
+                return Err(EccError::Input(
+                    "phase correlation: frame size changed".into(),
+                ));
+            };
+            init = Affine2::from_translation(Vec2::from(s.shift));
+            if !self.cfg.phase_refine {
+                return Ok(init);
+            }
+        }
+        self.input.prepare(&self.cur);
+        match find_transform_ecc(&self.prev, &self.input, init, self.cfg.motion, criteria) {
+            Ok(o) => Ok(o.warp),
+            // The phase shift alone is still a sound estimate.
+            Err(EccError::NotConverged { .. }) if self.phase.is_some() => Ok(init),
+            Err(e) => Err(e),
+        }
+    }
+}

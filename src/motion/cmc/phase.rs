@@ -1,0 +1,287 @@
+//! Phase correlation (Kuglin & Hines 1975, "The phase correlation image alignment method"),
+//! the second camera-motion estimator next to ECC.
+//!
+//! Why this one: ECC is a local Gauss-Newton search that starts at the identity, so it
+//! fails or converges to a wrong optimum once the per-frame shift exceeds a few pixels of the
+//! downscaled frame (fast pans, aerial footage, low frame rates). Phase correlation finds
+//! any translation up to half the (padded) frame in one shot, costs two small FFTs per
+//! frame (the previous spectrum is kept) and has no iteration to diverge. It only measures
+//! translation, so [`super::CameraMotion`] can hand its shift to ECC as the initial warp
+//! (`phase_refine`), which recovers rotation/scale and sub-pixel accuracy from a start that
+//! lies inside ECC's convergence basin. Corner tracking with RANSAC would also cope with
+//! large motion, but costs far more per frame and needs feature detection tuned per scene.
+//!
+//! Steps: subtract the mean, apply a Hann window (suppressing the wrap-around edges),
+//! zero-pad to powers of two, FFT; the normalised cross-power spectrum
+//! `F_cur conj(F_prev) / |.|` transforms back to a surface peaking at the shift `d` with
+//! `cur(p + d) = prev(p)`; the peak is refined to sub-pixel by a parabola through it and its
+//! neighbours on each axis.
+
+use super::prepare::GreyImage;
+
+type Complex = [f32; 2];
+
+/// A radix-2 FFT plan of one length.
+#[derive(Debug, Clone)]
+struct Fft {
+    n: usize,
+    /// `exp(-2 pi i k / n)` for `k < n / 2`.
+    twiddle: Vec<Complex>,
+    /// Bit-reversed index of each position.
+    rev: Vec<usize>,
+}
+
+impl Fft {
+    fn new(n: usize) -> Self {
+        let bits = n.trailing_zeros();
+        let rev = (0..n)
+            .map(|i| {
+                if n == 1 {
+                    0
+                } else {
+                    i.reverse_bits() >> (usize::BITS - bits)
+                }
+            })
+            .collect();
+        let twiddle = (0..n / 2)
+            .map(|k| {
+                let a = -2.0 * std::f64::consts::PI * k as f64 / n as f64;
+                [a.cos() as f32, a.sin() as f32]
+            })
+            .collect();
+        Self { n, twiddle, rev }
+    }
+
+    /// In-place transform of `x` (length `n`); `inverse` conjugates the twiddles (unscaled).
+    fn run(&self, x: &mut [Complex], inverse: bool) {
+        for i in 0..self.n {
+            let j = self.rev[i];
+            if i < j {
+                x.swap(i, j);
+            }
+        }
+        let mut len = 2;
+        while len <= self.n {
+            let step = self.n / len;
+            for start in (0..self.n).step_by(len) {
+                for k in 0..len / 2 {
+                    let [wr, wi] = self.twiddle[k * step];
+                    let wi = if inverse { -wi } else { wi };
+                    let [br, bi] = x[start + k + len / 2];
+                    let t = [br * wr - bi * wi, br * wi + bi * wr];
+                    let a = x[start + k];
+                    x[start + k] = [a[0] + t[0], a[1] + t[1]];
+                    x[start + k + len / 2] = [a[0] - t[0], a[1] - t[1]];
+                }
+            }
+            len *= 2;
+        }
+    }
+}
+
+/// A translation found by phase correlation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseShift {
+    /// Shift `(dx, dy)` of the current frame relative to the previous one, in the pixels of
+    /// the images given (`cur(p + d) = prev(p)`).
+    pub shift: [f32; 2],
+    /// Height of the correlation peak (`1` for a pure circular shift, near `0` when the
+    /// frames are unrelated).
+    pub response: f32,
+}
+
+/// Streaming phase correlation: keeps the spectrum of the previous frame.
+#[derive(Debug, Clone)]
+pub struct PhaseCorrelator {
+    size: (usize, usize),
+    fx: Fft,
+    fy: Fft,
+    /// Hann window, `width * height`.
+    window: Vec<f32>,
+    prev: Vec<Complex>,
+    cur: Vec<Complex>,
+    column: Vec<Complex>,
+}
+
+impl PhaseCorrelator {
+    /// A correlator for `width x height` frames (both at least 1).
+    pub fn new(width: usize, height: usize) -> Self {
+        let (pw, ph) = (width.next_power_of_two(), height.next_power_of_two());
+        let hann = |n: usize| -> Vec<f32> {
+            (0..n)
+                .map(|i| {
+                    if n < 2 {
+                        1.0
+                    } else {
+                        let a = 2.0 * std::f64::consts::PI * i as f64 / (n - 1) as f64;
+                        (0.5 * (1.0 - a.cos())) as f32
+                    }
+                })
+                .collect()
+        };
+        let (wx, wy) = (hann(width), hann(height));
+        let window = wy
+            .iter()
+            .flat_map(|a| wx.iter().map(move |b| a * b))
+            .collect();
+        Self {
+            size: (width, height),
+            fx: Fft::new(pw),
+            fy: Fft::new(ph),
+            window,
+            prev: Vec::new(),
+            cur: vec![[0.0; 2]; pw * ph],
+            column: vec![[0.0; 2]; ph],
+        }
+    }
+
+    /// The frame size this correlator was made for.
+    pub fn size(&self) -> (usize, usize) {
+        self.size
+    }
+
+    /// Forgets the previous frame.
+    pub fn reset(&mut self) {
+        self.prev.clear();
+    }
+
+    /// 2-D FFT of `self.cur` in place.
+    fn fft2(&mut self, inverse: bool) {
+        let (pw, ph) = (self.fx.n, self.fy.n);
+        for row in self.cur.chunks_exact_mut(pw) {
+            self.fx.run(row, inverse);
+        }
+        for x in 0..pw {
+            for y in 0..ph {
+                self.column[y] = self.cur[y * pw + x];
+            }
+            self.fy.run(&mut self.column, inverse);
+            for y in 0..ph {
+                self.cur[y * pw + x] = self.column[y];
+            }
+        }
+    }
+
+    /// Adds frame `img` (of [`PhaseCorrelator::size`]) and returns its shift from the previous
+    /// one (`None` for the first frame, or when `img` has another size).
+    pub fn push(&mut self, img: &GreyImage) -> Option<PhaseShift> {
+        let (w, h) = self.size;
+        if (img.width, img.height) != (w, h) {
+            return None;
+        }
+        let (pw, ph) = (self.fx.n, self.fy.n);
+        let mean = img.pixels.iter().map(|&v| f64::from(v)).sum::<f64>() / (w * h) as f64;
+        self.cur.fill([0.0; 2]);
+        for y in 0..h {
+            for x in 0..w {
+                let v = (img.pixels[y * w + x] - mean as f32) * self.window[y * w + x];
+                self.cur[y * pw + x] = [v, 0.0];
+            }
+        }
+        self.fft2(false);
+        if self.prev.is_empty() {
+            std::mem::swap(&mut self.prev, &mut self.cur);
+            self.cur = vec![[0.0; 2]; pw * ph];
+            return None;
+        }
+        // Cross-power spectrum of (cur, prev), normalised; keep cur's spectrum for next time.
+        for (c, p) in self.cur.iter_mut().zip(self.prev.iter_mut()) {
+            let f = *c;
+            let r = [f[0] * p[0] + f[1] * p[1], f[1] * p[0] - f[0] * p[1]];
+            let m = (r[0] * r[0] + r[1] * r[1]).sqrt();
+            *p = f;
+            *c = if m > 1e-12 {
+                [r[0] / m, r[1] / m]
+            } else {
+                [0.0; 2]
+            };
+        }
+        self.fft2(true);
+        let norm = 1.0 / (pw * ph) as f32;
+        let at = |x: usize, y: usize| self.cur[(y % ph) * pw + (x % pw)][0] * norm;
+        let (mut best, mut bx, mut by) = (f32::NEG_INFINITY, 0, 0);
+        for y in 0..ph {
+            for x in 0..pw {
+                if at(x, y) > best {
+                    (best, bx, by) = (at(x, y), x, y);
+                }
+            }
+        }
+        let sub = |l: f32, c: f32, r: f32| {
+            let d = l - 2.0 * c + r;
+            if d < 0.0 {
+                (0.5 * (l - r) / d).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            }
+        };
+        let dx = sub(at(bx + pw - 1, by), best, at(bx + 1, by));
+        let dy = sub(at(bx, by + ph - 1), best, at(bx, by + 1));
+        let wrap = |i: usize, n: usize| {
+            if i > n / 2 {
+                i as f32 - n as f32
+            } else {
+                i as f32
+            }
+        };
+        Some(PhaseShift {
+            shift: [wrap(bx, pw) + dx, wrap(by, ph) + dy],
+            response: best,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pattern(w: usize, h: usize, dx: f32, dy: f32) -> GreyImage {
+        let f = |x: f32, y: f32| {
+            128.0
+                + 60.0 * (0.31 * x + 0.2 * y).sin() * (0.17 * y - 0.05 * x).cos()
+                + 40.0 * (0.083 * x * x / 40.0 + 0.11 * y).sin()
+        };
+        let pixels = (0..h)
+            .flat_map(|y| (0..w).map(move |x| f(x as f32 - dx, y as f32 - dy)))
+            .collect();
+        GreyImage {
+            width: w,
+            height: h,
+            pixels,
+        }
+    }
+
+    #[test]
+    fn fft_round_trip_and_impulse() {
+        let fft = Fft::new(8);
+        let mut x: Vec<Complex> = (0..8).map(|i| [i as f32, 0.0]).collect();
+        let orig = x.clone();
+        fft.run(&mut x, false);
+        assert!((x[0][0] - 28.0).abs() < 1e-5);
+        fft.run(&mut x, true);
+        for (a, b) in x.iter().zip(&orig) {
+            assert!((a[0] / 8.0 - b[0]).abs() < 1e-5 && (a[1] / 8.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn finds_integer_and_large_shifts() {
+        for (dx, dy) in [(0.0, 0.0), (3.0, -2.0), (-21.0, 9.0), (40.0, 17.0)] {
+            let mut pc = PhaseCorrelator::new(160, 100);
+            assert!(pc.push(&pattern(160, 100, 0.0, 0.0)).is_none());
+            let s = pc.push(&pattern(160, 100, dx, dy)).unwrap();
+            assert!(
+                (s.shift[0] - dx).abs() < 0.3 && (s.shift[1] - dy).abs() < 0.3,
+                "({dx}, {dy}): {s:?}"
+            );
+            assert!(s.response > 0.1, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn wrong_size_gives_none() {
+        let mut pc = PhaseCorrelator::new(16, 16);
+        assert!(pc.push(&pattern(8, 8, 0.0, 0.0)).is_none());
+        assert_eq!(pc.size(), (16, 16));
+    }
+}

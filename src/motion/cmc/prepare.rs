@@ -1,0 +1,129 @@
+//! Frame preparation for camera-motion estimation, as StrongSORT's ECC helper does it
+//! (Du 2023, `ECC()` in its `opts`/`ecc` script): grey conversion by OpenCV's
+//! `cvtColor(BGR2GRAY)` fixed point (`(4899 R + 9617 G + 1868 B + 8192) >> 14`), then
+//! `cv2.resize(grey, (0, 0), fx=scale, fy=scale, INTER_LINEAR)`: output size
+//! `round(w * scale)` (ties to even) and source-per-output scale `1 / scale`, with the
+//! 8-bit fixed-point taps of [`crate::detect::letterbox`] (bit-exact with OpenCV on
+//! downscales).
+//!
+//! Only the source pixels that the bilinear taps read are converted to grey, so a 1920x1080
+//! frame costs about 80 000 grey conversions at scale 0.1 instead of two million.
+
+use crate::detect::letterbox::{Letterbox, Tap};
+use crate::{Error, Result};
+
+/// A single-channel `f32` image, row-major, values `0..=255` (grey levels).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct GreyImage {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// `width * height` grey levels.
+    pub pixels: Vec<f32>,
+}
+
+/// OpenCV's fixed-point BT.601 luma of one RGB pixel.
+#[inline]
+fn grey(rgb: &[u8], i: usize) -> i32 {
+    (i32::from(rgb[i]) * 4899 + i32::from(rgb[i + 1]) * 9617 + i32::from(rgb[i + 2]) * 1868 + 8192)
+        >> 14
+}
+
+/// The size `cv2.resize(.., fx=scale, fy=scale)` gives a `len`-sample axis, at least 1.
+fn scaled_len(len: usize, scale: f64) -> usize {
+    ((len as f64) * scale).round_ties_even().max(1.0) as usize
+}
+
+/// Converts the tightly packed RGB8 frame `rgb` (`width * height * 3` bytes) to grey and
+/// resizes it by `scale` (`1.0` keeps the size), writing the result into `out` (its buffer is
+/// reused). Errors on a buffer of the wrong length, an empty frame, or a scale outside
+/// `(0, 1]`.
+pub fn prepare_grey(
+    rgb: &[u8],
+    width: usize,
+    height: usize,
+    scale: f64,
+    out: &mut GreyImage,
+) -> Result<()> {
+    if width == 0 || height == 0 || rgb.len() != width * height * 3 {
+        return Err(Error::Invalid(format!(
+            "camera motion: an RGB frame of {width}x{height} needs {} bytes, got {}",
+            width * height * 3,
+            rgb.len()
+        )));
+    }
+    if scale == 0.0 || !(0.0..=1.0).contains(&scale) {
+        return Err(Error::Invalid(format!(
+            "camera motion: scale {scale} is outside (0, 1]"
+        )));
+    }
+    out.pixels.clear();
+    if scale == 1.0 {
+        (out.width, out.height) = (width, height);
+        out.pixels
+            .extend((0..width * height).map(|i| grey(rgb, 3 * i) as f32));
+        return Ok(());
+    }
+    let (nw, nh) = (scaled_len(width, scale), scaled_len(height, scale));
+    let axis = |n: usize, len: usize| -> Vec<Tap> {
+        (0..n as u32)
+            .map(|d| Letterbox::taps_with_scale(d, len as u32, 1.0 / scale))
+            .collect()
+    };
+    let (xs, ys) = (axis(nw, width), axis(nh, height));
+    let stride = width * 3;
+    (out.width, out.height) = (nw, nh);
+    out.pixels.reserve(nw * nh);
+    for ty in &ys {
+        let (r0, r1) = (ty.i0 * stride, ty.i1 * stride);
+        for tx in &xs {
+            let (c0, c1) = (tx.i0 * 3, tx.i1 * 3);
+            let h0 = grey(rgb, r0 + c0) * tx.w0 + grey(rgb, r0 + c1) * tx.w1;
+            let h1 = grey(rgb, r1 + c0) * tx.w0 + grey(rgb, r1 + c1) * tx.w1;
+            let v = (((h0 >> 4) * ty.w0) >> 16) + (((h1 >> 4) * ty.w1) >> 16);
+            out.pixels.push(((v + 2) >> 2).clamp(0, 255) as f32);
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grey_matches_opencv_fixed_point() {
+        // cv2.cvtColor(np.array([[[B, G, R]]], np.uint8), cv2.COLOR_BGR2GRAY) for
+        // RGB (255, 0, 0), (0, 255, 0), (0, 0, 255), (10, 200, 30), (255, 255, 255).
+        let rgb = [255, 0, 0, 0, 255, 0, 0, 0, 255, 10, 200, 30, 255, 255, 255];
+        let mut g = GreyImage::default();
+        prepare_grey(&rgb, 5, 1, 1.0, &mut g).unwrap();
+        assert_eq!(g.pixels, [76.0, 150.0, 29.0, 124.0, 255.0]);
+    }
+
+    #[test]
+    fn sizes_follow_cv2_resize_with_factors() {
+        for ((w, h), (nw, nh)) in [
+            ((1920, 1080), (192, 108)),
+            ((768, 576), (77, 58)),
+            ((640, 480), (64, 48)),
+            ((5, 5), (1, 1)),
+        ] {
+            let rgb = vec![7u8; w * h * 3];
+            let mut g = GreyImage::default();
+            prepare_grey(&rgb, w, h, 0.1, &mut g).unwrap();
+            assert_eq!((g.width, g.height), (nw, nh));
+            assert!(g.pixels.iter().all(|&v| v == 7.0));
+        }
+    }
+
+    #[test]
+    fn bad_input_is_an_error() {
+        let mut g = GreyImage::default();
+        assert!(prepare_grey(&[0; 11], 2, 2, 0.1, &mut g).is_err());
+        assert!(prepare_grey(&[], 0, 0, 0.1, &mut g).is_err());
+        assert!(prepare_grey(&[0; 12], 2, 2, 0.0, &mut g).is_err());
+        assert!(prepare_grey(&[0; 12], 2, 2, f64::NAN, &mut g).is_err());
+    }
+}
