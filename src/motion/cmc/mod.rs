@@ -29,6 +29,7 @@ pub use ecc::EccMotion;
 use ecc::{EccCriteria, EccError, EccInput, find_transform_ecc};
 pub use frames::{corner_error, sequence_warps};
 use phase::PhaseCorrelator;
+pub use prepare::Resize;
 use prepare::{GreyImage, prepare_grey};
 
 use crate::{Error, Result};
@@ -85,6 +86,9 @@ pub struct CmcConfig {
     pub max_iterations: u32,
     /// ECC stops when the correlation changes by less than this (StrongSORT: `1e-5`).
     pub eps: f64,
+    /// How frames are reduced to `scale` (StrongSORT: `linear`, OpenCV's `INTER_LINEAR`;
+    /// `area` is anti-aliased and more accurate on sharp footage).
+    pub resize: Resize,
     /// [`CmcMethod::Phase`]: refine the phase-correlation shift by ECC (`motion`) started
     /// from it.
     pub phase_refine: bool,
@@ -97,6 +101,7 @@ impl Default for CmcConfig {
             motion: EccMotion::Euclidean,
             max_iterations: 100,
             eps: 1e-5,
+            resize: Resize::Linear,
             phase_refine: true,
         }
     }
@@ -179,7 +184,7 @@ impl CameraMotion {
         }
         let frame = self.frame;
         let (w, h) = (width as usize, height as usize);
-        prepare_grey(rgb, w, h, self.cfg.scale, &mut self.cur)
+        prepare_grey(rgb, w, h, self.cfg.scale, self.cfg.resize, &mut self.cur)
             .map_err(|e| Error::Invalid(format!("frame {frame}: {e}")))?;
         if self.prev.pixels.is_empty() {
             std::mem::swap(&mut self.prev, &mut self.cur);

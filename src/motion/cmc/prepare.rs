@@ -8,6 +8,12 @@
 //!
 //! Only the source pixels that the bilinear taps read are converted to grey, so a 1920x1080
 //! frame costs about 80 000 grey conversions at scale 0.1 instead of two million.
+//!
+//! That resize reads 2 of every 10 source pixels per axis at scale 0.1, so the small image
+//! aliases: a sub-pixel camera shift changes it unevenly and ECC is biased by up to about a
+//! full-resolution pixel on sharp footage. [`Resize::Area`] averages the whole footprint of
+//! each output pixel instead (box filter with fractional edge weights, as OpenCV's
+//! `INTER_AREA`, not bit-exact), at the cost of converting every pixel.
 
 use crate::detect::letterbox::{Letterbox, Tap};
 use crate::{Error, Result};
@@ -23,6 +29,17 @@ pub struct GreyImage {
     pub pixels: Vec<f32>,
 }
 
+/// How the grey frame is reduced to the estimation scale.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Resize {
+    /// `cv2.resize(.., INTER_LINEAR)`, bit-exact (StrongSORT).
+    #[default]
+    Linear,
+    /// Area averaging (anti-aliased).
+    Area,
+}
+
 /// OpenCV's fixed-point BT.601 luma of one RGB pixel.
 #[inline]
 fn grey(rgb: &[u8], i: usize) -> i32 {
@@ -36,14 +53,15 @@ fn scaled_len(len: usize, scale: f64) -> usize {
 }
 
 /// Converts the tightly packed RGB8 frame `rgb` (`width * height * 3` bytes) to grey and
-/// resizes it by `scale` (`1.0` keeps the size), writing the result into `out` (its buffer is
-/// reused). Errors on a buffer of the wrong length, an empty frame, or a scale outside
-/// `(0, 1]`.
+/// resizes it by `scale` (`1.0` keeps the size) with `resize`, writing the result into `out`
+/// (its buffer is reused). Errors on a buffer of the wrong length, an empty frame, or a scale
+/// outside `(0, 1]`.
 pub fn prepare_grey(
     rgb: &[u8],
     width: usize,
     height: usize,
     scale: f64,
+    resize: Resize,
     out: &mut GreyImage,
 ) -> Result<()> {
     if width == 0 || height == 0 || rgb.len() != width * height * 3 {
@@ -66,6 +84,10 @@ pub fn prepare_grey(
         return Ok(());
     }
     let (nw, nh) = (scaled_len(width, scale), scaled_len(height, scale));
+    if resize == Resize::Area {
+        area(rgb, width, height, nw, nh, out);
+        return Ok(());
+    }
     let axis = |n: usize, len: usize| -> Vec<Tap> {
         (0..n as u32)
             .map(|d| Letterbox::taps_with_scale(d, len as u32, 1.0 / scale))
@@ -88,6 +110,55 @@ pub fn prepare_grey(
     Ok(())
 }
 
+/// `(source index, weight)` pairs of each of the `n` outputs of a `len`-sample axis: the
+/// overlap of the output's footprint `[d, d + 1) * len / n` with each source sample, divided
+/// by the footprint's length.
+fn area_taps(len: usize, n: usize) -> Vec<Vec<(usize, f32)>> {
+    let step = len as f64 / n as f64;
+    (0..n)
+        .map(|d| {
+            let (a, b) = (d as f64 * step, ((d + 1) as f64 * step).min(len as f64));
+            (a.floor() as usize..(b.ceil() as usize).min(len))
+                .map(|i| {
+                    let cover = (b.min(i as f64 + 1.0) - a.max(i as f64)).max(0.0);
+                    (i, (cover / step) as f32)
+                })
+                .filter(|t| t.1 > 0.0)
+                .collect()
+        })
+        .collect()
+}
+
+/// Area-averaged grey `nw x nh` image of the RGB frame (separable: rows, then columns).
+fn area(rgb: &[u8], width: usize, height: usize, nw: usize, nh: usize, out: &mut GreyImage) {
+    let (xs, ys) = (area_taps(width, nw), area_taps(height, nh));
+    (out.width, out.height) = (nw, nh);
+    out.pixels.resize(nw * nh, 0.0);
+    let mut row = vec![0.0f32; width];
+    let mut acc = vec![0.0f32; nw];
+    // Output rows in order; each source row feeds at most two output rows.
+    let mut by_src: Vec<Vec<(usize, f32)>> = vec![Vec::new(); height];
+    for (d, taps) in ys.iter().enumerate() {
+        for &(i, w) in taps {
+            by_src[i].push((d, w));
+        }
+    }
+    for (y, outs) in by_src.iter().enumerate() {
+        for (x, v) in row.iter_mut().enumerate() {
+            *v = grey(rgb, (y * width + x) * 3) as f32;
+        }
+        for (a, taps) in acc.iter_mut().zip(&xs) {
+            *a = taps.iter().map(|&(i, w)| row[i] * w).sum();
+        }
+        for &(d, w) in outs {
+            let dst = &mut out.pixels[d * nw..(d + 1) * nw];
+            for (o, a) in dst.iter_mut().zip(&acc) {
+                *o += w * a;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -98,7 +169,7 @@ mod tests {
         // RGB (255, 0, 0), (0, 255, 0), (0, 0, 255), (10, 200, 30), (255, 255, 255).
         let rgb = [255, 0, 0, 0, 255, 0, 0, 0, 255, 10, 200, 30, 255, 255, 255];
         let mut g = GreyImage::default();
-        prepare_grey(&rgb, 5, 1, 1.0, &mut g).unwrap();
+        prepare_grey(&rgb, 5, 1, 1.0, Resize::Linear, &mut g).unwrap();
         assert_eq!(g.pixels, [76.0, 150.0, 29.0, 124.0, 255.0]);
     }
 
@@ -111,19 +182,44 @@ mod tests {
             ((5, 5), (1, 1)),
         ] {
             let rgb = vec![7u8; w * h * 3];
-            let mut g = GreyImage::default();
-            prepare_grey(&rgb, w, h, 0.1, &mut g).unwrap();
-            assert_eq!((g.width, g.height), (nw, nh));
-            assert!(g.pixels.iter().all(|&v| v == 7.0));
+            for resize in [Resize::Linear, Resize::Area] {
+                let mut g = GreyImage::default();
+                prepare_grey(&rgb, w, h, 0.1, resize, &mut g).unwrap();
+                assert_eq!((g.width, g.height), (nw, nh));
+                assert!(
+                    g.pixels.iter().all(|&v| (v - 7.0).abs() < 1e-4),
+                    "{resize:?}"
+                );
+            }
         }
     }
 
     #[test]
     fn bad_input_is_an_error() {
         let mut g = GreyImage::default();
-        assert!(prepare_grey(&[0; 11], 2, 2, 0.1, &mut g).is_err());
-        assert!(prepare_grey(&[], 0, 0, 0.1, &mut g).is_err());
-        assert!(prepare_grey(&[0; 12], 2, 2, 0.0, &mut g).is_err());
-        assert!(prepare_grey(&[0; 12], 2, 2, f64::NAN, &mut g).is_err());
+        let lin = Resize::Linear;
+        assert!(prepare_grey(&[0; 11], 2, 2, 0.1, lin, &mut g).is_err());
+        assert!(prepare_grey(&[], 0, 0, 0.1, lin, &mut g).is_err());
+        assert!(prepare_grey(&[0; 12], 2, 2, 0.0, lin, &mut g).is_err());
+        assert!(prepare_grey(&[0; 12], 2, 2, f64::NAN, lin, &mut g).is_err());
+    }
+
+    #[test]
+    fn area_averages_blocks() {
+        // A 4x2 grey ramp (R = G = B) halved: each output is the mean of a 2x2 block.
+        let vals = [0u8, 20, 40, 60, 100, 120, 140, 160];
+        let rgb: Vec<u8> = vals.iter().flat_map(|v| [*v; 3]).collect();
+        let mut g = GreyImage::default();
+        prepare_grey(&rgb, 4, 2, 0.5, Resize::Area, &mut g).unwrap();
+        assert_eq!((g.width, g.height), (2, 1));
+        assert!((g.pixels[0] - 60.0).abs() < 1e-3 && (g.pixels[1] - 100.0).abs() < 1e-3);
+        // 3 samples into 2: footprints [0, 1.5) and [1.5, 3).
+        assert_eq!(
+            area_taps(3, 2),
+            vec![
+                vec![(0, 2.0 / 3.0), (1, 1.0 / 3.0)],
+                vec![(1, 1.0 / 3.0), (2, 2.0 / 3.0)]
+            ]
+        );
     }
 }
