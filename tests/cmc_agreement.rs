@@ -44,8 +44,8 @@ fn ecc_matches_the_opencv_reference() {
         let Some((max, _)) = agreement(seq, CmcMethod::Ecc) else {
             return;
         };
-        // Measured: TODO
-        assert!(max < 0.05, "{seq}: {max} px");
+        // Measured: max 0.0007 (ADL-Rundle-6), 0.0001 (TUD-Campus), 0.0013 px (PETS09-S3MF1).
+        assert!(max < 0.005, "{seq}: {max} px");
     }
 }
 
@@ -55,7 +55,8 @@ fn phase_correlation_with_refinement_stays_close_to_the_reference() {
         let Some((max, _)) = agreement(seq, CmcMethod::Phase) else {
             return;
         };
-        // Measured: TODO
-        assert!(max < 0.5, "{seq}: {max} px");
+        // Measured: max 0.045 (ADL-Rundle-6), 0.007 (TUD-Campus), 0.025 px (PETS09-S3MF1):
+        // ECC refined from the phase shift lands on the reference's optimum.
+        assert!(max < 0.1, "{seq}: {max} px");
     }
 }

@@ -1,5 +1,5 @@
 //! Camera-motion compensation measurably helps tracking: a 1280x720 virtual camera pans over
-//! the first 150 frames of ADL-Rundle-6 (up to about 38 px per frame sideways and 13 px
+//! the first 150 frames of ADL-Rundle-6 (up to about 63 px per frame sideways and 24 px
 //! vertically), the reference detections, embeddings and ground truth are moved into the
 //! view's coordinates, and StrongSORT runs with the warps that [`CameraMotion`] estimates
 //! from the rendered frames, without warps, and with the true warps. HOTA is scored with
@@ -24,8 +24,8 @@ const VIEW: (u32, u32) = (1280, 720);
 fn offset(k: usize) -> Vec2 {
     let t = k as f32;
     Vec2::new(
-        (320.0 + 300.0 * (t * std::f32::consts::TAU / 50.0).sin()).round(),
-        (180.0 + 150.0 * (t * std::f32::consts::TAU / 70.0).sin()).round(),
+        (320.0 + 300.0 * (t * std::f32::consts::TAU / 30.0).sin()).round(),
+        (180.0 + 150.0 * (t * std::f32::consts::TAU / 40.0).sin()).round(),
     )
 }
 
