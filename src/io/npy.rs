@@ -388,7 +388,7 @@ mod tests {
         };
         let seq = appearance_sequence(&info, &det, &emb, Some(&ecc)).unwrap();
         assert_eq!((seq.frames[1].clone(), seq.embedding_dim), (vec![1], 3));
-        assert_eq!(seq.warps.unwrap()[1].unwrap()[0][2], 3.0);
+        assert_eq!(seq.warps.unwrap()[1].unwrap().z_axis.x, 3.0);
         std::fs::write(&det, "1,-1,1,2,3,4,0.9\n").unwrap();
         let err = appearance_sequence(&info, &det, &emb, None).unwrap_err();
         assert!(err.to_string().contains("emb.npy"), "{err}");

@@ -63,15 +63,15 @@ impl Fft {
         let mut len = 2;
         while len <= self.n {
             let step = self.n / len;
-            for start in (0..self.n).step_by(len) {
-                for k in 0..len / 2 {
+            let sign = if inverse { -1.0 } else { 1.0 };
+            for block in x.chunks_exact_mut(len) {
+                let (lo, hi) = block.split_at_mut(len / 2);
+                for (k, (a, b)) in lo.iter_mut().zip(hi.iter_mut()).enumerate() {
                     let [wr, wi] = self.twiddle[k * step];
-                    let wi = if inverse { -wi } else { wi };
-                    let [br, bi] = x[start + k + len / 2];
-                    let t = [br * wr - bi * wi, br * wi + bi * wr];
-                    let a = x[start + k];
-                    x[start + k] = [a[0] + t[0], a[1] + t[1]];
-                    x[start + k + len / 2] = [a[0] - t[0], a[1] - t[1]];
+                    let wi = sign * wi;
+                    let t = [b[0] * wr - b[1] * wi, b[0] * wi + b[1] * wr];
+                    *b = [a[0] - t[0], a[1] - t[1]];
+                    *a = [a[0] + t[0], a[1] + t[1]];
                 }
             }
             len *= 2;
@@ -199,14 +199,13 @@ impl PhaseCorrelator {
         self.fft2(true);
         let norm = 1.0 / (pw * ph) as f32;
         let at = |x: usize, y: usize| self.cur[(y % ph) * pw + (x % pw)][0] * norm;
-        let (mut best, mut bx, mut by) = (f32::NEG_INFINITY, 0, 0);
-        for y in 0..ph {
-            for x in 0..pw {
-                if at(x, y) > best {
-                    (best, bx, by) = (at(x, y), x, y);
-                }
+        let (mut peak, mut best) = (0, f32::NEG_INFINITY);
+        for (i, c) in self.cur.iter().enumerate() {
+            if c[0] > best {
+                (peak, best) = (i, c[0]);
             }
         }
+        let (bx, by, best) = (peak % pw, peak / pw, best * norm);
         let sub = |l: f32, c: f32, r: f32| {
             let d = l - 2.0 * c + r;
             if d < 0.0 {
