@@ -104,14 +104,14 @@ fn strongsort_from_frames_is_scored_and_replays_byte_identical() {
     let hota = doc["combined"]["HOTA"].as_f64().unwrap();
     let idf1 = doc["combined"]["IDF1"].as_f64().unwrap();
     // Pinned from this pipeline on this machine (yolov8n int8 through ONNX Runtime 1.32,
-    // OSNet x0.25, StrongSORT defaults); the tolerance allows ONNX Runtime's last-bit
+    // OSNet x0.25, ECC, StrongSORT defaults); the tolerance allows ONNX Runtime's last-bit
     // differences between CPUs, which can flip a borderline box.
-    assert!((hota - 52.248).abs() < 0.05, "HOTA {hota}");
-    assert!((idf1 - 76.752).abs() < 0.1, "IDF1 {idf1}");
+    assert!((hota - 52.310).abs() < 0.05, "HOTA {hota}");
+    assert!((idf1 - 77.266).abs() < 0.1, "IDF1 {idf1}");
 
     // The written inputs replay without the models to the very same file.
     let seq_dir = feats.join("TUD-Campus");
-    for f in ["det.txt", "osnet.npy", "seqinfo.ini"] {
+    for f in ["det.txt", "osnet.npy", "ecc.json", "seqinfo.ini"] {
         assert!(seq_dir.join(f).is_file(), "{f} missing");
     }
     ok(&crowdsort(&[
@@ -122,6 +122,8 @@ fn strongsort_from_frames_is_scored_and_replays_byte_identical() {
         "det.txt",
         "--features-file",
         "osnet.npy",
+        "--warps-file",
+        "ecc.json",
         "--tracker",
         "strongsort",
         "--out",
@@ -219,9 +221,61 @@ fn reid_and_tracker_mismatches_are_clear_errors() {
     assert!(e.contains("--reid") && e.contains("strongsort"), "{e}");
     let e = run(&["--tracker", "bytetrack", "--reid", "osnet.onnx"]);
     assert!(e.contains("does not use appearance"), "{e}");
+    let e = run(&["--tracker", "ocsort", "--cmc", "ecc"]);
+    assert!(e.contains("does not compensate camera motion"), "{e}");
+    let e = run(&["--tracker", "strongsort", "--cmc", "sift"]);
+    assert!(e.contains("sift") && e.contains("phase"), "{e}");
     let e = run(&["--tracker", "deepsort", "--reid", "no/such/osnet.onnx"]);
     assert!(
         e.contains("x.mp4") || e.contains("no/such/osnet.onnx"),
         "{e}"
     );
+}
+
+#[test]
+fn dets_with_cmc_from_frames_track_as_the_reference_warps() {
+    let Some(frames) = shared_path("data/frames") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let mut files = Vec::new();
+    for (name, warps) in [
+        ("cmc", &["--cmc", "ecc"][..]),
+        ("file", &["--warps-file", "reference/ecc.json"][..]),
+    ] {
+        let out = dir.path().join(name);
+        let mut args = vec![
+            "track",
+            "--dets",
+            s(&frames),
+            "--seqs",
+            "TUD-Campus,PETS09-S3MF1",
+            "--det-file",
+            "reference/det_yolov8n_int8.txt",
+            "--features-file",
+            "reference/osnet_x0_25.npy",
+            "--tracker",
+            "strongsort",
+            "--out",
+            s(&out),
+        ];
+        args.extend(warps);
+        ok(&crowdsort(&args));
+        files.push(
+            ["TUD-Campus", "PETS09-S3MF1"]
+                .map(|q| crowdsort::io::read_results(&out.join(format!("{q}.txt")), 200).unwrap()),
+        );
+    }
+    // ECC from the frames agrees with the reference ecc.json to about 1e-3 px at the corners,
+    // so the tracks are the same (ids exact, boxes to 0.01 px).
+    for (a, b) in files[0].iter().zip(&files[1]) {
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(b) {
+            assert_eq!((x.frame, x.id), (y.frame, y.id));
+            let d = (0..4)
+                .map(|i| (x.tlwh()[i] - y.tlwh()[i]).abs())
+                .fold(0.0, f64::max);
+            assert!(d <= 0.01, "frame {} id {}: {d} px", x.frame, x.id);
+        }
+    }
 }

@@ -51,6 +51,11 @@ impl TrackerKind {
         }
     }
 
+    /// True for the trackers that warp their tracks by the camera motion (StrongSORT's ECC).
+    pub fn uses_camera_motion(self) -> bool {
+        self == TrackerKind::StrongSort
+    }
+
     /// True for the trackers that need appearance embeddings with their detections.
     pub fn uses_embeddings(self) -> bool {
         matches!(self, TrackerKind::DeepSort | TrackerKind::StrongSort)

@@ -84,6 +84,7 @@ pub fn run(cmd: &BenchCommand) -> Result<()> {
             &args.det_file,
             args.features_file.as_deref(),
             None,
+            crowdsort::motion::cmc::CmcMethod::None,
             None,
         )
         .with_context(|| format!("sequence {name}"))?;

@@ -9,6 +9,7 @@ use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{ArgGroup, Args};
 use crowdsort::eval::Split;
 use crowdsort::io::{self, MotRecord};
+use crowdsort::motion::cmc::{CmcConfig, CmcMethod, sequence_warps};
 use crowdsort::trackers::{self, SequenceDetections, TrackerKind, postprocess};
 use indicatif::ProgressBar;
 
@@ -48,6 +49,13 @@ pub struct TrackArgs {
     /// Camera warps inside each `<SEQ>/`: `ecc.json` with a 3x3 per frame (StrongSORT's layout).
     #[arg(long, value_name = "REL")]
     pub warps_file: Option<PathBuf>,
+    /// Camera motion estimated from the frames, for the trackers that compensate it
+    /// (strongsort): none, ecc (StrongSORT's ECC) or phase (phase correlation refined by ECC,
+    /// for large motion such as fast pans). Default: ecc for strongsort with --source, none
+    /// otherwise; with --dets the frames are each sequence's `<imDir>` (seqinfo.ini), used
+    /// only when --warps-file is not given.
+    #[arg(long, value_name = "METHOD", value_parser = cmc_parser())]
+    pub cmc: Option<CmcMethod>,
     /// Comma-separated sequence names (default: every sequence folder with a det file).
     #[arg(long, value_delimiter = ',')]
     pub seqs: Option<Vec<String>>,
@@ -79,6 +87,28 @@ pub struct TrackArgs {
     /// Detection from images or video (`--source`, `--model`, ...).
     #[command(flatten)]
     pub input: crate::source::SourceArgs,
+}
+
+/// `--cmc`'s values.
+fn cmc_parser() -> impl TypedValueParser<Value = CmcMethod> {
+    let values = CmcMethod::ALL.map(|(name, _)| PossibleValue::new(name));
+    PossibleValuesParser::new(values).try_map(|s| s.parse::<CmcMethod>())
+}
+
+/// The camera-motion method of a run: `--cmc`, else `default` for trackers that compensate
+/// camera motion; `--cmc` other than none for a tracker that does not is an error.
+pub fn cmc_method(args: &TrackArgs, default: CmcMethod) -> Result<CmcMethod> {
+    let takes = args.tracker.uses_camera_motion();
+    match args.cmc {
+        Some(m) if m != CmcMethod::None && !takes => bail!(
+            "{} does not compensate camera motion, so --cmc {m} would be ignored (strongsort \
+             does)",
+            args.tracker.name()
+        ),
+        Some(m) => Ok(m),
+        None if takes => Ok(default),
+        None => Ok(CmcMethod::None),
+    }
 }
 
 /// Parses a tracker name for clap.
@@ -213,6 +243,7 @@ pub fn load_sequence(
     det_file: &Path,
     features: Option<&Path>,
     warps: Option<&Path>,
+    cmc: CmcMethod,
     min_score: Option<f32>,
 ) -> Result<(io::SeqInfo, SequenceDetections)> {
     let info = io::read_seqinfo(&dir.join("seqinfo.ini"))?;
@@ -227,17 +258,48 @@ pub fn load_sequence(
         io::npy::attach_embeddings(&mut seq, io::npy::read_npy_f32(&npy)?)
             .with_context(|| format!("{} for {}", npy.display(), det_path.display()))?;
     }
-    if let Some(w) = warps {
-        seq.warps = Some(io::warps::read_warps(
-            &dir.join(w),
-            &info.name,
-            info.seq_length,
-        )?);
+    match (warps, cmc) {
+        (Some(w), _) => {
+            seq.warps = Some(io::warps::read_warps(
+                &dir.join(w),
+                &info.name,
+                info.seq_length,
+            )?);
+        }
+        (None, CmcMethod::None) => {}
+        (None, method) => seq.warps = Some(frame_warps(dir, &info, method)?),
     }
     if let Some(m) = min_score {
         seq.drop_below(m);
     }
     Ok((info, seq))
+}
+
+/// The camera motion of the sequence in `dir`, estimated by `method` from its frames
+/// (`<imDir>` of `seqinfo.ini`, one image per frame).
+fn frame_warps(
+    dir: &Path,
+    info: &io::SeqInfo,
+    method: CmcMethod,
+) -> Result<Vec<Option<io::warps::Warp>>> {
+    let frames = dir.join(&info.im_dir);
+    let files = io::list_images(&frames)
+        .with_context(|| format!("--cmc {method}: the frames of {}", info.name))?;
+    if files.len() != info.seq_length as usize {
+        bail!(
+            "--cmc {method}: {} holds {} images, seqinfo.ini says seqLength={}",
+            frames.display(),
+            files.len(),
+            info.seq_length
+        );
+    }
+    let bar = ProgressBar::new(files.len() as u64).with_style(frames::progress_style());
+    bar.set_prefix(format!("{} cmc", info.name));
+    let warps = sequence_warps(&files, method, &CmcConfig::default(), |k| {
+        bar.set_position(k as u64)
+    })?;
+    bar.finish_and_clear();
+    Ok(warps)
 }
 
 /// Applies `--post` and the output filter to one sequence's rows.
@@ -280,6 +342,8 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     if let Some(gt) = &args.eval {
         checks::ground_truth(gt, &seqs)?;
     }
+    // With --dets, camera motion is computed from frames only when asked for.
+    let cmc = cmc_method(args, CmcMethod::None)?;
     let loaded = seqs
         .iter()
         .map(|name| {
@@ -288,6 +352,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
                 &args.det_file,
                 args.features_file.as_deref(),
                 args.warps_file.as_deref(),
+                cmc,
                 args.min_score,
             )
             .with_context(|| format!("sequence {name}"))

@@ -1,7 +1,8 @@
 //! `track --source --features-out DIR`: what the tracker was given, in the layout `track --dets`
-//! reads (`DIR/<SEQ>/det.txt`, `osnet.npy` with row i for line i, `seqinfo.ini`), so a run can
-//! be replayed without the models:
-//! `track --dets DIR --det-file det.txt --features-file osnet.npy ...` gives the same tracks.
+//! reads (`DIR/<SEQ>/det.txt`, `osnet.npy` with row i for line i, `ecc.json` with the camera
+//! warps, `seqinfo.ini`), so a run can be replayed without the models and frames:
+//! `track --dets DIR --det-file det.txt --features-file osnet.npy --warps-file ecc.json ...`
+//! gives the same tracks.
 //! Numbers are written in Rust's shortest round-trip form, so the replay reads back the very
 //! same `f32` values. Every file is written atomically when the sequence ends.
 
@@ -11,6 +12,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use crowdsort::io::atomic::{AtomicFile, write_atomic};
 use crowdsort::io::npy::NpyWriter;
+use crowdsort::io::warps::{Warp, warps_json};
 
 use crate::frames::SourceInfo;
 
@@ -18,6 +20,8 @@ use crate::frames::SourceInfo;
 pub const DET_FILE: &str = "det.txt";
 /// The embeddings written beside it.
 pub const FEATURES_FILE: &str = "osnet.npy";
+/// The camera warps written beside it.
+pub const WARPS_FILE: &str = "ecc.json";
 
 /// Collects one sequence's detections and embeddings.
 pub struct FeaturesOut {
@@ -28,6 +32,7 @@ pub struct FeaturesOut {
     npy: Option<NpyWriter>,
     frames: u32,
     size: (u32, u32),
+    warps: Vec<(u32, Warp)>,
 }
 
 impl FeaturesOut {
@@ -48,10 +53,12 @@ impl FeaturesOut {
             npy,
             frames: 0,
             size: (0, 0),
+            warps: Vec::new(),
         })
     }
 
-    /// Records frame `frame` (of `size` pixels): its detections and their embedding rows.
+    /// Records frame `frame` (of `size` pixels): its detections, their embedding rows and the
+    /// camera warp from the previous frame.
     pub fn push(
         &mut self,
         frame: u32,
@@ -59,7 +66,11 @@ impl FeaturesOut {
         tlwh: &[[f32; 4]],
         scores: &[f32],
         emb: &[f32],
+        warp: Option<Warp>,
     ) -> Result<()> {
+        if let Some(w) = warp {
+            self.warps.push((frame, w));
+        }
         use std::io::Write;
         self.frames = frame;
         self.size = size;
@@ -82,11 +93,16 @@ impl FeaturesOut {
         Ok(())
     }
 
-    /// Writes `seqinfo.ini`, moves the files into place and returns the sequence folder.
+    /// Writes `seqinfo.ini` (and `ecc.json` when there were warps), moves the files into place
+    /// and returns the sequence folder.
     pub fn finish(self) -> Result<PathBuf> {
         self.det.commit()?;
         if let Some(npy) = self.npy {
             npy.finish()?;
+        }
+        if !self.warps.is_empty() {
+            let json = warps_json(&self.name, &self.warps);
+            write_atomic(&self.dir.join(WARPS_FILE), json.as_bytes())?;
         }
         let seqinfo = format!(
             "[Sequence]\nname={}\nframeRate={}\nseqLength={}\nimWidth={}\nimHeight={}\n",

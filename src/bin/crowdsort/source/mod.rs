@@ -17,6 +17,7 @@ use crowdsort::appearance::reid::{GpuCrops, ReidConfig, ReidModel};
 use crowdsort::compute::gpu::GpuOptions;
 use crowdsort::detect::{ClassSelector, DetectConfig, Detector};
 use crowdsort::eval::Split;
+use crowdsort::motion::cmc::CmcMethod;
 
 use crate::detect::{self, Backend as DetectBackend, JpegArg};
 use crate::eval as eval_cmd;
@@ -123,6 +124,8 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         ),
         _ => {}
     }
+    // StrongSORT's paper setting: ECC from the frames.
+    let cmc = crate::track::cmc_method(args, CmcMethod::Ecc)?;
     if args.features_file.is_some() || args.warps_file.is_some() || args.seqs.is_some() {
         bail!("--features-file, --warps-file and --seqs apply to --dets only");
     }
@@ -188,6 +191,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
             detector: &mut detector,
             reid: reid.as_mut(),
             backend: &backend,
+            cmc,
         };
         pipeline::run_sequence(args, info, config.as_deref(), models)
             .with_context(|| format!("sequence {}", info.name))?;

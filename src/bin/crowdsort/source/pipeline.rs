@@ -1,5 +1,5 @@
 //! The threads of `crowdsort track --source`, so that each stage overlaps the others: a
-//! reader (decode + letterbox), a detector (ONNX Runtime, head decoding, NMS) and the calling
+//! reader (decode, letterbox, camera motion), a detector (ONNX Runtime, head decoding, NMS) and the calling
 //! thread (ReID crops and embeddings, tracking, results), with a writer for annotated output.
 //! Frames travel through bounded channels, so ReID of frame k runs while the detector works
 //! on frame k+1 and memory stays bounded.
@@ -13,7 +13,9 @@ use anyhow::{Context, Result, bail};
 use crowdsort::appearance::reid::ReidModel;
 use crowdsort::compute::SharedBackend;
 use crowdsort::detect::{Detection, Detector, GpuDetect, Letterbox, RgbImage};
+use crowdsort::io::warps::Warp;
 use crowdsort::io::{self, MotRecord, TrackOutput};
+use crowdsort::motion::cmc::{CameraMotion, CmcConfig, CmcMethod};
 use crowdsort::trackers::{self, Detections, EmbedFilter, FrameInput};
 
 use super::features::FeaturesOut;
@@ -27,23 +29,28 @@ struct Prepared {
     img: RgbImage,
     lb: Letterbox,
     input: Vec<f32>,
+    warp: Option<Warp>,
     decode: Duration,
     preprocess: Duration,
+    cmc: Duration,
 }
 
 /// One frame with its detections, from the detector thread.
 struct Detected {
     img: RgbImage,
     dets: Vec<Detection>,
+    warp: Option<Warp>,
     times: StageTimes,
 }
 
-/// Reads and preprocesses every frame of `source` into `tx`, reusing the input buffers sent
-/// back on `recycle`.
+/// Reads and preprocesses every frame of `source` into `tx` (letterbox, and the camera motion
+/// from the previous frame when `cmc` is given), reusing the input buffers sent back on
+/// `recycle`.
 fn reader_thread(
     mut reader: FrameReader,
     input_size: (u32, u32),
     gpu: Option<Arc<GpuDetect>>,
+    mut cmc: Option<CameraMotion>,
     tx: SyncSender<Result<Prepared>>,
     recycle: Receiver<Vec<f32>>,
 ) {
@@ -69,13 +76,23 @@ fn reader_thread(
             }
             Ok(lb)
         });
-        let item = lb.map_err(anyhow::Error::from).map(|lb| Prepared {
-            img,
-            lb,
-            input,
-            decode: t1 - t0,
-            preprocess: t1.elapsed(),
-        });
+        let t2 = Instant::now();
+        let warp = match &mut cmc {
+            Some(c) => c.push(img.as_raw(), w, h).map_err(anyhow::Error::from),
+            None => Ok(None),
+        };
+        let item = lb
+            .map_err(anyhow::Error::from)
+            .and_then(|lb| Ok((lb, warp?)))
+            .map(|(lb, warp)| Prepared {
+                img,
+                lb,
+                input,
+                warp,
+                decode: t1 - t0,
+                preprocess: t2 - t1,
+                cmc: t2.elapsed(),
+            });
         if tx.send(item).is_err() {
             return;
         }
@@ -99,6 +116,7 @@ fn detector_thread(
             let times = StageTimes {
                 decode: p.decode,
                 preprocess: p.preprocess,
+                cmc: p.cmc,
                 inference: t.inference,
                 postprocess: t.postprocess,
                 ..StageTimes::default()
@@ -106,6 +124,7 @@ fn detector_thread(
             Ok(Detected {
                 img: p.img,
                 dets,
+                warp: p.warp,
                 times,
             })
         });
@@ -124,6 +143,8 @@ pub struct Models<'a> {
     pub reid: Option<&'a mut ReidModel>,
     /// The tracker's compute backend.
     pub backend: &'a SharedBackend,
+    /// The camera-motion method.
+    pub cmc: CmcMethod,
 }
 
 /// Embeddings of one frame: a `n x dim` matrix with a row for every detection, computed for
@@ -167,7 +188,12 @@ pub fn run_sequence(
         detector,
         mut reid,
         backend,
+        cmc,
     } = models;
+    let camera = match cmc {
+        CmcMethod::None => None,
+        m => Some(CameraMotion::new(m, &CmcConfig::default())?),
+    };
     let mut tracker = trackers::build(args.tracker, config, info.frame_rate, backend)
         .context("tracker configuration")?;
     let filter = tracker.appearance();
@@ -191,7 +217,7 @@ pub fn run_sequence(
         let (det_tx, det_rx) = sync_channel(2);
         let input_size = detector.input_size();
         let gpu = detector.gpu().cloned();
-        s.spawn(move || reader_thread(reader, input_size, gpu, tx, recycle_rx));
+        s.spawn(move || reader_thread(reader, input_size, gpu, camera, tx, recycle_rx));
         s.spawn(move || detector_thread(detector, rx, recycle_tx, det_tx));
         let (draw_tx, draw_rx) = sync_channel::<Annotated>(4);
         let writer = annotate.then(|| {
@@ -223,7 +249,7 @@ pub fn run_sequence(
                 None => 0,
             };
             if let Some(f) = &mut features {
-                f.push(frame, d.img.dimensions(), &tlwh, &scores, &emb)?;
+                f.push(frame, d.img.dimensions(), &tlwh, &scores, &emb, d.warp)?;
             }
             let t1 = Instant::now();
             let input = FrameInput {
@@ -234,7 +260,7 @@ pub fn run_sequence(
                     embeddings: (dim > 0).then_some(emb.as_slice()),
                     embedding_dim: dim,
                 },
-                warp: None,
+                warp: d.warp,
             };
             let tracks: Vec<TrackOutput> = tracker
                 .update(&input)
