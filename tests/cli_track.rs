@@ -324,9 +324,9 @@ fn help_lists_values_presets_and_no_doc_links() {
     for v in ["MOT15", "MOT16", "MOT17", "MOT20"] {
         assert!(help.contains(&format!("- {v}:")), "{v}");
     }
-    assert!(
-        help.contains("- deepsort:   boxes, scores and appearance embeddings (--features-file)")
-    );
+    assert!(help.contains(
+        "- deepsort:   boxes, scores and appearance embeddings (--features-file or --reid)"
+    ));
     assert!(help.contains("- sort:       boxes and scores"));
     for t in ["sort", "deepsort", "bytetrack", "ocsort", "strongsort"] {
         assert!(

@@ -32,8 +32,8 @@ pub struct TrackArgs {
     /// Folder with `<SEQ>/det/det.txt` and `<SEQ>/seqinfo.ini` per sequence.
     #[arg(long, value_name = "DET_DIR")]
     pub dets: Option<PathBuf>,
-    /// The tracker. deepsort and strongsort need appearance embeddings (--features-file, so
-    /// --dets only); sort, bytetrack and ocsort use boxes and scores alone.
+    /// The tracker. deepsort and strongsort need appearance embeddings (--features-file with
+    /// --dets, --reid with --source); sort, bytetrack and ocsort use boxes and scores alone.
     #[arg(long, value_name = "TRACKER", value_parser = tracker_parser())]
     pub tracker: TrackerKind,
     /// TOML file with tracker parameters (the tracker's fields at top level; unknown keys are an
@@ -120,7 +120,7 @@ pub fn parse_kind(s: &str) -> Result<TrackerKind, String> {
 fn tracker_parser() -> impl TypedValueParser<Value = TrackerKind> {
     let values = TrackerKind::ALL.map(|k| {
         let needs = if k.uses_embeddings() {
-            "boxes, scores and appearance embeddings (--features-file)"
+            "boxes, scores and appearance embeddings (--features-file or --reid)"
         } else {
             "boxes and scores"
         };
