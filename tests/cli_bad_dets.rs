@@ -1,7 +1,8 @@
 //! `crowdsort track --dets` on bad detection folders: each error names the file and line (or
 //! the missing file) and its real cause — a sequence folder without `seqinfo.ini`, a row in a
 //! frame past `seqLength`, a value that parses as f64 but overflows f32, NaN — and empty
-//! detection files are a warning, or an error when no sequence has any detection.
+//! detection files are a warning, or an error when no sequence has any detection; names read
+//! from input files (or `--name`) that are not plain file names are refused.
 
 mod common;
 
@@ -110,4 +111,61 @@ fn empty_detection_files_warn_and_all_empty_is_an_error() {
         "{stderr}"
     );
     assert!(out.join("SEQ-E.txt").is_file() && out.join("SEQ-D.txt").is_file());
+}
+
+#[test]
+fn names_from_input_files_cannot_point_outside_the_output_folder() {
+    // A seqinfo.ini naming its sequence "../escaped": with --dets and with --source.
+    let dir = tempfile::tempdir().unwrap();
+    let seq = dir.path().join("in/SEQ-F");
+    std::fs::create_dir_all(seq.join("det")).unwrap();
+    std::fs::create_dir_all(seq.join("img1")).unwrap();
+    std::fs::write(seq.join("det/det.txt"), GOOD).unwrap();
+    let ini = "[Sequence]\nname=../escaped\nframeRate=10\nseqLength=10\n";
+    std::fs::write(seq.join("seqinfo.ini"), ini).unwrap();
+    image::RgbImage::new(8, 8)
+        .save(seq.join("img1/000001.jpg"))
+        .unwrap();
+    let e = fails(&dir.path().join("in"));
+    assert!(
+        e.contains("seqinfo.ini:2:") && e.contains("not a plain name"),
+        "{e}"
+    );
+    let out = dir.path().join("out");
+    let o = crowdsort(&[
+        "track",
+        "--source",
+        seq.to_str().unwrap(),
+        "--model",
+        "m.onnx",
+        "--tracker",
+        "sort",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && stderr.contains("not a plain name"),
+        "{stderr}"
+    );
+    // --name with a separator is refused too.
+    let o = crowdsort(&[
+        "track",
+        "--source",
+        seq.join("img1").to_str().unwrap(),
+        "--name",
+        "a/b",
+        "--model",
+        "m.onnx",
+        "--tracker",
+        "sort",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && stderr.contains("path separator"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("escaped.txt").exists() && !dir.path().join("a").exists());
 }

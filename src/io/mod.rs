@@ -7,6 +7,7 @@
 pub mod atomic;
 pub mod images;
 pub mod mot;
+pub mod names;
 pub mod npy;
 mod number;
 pub mod seqinfo;

@@ -88,9 +88,9 @@ pub fn parse_seqinfo(text: &str, path: &Path) -> Result<SeqInfo> {
     let name = get("name")
         .map(|(_, v, _)| v.clone())
         .or_else(|| {
-            path.parent()
-                .and_then(|p| p.file_name())
-                .map(|s| s.to_string_lossy().into_owned())
+            let dir = path.parent()?;
+            let dir = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+            dir.file_name().map(|s| s.to_string_lossy().into_owned())
         })
         .unwrap_or_default();
     let optional = |key: &str, default: &str| {
@@ -99,9 +99,10 @@ pub fn parse_seqinfo(text: &str, path: &Path) -> Result<SeqInfo> {
             .unwrap_or_else(|| default.to_string())
     };
     let (frame_rate, _) = number("framerate")?;
-    Ok(SeqInfo {
+    let im_dir = optional("imdir", "img1");
+    let info = SeqInfo {
         name,
-        im_dir: optional("imdir", "img1"),
+        im_dir,
         frame_rate,
         seq_length: integer("seqlength")?,
         im_width: if get("imwidth").is_some() {
@@ -115,12 +116,41 @@ pub fn parse_seqinfo(text: &str, path: &Path) -> Result<SeqInfo> {
             0
         },
         im_ext: optional("imext", ".jpg"),
-    })
+    };
+    let line_of = |key: &str| get(key).map_or(0, |(_, _, l)| *l);
+    super::names::check_plain_name(&info.name, "`name`")
+        .map_err(|e| err(line_of("name"), e.to_string()))?;
+    super::names::check_plain_name(&info.im_dir, "`imDir`")
+        .map_err(|e| err(line_of("imdir"), e.to_string()))?;
+    Ok(info)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn names_and_image_folders_must_be_plain() {
+        let p = Path::new("SEQ/seqinfo.ini");
+        for (ini, line) in [
+            ("[Sequence]\nname=../../etc\nframeRate=30\nseqLength=5\n", 2),
+            ("[Sequence]\nname=a\u{7}b\nframeRate=30\nseqLength=5\n", 2),
+            (
+                "[Sequence]\nname=ok\nimDir=/tmp/x\nframeRate=30\nseqLength=5\n",
+                3,
+            ),
+            (
+                "[Sequence]\nname=ok\nimDir=..\nframeRate=30\nseqLength=5\n",
+                3,
+            ),
+        ] {
+            let e = parse_seqinfo(ini, p).unwrap_err().to_string();
+            assert!(e.contains(&format!("seqinfo.ini:{line}:")), "{ini}: {e}");
+            assert!(e.contains("not a plain name"), "{ini}: {e}");
+        }
+        let ok = "[Sequence]\nname=MOT17-02\nimDir=img1\nframeRate=30\nseqLength=5\n";
+        assert_eq!(parse_seqinfo(ok, p).unwrap().name, "MOT17-02");
+    }
 
     #[test]
     fn parses_mot17_layout() {

@@ -146,6 +146,10 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         info.name = name.clone();
     }
     let names: Vec<String> = sources.iter().map(|i| i.name.clone()).collect();
+    for (name, path) in names.iter().zip(&src.source) {
+        crowdsort::io::names::check_plain_name(name, "sequence name")
+            .with_context(|| format!("--source {} (name it with --name)", path.display()))?;
+    }
     checks::writable_dir(&args.out, "--out")?;
     if let Some(dir) = &src.save_frames {
         checks::writable_dir(dir, "--save-frames")?;
