@@ -78,7 +78,9 @@ fn bad_input_is_reported() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("000001.jpg"));
     assert!(!out.exists());
-    let o = crowdsort(&["cmc", "--source", ".", "--method", "sift", "--out", "x.json"]);
+    let o = crowdsort(&[
+        "cmc", "--source", ".", "--method", "sift", "--out", "x.json",
+    ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("sift"));
 }

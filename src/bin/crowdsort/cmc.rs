@@ -9,7 +9,9 @@ use clap::Args;
 use crowdsort::io::atomic::write_atomic;
 use crowdsort::io::images::list_images;
 use crowdsort::io::warps::{read_warps, warps_json};
-use crowdsort::motion::cmc::{CmcConfig, CmcMethod, EccMotion, corner_error, sequence_warps};
+use crowdsort::motion::cmc::{
+    CmcConfig, CmcMethod, EccMotion, Resize, corner_error, sequence_warps,
+};
 use indicatif::ProgressBar;
 
 use crate::frames;
@@ -27,8 +29,12 @@ pub struct CmcArgs {
     /// ECC motion model: translation, euclidean or affine [default: the config's, euclidean].
     #[arg(long)]
     pub motion: Option<EccMotion>,
+    /// Frame reduction before estimation: linear (StrongSORT, OpenCV INTER_LINEAR) or area
+    /// (anti-aliased) [default: the config's, linear].
+    #[arg(long)]
+    pub resize: Option<Resize>,
     /// TOML file with the estimator settings (`crowdsort::motion::cmc::CmcConfig`: scale,
-    /// motion, max_iterations, eps, phase_refine); the options given override it.
+    /// motion, max_iterations, eps, resize, phase_refine); the options given override it.
     #[arg(long, value_name = "FILE.toml")]
     pub config: Option<PathBuf>,
     /// Output `ecc.json` (written atomically).
@@ -71,6 +77,7 @@ pub fn run(args: &CmcArgs) -> Result<()> {
         None => CmcConfig::default(),
     };
     cfg.motion = args.motion.unwrap_or(cfg.motion);
+    cfg.resize = args.resize.unwrap_or(cfg.resize);
     let (dir, default_name) = resolve(&args.source);
     let name = args.name.clone().unwrap_or(default_name);
     let files = list_images(&dir)?;

@@ -30,6 +30,8 @@ use std::str::FromStr;
 use glam::{Affine2, Mat2, Vec2};
 use serde::{Deserialize, Serialize};
 
+pub use super::ecc_pass::EccInput;
+use super::ecc_pass::accumulate;
 use super::prepare::GreyImage;
 
 /// The motion model whose parameters ECC estimates (OpenCV's `MOTION_*`).
@@ -88,88 +90,6 @@ pub enum EccError {
     Input(String),
 }
 
-/// The input image prepared once per frame: grey level and its two gradients per pixel.
-#[derive(Debug, Clone, Default)]
-pub struct EccInput {
-    width: usize,
-    height: usize,
-    /// `[value, d/dx, d/dy, 0]` per pixel, row-major.
-    data: Vec<[f32; 4]>,
-}
-
-impl EccInput {
-    /// Fills `self` from `img` (reusing the buffer): the gradients are OpenCV's `filter2D`
-    /// with `[-0.5, 0, 0.5]` and its transpose, reflect-101 borders (zero on the edges).
-    pub fn prepare(&mut self, img: &GreyImage) {
-        let (w, h) = (img.width, img.height);
-        (self.width, self.height) = (w, h);
-        self.data.clear();
-        self.data.reserve(w * h);
-        let p = &img.pixels;
-        // Reflect-101: index -1 reads 1 and index n reads n - 2 (itself when n == 1).
-        let refl = |i: isize, n: usize| -> usize {
-            let n = n as isize;
-            let r = if i < 0 {
-                -i
-            } else if i >= n {
-                2 * n - 2 - i
-            } else {
-                i
-            };
-            r.clamp(0, n - 1) as usize
-        };
-        for y in 0..h {
-            let (up, down) = (refl(y as isize - 1, h), refl(y as isize + 1, h));
-            for x in 0..w {
-                let (l, r) = (refl(x as isize - 1, w), refl(x as isize + 1, w));
-                let gx = -0.5 * p[y * w + l] + 0.5 * p[y * w + r];
-                let gy = -0.5 * p[up * w + x] + 0.5 * p[down * w + x];
-                self.data.push([p[y * w + x], gx, gy, 0.0]);
-            }
-        }
-    }
-
-    /// Bilinear sample of `[value, gx, gy]` at `(sx, sy)`, zero outside the image.
-    #[inline(always)]
-    fn sample(&self, sx: f32, sy: f32) -> [f32; 3] {
-        let (fx, fy) = (sx.floor(), sy.floor());
-        let (ax, ay) = (sx - fx, sy - fy);
-        let (x0, y0) = (fx as i64, fy as i64);
-        let (w, h) = (self.width as i64, self.height as i64);
-        let tap = |x: i64, y: i64| -> [f32; 4] {
-            if x >= 0 && x < w && y >= 0 && y < h {
-                self.data[(y * w + x) as usize]
-            } else {
-                [0.0; 4]
-            }
-        };
-        let (p00, p01, p10, p11) = if x0 >= 0 && x0 + 1 < w && y0 >= 0 && y0 + 1 < h {
-            let i = (y0 * w + x0) as usize;
-            let j = i + self.width;
-            (
-                self.data[i],
-                self.data[i + 1],
-                self.data[j],
-                self.data[j + 1],
-            )
-        } else {
-            (
-                tap(x0, y0),
-                tap(x0 + 1, y0),
-                tap(x0, y0 + 1),
-                tap(x0 + 1, y0 + 1),
-            )
-        };
-        let mut out = [0.0; 3];
-        for c in 0..3 {
-            let top = p00[c] + ax * (p01[c] - p00[c]);
-            let bottom = p10[c] + ax * (p11[c] - p10[c]);
-            out[c] = top + ay * (bottom - top);
-        }
-        out
-    }
-}
-
 /// When ECC stops: after `max_iterations`, or once the correlation changes by less than `eps`
 /// (OpenCV `TermCriteria(COUNT | EPS, max_iterations, eps)`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -189,106 +109,6 @@ pub struct EccOutcome {
     pub rho: f64,
     /// Iterations run.
     pub iterations: u32,
-}
-
-/// Per-iteration sums for `P` parameters (upper triangle of the Hessian first).
-struct Sums<const P: usize> {
-    /// `sum J_a J_b` over all pixels, `a <= b`, row-major upper triangle (`P (P + 1) / 2`).
-    hess: [f64; 21],
-    /// `sum J i` over all pixels (raw warped input).
-    j_img: [f64; P],
-    /// `sum J` over the mask.
-    j_mask: [f64; P],
-    /// `sum J t` over the mask.
-    j_tmp: [f64; P],
-    /// Masked `sum i, sum i^2, sum t, sum t^2, sum t i`.
-    moments: [f64; 5],
-    /// Mask pixel count.
-    count: u64,
-}
-
-/// The Jacobian row of one pixel for the motion, at template position `(x, y)`; `(h0, h1)`
-/// are `(cos, sin)` of the euclidean angle.
-#[inline(always)]
-fn jacobian<const P: usize>(g: [f32; 3], x: f32, y: f32, h0: f32, h1: f32) -> [f32; P] {
-    let (gx, gy) = (g[1], g[2]);
-    let mut j = [0.0; P];
-    let mut fill = |v: &[f32]| j.iter_mut().zip(v).for_each(|(d, v)| *d = *v);
-    match P {
-        2 => fill(&[gx, gy]),
-        3 => {
-            let hat_x = -(x * h1) - (y * h0);
-            let hat_y = x * h0 - y * h1;
-            fill(&[gx * hat_x + gy * hat_y, gx, gy]);
-        }
-        _ => fill(&[gx * x, gy * x, gx * y, gy * y, gx, gy]),
-    }
-    j
-}
-
-/// One pass over the template under `map` (row-major 2x3).
-fn accumulate<const P: usize>(tmpl: &GreyImage, input: &EccInput, map: &[f32; 6]) -> Sums<P> {
-    let mut s = Sums::<P> {
-        hess: [0.0; 21],
-        j_img: [0.0; P],
-        j_mask: [0.0; P],
-        j_tmp: [0.0; P],
-        moments: [0.0; 5],
-        count: 0,
-    };
-    let m: [f64; 6] = map.map(f64::from);
-    let (m0, m3) = (map[0], map[3]);
-    let (h0, h1) = (map[0], map[3]);
-    let (wi, hi) = (input.width as f32, input.height as f32);
-    for y in 0..tmpl.height {
-        let yf = y as f64;
-        let row_x = (yf * m[1] + m[2]) as f32;
-        let row_y = (yf * m[4] + m[5]) as f32;
-        let mut hess = [0.0f32; 21];
-        let (mut j_img, mut j_mask, mut j_tmp) = ([0.0f32; P], [0.0f32; P], [0.0f32; P]);
-        let mut mom = [0.0f32; 5];
-        let mut count = 0u64;
-        let trow = &tmpl.pixels[y * tmpl.width..(y + 1) * tmpl.width];
-        for (x, &t) in trow.iter().enumerate() {
-            let xf = x as f32;
-            let (sx, sy) = (m0 * xf + row_x, m3 * xf + row_y);
-            let g = input.sample(sx, sy);
-            let j = jacobian::<P>(g, xf, y as f32, h0, h1);
-            let mut k = 0;
-            for a in 0..P {
-                for b in a..P {
-                    hess[k] += j[a] * j[b];
-                    k += 1;
-                }
-                j_img[a] += j[a] * g[0];
-            }
-            let (nx, ny) = (sx.round_ties_even(), sy.round_ties_even());
-            if nx >= 0.0 && nx < wi && ny >= 0.0 && ny < hi {
-                count += 1;
-                for a in 0..P {
-                    j_mask[a] += j[a];
-                    j_tmp[a] += j[a] * t;
-                }
-                let i = g[0];
-                for (acc, v) in mom.iter_mut().zip([i, i * i, t, t * t, t * i]) {
-                    *acc += v;
-                }
-            }
-        }
-        for (acc, v) in s.hess.iter_mut().zip(hess) {
-            *acc += f64::from(v);
-        }
-        for a in 0..P {
-            s.j_img[a] += f64::from(j_img[a]);
-            s.j_mask[a] += f64::from(j_mask[a]);
-            s.j_tmp[a] += f64::from(j_tmp[a]);
-        }
-        for (acc, v) in s.moments.iter_mut().zip(mom) {
-            *acc += f64::from(v);
-        }
-        s.count += count;
-    }
-    s
 }
 
 /// Inverse of the symmetric `P x P` matrix `a` (Gauss-Jordan with partial pivoting in `f64`),
@@ -389,7 +209,7 @@ fn run<const P: usize>(
     init: Affine2,
     criteria: EccCriteria,
 ) -> Result<EccOutcome, EccError> {
-    if tmpl.width * tmpl.height == 0 || input.width * input.height == 0 {
+    if tmpl.pixels.is_empty() || input.is_empty() {
         return Err(EccError::Input("empty image".into()));
     }
     let (c0, c1, t) = (init.matrix2.x_axis, init.matrix2.y_axis, init.translation);
@@ -412,15 +232,13 @@ fn run<const P: usize>(
         let var_i = (sii / n - mean_i * mean_i).max(0.0);
         let var_t = (stt / n - mean_t * mean_t).max(0.0);
         let (img_norm, tmp_norm) = ((n * var_i).sqrt(), (n * var_t).sqrt());
-        let mut hess = [[0.0f32; P]; P];
-        let mut k = 0;
-        for a in 0..P {
-            for b in a..P {
-                hess[a][b] = s.hess[k] as f32;
-                hess[b][a] = hess[a][b];
-                k += 1;
-            }
-        }
+        // Row `a` of the upper triangle starts at `a P - a (a - 1) / 2`.
+        let tri = |a: usize, b: usize| {
+            let (a, b) = (a.min(b), a.max(b));
+            a * P - a * a.saturating_sub(1) / 2 + (b - a)
+        };
+        let hess: [[f32; P]; P] =
+            std::array::from_fn(|a| std::array::from_fn(|b| s.hess[tri(a, b)] as f32));
         let hess_inv = invert(&hess);
         let correlation = sti - n * mean_t * mean_i;
         last_rho = rho;
@@ -454,4 +272,131 @@ fn run<const P: usize>(
         rho,
         iterations,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A smooth 64x48 pattern moved by `(dx, dy)` (content at `p` shows at `p + d`).
+    fn pattern(dx: f32, dy: f32, angle: f32) -> GreyImage {
+        let (c, s) = (angle.cos(), angle.sin());
+        let f = |x: f32, y: f32| {
+            // Inverse motion about (32, 24): rotate back by `angle`, then unshift.
+            let (u, v) = (x - dx - 32.0, y - dy - 24.0);
+            let (u, v) = (c * u + s * v + 32.0, -s * u + c * v + 24.0);
+            128.0 + 50.0 * (0.21 * u).sin() * (0.17 * v).cos() + 30.0 * (0.05 * (u + 2.0 * v)).sin()
+        };
+        GreyImage {
+            width: 64,
+            height: 48,
+            pixels: (0..48)
+                .flat_map(|y| (0..64).map(move |x| f(x as f32, y as f32)))
+                .collect(),
+        }
+    }
+
+    const CRITERIA: EccCriteria = EccCriteria {
+        max_iterations: 100,
+        eps: 1e-7,
+    };
+
+    /// Rows of `warp`'s 2x3 matrix.
+    fn rows(warp: &Affine2) -> [f32; 6] {
+        let (m, t) = (warp.matrix2, warp.translation);
+        [m.x_axis.x, m.y_axis.x, t.x, m.x_axis.y, m.y_axis.y, t.y]
+    }
+
+    /// `cv2.findTransformECC(template, input, eye(2, 3), MOTION_*, (COUNT | EPS, 100, 1e-7),
+    /// None, 1)` on the same float images (opencv-python 5.1), 2x3 row-major.
+    fn assert_like_opencv(input: &GreyImage, motion: EccMotion, want: [f32; 6]) {
+        let tmpl = pattern(0.0, 0.0, 0.0);
+        let mut prepared = EccInput::default();
+        prepared.prepare(input);
+        let o = find_transform_ecc(&tmpl, &prepared, Affine2::IDENTITY, motion, CRITERIA).unwrap();
+        let got = rows(&o.warp);
+        assert!(
+            got.iter().zip(want).all(|(g, w)| (g - w).abs() < 1e-4),
+            "{motion}: {got:?} vs OpenCV {want:?}"
+        );
+    }
+
+    #[test]
+    fn recovers_a_shift_with_every_model_like_opencv() {
+        let input = pattern(1.3, -0.8, 0.0);
+        assert_like_opencv(
+            &input,
+            EccMotion::Translation,
+            [1.0, 0.0, 1.303821, 0.0, 1.0, -0.796554],
+        );
+        assert_like_opencv(
+            &input,
+            EccMotion::Euclidean,
+            [1.0, -1.5687e-5, 1.3041905, 1.5687e-5, 1.0, -0.7970523],
+        );
+        assert_like_opencv(
+            &input,
+            EccMotion::Affine,
+            [
+                0.9996082, -0.0006727, 1.3313767, -0.0007167, 1.0012856, -0.8066773,
+            ],
+        );
+    }
+
+    #[test]
+    fn rotation_lands_where_opencv_does() {
+        // A local optimum short of the true 0.02 rad on this periodic pattern, as OpenCV's.
+        let input = pattern(0.0, 0.0, 0.02);
+        let want = [
+            0.9998954, -0.0144618, 0.341905, 0.0144618, 0.9998954, -0.5131342,
+        ];
+        assert_like_opencv(&input, EccMotion::Euclidean, want);
+    }
+
+    #[test]
+    fn flat_or_empty_images_fail() {
+        let flat = GreyImage {
+            width: 16,
+            height: 16,
+            pixels: vec![9.0; 256],
+        };
+        let mut input = EccInput::default();
+        input.prepare(&flat);
+        let e = find_transform_ecc(
+            &flat,
+            &input,
+            Affine2::IDENTITY,
+            EccMotion::Euclidean,
+            CRITERIA,
+        );
+        assert!(
+            matches!(e, Err(EccError::NotConverged { iteration: 1, .. })),
+            "{e:?}"
+        );
+        let nan = Affine2::from_translation(Vec2::new(f32::NAN, 0.0));
+        let e = find_transform_ecc(&flat, &input, nan, EccMotion::Affine, CRITERIA);
+        assert!(matches!(e, Err(EccError::Input(_))), "{e:?}");
+        let e = find_transform_ecc(
+            &GreyImage::default(),
+            &input,
+            Affine2::IDENTITY,
+            EccMotion::Affine,
+            CRITERIA,
+        );
+        assert!(matches!(e, Err(EccError::Input(_))), "{e:?}");
+    }
+
+    #[test]
+    fn names_and_inverse() {
+        for (name, m) in EccMotion::NAMES {
+            assert_eq!(name.parse::<EccMotion>().unwrap(), m);
+            assert_eq!(m.to_string(), name);
+        }
+        assert!("homography".parse::<EccMotion>().is_err());
+        let a = [[4.0, 1.0, 0.5], [1.0, 3.0, 0.0], [0.5, 0.0, 2.0]];
+        let inv = invert(&a);
+        let prod = glam::Mat3::from_cols_array_2d(&a) * glam::Mat3::from_cols_array_2d(&inv);
+        assert!(prod.abs_diff_eq(glam::Mat3::IDENTITY, 1e-6), "{prod:?}");
+        assert_eq!(invert(&[[1.0, 2.0], [2.0, 4.0]]), [[0.0; 2]; 2]);
+    }
 }

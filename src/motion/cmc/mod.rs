@@ -14,6 +14,7 @@
 
 pub mod apply;
 pub mod ecc;
+pub mod ecc_pass;
 pub mod frames;
 pub mod phase;
 pub mod prepare;

@@ -40,6 +40,26 @@ pub enum Resize {
     Area,
 }
 
+impl std::fmt::Display for Resize {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Resize::Linear => "linear",
+            Resize::Area => "area",
+        })
+    }
+}
+
+impl std::str::FromStr for Resize {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "linear" => Ok(Resize::Linear),
+            "area" => Ok(Resize::Area),
+            _ => Err(format!("unknown resize {s:?} (linear, area)")),
+        }
+    }
+}
+
 /// OpenCV's fixed-point BT.601 luma of one RGB pixel.
 #[inline]
 fn grey(rgb: &[u8], i: usize) -> i32 {

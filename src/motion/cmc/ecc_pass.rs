@@ -1,0 +1,229 @@
+//! The per-frame and per-iteration pixel work of [`super::ecc`]: the input image with its
+//! gradients (OpenCV `filter2D` with `[-0.5, 0, 0.5]`, reflect-101 borders), its bilinear
+//! sampling at warped positions (`f32` coordinates, constant-zero border, as OpenCV 4.11+'s
+//! `warpAffine` with `WARP_INVERSE_MAP | INTER_LINEAR`; the mask uses nearest rounding), and
+//! the single pass per iteration that gathers every sum Evangelidis & Psarakis' (2008) update
+//! needs: Gauss-Newton Hessian `J^T J`, projections of the raw warped input, of the mask and of
+//! the template onto the Jacobian, and the masked moments of template and input. Row sums are
+//! `f32` (as OpenCV's per-row dot products), totals `f64`.
+
+use super::prepare::GreyImage;
+
+/// The input image prepared once per frame: grey level and its two gradients per pixel.
+#[derive(Debug, Clone, Default)]
+pub struct EccInput {
+    width: usize,
+    height: usize,
+    /// `[value, d/dx, d/dy, 0]` per pixel, row-major.
+    data: Vec<[f32; 4]>,
+}
+
+impl EccInput {
+    /// Fills `self` from `img` (reusing the buffer): the gradients are OpenCV's `filter2D`
+    /// with `[-0.5, 0, 0.5]` and its transpose, reflect-101 borders (zero on the edges).
+    pub fn prepare(&mut self, img: &GreyImage) {
+        let (w, h) = (img.width, img.height);
+        (self.width, self.height) = (w, h);
+        self.data.clear();
+        self.data.reserve(w * h);
+        let p = &img.pixels;
+        // Reflect-101: index -1 reads 1 and index n reads n - 2 (itself when n == 1).
+        let refl = |i: isize, n: usize| -> usize {
+            let n = n as isize;
+            let r = if i < 0 {
+                -i
+            } else if i >= n {
+                2 * n - 2 - i
+            } else {
+                i
+            };
+            r.clamp(0, n - 1) as usize
+        };
+        for y in 0..h {
+            let (up, down) = (refl(y as isize - 1, h), refl(y as isize + 1, h));
+            for x in 0..w {
+                let (l, r) = (refl(x as isize - 1, w), refl(x as isize + 1, w));
+                let gx = -0.5 * p[y * w + l] + 0.5 * p[y * w + r];
+                let gy = -0.5 * p[up * w + x] + 0.5 * p[down * w + x];
+                self.data.push([p[y * w + x], gx, gy, 0.0]);
+            }
+        }
+    }
+
+    /// Whether no image has been prepared (or it has no pixels).
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+
+    /// Bilinear sample of `[value, gx, gy]` at `(sx, sy)`, zero outside the image.
+    #[inline(always)]
+    fn sample(&self, sx: f32, sy: f32) -> [f32; 3] {
+        let (fx, fy) = (sx.floor(), sy.floor());
+        let (ax, ay) = (sx - fx, sy - fy);
+        let (x0, y0) = (fx as i64, fy as i64);
+        let (w, h) = (self.width as i64, self.height as i64);
+        let tap = |x: i64, y: i64| -> [f32; 4] {
+            if x >= 0 && x < w && y >= 0 && y < h {
+                self.data[(y * w + x) as usize]
+            } else {
+                [0.0; 4]
+            }
+        };
+        let (p00, p01, p10, p11) = if x0 >= 0 && x0 + 1 < w && y0 >= 0 && y0 + 1 < h {
+            let i = (y0 * w + x0) as usize;
+            let j = i + self.width;
+            (
+                self.data[i],
+                self.data[i + 1],
+                self.data[j],
+                self.data[j + 1],
+            )
+        } else {
+            (
+                tap(x0, y0),
+                tap(x0 + 1, y0),
+                tap(x0, y0 + 1),
+                tap(x0 + 1, y0 + 1),
+            )
+        };
+        let mut out = [0.0; 3];
+        for c in 0..3 {
+            let top = p00[c] + ax * (p01[c] - p00[c]);
+            let bottom = p10[c] + ax * (p11[c] - p10[c]);
+            out[c] = top + ay * (bottom - top);
+        }
+        out
+    }
+}
+
+/// Per-iteration sums for `P` parameters (upper triangle of the Hessian first).
+pub(super) struct Sums<const P: usize> {
+    /// `sum J_a J_b` over all pixels, `a <= b`, row-major upper triangle (`P (P + 1) / 2`).
+    pub hess: [f64; 21],
+    /// `sum J i` over all pixels (raw warped input).
+    pub j_img: [f64; P],
+    /// `sum J` over the mask.
+    pub j_mask: [f64; P],
+    /// `sum J t` over the mask.
+    pub j_tmp: [f64; P],
+    /// Masked `sum i, sum i^2, sum t, sum t^2, sum t i`.
+    pub moments: [f64; 5],
+    /// Mask pixel count.
+    pub count: u64,
+}
+
+/// The Jacobian row of one pixel for the motion, at template position `(x, y)`; `(h0, h1)`
+/// are `(cos, sin)` of the euclidean angle.
+#[inline(always)]
+fn jacobian<const P: usize>(g: [f32; 3], x: f32, y: f32, h0: f32, h1: f32) -> [f32; P] {
+    let (gx, gy) = (g[1], g[2]);
+    let mut j = [0.0; P];
+    let mut fill = |v: &[f32]| j.iter_mut().zip(v).for_each(|(d, v)| *d = *v);
+    match P {
+        2 => fill(&[gx, gy]),
+        3 => {
+            let hat_x = -(x * h1) - (y * h0);
+            let hat_y = x * h0 - y * h1;
+            fill(&[gx * hat_x + gy * hat_y, gx, gy]);
+        }
+        _ => fill(&[gx * x, gy * x, gx * y, gy * y, gx, gy]),
+    }
+    j
+}
+
+/// One pass over the template under `map` (row-major 2x3).
+pub(super) fn accumulate<const P: usize>(
+    tmpl: &GreyImage,
+    input: &EccInput,
+    map: &[f32; 6],
+) -> Sums<P> {
+    let mut s = Sums::<P> {
+        hess: [0.0; 21],
+        j_img: [0.0; P],
+        j_mask: [0.0; P],
+        j_tmp: [0.0; P],
+        moments: [0.0; 5],
+        count: 0,
+    };
+    let m: [f64; 6] = map.map(f64::from);
+    let (m0, m3) = (map[0], map[3]);
+    let (h0, h1) = (map[0], map[3]);
+    let (wi, hi) = (input.width as f32, input.height as f32);
+    for y in 0..tmpl.height {
+        let yf = y as f64;
+        let row_x = (yf * m[1] + m[2]) as f32;
+        let row_y = (yf * m[4] + m[5]) as f32;
+        let mut hess = [0.0f32; 21];
+        let (mut j_img, mut j_mask, mut j_tmp) = ([0.0f32; P], [0.0f32; P], [0.0f32; P]);
+        let mut mom = [0.0f32; 5];
+        let mut count = 0u64;
+        let trow = &tmpl.pixels[y * tmpl.width..(y + 1) * tmpl.width];
+        for (x, &t) in trow.iter().enumerate() {
+            let xf = x as f32;
+            let (sx, sy) = (m0 * xf + row_x, m3 * xf + row_y);
+            let g = input.sample(sx, sy);
+            let j = jacobian::<P>(g, xf, y as f32, h0, h1);
+            let mut k = 0;
+            for a in 0..P {
+                for b in a..P {
+                    hess[k] += j[a] * j[b];
+                    k += 1;
+                }
+                j_img[a] += j[a] * g[0];
+            }
+            let (nx, ny) = (sx.round_ties_even(), sy.round_ties_even());
+            if nx >= 0.0 && nx < wi && ny >= 0.0 && ny < hi {
+                count += 1;
+                for a in 0..P {
+                    j_mask[a] += j[a];
+                    j_tmp[a] += j[a] * t;
+                }
+                let i = g[0];
+                for (acc, v) in mom.iter_mut().zip([i, i * i, t, t * t, t * i]) {
+                    *acc += v;
+                }
+            }
+        }
+        for (acc, v) in s.hess.iter_mut().zip(hess) {
+            *acc += f64::from(v);
+        }
+        for a in 0..P {
+            s.j_img[a] += f64::from(j_img[a]);
+            s.j_mask[a] += f64::from(j_mask[a]);
+            s.j_tmp[a] += f64::from(j_tmp[a]);
+        }
+        for (acc, v) in s.moments.iter_mut().zip(mom) {
+            *acc += f64::from(v);
+        }
+        s.count += count;
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gradients_are_central_differences_with_zero_edges() {
+        // Values x^2 + 10 y on a 4x3 grid.
+        let img = GreyImage {
+            width: 4,
+            height: 3,
+            pixels: (0..3)
+                .flat_map(|y| (0..4).map(move |x| (x * x + 10 * y) as f32))
+                .collect(),
+        };
+        let mut inp = EccInput::default();
+        inp.prepare(&img);
+        // Interior x = 1: (4 - 0) / 2 = 2; edges reflect to zero.
+        assert_eq!(inp.data[4 + 1], [11.0, 2.0, 10.0, 0.0]);
+        assert_eq!(inp.data[0][1..3], [0.0, 0.0]);
+        assert_eq!(inp.data[11][1..3], [0.0, 0.0]);
+        // Sampling: exact at pixels, bilinear between, zero beyond the border.
+        assert_eq!(inp.sample(1.0, 1.0), [11.0, 2.0, 10.0]);
+        assert_eq!(inp.sample(1.5, 1.0)[0], 12.5);
+        assert_eq!(inp.sample(-1.0, 0.0), [0.0; 3]);
+        assert_eq!(inp.sample(3.5, 0.0)[0], 4.5);
+    }
+}
