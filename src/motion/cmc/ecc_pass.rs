@@ -58,7 +58,7 @@ impl EccInput {
     /// Bilinear sample of `[value, gx, gy]` at `(sx, sy)`, zero outside the image.
     #[inline(always)]
     fn sample(&self, sx: f32, sy: f32) -> [f32; 3] {
-        let (fx, fy) = (sx.floor(), sy.floor());
+        let (fx, fy) = (floor(sx), floor(sy));
         let (ax, ay) = (sx - fx, sy - fy);
         let (x0, y0) = (fx as i64, fy as i64);
         let (w, h) = (self.width as i64, self.height as i64);
@@ -94,6 +94,22 @@ impl EccInput {
         }
         out
     }
+}
+
+/// `v` rounded to the nearest integer, ties to even, for `|v| < 2^22` (larger values come
+/// back within 1, far outside any image): two additions instead of a libm call on CPUs
+/// without SSE4.1's `roundss`.
+#[inline(always)]
+fn round_ne(v: f32) -> f32 {
+    const MAGIC: f32 = 12_582_912.0; // 1.5 * 2^23
+    (v + MAGIC) - MAGIC
+}
+
+/// `floor(v)` by [`round_ne`] (same range).
+#[inline(always)]
+fn floor(v: f32) -> f32 {
+    let r = round_ne(v);
+    if r > v { r - 1.0 } else { r }
 }
 
 /// Per-iteration sums for `P` parameters (upper triangle of the Hessian first).
@@ -171,7 +187,7 @@ pub(super) fn accumulate<const P: usize>(
                 }
                 j_img[a] += j[a] * g[0];
             }
-            let (nx, ny) = (sx.round_ties_even(), sy.round_ties_even());
+            let (nx, ny) = (round_ne(sx), round_ne(sy));
             if nx >= 0.0 && nx < wi && ny >= 0.0 && ny < hi {
                 count += 1;
                 for a in 0..P {
@@ -225,5 +241,9 @@ mod tests {
         assert_eq!(inp.sample(1.5, 1.0)[0], 12.5);
         assert_eq!(inp.sample(-1.0, 0.0), [0.0; 3]);
         assert_eq!(inp.sample(3.5, 0.0)[0], 4.5);
+        for v in [-2.5f32, -0.5, -0.4, 0.0, 0.5, 1.5, 2.5, 3.7, -3.7, 1e5 + 0.5] {
+            assert_eq!(round_ne(v), v.round_ties_even(), "{v}");
+            assert_eq!(floor(v), v.floor(), "{v}");
+        }
     }
 }
