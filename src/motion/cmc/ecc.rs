@@ -197,13 +197,13 @@ pub fn find_transform_ecc(
     criteria: EccCriteria,
 ) -> Result<EccOutcome, EccError> {
     match motion {
-        EccMotion::Translation => run::<2>(template, input, init, criteria),
-        EccMotion::Euclidean => run::<3>(template, input, init, criteria),
-        EccMotion::Affine => run::<6>(template, input, init, criteria),
+        EccMotion::Translation => run::<2, 16>(template, input, init, criteria),
+        EccMotion::Euclidean => run::<3, 24>(template, input, init, criteria),
+        EccMotion::Affine => run::<6, 48>(template, input, init, criteria),
     }
 }
 
-fn run<const P: usize>(
+fn run<const P: usize, const N: usize>(
     tmpl: &GreyImage,
     input: &EccInput,
     init: Affine2,
@@ -225,7 +225,7 @@ fn run<const P: usize>(
             iteration: iterations,
             reason,
         };
-        let s = accumulate::<P>(tmpl, input, &map);
+        let s = accumulate::<P, N>(tmpl, input, &map);
         let n = s.count as f64;
         let [si, sii, st, stt, sti] = s.moments;
         let (mean_i, mean_t) = (si / n, st / n);

@@ -147,20 +147,18 @@ fn jacobian<const P: usize>(g: [f32; 3], x: f32, y: f32, h0: f32, h1: f32) -> [f
     j
 }
 
-/// One pass over the template under `map` (row-major 2x3).
-pub(super) fn accumulate<const P: usize>(
+/// One pass over the template under `map` (row-major 2x3). `N` is the length of the
+/// per-pixel product vector, at least `P (P + 1) / 2 + 3 P + 6` (laid out as: Hessian upper
+/// triangle, `J i`, `J m`, `J t m`, `m i`, `m i^2`, `m t`, `m t^2`, `m t i`, `m` with the
+/// mask `m` in `{0, 1}`): a flat vector keeps the row accumulators in SIMD registers.
+pub(super) fn accumulate<const P: usize, const N: usize>(
     tmpl: &GreyImage,
     input: &EccInput,
     map: &[f32; 6],
 ) -> Sums<P> {
-    let mut s = Sums::<P> {
-        hess: [0.0; 21],
-        j_img: [0.0; P],
-        j_mask: [0.0; P],
-        j_tmp: [0.0; P],
-        moments: [0.0; 5],
-        count: 0,
-    };
+    let tri = P * (P + 1) / 2;
+    assert!(N >= tri + 3 * P + 6, "accumulator too short");
+    let mut total = [0.0f64; N];
     let m: [f64; 6] = map.map(f64::from);
     let (m0, m3) = (map[0], map[3]);
     let (h0, h1) = (map[0], map[3]);
@@ -169,50 +167,52 @@ pub(super) fn accumulate<const P: usize>(
         let yf = y as f64;
         let row_x = (yf * m[1] + m[2]) as f32;
         let row_y = (yf * m[4] + m[5]) as f32;
-        let mut hess = [0.0f32; 21];
-        let (mut j_img, mut j_mask, mut j_tmp) = ([0.0f32; P], [0.0f32; P], [0.0f32; P]);
-        let mut mom = [0.0f32; 5];
-        let mut count = 0u64;
+        let mut acc = [0.0f32; N];
         let trow = &tmpl.pixels[y * tmpl.width..(y + 1) * tmpl.width];
         for (x, &t) in trow.iter().enumerate() {
             let xf = x as f32;
             let (sx, sy) = (m0 * xf + row_x, m3 * xf + row_y);
             let g = input.sample(sx, sy);
             let j = jacobian::<P>(g, xf, y as f32, h0, h1);
+            let (nx, ny) = (round_ne(sx), round_ne(sy));
+            let inside = nx >= 0.0 && nx < wi && ny >= 0.0 && ny < hi;
+            let mask = if inside { 1.0f32 } else { 0.0 };
+            let mut v = [0.0f32; N];
             let mut k = 0;
             for a in 0..P {
                 for b in a..P {
-                    hess[k] += j[a] * j[b];
+                    v[k] = j[a] * j[b];
                     k += 1;
                 }
-                j_img[a] += j[a] * g[0];
             }
-            let (nx, ny) = (round_ne(sx), round_ne(sy));
-            if nx >= 0.0 && nx < wi && ny >= 0.0 && ny < hi {
-                count += 1;
-                for a in 0..P {
-                    j_mask[a] += j[a];
-                    j_tmp[a] += j[a] * t;
-                }
-                let i = g[0];
-                for (acc, v) in mom.iter_mut().zip([i, i * i, t, t * t, t * i]) {
-                    *acc += v;
-                }
+            let (i, tm) = (g[0], t * mask);
+            for a in 0..P {
+                v[tri + a] = j[a] * i;
+                v[tri + P + a] = j[a] * mask;
+                v[tri + 2 * P + a] = j[a] * tm;
+            }
+            let o = tri + 3 * P;
+            let im = i * mask;
+            v[o..o + 6].copy_from_slice(&[im, im * i, tm, tm * t, tm * i, mask]);
+            for (a, b) in acc.iter_mut().zip(v) {
+                *a += b;
             }
         }
-        for (acc, v) in s.hess.iter_mut().zip(hess) {
-            *acc += f64::from(v);
+        for (a, b) in total.iter_mut().zip(acc) {
+            *a += f64::from(b);
         }
-        for a in 0..P {
-            s.j_img[a] += f64::from(j_img[a]);
-            s.j_mask[a] += f64::from(j_mask[a]);
-            s.j_tmp[a] += f64::from(j_tmp[a]);
-        }
-        for (acc, v) in s.moments.iter_mut().zip(mom) {
-            *acc += f64::from(v);
-        }
-        s.count += count;
     }
+    let mut s = Sums::<P> {
+        hess: [0.0; 21],
+        j_img: std::array::from_fn(|a| total[tri + a]),
+        j_mask: std::array::from_fn(|a| total[tri + P + a]),
+        j_tmp: std::array::from_fn(|a| total[tri + 2 * P + a]),
+        moments: [0.0; 5],
+        count: total[tri + 3 * P + 5] as u64,
+    };
+    s.hess[..tri].copy_from_slice(&total[..tri]);
+    s.moments
+        .copy_from_slice(&total[tri + 3 * P..tri + 3 * P + 5]);
     s
 }
 
@@ -241,7 +241,18 @@ mod tests {
         assert_eq!(inp.sample(1.5, 1.0)[0], 12.5);
         assert_eq!(inp.sample(-1.0, 0.0), [0.0; 3]);
         assert_eq!(inp.sample(3.5, 0.0)[0], 4.5);
-        for v in [-2.5f32, -0.5, -0.4, 0.0, 0.5, 1.5, 2.5, 3.7, -3.7, 1e5 + 0.5] {
+        for v in [
+            -2.5f32,
+            -0.5,
+            -0.4,
+            0.0,
+            0.5,
+            1.5,
+            2.5,
+            3.7,
+            -3.7,
+            1e5 + 0.5,
+        ] {
             assert_eq!(round_ne(v), v.round_ties_even(), "{v}");
             assert_eq!(floor(v), v.floor(), "{v}");
         }
