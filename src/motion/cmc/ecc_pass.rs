@@ -86,13 +86,13 @@ impl EccInput {
                 tap(x0 + 1, y0 + 1),
             )
         };
-        let mut out = [0.0; 3];
-        for c in 0..3 {
+        let mut out = [0.0; 4];
+        for c in 0..4 {
             let top = p00[c] + ax * (p01[c] - p00[c]);
             let bottom = p10[c] + ax * (p11[c] - p10[c]);
             out[c] = top + ay * (bottom - top);
         }
-        out
+        [out[0], out[1], out[2]]
     }
 }
 
@@ -147,10 +147,14 @@ fn jacobian<const P: usize>(g: [f32; 3], x: f32, y: f32, h0: f32, h1: f32) -> [f
     j
 }
 
-/// One pass over the template under `map` (row-major 2x3). `N` is the length of the
-/// per-pixel product vector, at least `P (P + 1) / 2 + 3 P + 6` (laid out as: Hessian upper
-/// triangle, `J i`, `J m`, `J t m`, `m i`, `m i^2`, `m t`, `m t^2`, `m t i`, `m` with the
-/// mask `m` in `{0, 1}`): a flat vector keeps the row accumulators in SIMD registers.
+/// Pixels processed side by side (lanes of the row accumulators).
+const LANES: usize = 4;
+
+/// One pass over the template under `map` (row-major 2x3). `N` is the number of sums, at
+/// least `P (P + 1) / 2 + 3 P + 6`, laid out as: Hessian upper triangle, `J i`, `J m`,
+/// `J t m`, `m i`, `m i^2`, `m t`, `m t^2`, `m t i`, `m`, with the mask `m` in `{0, 1}`.
+/// Pixels are sampled one at a time and their products accumulated [`LANES`] at a time, in
+/// `f32` per row and lane, then added to `f64` totals.
 pub(super) fn accumulate<const P: usize, const N: usize>(
     tmpl: &GreyImage,
     input: &EccInput,
@@ -163,43 +167,60 @@ pub(super) fn accumulate<const P: usize, const N: usize>(
     let (m0, m3) = (map[0], map[3]);
     let (h0, h1) = (map[0], map[3]);
     let (wi, hi) = (input.width as f32, input.height as f32);
+    let w = tmpl.width;
     for y in 0..tmpl.height {
-        let yf = y as f64;
+        let (yf, yf32) = (y as f64, y as f32);
         let row_x = (yf * m[1] + m[2]) as f32;
         let row_y = (yf * m[4] + m[5]) as f32;
-        let mut acc = [0.0f32; N];
-        let trow = &tmpl.pixels[y * tmpl.width..(y + 1) * tmpl.width];
-        for (x, &t) in trow.iter().enumerate() {
-            let xf = x as f32;
-            let (sx, sy) = (m0 * xf + row_x, m3 * xf + row_y);
-            let g = input.sample(sx, sy);
-            let j = jacobian::<P>(g, xf, y as f32, h0, h1);
-            let (nx, ny) = (round_ne(sx), round_ne(sy));
-            let inside = nx >= 0.0 && nx < wi && ny >= 0.0 && ny < hi;
-            let mask = if inside { 1.0f32 } else { 0.0 };
-            let mut v = [0.0f32; N];
+        let mut acc = [[0.0f32; LANES]; N];
+        let trow = &tmpl.pixels[y * w..(y + 1) * w];
+        for (c, tchunk) in trow.chunks(LANES).enumerate() {
+            // Lanes past the row end stay zero and add nothing.
+            let mut j = [[0.0f32; LANES]; P];
+            let (mut iw, mut mask, mut tm) = ([0.0f32; LANES], [0.0f32; LANES], [0.0f32; LANES]);
+            for (l, &t) in tchunk.iter().enumerate() {
+                let xf = (c * LANES + l) as f32;
+                let (sx, sy) = (m0 * xf + row_x, m3 * xf + row_y);
+                let g = input.sample(sx, sy);
+                let jl = jacobian::<P>(g, xf, yf32, h0, h1);
+                for a in 0..P {
+                    j[a][l] = jl[a];
+                }
+                let (nx, ny) = (round_ne(sx), round_ne(sy));
+                let inside = nx >= 0.0 && nx < wi && ny >= 0.0 && ny < hi;
+                mask[l] = if inside { 1.0 } else { 0.0 };
+                iw[l] = g[0];
+                tm[l] = t * mask[l];
+            }
             let mut k = 0;
             for a in 0..P {
                 for b in a..P {
-                    v[k] = j[a] * j[b];
+                    for l in 0..LANES {
+                        acc[k][l] += j[a][l] * j[b][l];
+                    }
                     k += 1;
                 }
             }
-            let (i, tm) = (g[0], t * mask);
             for a in 0..P {
-                v[tri + a] = j[a] * i;
-                v[tri + P + a] = j[a] * mask;
-                v[tri + 2 * P + a] = j[a] * tm;
+                for l in 0..LANES {
+                    acc[tri + a][l] += j[a][l] * iw[l];
+                    acc[tri + P + a][l] += j[a][l] * mask[l];
+                    acc[tri + 2 * P + a][l] += j[a][l] * tm[l];
+                }
             }
             let o = tri + 3 * P;
-            let im = i * mask;
-            v[o..o + 6].copy_from_slice(&[im, im * i, tm, tm * t, tm * i, mask]);
-            for (a, b) in acc.iter_mut().zip(v) {
-                *a += b;
+            for l in 0..LANES {
+                let im = iw[l] * mask[l];
+                acc[o][l] += im;
+                acc[o + 1][l] += im * iw[l];
+                acc[o + 2][l] += tm[l];
+                acc[o + 3][l] += tm[l] * tchunk.get(l).copied().unwrap_or(0.0);
+                acc[o + 4][l] += tm[l] * iw[l];
+                acc[o + 5][l] += mask[l];
             }
         }
-        for (a, b) in total.iter_mut().zip(acc) {
-            *a += f64::from(b);
+        for (t, a) in total.iter_mut().zip(&acc) {
+            *t += f64::from(a.iter().sum::<f32>());
         }
     }
     let mut s = Sums::<P> {
