@@ -50,7 +50,9 @@ fn ecc_matches_the_opencv_reference() {
         let Some((max, _)) = agreement(seq, CmcMethod::Ecc, &CmcConfig::default()) else {
             return;
         };
-        // Measured: max 0.0007 (ADL-Rundle-6), 0.0001 (TUD-Campus), 0.0013 px (PETS09-S3MF1).
+        // Measured: max 0.0003 (ADL-Rundle-6), 0.0001 (TUD-Campus), 0.0005 px (PETS09-S3MF1):
+        // float rounding only (sum order, f32 intermediate vectors), every frame converging
+        // to the same optimum in the same iterations.
         assert!(max < 0.005, "{seq}: {max} px");
     }
 }

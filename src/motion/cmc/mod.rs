@@ -244,3 +244,66 @@ impl CameraMotion {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn config_defaults_names_and_unknown_keys() {
+        let cfg: CmcConfig = toml::from_str("motion = \"affine\"\nresize = \"area\"").unwrap();
+        assert_eq!(cfg.motion, EccMotion::Affine);
+        assert_eq!(cfg.resize, Resize::Area);
+        assert_eq!((cfg.scale, cfg.max_iterations, cfg.eps), (0.1, 100, 1e-5));
+        assert!(toml::from_str::<CmcConfig>("scael = 0.2").is_err());
+        for (name, m) in CmcMethod::ALL {
+            assert_eq!(name.parse::<CmcMethod>().unwrap(), m);
+            assert_eq!(m.to_string(), name);
+        }
+        assert!("sift".parse::<CmcMethod>().is_err());
+        for bad in [0.0, 1.5, f64::NAN] {
+            let cfg = CmcConfig {
+                scale: bad,
+                ..Default::default()
+            };
+            assert!(CameraMotion::new(CmcMethod::Ecc, &cfg).is_err());
+        }
+    }
+
+    #[test]
+    fn push_follows_the_frames_and_reports_bad_ones() {
+        let frame = |dx: usize| -> Vec<u8> {
+            (0..120 * 80)
+                .flat_map(|i| {
+                    let (x, y) = ((i % 120 + dx) as f32, (i / 120) as f32);
+                    let v = 128.0 + 60.0 * (0.15 * x).sin() * (0.11 * y).cos();
+                    [v as u8; 3]
+                })
+                .collect()
+        };
+        let cfg = CmcConfig {
+            scale: 0.5,
+            ..Default::default()
+        };
+        for method in [CmcMethod::Ecc, CmcMethod::Phase] {
+            let mut cmc = CameraMotion::new(method, &cfg).unwrap();
+            assert!(cmc.push(&frame(0), 120, 80).unwrap().is_none());
+            // The content moves left by 4 px: previous-frame points map 4 px to the left.
+            let w = cmc.push(&frame(4), 120, 80).unwrap().unwrap();
+            assert!(
+                (w.z_axis.x + 4.0).abs() < 0.3 && w.z_axis.y.abs() < 0.3,
+                "{method}: {w}"
+            );
+            let e = cmc.push(&frame(0), 100, 80).unwrap_err().to_string();
+            assert!(e.contains("frame 3"), "{e}");
+            let e = cmc.push(&frame(0)[..9600], 80, 40).unwrap_err().to_string();
+            assert!(e.contains("frame 4") && e.contains("previous"), "{e}");
+            cmc.reset();
+            assert!(cmc.push(&frame(0)[..9600], 80, 40).unwrap().is_none());
+            assert_eq!(cmc.failures(), 0);
+        }
+        let mut none = CameraMotion::new(CmcMethod::None, &cfg).unwrap();
+        assert!(none.push(&[], 0, 0).unwrap().is_none());
+        assert_eq!(none.method(), CmcMethod::None);
+    }
+}

@@ -4,8 +4,10 @@
 //! Why this one: ECC is a local Gauss-Newton search that starts at the identity, so it
 //! fails or converges to a wrong optimum once the per-frame shift exceeds a few pixels of the
 //! downscaled frame (fast pans, aerial footage, low frame rates). Phase correlation finds
-//! any translation up to half the (padded) frame in one shot, costs two small FFTs per
-//! frame (the previous spectrum is kept) and has no iteration to diverge. It only measures
+//! any translation up to half the (padded) frame in one shot, costs two FFTs of the padded
+//! small frame per frame (the previous spectrum is kept; with this plain radix-2 FFT about
+//! what ECC's few iterations cost on a 1920x1080 frame at scale 0.1) and has no iteration to
+//! diverge. It only measures
 //! translation, so [`super::CameraMotion`] can hand its shift to ECC as the initial warp
 //! (`phase_refine`), which recovers rotation/scale and sub-pixel accuracy from a start that
 //! lies inside ECC's convergence basin. Corner tracking with RANSAC would also cope with
