@@ -57,9 +57,16 @@ pub enum Error {
         /// The decoder's or encoder's message.
         msg: String,
     },
-    /// A GPU compute backend failure (see [`GpuError`]).
+    /// A GPU compute backend failure (see [`GpuError`]); part of the message, so not
+    /// repeated as a source (`{:#}` would print it twice).
     #[error("gpu: {0}")]
-    Gpu(#[from] GpuError),
+    Gpu(GpuError),
+}
+
+impl From<GpuError> for Error {
+    fn from(e: GpuError) -> Self {
+        Self::Gpu(e)
+    }
 }
 
 /// Failures of the wgpu compute backend ([`crate::compute::GpuBackend`]).
