@@ -1,11 +1,13 @@
-//! Kalman parity tests against float64 reference numbers.
+//! Kalman parity tests against float64 reference numbers: DeepSORT's xyah filter, with
+//! StrongSORT's NSA, and SORT's xysr filter (with its area-velocity guard) after the same
+//! sequence of initiate, predict and {update, predict}, and DeepSORT's gating distances.
 //!
-//! References were produced outside the repository with numpy/scipy (the DeepSORT /
-//! StrongSORT filter equations, Wojke 2017; Du 2023) and filterpy configured as
-//! abewley/sort's `KalmanBoxTracker` (Bewley 2016). Sequence: initiate from tlwh
-//! `[100, 200, 50, 120]`, predict, then twice {update, predict} with the detections
-//! below. Tolerance: `1e-3` relative, plus an absolute floor of `1e-5 * max|reference|`
-//! for entries that are zero or tiny in the reference.
+//! The references come from `scripts/kalman_reference.py` (numpy, the filters written from
+//! their published equations: Wojke 2017, Du 2023, Bewley 2016), which prints the `reference`
+//! module below. Each entry is compared on its own: `1e-4` relative (the f32 filters agree to
+//! 2.2e-5 at worst, measured), plus an absolute floor in that entry's unit (see [`XYAH_FLOOR`],
+//! [`XYSR_FLOOR`]; a covariance entry's floor is the product of its row's and column's), so
+//! that a small entry such as the aspect variance (3.9e-4) is held to its own scale.
 
 use crowdsort::geometry::tlwh_to_xyxy;
 use crowdsort::motion::{CHI2INV95, MotionModel, TrackBatch, XyahParams};
@@ -16,15 +18,16 @@ const SEQ: [([f32; 4], f32); 2] = [
     ([109.0, 205.0, 51.0, 121.0], 0.6),
 ];
 
-/// Reference numbers (float64), printed by the generator script described above.
+/// Reference numbers (float64): the output of `python3 scripts/kalman_reference.py` (numpy
+/// 2.4; it reproduces the constants first made outside the repository to 1.7e-15 relative).
 #[rustfmt::skip]
 mod reference {
-    pub const XYAH_MEAN: [f64; 8] = [135.99219754730092, 266.28595816903004, 0.4172625715822057, 120.93699152256588, 2.3825185169972665, 1.5087312485333162, 3.613274181771356e-10, 0.6160952051570734];
+    pub const XYAH_MEAN: [f64; 8] = [135.99219754730092, 266.28595816903004, 0.4172625715822057, 120.93699152256588, 2.3825185169972665, 1.5087312485333162, 3.613274181771357e-10, 0.6160952051570734];
     pub const XYAH_COV: [f64; 64] = [114.66043197252246, 0.0, 0.0, 0.0, 39.88343209656287, 0.0, 0.0, 0.0, 0.0, 114.66043197252246, 0.0, 0.0, 0.0, 39.88343209656287, 0.0, 0.0, 0.0, 0.0, 0.0003875656167037623, 0.0, 0.0, 0.0, 5.894686473025585e-10, 0.0, 0.0, 0.0, 0.0, 114.66043197252246, 0.0, 0.0, 0.0, 39.88343209656287, 39.88343209656287, 0.0, 0.0, 0.0, 29.09835477205403, 0.0, 0.0, 0.0, 0.0, 39.88343209656287, 0.0, 0.0, 0.0, 29.09835477205403, 0.0, 0.0, 0.0, 0.0, 5.894686473025585e-10, 0.0, 0.0, 0.0, 3.999999903923068e-10, 0.0, 0.0, 0.0, 0.0, 39.88343209656287, 0.0, 0.0, 0.0, 29.09835477205403];
-    pub const XYAH_GATE4: [f64; 2] = [0.01572119226026674, 11.678690849756094];
-    pub const XYAH_GATE2: [f64; 2] = [0.009881391769990129, 5.565270319033064];
-    pub const NSA_MEAN: [f64; 8] = [137.18463467652302, 267.34010655066015, 0.4316188749463544, 122.08968310835812, 2.902141526391743, 2.038518764462231, 6.526287929346043e-09, 1.317248294588294];
-    pub const NSA_COV: [f64; 64] = [68.84576780015294, 0.0, 0.0, 0.0, 24.3653598050191, 0.0, 0.0, 0.0, 0.0, 68.84576780015294, 0.0, 0.0, 0.0, 24.3653598050191, 0.0, 0.0, 0.0, 0.0, 0.00025094434670671766, 0.0, 0.0, 0.0, 5.113206170879915e-10, 0.0, 0.0, 0.0, 0.0, 68.84576780015294, 0.0, 0.0, 0.0, 24.3653598050191, 24.3653598050191, 0.0, 0.0, 0.0, 22.082674909893857, 0.0, 0.0, 0.0, 0.0, 24.3653598050191, 0.0, 0.0, 0.0, 22.082674909893857, 0.0, 0.0, 0.0, 0.0, 5.113206170879915e-10, 0.0, 0.0, 0.0, 3.999999358490844e-10, 0.0, 0.0, 0.0, 0.0, 24.3653598050191, 0.0, 0.0, 0.0, 22.082674909893857];
+    pub const XYAH_GATE4: [f64; 2] = [0.015721192260266737, 11.678690849756093];
+    pub const XYAH_GATE2: [f64; 2] = [0.009881391769990127, 5.565270319033062];
+    pub const NSA_MEAN: [f64; 8] = [137.18463467652305, 267.34010655066015, 0.4316188749463544, 122.08968310835812, 2.9021415263917434, 2.0385187644622316, 6.526287929346043e-09, 1.3172482945882944];
+    pub const NSA_COV: [f64; 64] = [68.84576780015283, 0.0, 0.0, 0.0, 24.365359805019068, 0.0, 0.0, 0.0, 0.0, 68.84576780015283, 0.0, 0.0, 0.0, 24.365359805019068, 0.0, 0.0, 0.0, 0.0, 0.00025094434670671766, 0.0, 0.0, 0.0, 5.113206170879915e-10, 0.0, 0.0, 0.0, 0.0, 68.84576780015283, 0.0, 0.0, 0.0, 24.365359805019068, 24.365359805019068, 0.0, 0.0, 0.0, 22.082674909893846, 0.0, 0.0, 0.0, 0.0, 24.365359805019068, 0.0, 0.0, 0.0, 22.082674909893846, 0.0, 0.0, 0.0, 0.0, 5.113206170879915e-10, 0.0, 0.0, 0.0, 3.999999358490844e-10, 0.0, 0.0, 0.0, 0.0, 24.365359805019068, 0.0, 0.0, 0.0, 22.082674909893846];
     pub const XYSR_MEAN: [f64; 7] = [139.14566980644562, 268.55819539199206, 6272.700489400893, 0.42626427850707027, 4.616628183528492, 3.146619228293426, 85.45291956702766];
     pub const XYSR_COV: [f64; 49] = [5.539480509374052, 0.0, 0.0, 0.0, 2.833640821483608, 0.0, 0.0, 0.0, 5.539480509374052, 0.0, 0.0, 0.0, 2.833640821483608, 0.0, 0.0, 0.0, 24.87622163445325, 0.0, 0.0, 0.0, 10.494361283391967, 0.0, 0.0, 0.0, 4.841642228739003, 0.0, 0.0, 0.0, 2.833640821483608, 0.0, 0.0, 0.0, 2.0789537892000767, 0.0, 0.0, 0.0, 2.833640821483608, 0.0, 0.0, 0.0, 2.0789537892000767, 0.0, 0.0, 0.0, 10.494361283391967, 0.0, 0.0, 0.0, 5.497201690287312];
     pub const SHRINK_MEAN: [f64; 7] = [-69.98201899760615, -69.98201899760615, 917.959446421954, 1.0, -19.995886798680957, -19.995886798680957, 0.0];
@@ -32,16 +35,82 @@ mod reference {
 }
 use reference::*;
 
-fn assert_close(got: &[f32], want: &[f64], what: &str) {
-    assert_eq!(got.len(), want.len(), "{what}: length");
-    let scale = want.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    for (k, (g, w)) in got.iter().zip(want).enumerate() {
-        let tol = 1e-3 * w.abs() + 1e-5 * scale;
-        assert!(
-            (*g as f64 - w).abs() <= tol,
-            "{what}[{k}]: got {g}, want {w}"
-        );
+/// Absolute floors of the xyah state (x, y, a, h, vx, vy, va, vh): about the f32 resolution
+/// of each unit at these magnitudes, 1e-4 px for positions and height, 1e-7 for the aspect
+/// w/h, 1e-5 px per frame for velocities and 1e-11 per frame for the aspect's velocity
+/// (whose reference value is 3.6e-10).
+const XYAH_FLOOR: [f64; 8] = [1e-4, 1e-4, 1e-7, 1e-4, 1e-5, 1e-5, 1e-11, 1e-5];
+/// Absolute floors of the padded xysr state (x, y, s, r, vx, vy, vs, pad): 1e-4 px, 1e-2 px²
+/// for the area, 1e-7 for the aspect, 1e-5 px and 1e-3 px² per frame; the pad must be 0.
+const XYSR_FLOOR: [f64; 8] = [1e-4, 1e-4, 1e-2, 1e-7, 1e-5, 1e-5, 1e-3, 0.0];
+/// Floor of the unitless squared Mahalanobis distances (references 0.0099 to 11.7).
+const GATE_FLOOR: [f64; 2] = [1e-6, 1e-6];
+/// Relative tolerance of every entry (measured worst: 2.2e-5, SORT's area covariance).
+const REL: f64 = 1e-4;
+
+/// The first entry of `got` outside `REL * |want| + floor`, with `floors` per state entry
+/// for a vector and their products per row and column for a square matrix.
+fn mismatch(got: &[f64], want: &[f64], floors: &[f64]) -> Option<usize> {
+    assert_eq!(got.len(), want.len(), "length");
+    (0..got.len())
+        .find(|&k| (got[k] - want[k]).abs() > REL * want[k].abs() + floor(k, want.len(), floors))
+}
+
+/// The absolute floor of entry `k` of a vector (`len` = state size) or a square matrix.
+fn floor(k: usize, len: usize, floors: &[f64]) -> f64 {
+    let n = floors.len();
+    match len {
+        l if l == n => floors[k],
+        l if l == n * n => floors[k / n] * floors[k % n],
+        l => panic!("{l} entries for a state of {n}"),
     }
+}
+
+fn assert_close(got: &[f32], want: &[f64], floors: &[f64], what: &str) {
+    let got: Vec<f64> = got.iter().map(|&v| f64::from(v)).collect();
+    if let Some(k) = mismatch(&got, want, floors) {
+        panic!("{what}[{k}]: got {}, want {} (rel {REL})", got[k], want[k]);
+    }
+}
+
+/// The comparison is tight enough to see every reference entry: zeroing any one nonzero
+/// entry fails (the aspect variance 3.9e-4 and the aspect velocity 3.6e-10 included), so
+/// does moving it by 1e-3 relative wherever that is over twice its floor (every entry but
+/// the aspect velocity), and the reference passes against itself.
+#[test]
+fn tolerance_sees_every_nonzero_entry() {
+    let (xysr_m, xysr_c) = pad7(&XYSR_MEAN, &XYSR_COV);
+    let (shrink_m, shrink_c) = pad7(&SHRINK_MEAN, &SHRINK_COV);
+    let cases: [(&str, &[f64], &[f64]); 10] = [
+        ("xyah mean", &XYAH_MEAN, &XYAH_FLOOR),
+        ("xyah cov", &XYAH_COV, &XYAH_FLOOR),
+        ("gate4", &XYAH_GATE4, &GATE_FLOOR),
+        ("gate2", &XYAH_GATE2, &GATE_FLOOR),
+        ("nsa mean", &NSA_MEAN, &XYAH_FLOOR),
+        ("nsa cov", &NSA_COV, &XYAH_FLOOR),
+        ("xysr mean", &xysr_m, &XYSR_FLOOR),
+        ("xysr cov", &xysr_c, &XYSR_FLOOR),
+        ("shrink mean", &shrink_m, &XYSR_FLOOR),
+        ("shrink cov", &shrink_c, &XYSR_FLOOR),
+    ];
+    for (what, want, floors) in cases {
+        assert_eq!(mismatch(want, want, floors), None, "{what}");
+        for k in (0..want.len()).filter(|&k| want[k] != 0.0) {
+            let moved = want[k] * (1.0 + 1e-3);
+            let above = 1e-3 * want[k].abs() > 2.0 * floor(k, want.len(), floors);
+            for changed in [Some(0.0), above.then_some(moved)].into_iter().flatten() {
+                let mut got = want.to_vec();
+                got[k] = changed;
+                assert_eq!(
+                    mismatch(&got, want, floors),
+                    Some(k),
+                    "{what}[{k}] = {changed}"
+                );
+            }
+        }
+    }
+    // The example: the aspect variance, xyah cov[2][2].
+    assert!((XYAH_COV[2 * 8 + 2] - 3.8757e-4).abs() < 1e-8);
 }
 
 /// Embed a 7-dim reference (SORT) into the padded 8-dim layout.
@@ -71,8 +140,8 @@ fn run(model: MotionModel, seq: &[([f32; 4], f32)]) -> TrackBatch {
 #[test]
 fn xyah_matches_reference() {
     let b = run(MotionModel::Xyah(XyahParams::default()), &SEQ);
-    assert_close(b.mean(0), &XYAH_MEAN, "mean");
-    assert_close(b.cov(0), &XYAH_COV, "cov");
+    assert_close(b.mean(0), &XYAH_MEAN, &XYAH_FLOOR, "mean");
+    assert_close(b.cov(0), &XYAH_COV, &XYAH_FLOOR, "cov");
 }
 
 #[test]
@@ -81,8 +150,8 @@ fn xyah_gating_matches_reference() {
     let dets = [[110.0, 207.0, 50.0, 120.0], [130.0, 200.0, 60.0, 100.0]];
     let g4 = b.gating_distance(0, &dets, false);
     let g2 = b.gating_distance(0, &dets, true);
-    assert_close(&g4, &XYAH_GATE4, "gate4");
-    assert_close(&g2, &XYAH_GATE2, "gate2");
+    assert_close(&g4, &XYAH_GATE4, &GATE_FLOOR, "gate4");
+    assert_close(&g2, &XYAH_GATE2, &GATE_FLOOR, "gate2");
     assert!(g4[0] < CHI2INV95[3] && g4[1] > CHI2INV95[3]);
 }
 
@@ -93,16 +162,16 @@ fn nsa_matches_reference() {
         ..XyahParams::default()
     };
     let b = run(MotionModel::Xyah(params), &SEQ);
-    assert_close(b.mean(0), &NSA_MEAN, "mean");
-    assert_close(b.cov(0), &NSA_COV, "cov");
+    assert_close(b.mean(0), &NSA_MEAN, &XYAH_FLOOR, "mean");
+    assert_close(b.cov(0), &NSA_COV, &XYAH_FLOOR, "cov");
 }
 
 #[test]
 fn xysr_matches_filterpy() {
     let b = run(MotionModel::Xysr, &SEQ);
     let (m, c) = pad7(&XYSR_MEAN, &XYSR_COV);
-    assert_close(b.mean(0), &m, "mean");
-    assert_close(b.cov(0), &c, "cov");
+    assert_close(b.mean(0), &m, &XYSR_FLOOR, "mean");
+    assert_close(b.cov(0), &c, &XYSR_FLOOR, "cov");
 }
 
 #[test]
@@ -118,8 +187,8 @@ fn xysr_area_velocity_guard_matches_filterpy() {
         b.predict_all();
     }
     let (m, c) = pad7(&SHRINK_MEAN, &SHRINK_COV);
-    assert_close(b.mean(0), &m, "mean");
-    assert_close(b.cov(0), &c, "cov");
+    assert_close(b.mean(0), &m, &XYSR_FLOOR, "mean");
+    assert_close(b.cov(0), &c, &XYSR_FLOOR, "cov");
     assert!(b.tlwh(0).iter().all(|v| v.is_finite()));
 }
 
