@@ -206,8 +206,18 @@ mod tests {
         assert_eq!(c, vec![0.0, 0.5, 1.0]);
         fuse_score(&mut c, 3, &[0.5, 0.8, 0.9]);
         assert_eq!(c, vec![0.5, 0.6, 1.0]);
+        // No columns: unchanged. Fewer scores than columns: only the scored column changes,
+        // 1 - (1 - 0.5) * 0.5 = 0.75.
         fuse_score(&mut c, 0, &[]);
-        fuse_score(&mut c, 3, &[1.0]);
+        assert_eq!(c, vec![0.5, 0.6, 1.0]);
+        fuse_score(&mut c, 3, &[0.5]);
+        assert_eq!(c, vec![0.75, 0.6, 1.0]);
+        // A trailing partial row is fused too (chunks of `cols`): 1 - (1 - 0.6) * 0.5 = 0.8.
+        let mut partial = vec![0.5, 0.5, 0.6];
+        fuse_score(&mut partial, 2, &[0.5, 1.0]);
+        assert_eq!(partial, vec![0.75, 0.5, 0.8]);
+        assert!(iou_cost(&[], &d, false).is_empty());
+        assert!(iou_cost(&t, &[], true).is_empty());
     }
 
     #[test]
@@ -223,7 +233,14 @@ mod tests {
             assert!((x - y).abs() < 1e-6);
         }
         assert!(cosine_distance(&a, &b, 0).is_empty());
+        // dim 0 and a trailing partial row leave the data as it is; a zero row stays zero.
         l2_normalize(&mut a, 0);
+        assert_eq!(a, vec![0.6, 0.8, 0.0, 0.0]);
+        let mut tail = vec![0.0, 0.0, 3.0];
+        l2_normalize(&mut tail, 2);
+        assert_eq!(tail, vec![0.0, 0.0, 3.0]);
+        // Partial rows of `b` are ignored: 2 x 1 distances.
+        assert_eq!(cosine_distance(&a, &[1.0, 0.0, 5.0], 2).len(), 2);
     }
 
     #[test]
@@ -253,11 +270,20 @@ mod tests {
         let mut c = vec![0.1, 0.2, 0.3, 0.4, 0.5, 0.6];
         gate_cost(&mut c, 3, 1, &[1.0, 20.0, f32::NAN], 9.4877, 1e5);
         assert_eq!(c, vec![0.1, 0.2, 0.3, 0.4, 1e5, 1e5]);
+        // A row past the end, or one whose offset overflows, changes nothing.
         gate_cost(&mut c, 3, 5, &[100.0; 3], 1.0, 1e5);
         gate_cost(&mut c, usize::MAX, 2, &[100.0; 3], 1.0, 1e5);
+        assert_eq!(c, vec![0.1, 0.2, 0.3, 0.4, 1e5, 1e5]);
+        // A short gating row gates only its own entries; at the threshold is not gated.
+        gate_cost(&mut c, 3, 0, &[9.4877, 9.5], 9.4877, 1e5);
+        assert_eq!(c, vec![0.1, 1e5, 0.3, 0.4, 1e5, 1e5]);
         let mut row = vec![0.2, 0.3];
         fuse_motion(&mut row, &[5.0, 10.0], 0.98, 9.4877, 1e5);
         assert!((row[0] - (0.98 * 0.2 + 0.02 * 5.0)).abs() < 1e-6);
         assert_eq!(row[1], 1e5);
+        // NaN gating distances are gated by fusion too (`g <= threshold` is false).
+        assert_eq!(fused_motion(0.2, f32::NAN, 0.98, 9.4877, 1e5), 1e5);
+        // 0.98 * 0.5 + 0.02 * 9.4877 = 0.49 + 0.189754 = 0.679754: at the threshold, kept.
+        assert!((fused_motion(0.5, 9.4877, 0.98, 9.4877, 1e5) - 0.679_754).abs() < 1e-6);
     }
 }

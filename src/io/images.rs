@@ -256,20 +256,39 @@ mod tests {
         }
     }
 
+    /// A CMYK JPEG (mozjpeg writes it with an Adobe marker: inverted CMYK, byte 255 = no
+    /// ink) of two flat 8 x 8 blocks decodes, with either setting (libjpeg hands CMYK to
+    /// `image`), to RGB = C * K / 255 per channel: [255, 255, 255, 255] is white, and
+    /// [200, 100, 50, 128] is (200 * 128 / 255, 100 * 128 / 255, 50 * 128 / 255) =
+    /// (100.39, 50.20, 25.10) -> (100, 50, 25). Exact: a flat block keeps only its DC
+    /// coefficient, whose quantisation at quality 90 (step 3 on 8 x the mean) moves the
+    /// mean by at most 0.19 of a level.
     #[test]
-    fn cmyk_jpegs_go_through_the_image_crate() {
+    fn cmyk_jpegs_decode_to_pinned_rgb() {
         let (w, h) = (16usize, 8usize);
-        let cmyk: Vec<u8> = (0..w * h * 4).map(|k| (k * 37 % 256) as u8).collect();
+        let (left, right) = ([255u8, 255, 255, 255], [200u8, 100, 50, 128]);
+        let cmyk: Vec<u8> = (0..w * h)
+            .flat_map(|k| if k % w < 8 { left } else { right })
+            .collect();
         let mut comp = mozjpeg::Compress::new(ColorSpace::JCS_CMYK);
         comp.set_size(w, h);
         comp.set_quality(90.0);
         let mut started = comp.start_compress(Vec::new()).unwrap();
         started.write_scanlines(&cmyk).unwrap();
         let bytes = started.finish().unwrap();
-        let a = decode_image(&bytes, JpegDecoder::Libjpeg).unwrap();
-        let b = decode_image(&bytes, JpegDecoder::Image).unwrap();
-        assert_eq!(a.dimensions(), (16, 8));
-        assert_eq!(a, b);
+        assert!(bytes.windows(5).any(|m| m == b"Adobe"), "no Adobe marker");
+        for jpeg in [JpegDecoder::Libjpeg, JpegDecoder::Image] {
+            let img = decode_image(&bytes, jpeg).unwrap();
+            assert_eq!(img.dimensions(), (16, 8));
+            for (x, y, p) in img.enumerate_pixels() {
+                let want = if x < 8 {
+                    [255, 255, 255]
+                } else {
+                    [100, 50, 25]
+                };
+                assert_eq!(p.0, want, "{jpeg:?} ({x}, {y})");
+            }
+        }
     }
 
     #[test]

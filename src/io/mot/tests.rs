@@ -114,6 +114,40 @@ fn results_round_trip() {
     assert_eq!(back[1].tlwh(), [1.5, 2.0, 3.0, 4.0]);
 }
 
+/// The exact text `write_results` writes: sorted by frame then id, boxes with 3 decimals and
+/// the score with 6 (Rust's `{:.N}`: the exact binary value rounded, ties to even), then
+/// `-1,-1,-1`. 12.3456 -> 12.346; 2.0625 (exact in binary, a tie) -> 2.062; 0.0625 -> 0.062
+/// (tie); 1e6/3 -> 333333.333; -0.0004 -> -0.000 (the sign is kept; readers parse it);
+/// 0.123456789 -> 0.123457; 0.0000005 (binary 4.99999e-7) -> 0.000000.
+#[test]
+fn results_text_is_pinned_rounding_included() {
+    let row = |frame, id, x, y, w, h, conf| MotRecord {
+        frame,
+        id,
+        x,
+        y,
+        w,
+        h,
+        conf,
+        class: -1,
+        visibility: -1.0,
+    };
+    let rows = [
+        row(2, 1, 12.3456, 2.0625, 0.0625, 1e6 / 3.0, 0.123_456_789),
+        row(1, 7, -0.0004, 0.0, 10.0, 4.5, 1.0),
+        row(1, 3, 100.0, 200.0, 50.0, 120.0, 0.000_000_5),
+    ];
+    let want = "1,3,100.000,200.000,50.000,120.000,0.000000,-1,-1,-1\n\
+                1,7,-0.000,0.000,10.000,4.500,1.000000,-1,-1,-1\n\
+                2,1,12.346,2.062,0.062,333333.333,0.123457,-1,-1,-1\n";
+    assert_eq!(format_results(&rows), want);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("S.txt");
+    write_results(&path, &rows).unwrap();
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), want);
+    assert_eq!(format_results(&[]), "");
+}
+
 #[test]
 fn whitespace_separated() {
     let r = parse("1 1 1 2 3 4 1\n", p(), Kind::Results, None).unwrap();

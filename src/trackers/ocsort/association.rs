@@ -97,3 +97,107 @@ pub(crate) fn direction_term(
     let diff = (PI / 2.0 - cos.acos().abs()) / PI;
     diff * inertia * score
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Tolerance of the hand-computed values below: f32 arithmetic on boxes of size ~10 to
+    /// 20 (a few ulps of 1.0, 1.2e-7 each), so 1e-6 absolute.
+    const TOL: f32 = 1e-6;
+
+    fn close(got: &[f32], want: &[f64]) {
+        assert_eq!(got.len(), want.len());
+        for (k, (g, w)) in got.iter().zip(want).enumerate() {
+            assert!(
+                (f64::from(*g) - w).abs() <= f64::from(TOL),
+                "[{k}]: {g} vs {w}"
+            );
+        }
+    }
+
+    const A: [f32; 4] = [0.0, 0.0, 10.0, 10.0];
+    /// Overlaps `A` in a 5 x 5 square.
+    const B: [f32; 4] = [5.0, 5.0, 15.0, 15.0];
+    /// Beside `A`, no overlap, centre 20 px to the right.
+    const C: [f32; 4] = [20.0, 0.0, 30.0, 10.0];
+
+    /// GIoU of A and B: inter 25, union 100 + 100 - 25 = 175, enclosing box 15 x 15 = 225:
+    /// giou = 25/175 - (225 - 175)/225 = 1/7 - 2/9 = -5/63, rescaled (1 - 5/63)/2 = 29/63.
+    /// A and C: IoU 0, enclosing 30 x 10 = 300, union 200: giou = -100/300 = -1/3 -> 1/3.
+    #[test]
+    fn giou_matrix_by_hand() {
+        let m = AssoFunc::Giou.matrix(&[A], &[B, C]);
+        close(&m, &[29.0 / 63.0, 1.0 / 3.0]);
+    }
+
+    /// DIoU of A and B: centres (5, 5) and (10, 10), rho^2 = 25 + 25 = 50, enclosing diagonal
+    /// c^2 = 15^2 + 15^2 = 450: diou = 1/7 - 50/450 = 1/7 - 1/9 = 2/63 -> (1 + 2/63)/2 =
+    /// 65/126. A and C: rho^2 = 400, c^2 = 30^2 + 10^2 = 1000: diou = -0.4 -> 0.3.
+    #[test]
+    fn diou_matrix_by_hand() {
+        let m = AssoFunc::Diou.matrix(&[A], &[B, C]);
+        close(&m, &[65.0 / 126.0, 0.3]);
+    }
+
+    /// CIoU of A = [0,0,10,10] and D = [0,0,10,21] (D contains A): IoU = 100 / 210 = 10/21;
+    /// centres (5, 5) and (5, 10.5): rho^2 = 30.25, enclosing = D, c^2 = 10^2 + 21^2 = 541,
+    /// diou = 10/21 - 30.25/541 = 0.476190476 - 0.055914972 = 0.420275504. The aspect term
+    /// pads heights by one pixel: atan(10/22) - atan(10/11) = 0.426627493 - 0.737815060 =
+    /// -0.311187567, v = 4/pi^2 * 0.0968377 = 0.039246842, alpha = v / (1 - 10/21 + v) =
+    /// 0.069703221, ciou = 0.420275504 - alpha v (0.002735631) = 0.417539873, rescaled
+    /// (1 + ciou)/2 = 0.708769936. For A and B (equal aspects) v = 0 and CIoU is DIoU.
+    #[test]
+    fn ciou_by_hand() {
+        let d = [0.0, 0.0, 10.0, 21.0];
+        close(&[ciou(A, d)], &[0.417_539_872_597_271_5]);
+        let m = AssoFunc::Ciou.matrix(&[A], &[d, B]);
+        close(&m, &[0.708_769_936_298_635_7, 65.0 / 126.0]);
+    }
+
+    /// Centre distances from A's centre (5, 5): to B's (10, 10) sqrt(50) = 7.0710678, to C's
+    /// (25, 5) 20 = the largest: 1 - 7.0710678/20 = 0.6464466 and 1 - 20/20 = 0. All
+    /// distances 0 (a box against itself) give 0, not the official NaN of 0/0.
+    #[test]
+    fn centre_distance_by_hand() {
+        let m = AssoFunc::CtDist.matrix(&[A], &[B, C]);
+        close(&m, &[1.0 - 50f64.sqrt() / 20.0, 0.0]);
+        assert_eq!(AssoFunc::CtDist.matrix(&[A], &[A]), vec![0.0]);
+        assert!(AssoFunc::CtDist.matrix(&[], &[A]).is_empty());
+    }
+
+    /// IoU of A and B is 25/175 = 1/7; rows are detections, columns boxes.
+    #[test]
+    fn iou_matrix_rows_are_detections() {
+        let m = AssoFunc::Iou.matrix(&[A, C], &[B, C]);
+        close(&m, &[1.0 / 7.0, 0.0, 0.0, 1.0]);
+    }
+
+    /// OCM term: the detection's centre (15, 5) is 10 px right of the observation's (5, 5),
+    /// direction u = (1, 0); the track's velocity (vx, vy) = (0.5, 0.866) is 60 degrees from
+    /// it: cos = 0.5 * 10 / (10 + 1e-6) = 0.49999995, acos = pi/3, (pi/2 - pi/3)/pi = 1/6,
+    /// times inertia 0.2 and score 0.9: 0.03. Opposite velocity: the 1e-6 in the norm leaves
+    /// cos one f32 step above -1, -(1 - 1.19e-7), so acos = pi - sqrt(2 * 1.19e-7) =
+    /// pi - 4.88e-4 and the term is 0.18 * (-1/2 + 4.88e-4/pi) = -0.09 + 2.80e-5 = -0.089972.
+    /// Without an earlier observation, or with a negative score: 0.
+    #[test]
+    fn direction_term_by_hand() {
+        let prev = Observation {
+            tlwh: [0.0, 0.0, 10.0, 10.0],
+            score: 0.9,
+        };
+        let det = [10.0, 0.0, 20.0, 10.0];
+        let sixty = [0.866_025_4, 0.5];
+        let t = direction_term(det, 0.9, sixty, Some(prev), 0.2);
+        // 1e-6 relative to 1 in cos becomes ~1e-7 in the term: 1e-6 absolute.
+        assert!((t - 0.03).abs() <= TOL, "{t}");
+        let t = direction_term(det, 0.9, [0.0, -1.0], Some(prev), 0.2);
+        assert!((t + 0.089_972).abs() <= TOL, "{t}");
+        assert_eq!(direction_term(det, 0.9, sixty, None, 0.2), 0.0);
+        let stale = Observation {
+            score: -1.0,
+            ..prev
+        };
+        assert_eq!(direction_term(det, 0.9, sixty, Some(stale), 0.2), 0.0);
+    }
+}
