@@ -7,6 +7,8 @@
 //! `1e-5` absolute. Without a Vulkan adapter the GPU half prints
 //! `SKIPPED: no Vulkan adapter` and passes, unless `CROWDSORT_STRICT=1`.
 
+mod common;
+
 use crowdsort::compute::{Backend, CpuBackend, GpuBackend, GpuOptions, MultiStream};
 use crowdsort::motion::{MotionModel, TrackBatch, XyahParams};
 use crowdsort::{Error, GpuError};
@@ -19,13 +21,7 @@ fn backends() -> Vec<Box<dyn Backend>> {
             assert_eq!(g.adapter_info().backend, wgpu::Backend::Vulkan);
             v.push(Box::new(g));
         }
-        Err(e) => {
-            assert!(
-                std::env::var("CROWDSORT_STRICT").as_deref() != Ok("1"),
-                "CROWDSORT_STRICT=1 but no GPU backend: {e}"
-            );
-            println!("SKIPPED: no Vulkan adapter ({e})");
-        }
+        Err(e) => common::skip(&format!("no Vulkan adapter ({e})")),
     }
     v
 }
@@ -338,8 +334,7 @@ fn chunked_dispatch_matches_cpu() {
         ..Default::default()
     };
     let Ok(mut gpu) = GpuBackend::new(&opts) else {
-        assert!(std::env::var("CROWDSORT_STRICT").as_deref() != Ok("1"));
-        println!("SKIPPED: no Vulkan adapter");
+        common::skip("no Vulkan adapter");
         return;
     };
     let mut rng = Rng(2024);
@@ -397,8 +392,7 @@ fn chunked_dispatch_matches_cpu() {
 #[test]
 fn predict_uploads_only_changed_tracks() {
     let Ok(mut gpu) = GpuBackend::new(&GpuOptions::default()) else {
-        assert!(std::env::var("CROWDSORT_STRICT").as_deref() != Ok("1"));
-        println!("SKIPPED: no Vulkan adapter");
+        common::skip("no Vulkan adapter");
         return;
     };
     let mut rng = Rng(8);

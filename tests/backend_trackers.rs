@@ -32,11 +32,7 @@ fn gpu() -> Option<GpuBackend> {
     match GpuBackend::new(&GpuOptions::default()) {
         Ok(g) => Some(g),
         Err(e) => {
-            assert!(
-                std::env::var("CROWDSORT_STRICT").as_deref() != Ok("1"),
-                "CROWDSORT_STRICT=1 but no GPU backend: {e}"
-            );
-            println!("SKIPPED: no Vulkan adapter ({e})");
+            common::skip(&format!("no Vulkan adapter ({e})"));
             None
         }
     }

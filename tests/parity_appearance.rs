@@ -5,6 +5,8 @@
 //! after GSI (interval 20, tau 10). DeepSORT (nwojke/deep_sort settings) has no target and is
 //! only checked to run.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 
 use crowdsort::eval::{self, Benchmark, Metrics, Split};
@@ -17,24 +19,12 @@ use crowdsort::trackers::{SequenceDetections, Tracker, run_sequence};
 
 const SEQUENCES: [&str; 3] = ["ADL-Rundle-6", "TUD-Campus", "PETS09-S3MF1"];
 
-/// The shared data folder (`CROWDSORT_SHARED`, default `../shared`), or `None` (after printing
-/// `SKIPPED`) when it is absent and `CROWDSORT_STRICT` is not `1`.
-fn shared(test: &str) -> Option<PathBuf> {
-    let root = std::env::var_os("CROWDSORT_SHARED").map_or_else(
-        || Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared"),
-        PathBuf::from,
-    );
-    let probe = root.join("data/frames/TUD-Campus/reference/osnet_x0_25.npy");
-    if probe.exists() {
-        return Some(root);
-    }
-    assert!(
-        std::env::var("CROWDSORT_STRICT").as_deref() != Ok("1"),
-        "{test}: shared data missing at {}",
-        probe.display()
-    );
-    eprintln!("SKIPPED: {test}: no shared data at {}", probe.display());
-    None
+/// The shared data folder (`CROWDSORT_SHARED`, default `../shared`), or `None` after a
+/// `SKIPPED` notice (a failure with `CROWDSORT_STRICT=1`) when its reference inputs are absent.
+fn shared() -> Option<PathBuf> {
+    let probe = common::shared_path("data/frames/TUD-Campus/reference/osnet_x0_25.npy")?;
+    // <root>/data/frames/TUD-Campus/reference/osnet_x0_25.npy
+    Some(probe.ancestors().nth(5)?.to_path_buf())
 }
 
 struct Sequence {
@@ -125,7 +115,7 @@ fn check(what: &str, m: &Metrics, targets: &[(&str, f64, f64)]) {
 /// writes, which can differ in the last digit).
 #[test]
 fn strongsort_matches_official_hota() {
-    let Some(root) = shared("strongsort_matches_official_hota") else {
+    let Some(root) = shared() else {
         return;
     };
     let mut t = StrongSort::new(&StrongSortConfig::default()).unwrap();
@@ -144,7 +134,7 @@ fn strongsort_matches_official_hota() {
 
 #[test]
 fn strongsort_gsi_matches_official_hota() {
-    let Some(root) = shared("strongsort_gsi_matches_official_hota") else {
+    let Some(root) = shared() else {
         return;
     };
     let mut t = StrongSort::new(&StrongSortConfig::default()).unwrap();
@@ -165,7 +155,7 @@ fn strongsort_gsi_matches_official_hota() {
 /// table) are regression pins.
 #[test]
 fn deepsort_runs_on_reference_inputs() {
-    let Some(root) = shared("deepsort_runs_on_reference_inputs") else {
+    let Some(root) = shared() else {
         return;
     };
     let mut t = DeepSort::new(&DeepSortConfig::default()).unwrap();
