@@ -3,19 +3,23 @@
 //! the head decoding + NMS of a seeded [84, 8400] YOLOv8 head (`decode::postprocess` against
 //! `shaders/yolo_decode.wgsl` + host NMS). GPU times include upload and read-back and are
 //! labelled `lavapipe` when the adapter is Mesa's software Vulkan. The `jpeg_1920x1080` group
-//! times decoding a JPEG of that frame with libjpeg-turbo and with the `image` crate. Run
-//! with `cargo bench --bench detect` (add `--features jpeg-simd` for libjpeg-turbo's SIMD).
+//! times decoding a JPEG of that frame with libjpeg-turbo and with the `image` crate. The
+//! `mot17_02_full_hd` group (with the shared data and ONNX Runtime) times the whole detector
+//! (yolov8n int8) on the 1920x1080 MOT17-mini frames of MOT17-02, after printing the share
+//! of each stage (decode, preprocess, inference, postprocess) over one pass. Run with
+//! `cargo bench --bench detect` (add `--features jpeg-simd` for libjpeg-turbo's SIMD).
 
-use std::time::Duration;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use crowdsort::compute::workload::unit;
 use crowdsort::compute::{GpuOptions, device_label};
-use crowdsort::detect::GpuDetect;
 use crowdsort::detect::Letterbox;
 use crowdsort::detect::decode::{self, HeadShape, NmsParams};
-use crowdsort::io::JpegDecoder;
+use crowdsort::detect::{DetectConfig, Detector, GpuDetect, ortlib};
 use crowdsort::io::images::decode_image;
+use crowdsort::io::{JpegDecoder, list_images, load_image};
 
 /// A 1920x1080 RGB frame of smooth gradients plus noise.
 fn frame() -> Vec<u8> {
@@ -107,5 +111,81 @@ fn detect(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, detect);
+/// `rel` inside the shared data folder (`$CROWDSORT_SHARED`, default `../shared`), if there.
+fn shared(rel: &str) -> Option<PathBuf> {
+    let base = std::env::var_os("CROWDSORT_SHARED")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared"));
+    let path = base.join(rel);
+    path.exists().then_some(path)
+}
+
+/// The detector on full-HD frames: per-stage shares over one pass, then criterion times.
+fn full_hd_frames(c: &mut Criterion) {
+    let (Some(model), Some(img1)) = (
+        shared("models/yolov8n_int8.onnx"),
+        shared("data/MOT17-mini/MOT17-02-FRCNN/img1"),
+    ) else {
+        eprintln!(
+            "\n*** SKIPPED full-HD detector bench: no shared data (set CROWDSORT_SHARED) ***\n"
+        );
+        return;
+    };
+    if !ortlib::library_path().is_ok_and(|p| p.is_file()) {
+        eprintln!(
+            "\n*** SKIPPED full-HD detector bench: no ONNX Runtime (scripts/fetch-onnxruntime.sh) ***\n"
+        );
+        return;
+    }
+    let mut det = Detector::new(&model, &DetectConfig::default()).expect("detector");
+    let files = list_images(&img1).expect("frames");
+    let mut sums = [Duration::ZERO; 4];
+    let mut frames = Vec::new();
+    for f in &files {
+        let t = Instant::now();
+        let img = load_image(f).expect("frame");
+        sums[0] += t.elapsed();
+        let (w, h) = img.dimensions();
+        let (_, times) = det.detect_timed(img.as_raw(), w, h).expect("detect");
+        sums[1] += times.preprocess;
+        sums[2] += times.inference;
+        sums[3] += times.postprocess;
+        frames.push(img);
+    }
+    let total: f64 = sums.iter().map(Duration::as_secs_f64).sum();
+    println!(
+        "per-stage time, 1920x1080 -> 640, {} frames (MOT17-02):",
+        files.len()
+    );
+    for (name, d) in ["decode", "preprocess", "inference", "postprocess"]
+        .iter()
+        .zip(sums)
+    {
+        println!(
+            "  {name:<12} {:8.2} ms/frame {:5.1}%",
+            d.as_secs_f64() * 1e3 / files.len() as f64,
+            100.0 * d.as_secs_f64() / total
+        );
+    }
+    let mut g = c.benchmark_group("mot17_02_full_hd");
+    g.sample_size(10).measurement_time(Duration::from_secs(5));
+    let mut k = 0;
+    g.bench_function("decode_jpeg", |b| {
+        b.iter(|| {
+            k = (k + 1) % files.len();
+            load_image(&files[k]).expect("frame")
+        })
+    });
+    g.bench_function("detect", |b| {
+        b.iter(|| {
+            k = (k + 1) % frames.len();
+            let img = &frames[k];
+            det.detect(img.as_raw(), img.width(), img.height())
+                .expect("detect")
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, detect, full_hd_frames);
 criterion_main!(benches);

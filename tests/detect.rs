@@ -1,7 +1,7 @@
 //! Detector tests: Ultralytics-parity numbers on `bus.jpg` with the shared YOLOv8n models, the
-//! committed tiny synthetic models (shapes, decoding, errors) and per-stage timings on
-//! 1920x1080 MOT17 frames. The letterbox and NMS unit tests live beside the code
-//! (`cargo test --lib detect`).
+//! committed tiny synthetic models (shapes, decoding, errors). The per-stage timings on
+//! 1920x1080 MOT17 frames are a benchmark (`cargo bench --bench detect`). The letterbox and
+//! NMS unit tests live beside the code (`cargo test --lib detect`).
 //!
 //! Shared data comes from `$CROWDSORT_SHARED` (default `<CARGO_MANIFEST_DIR>/../shared`) and
 //! ONNX Runtime from `scripts/fetch-onnxruntime.sh`; when either is missing a test prints
@@ -10,12 +10,11 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use common::{ort_available, shared_path};
 use crowdsort::Error;
 use crowdsort::detect::{ClassSelector, DetectConfig, Detection, Detector};
-use crowdsort::io::{JpegDecoder, list_images, load_image, load_image_with};
+use crowdsort::io::{JpegDecoder, load_image_with};
 
 fn tiny(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -344,46 +343,4 @@ fn tiny_model_interface_errors_name_the_tensor() {
         load_error(&tiny("tiny_yolo.onnx"), &bad_conf),
         Error::Invalid(_)
     ));
-}
-
-#[test]
-fn stage_times_on_full_hd_frames() {
-    let (Some(model), Some(img1)) = (
-        shared_path("models/yolov8n_int8.onnx"),
-        shared_path("data/MOT17-mini/MOT17-02-FRCNN/img1"),
-    ) else {
-        return;
-    };
-    if !ort_available() {
-        return;
-    }
-    let mut det = Detector::new(&model, &DetectConfig::default()).unwrap();
-    let files = list_images(&img1).unwrap();
-    let mut sums = [Duration::ZERO; 4];
-    for f in &files {
-        let t = std::time::Instant::now();
-        let img = load_image(f).unwrap();
-        sums[0] += t.elapsed();
-        assert_eq!(img.dimensions(), (1920, 1080));
-        let (dets, times) = det.detect_timed(img.as_raw(), 1920, 1080).unwrap();
-        assert!(!dets.is_empty());
-        sums[1] += times.preprocess;
-        sums[2] += times.inference;
-        sums[3] += times.postprocess;
-    }
-    let total: f64 = sums.iter().map(Duration::as_secs_f64).sum();
-    eprintln!(
-        "per-stage time, 1920x1080 -> 640, {} frames (MOT17-02):",
-        files.len()
-    );
-    for (name, d) in ["decode", "preprocess", "inference", "postprocess"]
-        .iter()
-        .zip(sums)
-    {
-        eprintln!(
-            "  {name:<12} {:8.2} ms/frame {:5.1}%",
-            d.as_secs_f64() * 1e3 / files.len() as f64,
-            100.0 * d.as_secs_f64() / total
-        );
-    }
 }
