@@ -27,25 +27,24 @@ impl EccInput {
         self.data.clear();
         self.data.reserve(w * h);
         let p = &img.pixels;
-        // Reflect-101: index -1 reads 1 and index n reads n - 2 (itself when n == 1).
-        let refl = |i: isize, n: usize| -> usize {
-            let n = n as isize;
-            let r = if i < 0 {
-                -i
-            } else if i >= n {
-                2 * n - 2 - i
-            } else {
-                i
-            };
-            r.clamp(0, n - 1) as usize
-        };
+        // Reflect-101: index -1 reads 1 and index n reads n - 2 (itself when n == 1), so the
+        // central difference is zero on the first and last row and column.
+        let diff = |a: usize, b: usize| -0.5 * p[a] + 0.5 * p[b];
         for y in 0..h {
-            let (up, down) = (refl(y as isize - 1, h), refl(y as isize + 1, h));
+            let row = y * w;
+            let vertical = y > 0 && y + 1 < h;
             for x in 0..w {
-                let (l, r) = (refl(x as isize - 1, w), refl(x as isize + 1, w));
-                let gx = -0.5 * p[y * w + l] + 0.5 * p[y * w + r];
-                let gy = -0.5 * p[up * w + x] + 0.5 * p[down * w + x];
-                self.data.push([p[y * w + x], gx, gy, 0.0]);
+                let gx = if x > 0 && x + 1 < w {
+                    diff(row + x - 1, row + x + 1)
+                } else {
+                    0.0
+                };
+                let gy = if vertical {
+                    diff(row - w + x, row + w + x)
+                } else {
+                    0.0
+                };
+                self.data.push([p[row + x], gx, gy, 0.0]);
             }
         }
     }
@@ -60,17 +59,11 @@ impl EccInput {
     fn sample(&self, sx: f32, sy: f32) -> [f32; 3] {
         let (fx, fy) = (floor(sx), floor(sy));
         let (ax, ay) = (sx - fx, sy - fy);
-        let (x0, y0) = (fx as i64, fy as i64);
-        let (w, h) = (self.width as i64, self.height as i64);
-        let tap = |x: i64, y: i64| -> [f32; 4] {
-            if x >= 0 && x < w && y >= 0 && y < h {
-                self.data[(y * w + x) as usize]
-            } else {
-                [0.0; 4]
-            }
-        };
-        let (p00, p01, p10, p11) = if x0 >= 0 && x0 + 1 < w && y0 >= 0 && y0 + 1 < h {
-            let i = (y0 * w + x0) as usize;
+        let (wf, hf) = (self.width as f32, self.height as f32);
+        let inner = fx >= 0.0 && fx + 1.0 < wf && fy >= 0.0 && fy + 1.0 < hf;
+        // One float-to-index conversion, exact while the image has fewer than 2^24 pixels.
+        let (p00, p01, p10, p11) = if inner && self.data.len() < 1 << 24 {
+            let i = (fy * wf + fx) as usize;
             let j = i + self.width;
             (
                 self.data[i],
@@ -79,6 +72,15 @@ impl EccInput {
                 self.data[j + 1],
             )
         } else {
+            let (x0, y0) = (fx as i64, fy as i64);
+            let (w, h) = (self.width as i64, self.height as i64);
+            let tap = |x: i64, y: i64| -> [f32; 4] {
+                if x >= 0 && x < w && y >= 0 && y < h {
+                    self.data[(y * w + x) as usize]
+                } else {
+                    [0.0; 4]
+                }
+            };
             (
                 tap(x0, y0),
                 tap(x0 + 1, y0),
