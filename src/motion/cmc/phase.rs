@@ -147,12 +147,9 @@ impl PhaseCorrelator {
         self.prev.clear();
     }
 
-    /// 2-D FFT of `self.cur` in place.
-    fn fft2(&mut self, inverse: bool) {
+    /// Column transforms of `self.cur` in place.
+    fn columns(&mut self, inverse: bool) {
         let (pw, ph) = (self.fx.n, self.fy.n);
-        for row in self.cur.chunks_exact_mut(pw) {
-            self.fx.run(row, inverse);
-        }
         for x in 0..pw {
             for y in 0..ph {
                 self.column[y] = self.cur[y * pw + x];
@@ -160,6 +157,66 @@ impl PhaseCorrelator {
             self.fy.run(&mut self.column, inverse);
             for y in 0..ph {
                 self.cur[y * pw + x] = self.column[y];
+            }
+        }
+    }
+
+    /// Forward 2-D FFT of the real image in `self.cur` (imaginary parts zero, rows from
+    /// `rows` on all zero). Two real rows share one complex row transform: with
+    /// `z = a + i b`, `A[f] = (Z[f] + conj Z[-f]) / 2` and `B[f] = (Z[f] - conj Z[-f]) / 2i`.
+    fn forward_real(&mut self, rows: usize) {
+        let (pw, ph) = (self.fx.n, self.fy.n);
+        if ph < 2 {
+            for row in self.cur.chunks_exact_mut(pw) {
+                self.fx.run(row, false);
+            }
+        } else {
+            for pair in self.cur.chunks_exact_mut(2 * pw).take(rows.div_ceil(2)) {
+                let (a, b) = pair.split_at_mut(pw);
+                for (za, zb) in a.iter_mut().zip(b.iter()) {
+                    za[1] = zb[0];
+                }
+                self.fx.run(a, false);
+                for f in 0..pw {
+                    let (z, zn) = (a[f], a[(pw - f) % pw]);
+                    b[f] = [0.5 * (z[1] + zn[1]), 0.5 * (zn[0] - z[0])];
+                }
+                for f in 0..=pw / 2 {
+                    let g = (pw - f) % pw;
+                    let (z, zn) = (a[f], a[g]);
+                    let (af, ag) = (
+                        [0.5 * (z[0] + zn[0]), 0.5 * (z[1] - zn[1])],
+                        [0.5 * (zn[0] + z[0]), 0.5 * (zn[1] - z[1])],
+                    );
+                    a[f] = af;
+                    a[g] = ag;
+                }
+            }
+        }
+        self.columns(false);
+    }
+
+    /// Inverse 2-D FFT of `self.cur` whose result is real (unscaled; the real values land in
+    /// the real parts): after the columns, two rows share one complex row transform, since
+    /// `IFFT(A + i B) = a + i b` for real `a`, `b`.
+    fn inverse_real(&mut self) {
+        let (pw, ph) = (self.fx.n, self.fy.n);
+        self.columns(true);
+        if ph < 2 {
+            for row in self.cur.chunks_exact_mut(pw) {
+                self.fx.run(row, true);
+            }
+            return;
+        }
+        for pair in self.cur.chunks_exact_mut(2 * pw) {
+            let (a, b) = pair.split_at_mut(pw);
+            for (za, zb) in a.iter_mut().zip(b.iter()) {
+                *za = [za[0] - zb[1], za[1] + zb[0]];
+            }
+            self.fx.run(a, true);
+            for (za, zb) in a.iter_mut().zip(b.iter_mut()) {
+                *zb = [za[1], 0.0];
+                za[1] = 0.0;
             }
         }
     }
@@ -180,7 +237,7 @@ impl PhaseCorrelator {
                 self.cur[y * pw + x] = [v, 0.0];
             }
         }
-        self.fft2(false);
+        self.forward_real(h);
         if self.prev.is_empty() {
             std::mem::swap(&mut self.prev, &mut self.cur);
             self.cur = vec![[0.0; 2]; pw * ph];
@@ -198,7 +255,7 @@ impl PhaseCorrelator {
                 [0.0; 2]
             };
         }
-        self.fft2(true);
+        self.inverse_real();
         let norm = 1.0 / (pw * ph) as f32;
         let at = |x: usize, y: usize| self.cur[(y % ph) * pw + (x % pw)][0] * norm;
         let (mut peak, mut best) = (0, f32::NEG_INFINITY);
