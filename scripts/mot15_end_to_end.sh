@@ -9,7 +9,8 @@
 # Usage: scripts/mot15_end_to_end.sh [PIPELINE..]   (default: all of them)
 #   PIPELINE: bytetrack ocsort deepsort strongsort strongsort++
 # Environment: CROWDSORT_SHARED (default ../shared), EXTRA (more `track` flags, e.g.
-# "--backend gpu --detect-backend gpu"), KEEP (folder to keep the results and logs in).
+# "--backend gpu --detect-backend gpu"), KEEP (folder to keep the results and logs in),
+# FEATURES (cargo features of the build, e.g. jpeg-simd, which needs `apt install nasm`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SHARED="${CROWDSORT_SHARED:-../shared}"
@@ -19,13 +20,13 @@ OUT="${KEEP:-$(mktemp -d)}"
 mkdir -p "$OUT"
 PIPELINES=("$@")
 [ ${#PIPELINES[@]} -gt 0 ] || PIPELINES=(bytetrack ocsort deepsort strongsort strongsort++)
-cargo build --release -q
+cargo build --release -q ${FEATURES:+--features $FEATURES}
 BIN=./target/release/crowdsort
 # The reference pipeline's settings: ByteTrack with match_thresh 0.8, OC-SORT with det_thresh
 # 0.5 (the other parameters, and DeepSORT's and StrongSORT's, are the trackers' defaults).
 printf 'match_thresh = 0.8\n' >"$OUT/bytetrack.toml"
 printf 'det_thresh = 0.5\n' >"$OUT/ocsort.toml"
-echo "machine: $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg) before the runs" >&2
+echo "machine: $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg) before the runs; features: ${FEATURES:-none}" >&2
 for p in "${PIPELINES[@]}"; do
   args=(--model "$SHARED/models/yolov8n_int8.onnx" --classes person --conf 0.1 --iou 0.7)
   case "$p" in

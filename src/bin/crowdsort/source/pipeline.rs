@@ -91,7 +91,11 @@ fn reader_thread(
                 warp,
                 decode: t1 - t0,
                 preprocess: t2 - t1,
-                cmc: t2.elapsed(),
+                cmc: if cmc.is_some() {
+                    t2.elapsed()
+                } else {
+                    Duration::ZERO
+                },
             });
         if tx.send(item).is_err() {
             return;
