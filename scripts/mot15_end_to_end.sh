@@ -10,7 +10,7 @@
 #   PIPELINE: bytetrack ocsort deepsort strongsort strongsort++
 # Environment: CROWDSORT_SHARED (default ../shared), EXTRA (more `track` flags, e.g.
 # "--backend gpu --detect-backend gpu"), KEEP (folder to keep the results and logs in),
-# FEATURES (cargo features of the build, e.g. jpeg-simd, which needs `apt install nasm`).
+# FEATURES (extra cargo features of the build). JPEG decoding uses SIMD when nasm is installed.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 SHARED="${CROWDSORT_SHARED:-../shared}"
