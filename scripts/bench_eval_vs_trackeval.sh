@@ -18,7 +18,8 @@ VENV="${CROWDSORT_VENV:-.cache/venv}"
 if [ ! -x "$VENV/bin/python" ] || ! "$VENV/bin/python" -c "import trackeval" >/dev/null 2>&1; then
   python3 -m venv "$VENV"
   "$VENV/bin/pip" install -q --no-deps trackeval==1.3.0
-  "$VENV/bin/pip" install -q numpy scipy tabulate
+  # The versions the README's figures were measured with (TrackEval's speed depends on them).
+  "$VENV/bin/pip" install -q numpy==2.4.6 scipy==1.17.1 tabulate==0.10.0
 fi
 cargo build --release -q
 if [ "${1:-}" = "--bytetrack" ]; then
