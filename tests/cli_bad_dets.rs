@@ -23,21 +23,20 @@ fn sequence(dir: &Path, name: &str, det: &str, seqinfo: bool) {
     }
 }
 
-/// The stderr of a `track --dets dir` run that must fail.
-fn fails(dir: &Path) -> String {
-    let out = dir.join("out");
-    let o = crowdsort(&[
-        "track",
-        "--dets",
-        dir.to_str().unwrap(),
-        "--tracker",
-        "sort",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+/// The stderr of a `crowdsort track ARGS --tracker sort --out OUT` run that must fail.
+fn track_fails(args: &[&str], out: &Path) -> String {
+    let mut all = vec!["track"];
+    all.extend(args);
+    all.extend(["--tracker", "sort", "--out", out.to_str().unwrap()]);
+    let o = crowdsort(&all);
     let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
     assert!(!o.status.success(), "expected a failure, got\n{stderr}");
     stderr
+}
+
+/// The stderr of a `track --dets dir` run that must fail.
+fn fails(dir: &Path) -> String {
+    track_fails(&["--dets", dir.to_str().unwrap()], &dir.join("out"))
 }
 
 const GOOD: &str = "1,-1,10,20,30,60,0.9\n2,-1,11,21,30,60,0.8\n";
@@ -132,40 +131,20 @@ fn names_from_input_files_cannot_point_outside_the_output_folder() {
         "{e}"
     );
     let out = dir.path().join("out");
-    let o = crowdsort(&[
-        "track",
-        "--source",
-        seq.to_str().unwrap(),
-        "--model",
-        "m.onnx",
-        "--tracker",
-        "sort",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success() && stderr.contains("not a plain name"),
-        "{stderr}"
-    );
+    let src = seq.to_str().unwrap();
+    let e = track_fails(&["--source", src, "--model", "m.onnx"], &out);
+    assert!(e.contains("not a plain name"), "{e}");
     // --name with a separator is refused too.
-    let o = crowdsort(&[
-        "track",
+    let img1 = seq.join("img1");
+    let args = [
         "--source",
-        seq.join("img1").to_str().unwrap(),
+        img1.to_str().unwrap(),
         "--name",
         "a/b",
         "--model",
         "m.onnx",
-        "--tracker",
-        "sort",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert!(
-        !o.status.success() && stderr.contains("path separator"),
-        "{stderr}"
-    );
+    ];
+    let e = track_fails(&args, &out);
+    assert!(e.contains("path separator"), "{e}");
     assert!(!dir.path().join("escaped.txt").exists() && !dir.path().join("a").exists());
 }

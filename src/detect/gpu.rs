@@ -15,7 +15,7 @@ use std::sync::Mutex;
 
 use super::decode::{self, Candidate, Detection, HeadShape, NmsParams};
 use super::letterbox::Letterbox;
-use crate::compute::gpu::{GpuContext, GpuOptions, Resident, padded, pipeline};
+use crate::compute::gpu::{GpuContext, GpuOptions, Resident, le_words, padded, pipeline};
 use crate::{Error, GpuError, Result};
 
 /// Threads per workgroup side of the letterbox (8 x 8) and of the decode (64).
@@ -64,20 +64,10 @@ pub struct GpuDetect {
     decode_state: Mutex<Resident<5>>,
 }
 
-/// The little-endian 32-bit words of read-back bytes (which need not be aligned).
-fn words(bytes: &[u8]) -> impl Iterator<Item = u32> + '_ {
-    bytes
-        .chunks_exact(4)
-        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
-}
-
 /// Taps of every output coordinate of an axis, as `vec4<i32>` (`i0, i1, w0, w1`).
 fn tap_table(src: u32, dst: u32) -> Vec<[i32; 4]> {
     (0..dst)
-        .map(|d| {
-            let t = Letterbox::taps(d, src, dst);
-            [t.i0 as i32, t.i1 as i32, t.w0, t.w1]
-        })
+        .map(|d| Letterbox::taps(d, src, dst).words())
         .collect()
 }
 
@@ -190,7 +180,7 @@ impl GpuDetect {
         let groups = (lb.dst_w.div_ceil(LB_SIDE), lb.dst_h.div_ceil(LB_SIDE));
         let copies = [(5, out_bytes as u64)];
         res.run(&self.ctx, &self.letterbox, groups, &copies, |parts| {
-            for (o, w) in out.iter_mut().zip(words(parts[0])) {
+            for (o, w) in out.iter_mut().zip(le_words(parts[0])) {
                 *o = f32::from_bits(w);
             }
         })
@@ -252,9 +242,9 @@ impl GpuDetect {
         let groups = (wgs.min(max), wgs.div_ceil(max));
         let copies = [(3, 4), (4, cand_bytes as u64)];
         let mut rows = res.run(&self.ctx, &self.decode, groups, &copies, |parts| {
-            let count = (words(parts[0]).next().unwrap_or(0) as usize).min(head.num_anchors);
+            let count = (le_words(parts[0]).next().unwrap_or(0) as usize).min(head.num_anchors);
             let used = (count * CAND_WORDS * 4).min(parts[1].len());
-            let words: Vec<u32> = words(&parts[1][..used]).collect();
+            let words: Vec<u32> = le_words(&parts[1][..used]).collect();
             words
                 .chunks_exact(CAND_WORDS)
                 .map(|w| {

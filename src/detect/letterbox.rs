@@ -57,6 +57,13 @@ pub(crate) struct Tap {
     pub w1: i32,
 }
 
+impl Tap {
+    /// The tap as the `vec4<i32>` the WGSL resize kernels read (`i0, i1, w0, w1`).
+    pub(crate) fn words(self) -> [i32; 4] {
+        [self.i0 as i32, self.i1 as i32, self.w0, self.w1]
+    }
+}
+
 /// Python's `round` (ties to even) of `v`, as an integer clamped to `0..=max`.
 fn py_round(v: f64, max: u32) -> u32 {
     v.round_ties_even().clamp(0.0, f64::from(max)) as u32

@@ -8,7 +8,7 @@
 use std::sync::Mutex;
 
 use super::crop::{self, CropRect, NormTable};
-use crate::compute::gpu::{GpuContext, GpuOptions, Resident, padded, pipeline};
+use crate::compute::gpu::{GpuContext, GpuOptions, Resident, le_words, padded, pipeline};
 use crate::{Error, GpuError, Result};
 
 /// Threads per workgroup (one per output pixel of one box).
@@ -83,39 +83,33 @@ impl GpuCrops {
                 "crop state poisoned by an earlier panic".into(),
             ))
         })?;
-        let mut uploaded = false;
+        // Buffers for the largest (first) dispatch; the frame and table go up once per call.
+        self.fit(
+            &mut state,
+            rgb.len(),
+            chunk.min(rects.len()) * per_box,
+            out_size,
+        )?;
+        let flat: Vec<f32> = table.0.iter().flatten().copied().collect();
+        state.write(&self.ctx, 1, rgb)?;
+        state.write(&self.ctx, 4, bytemuck::cast_slice(&flat))?;
         for (rects, dst) in rects.chunks(chunk).zip(out.chunks_mut(chunk * per_box)) {
-            self.run(
-                &mut state, rgb, size.0, rects, out_size, table, dst, uploaded,
-            )?;
-            uploaded = true;
+            self.run(&mut state, size.0, rects, out_size, dst)?;
         }
         Ok(())
     }
 
-    /// One dispatch over `rects`; the frame and table are uploaded unless `uploaded`.
-    #[allow(clippy::too_many_arguments)]
-    fn run(
+    /// Makes `res` hold a frame of `rgb_len` bytes and the taps and output of `values` output
+    /// floats (whole crops of `out_w x out_h`).
+    fn fit(
         &self,
         res: &mut Resident<6>,
-        rgb: &[u8],
-        src_w: u32,
-        rects: &[CropRect],
+        rgb_len: usize,
+        values: usize,
         (out_w, out_h): (u32, u32),
-        table: &NormTable,
-        out: &mut [f32],
-        uploaded: bool,
     ) -> Result<()> {
-        let n = rects.len();
-        let xt: Vec<[i32; 4]> = rects
-            .iter()
-            .flat_map(|r| (0..out_w).map(move |d| tap_words(r.x_tap(d, out_w))))
-            .collect();
-        let yt: Vec<[i32; 4]> = rects
-            .iter()
-            .flat_map(|r| (0..out_h).map(move |d| tap_words(r.y_tap(d, out_h))))
-            .collect();
-        let out_bytes = std::mem::size_of_val(out);
+        let boxes = values / (3 * out_w as usize * out_h as usize);
+        let out_bytes = values * 4;
         let storage = wgpu::BufferUsages::STORAGE;
         res.fit(
             &self.ctx,
@@ -129,9 +123,9 @@ impl GpuCrops {
             ],
             [
                 padded(std::mem::size_of::<CropParams>()),
-                padded(rgb.len()),
-                padded(xt.len() * 16),
-                padded(yt.len() * 16),
+                padded(rgb_len),
+                padded(boxes * out_w as usize * 16),
+                padded(boxes * out_h as usize * 16),
                 padded(768 * 4),
                 padded(out_bytes),
             ],
@@ -144,40 +138,41 @@ impl GpuCrops {
                 storage | wgpu::BufferUsages::COPY_SRC,
             ],
             padded(out_bytes),
-        )?;
-        // Each call sends its frame and table once (again if a buffer was re-created).
-        if res.key.is_none() || !uploaded {
-            let flat: Vec<f32> = table.0.iter().flatten().copied().collect();
-            res.write(&self.ctx, 4, bytemuck::cast_slice(&flat))?;
-            res.write(&self.ctx, 1, rgb)?;
-            res.key = Some([src_w, 0, 0, 0]);
-        }
+        )
+    }
+
+    /// One dispatch over `rects` (at most the boxes `res` was fitted for), into `out`.
+    fn run(
+        &self,
+        res: &mut Resident<6>,
+        src_w: u32,
+        rects: &[CropRect],
+        (out_w, out_h): (u32, u32),
+        out: &mut [f32],
+    ) -> Result<()> {
+        let xt: Vec<[i32; 4]> = rects
+            .iter()
+            .flat_map(|r| (0..out_w).map(move |d| r.x_tap(d, out_w).words()))
+            .collect();
+        let yt: Vec<[i32; 4]> = rects
+            .iter()
+            .flat_map(|r| (0..out_h).map(move |d| r.y_tap(d, out_h).words()))
+            .collect();
         let params = CropParams {
             src_w,
             out_w,
             out_h,
-            boxes: n as u32,
+            boxes: rects.len() as u32,
         };
         res.write(&self.ctx, 0, bytemuck::bytes_of(&params))?;
         res.write(&self.ctx, 2, bytemuck::cast_slice(&xt))?;
         res.write(&self.ctx, 3, bytemuck::cast_slice(&yt))?;
-        let groups = ((out_w * out_h).div_ceil(WG), n as u32);
-        res.run(
-            &self.ctx,
-            &self.pipe,
-            groups,
-            &[(5, out_bytes as u64)],
-            |parts| {
-                let src: &[u8] = parts[0];
-                for (o, b) in out.iter_mut().zip(src.chunks_exact(4)) {
-                    *o = f32::from_le_bytes([b[0], b[1], b[2], b[3]]);
-                }
-            },
-        )
+        let groups = ((out_w * out_h).div_ceil(WG), rects.len() as u32);
+        let bytes = std::mem::size_of_val(out) as u64;
+        res.run(&self.ctx, &self.pipe, groups, &[(5, bytes)], |parts| {
+            for (o, w) in out.iter_mut().zip(le_words(parts[0])) {
+                *o = f32::from_bits(w);
+            }
+        })
     }
-}
-
-/// A tap as the `vec4<i32>` the kernel reads (`i0, i1, w0, w1`).
-fn tap_words(t: crate::detect::letterbox::Tap) -> [i32; 4] {
-    [t.i0 as i32, t.i1 as i32, t.w0, t.w1]
 }

@@ -66,6 +66,21 @@ fn resolve(source: &Path) -> (PathBuf, String) {
     (dir, name)
 }
 
+/// The camera motion of the frames `files` by `method` (`sequence_warps`), with a progress bar
+/// labelled `prefix`.
+pub fn warps_with_progress(
+    files: &[PathBuf],
+    method: CmcMethod,
+    cfg: &CmcConfig,
+    prefix: String,
+) -> Result<Vec<Option<glam::Mat3>>> {
+    let bar = ProgressBar::new(files.len() as u64).with_style(frames::progress_style());
+    bar.set_prefix(prefix);
+    let warps = sequence_warps(files, method, cfg, |i| bar.set_position(i as u64))?;
+    bar.finish_and_clear();
+    Ok(warps)
+}
+
 /// Runs `crowdsort cmc`.
 pub fn run(args: &CmcArgs) -> Result<()> {
     let mut cfg = match &args.config {
@@ -81,10 +96,7 @@ pub fn run(args: &CmcArgs) -> Result<()> {
     let (dir, default_name) = resolve(&args.source);
     let name = args.name.clone().unwrap_or(default_name);
     let files = list_images(&dir)?;
-    let bar = ProgressBar::new(files.len() as u64).with_style(frames::progress_style());
-    bar.set_prefix(name.clone());
-    let warps = sequence_warps(&files, args.method, &cfg, |i| bar.set_position(i as u64))?;
-    bar.finish_and_clear();
+    let warps = warps_with_progress(&files, args.method, &cfg, name.clone())?;
     let keyed: Vec<(u32, glam::Mat3)> = warps
         .iter()
         .enumerate()

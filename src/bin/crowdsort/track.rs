@@ -9,7 +9,7 @@ use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{ArgGroup, Args};
 use crowdsort::eval::Split;
 use crowdsort::io::{self, MotRecord};
-use crowdsort::motion::cmc::{CmcConfig, CmcMethod, sequence_warps};
+use crowdsort::motion::cmc::{CmcConfig, CmcMethod};
 use crowdsort::trackers::{self, SequenceDetections, TrackerKind, postprocess};
 use indicatif::ProgressBar;
 
@@ -293,13 +293,8 @@ fn frame_warps(
             info.seq_length
         );
     }
-    let bar = ProgressBar::new(files.len() as u64).with_style(frames::progress_style());
-    bar.set_prefix(format!("{} cmc", info.name));
-    let warps = sequence_warps(&files, method, &CmcConfig::default(), |k| {
-        bar.set_position(k as u64)
-    })?;
-    bar.finish_and_clear();
-    Ok(warps)
+    let prefix = format!("{} cmc", info.name);
+    crate::cmc::warps_with_progress(&files, method, &CmcConfig::default(), prefix)
 }
 
 /// Applies `--post` and the output filter to one sequence's rows.

@@ -31,7 +31,7 @@ mod resident;
 pub(crate) use context::GpuContext;
 pub use context::{GpuOptions, device_label};
 pub(crate) use pipelines::pipeline;
-pub(crate) use resident::{Resident, padded};
+pub(crate) use resident::{Resident, le_words, padded};
 
 use std::time::Instant;
 

@@ -26,6 +26,13 @@ impl<const N: usize> Default for Resident<N> {
     }
 }
 
+/// The little-endian 32-bit words of read-back bytes (which need not be aligned).
+pub(crate) fn le_words(bytes: &[u8]) -> impl Iterator<Item = u32> + '_ {
+    bytes
+        .chunks_exact(4)
+        .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+}
+
 /// Bytes of a buffer for `len` bytes of content: at least 256 (so that empty inputs can be
 /// bound), a multiple of 4.
 pub fn padded(len: usize) -> u64 {
