@@ -82,9 +82,10 @@ pub struct SourceArgs {
     /// Most crops per ReID inference run (models with a dynamic batch).
     #[arg(long, value_name = "N", default_value_t = 32)]
     pub reid_batch: usize,
-    /// Also write what the tracker was given, `DIR/<SEQ>/{det.txt, osnet.npy, seqinfo.ini}`,
-    /// so that `track --dets DIR --det-file det.txt --features-file osnet.npy` replays the run
-    /// without the models.
+    /// Also write what the tracker was given, `DIR/<SEQ>/{det.txt, osnet.npy, ecc.json,
+    /// seqinfo.ini}` (embeddings and warps when the run has them), so that `track --dets DIR
+    /// --det-file det.txt --features-file osnet.npy --warps-file ecc.json` replays the run
+    /// without the models or frames.
     #[arg(long, value_name = "DIR", requires = "source")]
     pub features_out: Option<PathBuf>,
 }
