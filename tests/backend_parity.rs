@@ -101,6 +101,12 @@ fn assert_close(what: &str, got: &[f32], want: &[f32], rel: f32, abs: f32) {
     }
 }
 
+/// Brings a device-resident state back to the host before comparing it.
+fn fetch_all(be: &mut dyn Backend, b: &mut TrackBatch) {
+    let all: Vec<usize> = (0..b.len()).collect();
+    be.fetch(b, &all).expect("fetch");
+}
+
 fn assert_state(what: &str, got: &TrackBatch, want: &TrackBatch) {
     let flat = |b: &TrackBatch| -> (Vec<f32>, Vec<f32>) {
         (
@@ -127,6 +133,7 @@ fn predict_and_update_match_cpu() {
                     want.predict_all();
                     let mut got = state.clone();
                     be.predict(&mut got).expect("predict");
+                    fetch_all(be.as_mut(), &mut got);
                     assert_state(&format!("{what} predict"), &got, &want);
                     // Update a random distinct subset with noisy / degenerate detections.
                     let dets: Vec<[f32; 4]> = (0..n).map(|k| rng.tlwh(k + step)).collect();
@@ -139,6 +146,7 @@ fn predict_and_update_match_cpu() {
                     }
                     let mut got = want.clone();
                     be.update(&mut got, &matches, &dets, &conf).expect("update");
+                    fetch_all(be.as_mut(), &mut got);
                     for &(t, d) in &matches {
                         want.update(t, dets[d], conf[d]);
                     }
@@ -287,6 +295,9 @@ fn multistream_matches_single_streams() {
         }
         let mut ms = MultiStream::new(streams);
         ms.predict(be.as_mut()).expect("predict_many");
+        for s in &mut ms.streams {
+            fetch_all(be.as_mut(), s);
+        }
         for (g, w) in ms.streams.iter().zip(&want) {
             assert_state(&be.name(), g, w);
         }
@@ -391,7 +402,12 @@ fn chunked_dispatch_matches_cpu() {
 
 #[test]
 fn predict_uploads_only_changed_tracks() {
-    let Ok(mut gpu) = GpuBackend::new(&GpuOptions::default()) else {
+    // The host-state path (`--backend auto`); the device-resident one is in resident_state.rs.
+    let opts = GpuOptions {
+        host_state: true,
+        ..Default::default()
+    };
+    let Ok(mut gpu) = GpuBackend::new(&opts) else {
         common::skip("no Vulkan adapter");
         return;
     };

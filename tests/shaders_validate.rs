@@ -34,9 +34,11 @@ fn every_shader_parses_and_validates() {
         "ema.wgsl",
         "gating.wgsl",
         "iou.wgsl",
+        "iou_pairs.wgsl",
         "kalman_predict.wgsl",
         "kalman_update.wgsl",
         "l2norm.wgsl",
+        "state_copy.wgsl",
     ] {
         assert!(names.iter().any(|n| n == want), "missing {want}: {names:?}");
     }

@@ -24,7 +24,7 @@ mod shared;
 pub mod workload;
 
 pub use cpu::{CpuBackend, cosine_min_bank, ema_update};
-pub use gpu::{GpuBackend, GpuOptions, TransferTimes, device_label};
+pub use gpu::{GpuBackend, GpuOptions, TransferCounts, TransferTimes, device_label};
 pub use multi::MultiStream;
 pub use shared::{BackendChoice, SharedBackend, open_backend};
 
@@ -63,14 +63,20 @@ pub trait Backend {
         let mut sub = TrackBatch::new(*tracks.model());
         for &s in slots {
             let k = sub.push([0.0, 0.0, 1.0, 1.0]);
-            *sub.mean_mut(k) = *tracks.mean(s);
-            *sub.cov_mut(k) = *tracks.cov(s);
+            sub.set_state(k, *tracks.mean(s), *tracks.cov(s));
         }
         self.predict(&mut sub)?;
+        self.fetch(&mut sub, &(0..slots.len()).collect::<Vec<_>>())?;
         for (k, &s) in slots.iter().enumerate() {
-            *tracks.mean_mut(s) = *sub.mean(k);
-            *tracks.cov_mut(s) = *sub.cov(k);
+            tracks.set_state(s, *sub.mean(k), *sub.cov(k));
         }
+        Ok(())
+    }
+
+    /// Makes the host's copy of the tracks `slots` current (their covariances, see
+    /// [`TrackBatch::cov_on_host`]) before host code reads them. A no-op on the CPU and on a GPU
+    /// backend that keeps the state on the host; out-of-range slots are ignored.
+    fn fetch(&mut self, _tracks: &mut TrackBatch, _slots: &[usize]) -> Result<()> {
         Ok(())
     }
 
@@ -109,6 +115,21 @@ pub trait Backend {
         Ok(())
     }
 
+    /// Sparse IoU: every pair of finite boxes `(a_i, b_j)` with `IoU > 0`, as `(i, j, iou)`
+    /// sorted by `i` then `j`, exactly [`crate::association::cost::iou_pairs`]. The CPU
+    /// searches a [`crate::geometry::BoxGrid`]; the GPU builds the grid on the device and
+    /// reads back only the pairs.
+    fn iou_pairs(
+        &mut self,
+        a_xyxy: &[[f32; 4]],
+        b_xyxy: &[[f32; 4]],
+        plus_one: bool,
+        out: &mut Vec<(u32, u32, f32)>,
+    ) -> Result<()> {
+        *out = crate::association::cost::iou_pairs(a_xyxy, b_xyxy, plus_one);
+        Ok(())
+    }
+
     /// Squared Mahalanobis distances `track_idx x dets` (see
     /// [`TrackBatch::gating_distance`]); an out-of-range track index gives a row of
     /// `f32::INFINITY`.
@@ -137,6 +158,12 @@ pub trait Backend {
         dim: usize,
         out: &mut Vec<f32>,
     ) -> Result<()>;
+
+    /// The bytes moved between host and device and the round trips made since the last call
+    /// (then reset); `None` on the CPU.
+    fn take_transfer_counts(&mut self) -> Option<TransferCounts> {
+        None
+    }
 
     /// L2-normalise every `dim`-long row in place (zero rows unchanged).
     fn l2_normalize(&mut self, rows: &mut [f32], dim: usize) -> Result<()>;

@@ -85,6 +85,11 @@ impl SharedBackend {
         self.name() == "cpu"
     }
 
+    /// The transfer counts of the backend in use since the last call (`None` on the CPU).
+    pub fn take_transfer_counts(&self) -> Option<super::TransferCounts> {
+        self.slot.lock().ok()?.backend.take_transfer_counts()
+    }
+
     /// Run `f` on the backend (see the module docs for the fallback).
     pub fn call<T>(&self, mut f: impl FnMut(&mut dyn Backend) -> Result<T>) -> Result<T> {
         let mut s = self
@@ -136,10 +141,14 @@ impl FromStr for BackendChoice {
 
 /// Open the backend `choice` asks for (`adapter`: case-insensitive adapter-name substring)
 /// and say on stderr which one was chosen. `Gpu` without a usable adapter is an
-/// [`Error::Gpu`]; `Auto` then falls back to the CPU with a message.
+/// [`Error::Gpu`]; `Auto` then falls back to the CPU with a message. `Gpu` keeps the track
+/// state on the device between frames; `Auto` keeps it on the host
+/// ([`GpuOptions::host_state`]) so that a device that fails mid-run hands every track over
+/// to the CPU.
 pub fn open_backend(choice: BackendChoice, adapter: Option<&str>) -> Result<SharedBackend> {
     let opts = GpuOptions {
         adapter_name: adapter.map(str::to_string),
+        host_state: choice == BackendChoice::Auto,
         ..Default::default()
     };
     let shared = match choice {

@@ -74,9 +74,12 @@ impl Gate {
 impl TrackBatch {
     /// The gate of slot `i` (see [`TrackBatch::gating_distance`]), `None` when out of range.
     pub fn gate(&self, i: usize, only_position: bool) -> Option<Gate> {
-        let (mean, cov) = (self.means.get(i)?, self.covs.get(i)?);
+        if i >= self.len() {
+            return None;
+        }
+        let (mean, cov) = (self.mean(i), self.cov(i));
         let n = if only_position { 2 } else { 4 };
-        let s = innovation_cov(cov, self.model.measurement_noise(mean, 0.0));
+        let s = innovation_cov(cov, self.model().measurement_noise(mean, 0.0));
         Some(Gate {
             mean: *mean,
             l: cholesky4(&s, n),
@@ -98,7 +101,7 @@ impl TrackBatch {
         match self.gate(i, only_position) {
             Some(g) => dets_tlwh
                 .iter()
-                .map(|&d| g.distance(&self.model, d))
+                .map(|&d| g.distance(self.model(), d))
                 .collect(),
             None => vec![f32::INFINITY; dets_tlwh.len()],
         }

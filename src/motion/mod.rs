@@ -11,10 +11,13 @@
 //! `cov[i]: [f32; 64]` row-major 8x8) so that the same buffers can be uploaded to a WGSL
 //! kernel; the per-track operations live in [`kalman`].
 
+mod batch;
 pub mod cmc;
 pub mod gating;
 pub mod kalman;
 
+pub(crate) use batch::HOST;
+pub use batch::TrackBatch;
 pub use cmc::apply_warp;
 pub use gating::{CHI2INV95, Gate, chi2inv95};
 
@@ -168,185 +171,5 @@ fn clear_pad(mean: &mut [f32; 8], cov: &mut [f32; 64]) {
     for k in 0..8 {
         cov[7 * 8 + k] = 0.0;
         cov[k * 8 + 7] = 0.0;
-    }
-}
-
-/// All tracks' Kalman states, struct-of-arrays, one [`MotionModel`] for the batch.
-///
-/// Slots are dense `0..len()`; [`TrackBatch::swap_remove`] moves the last slot into the
-/// removed one, so callers keep their own index bookkeeping. Methods that take a slot
-/// index do nothing (or return an empty/zero value) when it is out of range, except the
-/// reference accessors, which panic like slice indexing.
-#[derive(Clone, Debug)]
-pub struct TrackBatch {
-    model: MotionModel,
-    means: Vec<[f32; 8]>,
-    covs: Vec<[f32; 64]>,
-}
-
-impl TrackBatch {
-    /// Empty batch running `model`.
-    pub fn new(model: MotionModel) -> Self {
-        Self {
-            model,
-            means: Vec::new(),
-            covs: Vec::new(),
-        }
-    }
-
-    /// Number of tracks.
-    pub fn len(&self) -> usize {
-        self.means.len()
-    }
-
-    /// `true` when the batch holds no tracks.
-    pub fn is_empty(&self) -> bool {
-        self.means.is_empty()
-    }
-
-    /// The motion model of this batch.
-    pub fn model(&self) -> &MotionModel {
-        &self.model
-    }
-
-    /// Initiate a track from a `tlwh` measurement; returns its slot index.
-    pub fn push(&mut self, tlwh: [f32; 4]) -> usize {
-        let (m, c) = self.model.initiate(tlwh);
-        self.means.push(m);
-        self.covs.push(c);
-        self.means.len() - 1
-    }
-
-    /// Remove slot `i`; the last slot moves into `i`. Out-of-range `i` is ignored.
-    pub fn swap_remove(&mut self, i: usize) {
-        if i < self.len() {
-            self.means.swap_remove(i);
-            self.covs.swap_remove(i);
-        }
-    }
-
-    /// Mean of slot `i`. Panics if `i >= len()`.
-    pub fn mean(&self, i: usize) -> &[f32; 8] {
-        &self.means[i]
-    }
-
-    /// Mutable mean of slot `i`. Panics if `i >= len()`.
-    pub fn mean_mut(&mut self, i: usize) -> &mut [f32; 8] {
-        &mut self.means[i]
-    }
-
-    /// Covariance (row-major 8x8) of slot `i`. Panics if `i >= len()`.
-    pub fn cov(&self, i: usize) -> &[f32; 64] {
-        &self.covs[i]
-    }
-
-    /// Mutable covariance of slot `i`. Panics if `i >= len()`.
-    pub fn cov_mut(&mut self, i: usize) -> &mut [f32; 64] {
-        &mut self.covs[i]
-    }
-
-    /// All means, slot order (the SoA buffer a GPU kernel reads).
-    pub fn means(&self) -> &[[f32; 8]] {
-        &self.means
-    }
-
-    /// All covariances, slot order.
-    pub fn covs(&self) -> &[[f32; 64]] {
-        &self.covs
-    }
-
-    /// All means and covariances, mutable (a compute backend writes results back here).
-    pub fn state_mut(&mut self) -> (&mut [[f32; 8]], &mut [[f32; 64]]) {
-        (&mut self.means, &mut self.covs)
-    }
-
-    /// Kalman predict for every track (in parallel over chunks of tracks for large batches;
-    /// each track's arithmetic is the same whichever thread runs it).
-    pub fn predict_all(&mut self) {
-        let model = self.model;
-        crate::parallel::for_each_chunk_mut2(&mut self.means, &mut self.covs, 2048, |_, ms, cs| {
-            for (m, c) in ms.iter_mut().zip(cs.iter_mut()) {
-                model.predict(m, c);
-            }
-        });
-    }
-
-    /// Kalman predict of the slots in `slots` only (out-of-range ones skipped), in place;
-    /// large batches in parallel over chunks of slots.
-    pub fn predict_slots(&mut self, slots: &[usize]) {
-        let model = self.model;
-        let mut chosen = vec![false; self.len()];
-        for &s in slots {
-            if let Some(c) = chosen.get_mut(s) {
-                *c = true;
-            }
-        }
-        let chosen = &chosen;
-        crate::parallel::for_each_chunk_mut2(
-            &mut self.means,
-            &mut self.covs,
-            2048,
-            |start, ms, cs| {
-                for (k, (m, c)) in ms.iter_mut().zip(cs.iter_mut()).enumerate() {
-                    if chosen[start + k] {
-                        model.predict(m, c);
-                    }
-                }
-            },
-        );
-    }
-
-    /// Kalman update of the `(slot, detection)` pairs `matches` (distinct, in-range slots;
-    /// out-of-range slots and detections are skipped) with `tlwh` boxes and confidences
-    /// `conf` (a missing entry counts as 0), in place; large batches in parallel over chunks
-    /// of slots.
-    pub fn update_many(&mut self, matches: &[(usize, usize)], dets: &[[f32; 4]], conf: &[f32]) {
-        let model = self.model;
-        let mut det_of = vec![u32::MAX; self.len()];
-        for &(t, d) in matches {
-            if t < det_of.len() && d < dets.len() {
-                det_of[t] = d as u32;
-            }
-        }
-        let det_of = &det_of;
-        let min_chunk = if matches.len() >= 2048 {
-            2048
-        } else {
-            usize::MAX
-        };
-        crate::parallel::for_each_chunk_mut2(
-            &mut self.means,
-            &mut self.covs,
-            min_chunk,
-            |start, ms, cs| {
-                for (k, (m, c)) in ms.iter_mut().zip(cs.iter_mut()).enumerate() {
-                    let d = det_of[start + k];
-                    if d != u32::MAX {
-                        let d = d as usize;
-                        model.update(m, c, dets[d], conf.get(d).copied().unwrap_or(0.0));
-                    }
-                }
-            },
-        );
-    }
-
-    /// Kalman predict for slot `i` only.
-    pub fn predict(&mut self, i: usize) {
-        if let (Some(m), Some(c)) = (self.means.get_mut(i), self.covs.get_mut(i)) {
-            self.model.predict(m, c);
-        }
-    }
-
-    /// Kalman update of slot `i` with a `tlwh` detection. `confidence` matters only for
-    /// xyah with NSA (StrongSORT).
-    pub fn update(&mut self, i: usize, tlwh: [f32; 4], confidence: f32) {
-        if let (Some(m), Some(c)) = (self.means.get_mut(i), self.covs.get_mut(i)) {
-            self.model.update(m, c, tlwh, confidence);
-        }
-    }
-
-    /// Current state of slot `i` as `tlwh` (`[0; 4]` if out of range).
-    pub fn tlwh(&self, i: usize) -> [f32; 4] {
-        self.means.get(i).map_or([0.0; 4], |m| self.model.tlwh(m))
     }
 }

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
-use crowdsort::compute::{BackendChoice, open_backend};
+use crowdsort::compute::{BackendChoice, GpuBackend, GpuOptions, SharedBackend, open_backend};
 use crowdsort::synth::{CameraMotion, Simulator, SynthConfig};
 use crowdsort::trackers::phases::{self, Phase};
 use crowdsort::trackers::{Detections, FrameInput, TrackerKind, build};
@@ -29,8 +29,10 @@ pub struct BenchScaleArgs {
     /// Comma-separated trackers.
     #[arg(long, value_delimiter = ',', default_value = "sort,bytetrack,ocsort,deepsort,strongsort", value_parser = track::parse_kind)]
     pub tracker: Vec<TrackerKind>,
-    /// Comma-separated compute backends: cpu, gpu.
-    #[arg(long, value_delimiter = ',', default_value = "cpu", value_parser = ["cpu", "gpu"])]
+    /// Comma-separated compute backends: cpu, gpu (track state on the device, pairs found on
+    /// the device), gpu-host (the earlier GPU path: state and pair search on the host, for
+    /// comparison).
+    #[arg(long, value_delimiter = ',', default_value = "cpu", value_parser = ["cpu", "gpu", "gpu-host"])]
     pub backend: Vec<String>,
     /// Frames per configuration (default: 100 up to 3,000 people, fewer above, at least 10;
     /// the first 3 are a warm-up and not timed).
@@ -79,7 +81,7 @@ pub fn run(args: &BenchScaleArgs) -> Result<()> {
     if args.objects.is_empty() || args.objects.contains(&0) || args.streams == 0 {
         bail!("--objects needs positive sizes and --streams at least 1");
     }
-    if args.backend.iter().any(|b| b == "gpu") {
+    if args.backend.iter().any(|b| b.starts_with("gpu")) {
         // Fail before the first configuration when no adapter opens.
         let b = open_backend(BackendChoice::Gpu, args.adapter.as_deref())
             .context("--backend gpu: no Vulkan adapter")?;
@@ -138,12 +140,19 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
     };
     let kind: TrackerKind = t.parse()?;
     let objects: usize = n.parse().with_context(|| format!("objects in {spec}"))?;
-    let choice = match b {
-        "cpu" => BackendChoice::Cpu,
-        "gpu" => BackendChoice::Gpu,
-        _ => bail!("backend {b} is not cpu or gpu"),
+    let backend = match b {
+        "cpu" => SharedBackend::cpu(),
+        "gpu" | "gpu-host" => {
+            let opts = GpuOptions {
+                adapter_name: args.adapter.clone(),
+                host_state: b == "gpu-host",
+                host_pairs: b == "gpu-host",
+                ..Default::default()
+            };
+            SharedBackend::new(Box::new(GpuBackend::new(&opts)?))
+        }
+        _ => bail!("backend {b} is not cpu, gpu or gpu-host"),
     };
-    let backend = open_backend(choice, args.adapter.as_deref())?;
     let frames = frames_for(args, objects);
     let appearance = matches!(kind, TrackerKind::DeepSort | TrackerKind::StrongSort);
     let dim = if appearance { args.embedding_dim } else { 0 };
@@ -166,6 +175,7 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
     for f in 1..=frames {
         if f == WARMUP + 1 {
             phases::take();
+            backend.take_transfer_counts();
         }
         let mut frame_time = Duration::ZERO;
         for (sim, tracker) in &mut streams {
@@ -192,6 +202,15 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
         }
     }
     let p = phases::take();
+    let per_frame = |v: u64| v as f64 / f64::from(timed_frames);
+    let transfers = backend.take_transfer_counts().map(|t| {
+        json!({
+            "up_bytes": per_frame(t.up_bytes),
+            "down_bytes": per_frame(t.down_bytes),
+            "submits": per_frame(t.submits),
+            "readbacks": per_frame(t.readbacks),
+        })
+    });
     let ms = |d: Duration| d.as_secs_f64() * 1000.0 / f64::from(timed_frames);
     let known: Duration = p.spent.iter().sum();
     let total_ms = ms(spent);
@@ -213,6 +232,7 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
         },
         "rows": rows,
         "peak_rss_mb": peak_rss_mb(),
+        "transfers_per_frame": transfers,
     })
     .to_string())
 }
@@ -247,6 +267,42 @@ pub fn exponent(points: &[(f64, f64)]) -> Option<f64> {
     let sxy: f64 = logs.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     let sxx: f64 = logs.iter().map(|p| (p.0 - mx).powi(2)).sum();
     (sxx > 0.0).then(|| sxy / sxx)
+}
+
+/// The per-frame host-device traffic of the GPU configurations, when there are any.
+fn print_transfers(results: &[Value]) {
+    let rows: Vec<(String, Vec<String>)> = results
+        .iter()
+        .filter(|r| r["transfers_per_frame"].is_object())
+        .map(|r| {
+            let t = &r["transfers_per_frame"];
+            let g = |k: &str| t[k].as_f64().unwrap_or(f64::NAN);
+            (
+                r["tracker"].as_str().unwrap_or("?").to_string(),
+                vec![
+                    r["backend"].as_str().unwrap_or("?").to_string(),
+                    format!("{}", r["objects"]),
+                    format!("{:.1}", g("up_bytes") / 1024.0),
+                    format!("{:.1}", g("down_bytes") / 1024.0),
+                    format!("{:.1}", g("submits")),
+                    format!("{:.1}", g("readbacks")),
+                ],
+            )
+        })
+        .collect();
+    if rows.is_empty() {
+        return;
+    }
+    let header = [
+        "backend",
+        "objects",
+        "up KiB",
+        "down KiB",
+        "submits",
+        "read-backs",
+    ];
+    println!("host-device transfers per frame");
+    print!("{}", table::render("tracker", &header, &rows));
 }
 
 fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
@@ -297,6 +353,7 @@ fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
     ];
     println!("{title}");
     print!("{}", table::render("tracker", &header, &rows));
+    print_transfers(results);
     let mut exponents = serde_json::Map::new();
     let mut series = Vec::new();
     for t in &args.tracker {
@@ -321,7 +378,7 @@ fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
                 );
                 exponents.insert(format!("{}/{b}", t.name()), json!(e));
             }
-            series.push((format!("{} {b}", t.name()), b == "gpu", pts));
+            series.push((format!("{} {b}", t.name()), b.starts_with("gpu"), pts));
         }
         let ms_of = |b: &str, n: usize| {
             results
@@ -329,7 +386,7 @@ fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
                 .find(|r| r["tracker"] == t.name() && r["backend"] == b && r["objects"] == n)
                 .map(|r| f(r, "ms_per_frame"))
         };
-        if args.backend.len() > 1 {
+        if args.backend.iter().any(|b| b == "cpu") && args.backend.iter().any(|b| b == "gpu") {
             let cross = args.objects.iter().find(
                 |&&n| matches!((ms_of("gpu", n), ms_of("cpu", n)), (Some(g), Some(c)) if g < c),
             );

@@ -5,7 +5,7 @@
 use super::exec::{Params, bind, run};
 use super::{GpuBackend, idx, model_code};
 use crate::Result;
-use crate::compute::{Backend, BoxPair, check_ema, check_matches};
+use crate::compute::{Backend, BoxPair, check_distinct, check_ema, check_matches};
 use crate::motion::TrackBatch;
 
 impl Backend for GpuBackend {
@@ -14,11 +14,48 @@ impl Backend for GpuBackend {
     }
 
     fn predict(&mut self, tracks: &mut TrackBatch) -> Result<()> {
-        Ok(self.predict_batches(std::slice::from_mut(tracks))?)
+        self.predict_many(std::slice::from_mut(tracks))
     }
 
     fn predict_many(&mut self, batches: &mut [TrackBatch]) -> Result<()> {
+        let largest = batches.iter().map(TrackBatch::len).max().unwrap_or(0);
+        if let Some((ctx, k, states)) = self.resident(largest) {
+            return Ok(states.predict(ctx, &k, batches)?);
+        }
+        for b in batches.iter_mut() {
+            self.fetch_all(b)?;
+        }
         Ok(self.predict_batches(batches)?)
+    }
+
+    fn predict_slots(&mut self, tracks: &mut TrackBatch, slots: &[usize]) -> Result<()> {
+        check_distinct(slots.iter().copied(), tracks.len(), "track")?;
+        if let Some((ctx, k, states)) = self.resident(tracks.len()) {
+            return Ok(states.predict_slots(ctx, &k, tracks, slots)?);
+        }
+        self.fetch_all(tracks)?;
+        let mut sub = TrackBatch::new(*tracks.model());
+        for &s in slots {
+            let k = sub.push([0.0, 0.0, 1.0, 1.0]);
+            sub.set_state(k, *tracks.mean(s), *tracks.cov(s));
+        }
+        self.predict_batches(std::slice::from_mut(&mut sub))?;
+        for (k, &s) in slots.iter().enumerate() {
+            tracks.set_state(s, *sub.mean(k), *sub.cov(k));
+        }
+        Ok(())
+    }
+
+    fn fetch(&mut self, tracks: &mut TrackBatch, slots: &[usize]) -> Result<()> {
+        let slots: Vec<usize> = slots
+            .iter()
+            .copied()
+            .filter(|&s| s < tracks.len())
+            .collect();
+        if let Some(states) = self.states.as_mut() {
+            states.fetch(&self.ctx, tracks, &slots)?;
+        }
+        Ok(())
     }
 
     fn update(
@@ -32,8 +69,6 @@ impl Backend for GpuBackend {
         if matches.is_empty() {
             return Ok(());
         }
-        let mut means: Vec<[f32; 8]> = matches.iter().map(|m| *tracks.mean(m.0)).collect();
-        let mut covs: Vec<[f32; 64]> = matches.iter().map(|m| *tracks.cov(m.0)).collect();
         let model = *tracks.model();
         let meas: Vec<[f32; 4]> = matches
             .iter()
@@ -43,6 +78,12 @@ impl Backend for GpuBackend {
             .iter()
             .map(|m| det_conf.get(m.1).copied().unwrap_or(0.0))
             .collect();
+        if let Some((ctx, k, states)) = self.resident(tracks.len()) {
+            return Ok(states.update(ctx, &k, tracks, (matches, &meas, &conf))?);
+        }
+        self.fetch_all(tracks)?;
+        let mut means: Vec<[f32; 8]> = matches.iter().map(|m| *tracks.mean(m.0)).collect();
+        let mut covs: Vec<[f32; 64]> = matches.iter().map(|m| *tracks.cov(m.0)).collect();
         let (flag, wp, _, nsa) = model_code(tracks.model());
         self.up(0, &meas)?;
         self.up(1, &conf)?;
@@ -71,8 +112,7 @@ impl Backend for GpuBackend {
         self.down(2, &mut means)?;
         self.down(3, &mut covs)?;
         for ((&(t, _), m), c) in matches.iter().zip(&means).zip(&covs) {
-            *tracks.mean_mut(t) = *m;
-            *tracks.cov_mut(t) = *c;
+            tracks.set_state(t, *m, *c);
         }
         Ok(())
     }
@@ -97,6 +137,24 @@ impl Backend for GpuBackend {
         out: &mut Vec<Vec<f32>>,
     ) -> Result<()> {
         Ok(self.iou_pairs(pairs, plus_one, out)?)
+    }
+
+    fn iou_pairs(
+        &mut self,
+        a_xyxy: &[[f32; 4]],
+        b_xyxy: &[[f32; 4]],
+        plus_one: bool,
+        out: &mut Vec<(u32, u32, f32)>,
+    ) -> Result<()> {
+        if self.host_pairs {
+            *out = crate::association::cost::iou_pairs(a_xyxy, b_xyxy, plus_one);
+            return Ok(());
+        }
+        Ok(self.device_pairs(a_xyxy, b_xyxy, plus_one, out)?)
+    }
+
+    fn take_transfer_counts(&mut self) -> Option<super::TransferCounts> {
+        Some(self.ctx.traffic.take())
     }
 
     fn gating_matrix(

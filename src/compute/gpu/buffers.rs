@@ -122,9 +122,7 @@ impl Buffers {
     pub fn upload(&mut self, ctx: &GpuContext, slot: usize, data: &[u8]) -> Result<(), GpuError> {
         let s = slot_mut(&mut self.slots, slot)?;
         let buf = s.reserve(ctx, data.len() as u64)?;
-        if !data.is_empty() {
-            ctx.queue.write_buffer(buf, 0, data);
-        }
+        super::devbuf::write(ctx, buf, 0, data);
         s.len = data.len() as u64;
         Ok(())
     }
@@ -145,9 +143,7 @@ impl Buffers {
         s.len = data.len() as u64;
         let buf = s.reserve(ctx, data.len() as u64)?;
         if item == 0 || shadow.len() != data.len() || buf.size() != before {
-            if !data.is_empty() {
-                ctx.queue.write_buffer(buf, 0, data);
-            }
+            super::devbuf::write(ctx, buf, 0, data);
             return Ok(data.len() as u64);
         }
         let n = data.len() / item;
@@ -164,7 +160,7 @@ impl Buffers {
                 end = k + 1;
             }
             let bytes = &data[start * item..end * item];
-            ctx.queue.write_buffer(buf, (start * item) as u64, bytes);
+            super::devbuf::write(ctx, buf, (start * item) as u64, bytes);
             written += bytes.len() as u64;
             i = end;
         }
@@ -194,6 +190,7 @@ impl Buffers {
             });
         enc.copy_buffer_to_buffer(src, 0, staging, 0, Some(bytes));
         ctx.queue.submit([enc.finish()]);
+        ctx.traffic.submit();
         let (tx, rx) = std::sync::mpsc::channel();
         staging.map_async(wgpu::MapMode::Read, 0..bytes, move |r| {
             // The receiver outlives the poll below; a failed send cannot happen.
@@ -210,6 +207,7 @@ impl Buffers {
             dst.copy_from_slice(&view);
         }
         staging.unmap();
+        ctx.traffic.down(bytes);
         ctx.check()
     }
 }

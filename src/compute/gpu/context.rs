@@ -19,6 +19,14 @@ pub struct GpuOptions {
     pub max_storage_binding_bytes: Option<u64>,
     /// Lower `max_compute_workgroups_per_dimension` (tests of the 2-D dispatch grid).
     pub max_workgroups_per_dimension: Option<u32>,
+    /// Keep the track state on the host and move it per call (what `--backend auto` uses,
+    /// so that a failing device can hand over to the CPU without losing a track). `false`
+    /// (the default): the state stays on the device between frames.
+    pub host_state: bool,
+    /// Find sparse IoU pairs on the host (the grid of [`crate::geometry::BoxGrid`]) instead of
+    /// on the device; with [`GpuOptions::host_state`] this is the backend's earlier data flow,
+    /// kept for comparison (`bench scale --backend gpu-host`).
+    pub host_pairs: bool,
 }
 
 /// Shared slot for the first error reported asynchronously by wgpu.
@@ -34,6 +42,8 @@ pub(crate) struct GpuContext {
     pub info: wgpu::AdapterInfo,
     /// The limits the device was created with (the adapter's own).
     pub limits: wgpu::Limits,
+    /// Bytes moved and round trips made on this device.
+    pub traffic: super::devbuf::Traffic,
     errors: ErrorSlot,
 }
 
@@ -123,6 +133,7 @@ impl GpuContext {
             queue,
             info,
             limits,
+            traffic: Default::default(),
             errors,
         })
     }

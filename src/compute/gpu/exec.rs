@@ -100,8 +100,7 @@ pub(crate) fn run(
         let len = chunk.min(items - start);
         params.n = len as u32;
         params.base = start as u32;
-        ctx.queue
-            .write_buffer(&bufs.uniform, 0, bytemuck::bytes_of(&params));
+        super::devbuf::write(ctx, &bufs.uniform, 0, bytemuck::bytes_of(&params));
         let mut entries = vec![wgpu::BindGroupEntry {
             binding: 0,
             resource: bufs.uniform.as_entire_binding(),
@@ -140,6 +139,7 @@ pub(crate) fn run(
             pass.dispatch_workgroups(x as u32, y as u32, 1);
         }
         ctx.queue.submit([enc.finish()]);
+        ctx.traffic.submit();
         start += len;
     }
     ctx.check()

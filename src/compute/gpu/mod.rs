@@ -24,12 +24,16 @@ mod backend;
 mod buffers;
 mod context;
 mod cosine;
+mod devbuf;
 mod exec;
+mod pairs;
 mod pipelines;
 mod resident;
+mod state;
 
 pub(crate) use context::GpuContext;
 pub use context::{GpuOptions, device_label};
+pub use devbuf::TransferCounts;
 pub(crate) use pipelines::pipeline;
 pub(crate) use resident::{Resident, le_words, padded};
 
@@ -104,6 +108,12 @@ pub struct GpuBackend {
     uploaded: u64,
     /// Transfer times accumulated since the last take.
     transfers: TransferTimes,
+    /// The device pair search, built on first use.
+    pairs: Option<pairs::PairSearch>,
+    /// Device-resident track states (`None`: [`GpuOptions::host_state`]).
+    states: Option<state::States>,
+    /// [`GpuOptions::host_pairs`].
+    host_pairs: bool,
 }
 
 impl GpuBackend {
@@ -113,6 +123,10 @@ impl GpuBackend {
         let ctx = GpuContext::new(opts)?;
         let pipes = Pipelines::new(&ctx.device)?;
         let bufs = Buffers::new(&ctx);
+        let states = match opts.host_state {
+            true => None,
+            false => Some(state::States::new(&ctx)?),
+        };
         Ok(Self {
             ctx,
             pipes,
@@ -120,6 +134,9 @@ impl GpuBackend {
             shadow: Default::default(),
             uploaded: 0,
             transfers: TransferTimes::default(),
+            pairs: None,
+            states,
+            host_pairs: opts.host_pairs,
         })
     }
 
@@ -137,6 +154,49 @@ impl GpuBackend {
     /// The upload and read-back times accumulated since the last call (then reset).
     pub fn take_transfer_times(&mut self) -> TransferTimes {
         std::mem::take(&mut self.transfers)
+    }
+
+    /// Sparse IoU on the device (see [`pairs`]).
+    fn device_pairs(
+        &mut self,
+        a: &[[f32; 4]],
+        b: &[[f32; 4]],
+        plus_one: bool,
+        out: &mut Vec<(u32, u32, f32)>,
+    ) -> Result<(), GpuError> {
+        if self.pairs.is_none() {
+            self.pairs = Some(pairs::PairSearch::new(&self.ctx)?);
+        }
+        match self.pairs.as_mut() {
+            Some(search) => search.run(&self.ctx, a, b, plus_one, out),
+            None => Ok(()),
+        }
+    }
+
+    /// The resident states and the kernels they run, when the state is kept on the device
+    /// and `n` tracks fit one binding.
+    fn resident(
+        &mut self,
+        n: usize,
+    ) -> Option<(&GpuContext, state::Kernels<'_>, &mut state::States)> {
+        let states = self.states.as_mut()?;
+        state::States::fits(&self.ctx, n).then_some((
+            &self.ctx,
+            state::Kernels {
+                predict: &self.pipes.predict,
+                update: &self.pipes.update,
+            },
+            states,
+        ))
+    }
+
+    /// Brings every slot of `batch` to the host (before a host-path call).
+    fn fetch_all(&mut self, batch: &mut TrackBatch) -> Result<(), GpuError> {
+        if let Some(states) = self.states.as_mut() {
+            let all: Vec<usize> = (0..batch.len()).collect();
+            states.fetch(&self.ctx, batch, &all)?;
+        }
+        Ok(())
     }
 
     /// Upload `data` into slot `slot`.

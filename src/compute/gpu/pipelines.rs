@@ -47,6 +47,17 @@ pub(crate) fn pipeline(
     })
 }
 
+/// Runs `build` (pipeline creation) inside a validation error scope: a broken shader becomes
+/// [`GpuError::Shader`] here instead of a deferred error on a later call.
+pub(crate) fn scoped<T>(device: &wgpu::Device, build: impl FnOnce() -> T) -> Result<T, GpuError> {
+    let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let built = build();
+    match pollster::block_on(scope.pop()) {
+        Some(e) => Err(GpuError::Shader(e.to_string())),
+        None => Ok(built),
+    }
+}
+
 impl Pipelines {
     /// Build every pipeline on `device`.
     pub fn new(device: &wgpu::Device) -> Result<Self, GpuError> {

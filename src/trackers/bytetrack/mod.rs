@@ -31,7 +31,7 @@ use config::ScoreThresholds;
 use track::{Store, Track};
 
 use crate::association::assignment::Solver;
-use crate::association::cost::{fuse_score, fused, iou_cost_pairs};
+use crate::association::cost::{fuse_score, fused};
 use crate::association::limited::{LimitedAssignment, assign_with_limit, assign_with_limit_sparse};
 use crate::association::sparse::IOU_STAGE;
 use crate::association::sparse::{Entry, SparseCosts};
@@ -127,9 +127,10 @@ impl ByteTrack {
             .sparse(&self.backend, slots.len(), dets.len(), IOU_STAGE);
         if sparse && limit <= 1.0 {
             // A pair without overlap costs 1 (fused or not): never below a limit of at most 1.
-            let costs = timed(Phase::Costs, || {
+            let costs = timed(Phase::Costs, || -> Result<SparseCosts> {
                 let mut costs = SparseCosts::new(slots.len(), dets.len());
-                for (row, col, mut c) in iou_cost_pairs(&trk_xyxy, &det_xyxy, plus_one) {
+                let pairs = kernels::iou_cost_pairs(&self.backend, &trk_xyxy, &det_xyxy, plus_one)?;
+                for (row, col, mut c) in pairs {
                     if fuse {
                         c = fused(c, frame.scores[dets[col as usize]]);
                     }
@@ -138,8 +139,8 @@ impl ByteTrack {
                         costs.entries.push(Entry { row, col, cost });
                     }
                 }
-                costs
-            });
+                Ok(costs)
+            })?;
             let solver = &mut self.solver;
             return timed(Phase::Assign, || {
                 assign_with_limit_sparse(&costs, limit, solver)

@@ -4,7 +4,6 @@
 //! matrix decides how the assignment breaks ties.
 
 use crate::Result;
-use crate::association::cost::iou_cost_pairs;
 use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::{MotionModel, TrackBatch};
@@ -93,7 +92,7 @@ impl Store {
         }
         let (a, b) = (self.xyxy(&self.tracked), self.xyxy(&self.lost));
         let pairs: Vec<(usize, usize, f32)> = if backend.1 && thresh <= 1.0 {
-            iou_cost_pairs(&a, &b, plus_one)
+            kernels::iou_cost_pairs(backend.0, &a, &b, plus_one)?
                 .into_iter()
                 .map(|(p, q, c)| (p as usize, q as usize, c))
                 .collect()

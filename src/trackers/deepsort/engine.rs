@@ -31,6 +31,7 @@ use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::cmc::warp_or_identity;
 use crate::motion::{CHI2INV95, MotionModel, TrackBatch, XyahParams, apply_warp};
+use crate::trackers::kernels;
 use crate::trackers::lifecycle::{Lifecycle, TrackState};
 use crate::trackers::phases::{Phase, timed};
 use crate::trackers::{AssociationMode, FrameInput, TrackOutput};
@@ -148,11 +149,16 @@ impl Engine {
         timed(Phase::Predict, || {
             if let (Some(max), Some(warp)) = (self.params.max_warp_distance, input.warp) {
                 let warp = warp_or_identity(&warp, max);
+                let slots: Vec<usize> = self.tracks.iter().map(|t| t.slot).collect();
+                kernels::fetch(&self.backend, &mut self.batch, &slots)?;
                 for t in &self.tracks {
                     apply_warp(&mut self.batch, t.slot, &warp);
                 }
             }
-            self.backend.call(|b| b.predict(&mut self.batch))
+            self.backend.call(|b| b.predict(&mut self.batch))?;
+            // The gate (on the host, or the dense gating kernel) reads the covariances.
+            let slots: Vec<usize> = self.tracks.iter().map(|t| t.slot).collect();
+            kernels::fetch(&self.backend, &mut self.batch, &slots)
         })?;
         self.frame += 1;
         let assoc = timed(Phase::Assign, || self.associate(&dets))?;

@@ -165,7 +165,7 @@ impl OcSort {
     ) -> Result<Option<Vec<(usize, usize)>>> {
         let thr = self.cfg.iou_threshold;
         if self.sparse(dets.len(), boxes.len(), false, true) {
-            return rematch_sparse(dets, boxes, thr, &mut self.solver);
+            return rematch_sparse(&self.backend, dets, boxes, thr, &mut self.solver);
         }
         let sim = timed(Phase::Costs, || self.similarity(dets, boxes))?;
         let trks = boxes.len();
@@ -285,7 +285,14 @@ impl Tracker for OcSort {
         };
         let thr = self.cfg.iou_threshold;
         let first = if self.sparse(det_xyxy.len(), trk_xyxy.len(), true, false) {
-            associate_sparse(&det_xyxy, &trk_xyxy, thr, angle, &mut self.solver)?
+            associate_sparse(
+                &self.backend,
+                &det_xyxy,
+                &trk_xyxy,
+                thr,
+                angle,
+                &mut self.solver,
+            )?
         } else {
             let iou = timed(Phase::Costs, || {
                 kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)
@@ -344,6 +351,12 @@ impl Tracker for OcSort {
             self.backend
                 .call(|b| b.update(&mut self.batch, &updates, dets.tlwh, dets.scores))
         })?;
+        let freezing: Vec<usize> = u_trks
+            .iter()
+            .copied()
+            .filter(|&t| self.tracks[t].freezes_on_miss())
+            .collect();
+        kernels::fetch(&self.backend, &mut self.batch, &freezing)?;
         for &t in &u_trks {
             self.tracks[t].miss(&self.batch, t);
         }

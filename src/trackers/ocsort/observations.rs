@@ -92,8 +92,7 @@ impl ReUpdate {
         self.history_len += 1;
         self.last = match (self.observed, self.frozen.take(), self.last) {
             (false, Some(f), Some((z1, index1))) => {
-                *batch.mean_mut(slot) = f.mean;
-                *batch.cov_mut(slot) = f.cov;
+                batch.set_state(slot, f.mean, f.cov);
                 self.history_len = f.history_len.saturating_sub(1);
                 self.virtual_updates(batch, slot, (z1, index1), (z, index2))
             }
@@ -128,8 +127,7 @@ impl ReUpdate {
             let vz = [z1[0] + k * step[0], z1[1] + k * step[1], w * h, w / h];
             let (mut mean, mut cov) = (*batch.mean(slot), *batch.cov(slot));
             correct(&mut mean, &mut cov, vz, XYSR_R_VAR, CovUpdate::Joseph);
-            *batch.mean_mut(slot) = mean;
-            *batch.cov_mut(slot) = cov;
+            batch.set_state(slot, mean, cov);
             last = Some((vz, self.history_len));
             self.history_len += 1;
             if i + 1 != gap {
@@ -229,6 +227,12 @@ impl OcTrack {
         self.hit_streak += 1;
         self.score = det.score;
         self.oru.observe(batch, slot, det.tlwh);
+    }
+
+    /// Whether [`OcTrack::miss`] reads the filter's state (the first miss after an
+    /// observation freezes it): the caller fetches those tracks from a device first.
+    pub fn freezes_on_miss(&self) -> bool {
+        self.oru.observed
     }
 
     /// Records that the track went unmatched this frame.

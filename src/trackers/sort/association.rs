@@ -17,8 +17,9 @@
 
 use crate::Result;
 use crate::association::assignment::{Solver, linear_sum_assignment};
-use crate::association::cost::iou_pairs;
 use crate::association::sparse::{Entry, SparseCosts, unmatched};
+use crate::compute::SharedBackend;
+use crate::trackers::kernels;
 use crate::trackers::phases::{Phase, timed};
 
 /// Outcome of one SORT-style association between detections (rows) and tracks (columns).
@@ -72,8 +73,10 @@ pub(crate) fn associate(
 
 /// The sparse path, equal to [`associate`] with `cost = -(IoU + extra)` for a positive
 /// `threshold`: only the pairs of `det_xyxy x trk_xyxy` that overlap are looked at, and
-/// `extra(det, track)` (OC-SORT's direction term) is added to those pairs only.
+/// `extra(det, track)` (OC-SORT's direction term) is added to those pairs only. The pairs come
+/// from `backend` (on a GPU, found on the device).
 pub(crate) fn associate_sparse(
+    backend: &SharedBackend,
     det_xyxy: &[[f32; 4]],
     trk_xyxy: &[[f32; 4]],
     threshold: f32,
@@ -81,7 +84,9 @@ pub(crate) fn associate_sparse(
     solver: &mut Solver,
 ) -> Result<Association> {
     let (dets, tracks) = (det_xyxy.len(), trk_xyxy.len());
-    let (costs, sim) = timed(Phase::Costs, || overlap_costs(det_xyxy, trk_xyxy, extra));
+    let (costs, sim) = timed(Phase::Costs, || {
+        overlap_costs(backend, det_xyxy, trk_xyxy, extra)
+    })?;
     let listed = costs
         .entries
         .iter()
@@ -99,12 +104,15 @@ pub(crate) fn associate_sparse(
 /// OC-SORT's second rounds (BYTE, OCR) with IoU on the sparse path: `None` unless some pair's
 /// IoU exceeds `threshold`, else the max-IoU assignment's `(det, box)` pairs at or above it.
 pub(crate) fn rematch_sparse(
+    backend: &SharedBackend,
     det_xyxy: &[[f32; 4]],
     boxes: &[[f32; 4]],
     threshold: f32,
     solver: &mut Solver,
 ) -> Result<Option<Vec<(usize, usize)>>> {
-    let (costs, sim) = timed(Phase::Costs, || overlap_costs(det_xyxy, boxes, |_, _| 0.0));
+    let (costs, sim) = timed(Phase::Costs, || {
+        overlap_costs(backend, det_xyxy, boxes, |_, _| 0.0)
+    })?;
     if !sim.iter().any(|&v| v > threshold) {
         return Ok(None);
     }
@@ -116,11 +124,12 @@ pub(crate) fn rematch_sparse(
 
 /// The overlapping pairs with their cost `-(IoU + extra)` and, in the same order, their IoU.
 fn overlap_costs(
+    backend: &SharedBackend,
     det_xyxy: &[[f32; 4]],
     trk_xyxy: &[[f32; 4]],
     extra: impl Fn(usize, usize) -> f64,
-) -> (SparseCosts, Vec<f32>) {
-    let pairs = iou_pairs(det_xyxy, trk_xyxy, false);
+) -> Result<(SparseCosts, Vec<f32>)> {
+    let pairs = kernels::iou_pairs(backend, det_xyxy, trk_xyxy, false)?;
     let mut costs = SparseCosts::new(det_xyxy.len(), trk_xyxy.len());
     costs.entries = pairs
         .iter()
@@ -130,7 +139,7 @@ fn overlap_costs(
             cost: -(f64::from(v) + extra(d as usize, t as usize)),
         })
         .collect();
-    (costs, pairs.into_iter().map(|p| p.2).collect())
+    Ok((costs, pairs.into_iter().map(|p| p.2).collect()))
 }
 
 /// The assignment of every component (non-candidates weigh 0), keeping the pairs whose IoU

@@ -139,7 +139,14 @@ impl Tracker for Sort {
                 .mode
                 .sparse(&self.backend, det_xyxy.len(), trk_xyxy.len(), IOU_STAGE)
         {
-            associate_sparse(&det_xyxy, &trk_xyxy, thr, |_, _| 0.0, &mut self.solver)?
+            associate_sparse(
+                &self.backend,
+                &det_xyxy,
+                &trk_xyxy,
+                thr,
+                |_, _| 0.0,
+                &mut self.solver,
+            )?
         } else {
             let iou = timed(Phase::Costs, || {
                 kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)
@@ -224,17 +231,14 @@ pub(crate) fn retain_slots<T>(batch: &mut TrackBatch, tracks: &mut Vec<T>, keep:
     for r in 0..tracks.len() {
         if keep.get(r).copied().unwrap_or(true) {
             if w != r {
-                *batch.mean_mut(w) = *batch.mean(r);
-                *batch.cov_mut(w) = *batch.cov(r);
+                batch.move_slot(r, w);
                 tracks.swap(w, r);
             }
             w += 1;
         }
     }
     tracks.truncate(w);
-    while batch.len() > w {
-        batch.swap_remove(batch.len() - 1);
-    }
+    batch.truncate(w);
 }
 
 mod association;

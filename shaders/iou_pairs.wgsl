@@ -1,0 +1,237 @@
+// Sparse IoU on the device: every pair of finite boxes (a_i, b_j) with a positive IoU, found
+// through a uniform grid over the B boxes and compacted into a pair list, so that only the
+// pairs cross the bus (the device twin of `crowdsort::association::cost::iou_pairs`, the
+// uniform-grid candidate search of `crowdsort::geometry::BoxGrid`).
+//
+// Passes, all in one submission except the last: `bin_count` (each B box adds 1 to every
+// cell its extent covers), `scan` (exclusive prefix sum: cell starts), `bin_fill` (each B box
+// writes its index into those cells), `pair_count` (each A box counts its pairs), `scan` (row
+// starts), then `pair_write` (each A box writes its `(i, j, iou)` triples). A pair is counted
+// only in the cell of its reference point `(max(a.x1, b.x1), max(a.y1, b.y1))`, which lies
+// in both boxes' (padded) cell ranges whenever the boxes overlap: every pair once, none lost.
+// Within a row the order follows the atomic fill; the host sorts each row by `j`.
+// IoU mirrors `iou.wgsl` and `crowdsort::geometry::iou` operation by operation.
+
+struct Grid {
+    // Rows (A boxes) and columns (B boxes).
+    n_a: u32,
+    n_b: u32,
+    // Cells per axis.
+    dim_x: u32,
+    dim_y: u32,
+    origin_x: f32,
+    origin_y: f32,
+    inv_x: f32,
+    inv_y: f32,
+    // 0, or 1 for the cython_bbox "+1 pixel" convention.
+    pad: f32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
+}
+
+struct ScanLen {
+    len: u32,
+    pad0: u32,
+    pad1: u32,
+    pad2: u32,
+}
+
+@group(0) @binding(0) var<uniform> grid: Grid;
+@group(0) @binding(1) var<storage, read> boxes_a: array<vec4<f32>>;
+@group(0) @binding(2) var<storage, read> boxes_b: array<vec4<f32>>;
+@group(0) @binding(3) var<storage, read_write> cell_count: array<atomic<u32>>;
+@group(0) @binding(4) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(5) var<storage, read_write> items: array<u32>;
+@group(0) @binding(6) var<storage, read_write> row_count: array<u32>;
+@group(0) @binding(7) var<storage, read> row_start: array<u32>;
+// `(i, j, iou bits)` triples, three words each.
+@group(0) @binding(8) var<storage, read_write> pairs: array<u32>;
+
+// The scan's own bindings (`counts` in, `starts` out: `len + 1` entries).
+@group(0) @binding(9) var<uniform> scan_len: ScanLen;
+@group(0) @binding(10) var<storage, read> counts: array<u32>;
+@group(0) @binding(11) var<storage, read_write> starts: array<u32>;
+
+fn finite(b: vec4<f32>) -> bool {
+    return all(abs(b) <= vec4<f32>(3.40282347e38));
+}
+
+fn cell_of(v: f32, origin: f32, inv: f32, last: u32) -> i32 {
+    let c = floor((v - origin) * inv);
+    return i32(clamp(c, -1.0, f32(last) + 1.0));
+}
+
+// Cell range `[lo, hi]` of the span `[p, q + pad]` (either corner order) on one axis, or
+// `lo > hi` when it misses the grid.
+fn cell_range(p: f32, q: f32, origin: f32, inv: f32, dims: u32) -> vec2<i32> {
+    let last = dims - 1u;
+    let a = cell_of(min(p, q), origin, inv, last);
+    let b = cell_of(max(p, q) + grid.pad, origin, inv, last);
+    if (b < 0 || a > i32(last)) {
+        return vec2<i32>(1, 0);
+    }
+    return vec2<i32>(max(a, 0), min(b, i32(last)));
+}
+
+fn clamp_cell(v: f32, origin: f32, inv: f32, dims: u32) -> i32 {
+    return clamp(cell_of(v, origin, inv, dims - 1u), 0, i32(dims) - 1);
+}
+
+// Rust `f32::min` / `max`: a NaN operand yields the other one (boxes here are finite).
+fn rmin(a: f32, b: f32) -> f32 {
+    return select(select(b, a, a < b), a, b != b);
+}
+
+fn rmax(a: f32, b: f32) -> f32 {
+    return select(select(b, a, a > b), a, b != b);
+}
+
+fn iou(a: vec4<f32>, b: vec4<f32>) -> f32 {
+    let pad = grid.pad;
+    let iw = rmin(a.z, b.z) - rmax(a.x, b.x) + pad;
+    let ih = rmin(a.w, b.w) - rmax(a.y, b.y) + pad;
+    var inter = 0.0;
+    if (iw > 0.0 && ih > 0.0) {
+        inter = iw * ih;
+    }
+    let area_a = rmax(a.z - a.x + pad, 0.0) * rmax(a.w - a.y + pad, 0.0);
+    let area_b = rmax(b.z - b.x + pad, 0.0) * rmax(b.w - b.y + pad, 0.0);
+    let uni = area_a + area_b - inter;
+    var v = 0.0;
+    if (uni > 0.0) {
+        let r = inter / uni;
+        if (r >= 0.0) {
+            v = rmin(r, 1.0);
+        }
+    }
+    return v;
+}
+
+fn thread(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
+    return gid.x + gid.y * nwg.x * 64u;
+}
+
+@compute @workgroup_size(64)
+fn bin_count(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let j = thread(gid, nwg);
+    if (j >= grid.n_b || !finite(boxes_b[j])) {
+        return;
+    }
+    let b = boxes_b[j];
+    let rx = cell_range(b.x, b.z, grid.origin_x, grid.inv_x, grid.dim_x);
+    let ry = cell_range(b.y, b.w, grid.origin_y, grid.inv_y, grid.dim_y);
+    for (var cy = ry.x; cy <= ry.y; cy++) {
+        for (var cx = rx.x; cx <= rx.y; cx++) {
+            atomicAdd(&cell_count[u32(cy) * grid.dim_x + u32(cx)], 1u);
+        }
+    }
+}
+
+@compute @workgroup_size(64)
+fn bin_fill(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let j = thread(gid, nwg);
+    if (j >= grid.n_b || !finite(boxes_b[j])) {
+        return;
+    }
+    let b = boxes_b[j];
+    let rx = cell_range(b.x, b.z, grid.origin_x, grid.inv_x, grid.dim_x);
+    let ry = cell_range(b.y, b.w, grid.origin_y, grid.inv_y, grid.dim_y);
+    for (var cy = ry.x; cy <= ry.y; cy++) {
+        for (var cx = rx.x; cx <= rx.y; cx++) {
+            let c = u32(cy) * grid.dim_x + u32(cx);
+            // `cell_count` was reset to the cell starts before this pass: it is the cursor.
+            let at = atomicAdd(&cell_count[c], 1u);
+            items[at] = j;
+        }
+    }
+}
+
+// Visits the pairs of row `i`; writes them from `row_start[i]` when `write`, and returns
+// their number.
+fn visit(i: u32, write: bool) -> u32 {
+    let a = boxes_a[i];
+    if (!finite(a)) {
+        return 0u;
+    }
+    let rx = cell_range(a.x, a.z, grid.origin_x, grid.inv_x, grid.dim_x);
+    let ry = cell_range(a.y, a.w, grid.origin_y, grid.inv_y, grid.dim_y);
+    var k = 0u;
+    for (var cy = ry.x; cy <= ry.y; cy++) {
+        for (var cx = rx.x; cx <= rx.y; cx++) {
+            let c = u32(cy) * grid.dim_x + u32(cx);
+            for (var s = cell_start[c]; s < cell_start[c + 1u]; s++) {
+                let j = items[s];
+                let b = boxes_b[j];
+                let px = clamp_cell(max(a.x, b.x), grid.origin_x, grid.inv_x, grid.dim_x);
+                let py = clamp_cell(max(a.y, b.y), grid.origin_y, grid.inv_y, grid.dim_y);
+                if (px != cx || py != cy) {
+                    continue;
+                }
+                let v = iou(a, b);
+                if (v > 0.0) {
+                    if (write) {
+                        let at = 3u * (row_start[i] + k);
+                        pairs[at] = i;
+                        pairs[at + 1u] = j;
+                        pairs[at + 2u] = bitcast<u32>(v);
+                    }
+                    k++;
+                }
+            }
+        }
+    }
+    return k;
+}
+
+@compute @workgroup_size(64)
+fn pair_count(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread(gid, nwg);
+    if (i < grid.n_a) {
+        row_count[i] = visit(i, false);
+    }
+}
+
+@compute @workgroup_size(64)
+fn pair_write(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread(gid, nwg);
+    if (i < grid.n_a) {
+        visit(i, true);
+    }
+}
+
+var<workgroup> partial: array<u32, 256>;
+
+// Exclusive prefix sum of `counts[0..len]` into `starts[0..=len]` by one workgroup: each
+// thread sums a contiguous chunk, the 256 sums are scanned in shared memory, then each
+// thread writes its chunk's running sums.
+@compute @workgroup_size(256)
+fn scan(@builtin(local_invocation_index) t: u32) {
+    let len = scan_len.len;
+    let per = (len + 255u) / 256u;
+    let lo = min(t * per, len);
+    let hi = min(lo + per, len);
+    var sum = 0u;
+    for (var k = lo; k < hi; k++) {
+        sum += counts[k];
+    }
+    partial[t] = sum;
+    workgroupBarrier();
+    for (var off = 1u; off < 256u; off *= 2u) {
+        var v = 0u;
+        if (t >= off) {
+            v = partial[t - off];
+        }
+        workgroupBarrier();
+        partial[t] += v;
+        workgroupBarrier();
+    }
+    var run = partial[t] - sum;
+    for (var k = lo; k < hi; k++) {
+        starts[k] = run;
+        run += counts[k];
+    }
+    if (t == 255u) {
+        starts[len] = partial[255];
+    }
+}

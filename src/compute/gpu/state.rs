@@ -1,0 +1,564 @@
+//! Device-resident track state: each [`TrackBatch`]'s means and covariances live in device
+//! buffers between frames, so that a frame moves only what changed. Per call:
+//!
+//! * **sync** (in the call's own submission): slots the host moved (`TrackBatch::move_slot`,
+//!   `swap_remove`) are gathered on the device (`shaders/state_copy.wgsl`), slots the host wrote
+//!   (new tracks, host edits) are uploaded, nothing else;
+//! * **predict**: all tracks in place (the `kalman_predict.wgsl` kernel on the device
+//!   buffers), only the means come back (32 bytes a track instead of 288);
+//! * **update**: the matched tracks are gathered, updated (`kalman_update.wgsl`) and scattered
+//!   back in one submission; only their means come back;
+//! * **fetch**: the covariances of chosen tracks come back for host code that needs them
+//!   (camera-motion warps, host gating, OC-SORT's re-update).
+//!
+//! The host's [`TrackBatch`] records which slots' covariances are newer on the device
+//! (`Residency`), so that reading one without a fetch is caught in debug builds. Several
+//! batches (MultiStream, several trackers on one device) each keep their own buffers, found by
+//! the batch's token and dropped when the batch is.
+
+use std::sync::{Arc, Weak};
+
+use super::context::GpuContext;
+use super::devbuf::{DevBuf, bind_group, check_binding, dispatch, submit_read, write};
+use super::exec::Params;
+use super::{PredictSeg, le_words, model_code};
+use crate::GpuError;
+use crate::motion::{HOST, TrackBatch};
+
+/// Means and covariances read back for some slots.
+type Fetched = (Vec<[f32; 8]>, Vec<[f32; 64]>);
+
+/// An update's `(slot, detection)` matches with one measurement and confidence per match.
+pub(crate) type MatchInput<'a> = (&'a [(usize, usize)], &'a [[f32; 4]], &'a [f32]);
+
+/// One batch's device buffers and per-dispatch uniforms.
+struct DeviceState {
+    token: Weak<()>,
+    means: DevBuf,
+    covs: DevBuf,
+    alt: (DevBuf, DevBuf),
+    idx: DevBuf,
+    segs: DevBuf,
+    u_sync: wgpu::Buffer,
+    u_kernel: wgpu::Buffer,
+    /// Host-edited means (and their slots) scattered in after a sync's gather.
+    patch: (DevBuf, DevBuf),
+    u_patch: wgpu::Buffer,
+}
+
+/// The kernels a call runs (pipelines of the backend).
+pub(crate) struct Kernels<'a> {
+    /// `kalman_predict.wgsl`.
+    pub predict: &'a wgpu::ComputePipeline,
+    /// `kalman_update.wgsl`.
+    pub update: &'a wgpu::ComputePipeline,
+}
+
+/// Every resident batch of one device, and the scratch buffers of the calls.
+pub(crate) struct States {
+    gather: wgpu::ComputePipeline,
+    scatter: wgpu::ComputePipeline,
+    scatter_means: wgpu::ComputePipeline,
+    list: Vec<DeviceState>,
+    /// Scratch: index list, gathered means and covariances, measurements, confidences.
+    scratch: [DevBuf; 5],
+    u_copy: wgpu::Buffer,
+    u_kernel: wgpu::Buffer,
+    segs: DevBuf,
+    staging: DevBuf,
+}
+
+const IDX: usize = 0;
+const MEANS: usize = 1;
+const COVS: usize = 2;
+const MEAS: usize = 3;
+const CONF: usize = 4;
+
+fn uniform(ctx: &GpuContext, bytes: u64) -> wgpu::Buffer {
+    ctx.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("resident params"),
+        size: bytes,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+fn u32s(v: usize) -> Result<u32, GpuError> {
+    u32::try_from(v).map_err(|_| GpuError::Limits(format!("{v} tracks exceed u32")))
+}
+
+impl States {
+    /// Compile the copy kernels.
+    pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
+        let src = include_str!("../../../shaders/state_copy.wgsl");
+        let [gather, scatter, scatter_means] = super::pipelines::scoped(&ctx.device, || {
+            ["gather", "scatter", "scatter_means"]
+                .map(|e| super::pipeline(&ctx.device, "state copy", src, e))
+        })?;
+        Ok(Self {
+            gather,
+            scatter,
+            scatter_means,
+            list: Vec::new(),
+            scratch: [
+                DevBuf::storage("resident index"),
+                DevBuf::storage("gathered means"),
+                DevBuf::storage("gathered covariances"),
+                DevBuf::storage("measurements"),
+                DevBuf::storage("confidences"),
+            ],
+            u_copy: uniform(ctx, 16),
+            u_kernel: uniform(ctx, std::mem::size_of::<Params>() as u64),
+            segs: DevBuf::storage("resident segments"),
+            staging: DevBuf::readback("resident read-back"),
+        })
+    }
+
+    /// Whether `n` tracks fit one binding (else the backend uses its host path).
+    pub fn fits(ctx: &GpuContext, n: usize) -> bool {
+        (n as u64).saturating_mul(256) <= ctx.limits.max_storage_buffer_binding_size
+            && u32::try_from(n).is_ok()
+    }
+
+    /// The state of `batch` (created when new; entries of dropped batches are removed).
+    fn state(&mut self, ctx: &GpuContext, batch: &mut TrackBatch) -> Result<usize, GpuError> {
+        self.list.retain(|s| s.token.strong_count() > 0);
+        let (res, _, _) = batch.resident_parts();
+        if let Some(k) = self
+            .list
+            .iter()
+            .position(|s| std::ptr::eq(s.token.as_ptr(), Arc::as_ptr(&res.token)))
+        {
+            return Ok(k);
+        }
+        if res.stale.contains(&true) {
+            return Err(GpuError::Validation(
+                "track state is on another device".to_string(),
+            ));
+        }
+        res.origin.fill(HOST);
+        self.list.push(DeviceState {
+            token: Arc::downgrade(&res.token),
+            means: DevBuf::storage("resident means"),
+            covs: DevBuf::storage("resident covariances"),
+            alt: (
+                DevBuf::storage("resident means"),
+                DevBuf::storage("resident covariances"),
+            ),
+            idx: DevBuf::storage("resident origins"),
+            segs: DevBuf::storage("resident segment"),
+            u_sync: uniform(ctx, 16),
+            u_kernel: uniform(ctx, std::mem::size_of::<Params>() as u64),
+            patch: (
+                DevBuf::storage("patched slots"),
+                DevBuf::storage("patched means"),
+            ),
+            u_patch: uniform(ctx, 16),
+        });
+        Ok(self.list.len() - 1)
+    }
+
+    /// Records into `enc` what makes the device copy of `batch` current (see the module docs).
+    fn sync(
+        &mut self,
+        ctx: &GpuContext,
+        k: usize,
+        batch: &mut TrackBatch,
+        enc: &mut wgpu::CommandEncoder,
+    ) -> Result<(), GpuError> {
+        let (res, means, covs) = batch.resident_parts();
+        let n = means.len();
+        check_binding(ctx, "resident covariances", n as u64 * 256)?;
+        let st = &mut self.list[k];
+        let moved = res
+            .origin
+            .iter()
+            .enumerate()
+            .any(|(i, &o)| o != HOST && o as usize != i);
+        if moved {
+            st.alt.0.fit(ctx, n as u64 * 32, None)?;
+            st.alt.1.fit(ctx, n as u64 * 256, None)?;
+            st.idx.fit(ctx, n as u64 * 4, None)?;
+            write(ctx, st.idx.get()?, 0, bytemuck::cast_slice(&res.origin));
+            write(
+                ctx,
+                &st.u_sync,
+                0,
+                bytemuck::cast_slice(&[u32s(n)?, 0, 0, 0]),
+            );
+            let group = bind_group(
+                ctx,
+                &self.gather,
+                &[
+                    (0, &st.u_sync),
+                    (1, st.idx.get()?),
+                    (2, st.means.get()?),
+                    (3, st.covs.get()?),
+                    (4, st.alt.0.get()?),
+                    (5, st.alt.1.get()?),
+                ],
+            );
+            dispatch(ctx, enc, &self.gather, &group, n as u64)?;
+            std::mem::swap(&mut st.means, &mut st.alt.0);
+            std::mem::swap(&mut st.covs, &mut st.alt.1);
+        } else {
+            // Growing keeps the contents: that copy is submitted before this call's uploads.
+            let mut grow = ctx.device.create_command_encoder(&Default::default());
+            let size = |b: &DevBuf| b.get().map_or(0, wgpu::Buffer::size);
+            let old = (size(&st.means), size(&st.covs));
+            st.means.fit(ctx, n as u64 * 32, Some(&mut grow))?;
+            st.covs.fit(ctx, n as u64 * 256, Some(&mut grow))?;
+            let grew =
+                (old.0 > 0 && size(&st.means) != old.0) || (old.1 > 0 && size(&st.covs) != old.1);
+            if grew {
+                ctx.queue.submit([grow.finish()]);
+                ctx.traffic.submit();
+            }
+        }
+        let mut i = 0;
+        while i < n {
+            if res.origin[i] != HOST {
+                i += 1;
+                continue;
+            }
+            let s = i;
+            while i < n && res.origin[i] == HOST {
+                i += 1;
+            }
+            write(
+                ctx,
+                st.means.get()?,
+                s as u64 * 32,
+                bytemuck::cast_slice(&means[s..i]),
+            );
+            write(
+                ctx,
+                st.covs.get()?,
+                s as u64 * 256,
+                bytemuck::cast_slice(&covs[s..i]),
+            );
+        }
+        for (i, o) in res.origin.iter_mut().enumerate() {
+            *o = i as u32;
+        }
+        let patched: Vec<u32> = (0..n)
+            .filter(|&i| res.patched[i])
+            .map(|i| i as u32)
+            .collect();
+        if !patched.is_empty() {
+            let m = patched.len() as u64;
+            let rows: Vec<[f32; 8]> = patched.iter().map(|&i| means[i as usize]).collect();
+            st.patch.0.fit(ctx, m * 4, None)?;
+            st.patch.1.fit(ctx, m * 32, None)?;
+            write(ctx, st.patch.0.get()?, 0, bytemuck::cast_slice(&patched));
+            write(ctx, st.patch.1.get()?, 0, bytemuck::cast_slice(&rows));
+            write(
+                ctx,
+                &st.u_patch,
+                0,
+                bytemuck::cast_slice(&[u32s(patched.len())?, 0, 0, 0]),
+            );
+            let group = bind_group(
+                ctx,
+                &self.scatter_means,
+                &[
+                    (0, &st.u_patch),
+                    (1, st.patch.0.get()?),
+                    (2, st.patch.1.get()?),
+                    (4, st.means.get()?),
+                ],
+            );
+            dispatch(ctx, enc, &self.scatter_means, &group, m)?;
+            res.patched.fill(false);
+        }
+        Ok(())
+    }
+
+    /// Kalman predict of every track of every batch, one submission; only means come back.
+    pub fn predict(
+        &mut self,
+        ctx: &GpuContext,
+        kernels: &Kernels<'_>,
+        batches: &mut [TrackBatch],
+    ) -> Result<(), GpuError> {
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        let mut ks = Vec::with_capacity(batches.len());
+        for b in batches.iter_mut() {
+            let k = self.state(ctx, b)?;
+            self.sync(ctx, k, b, &mut enc)?;
+            let n = b.len();
+            let st = &mut self.list[k];
+            let (model, wp, wv, _) = model_code(b.model());
+            let seg = PredictSeg {
+                start: 0,
+                end: u32s(n)?,
+                model,
+                wp,
+                wv,
+                ..Default::default()
+            };
+            st.segs.fit(ctx, 32, None)?;
+            write(ctx, st.segs.get()?, 0, bytemuck::bytes_of(&seg));
+            let params = Params {
+                n: u32s(n)?,
+                nseg: 1,
+                ..Default::default()
+            };
+            write(ctx, &st.u_kernel, 0, bytemuck::bytes_of(&params));
+            if n > 0 {
+                let group = bind_group(
+                    ctx,
+                    kernels.predict,
+                    &[
+                        (0, &st.u_kernel),
+                        (1, st.segs.get()?),
+                        (2, st.means.get()?),
+                        (3, st.covs.get()?),
+                    ],
+                );
+                dispatch(ctx, &mut enc, kernels.predict, &group, n as u64)?;
+            }
+            ks.push(k);
+        }
+        let copies: Vec<(&wgpu::Buffer, u64, u64)> = ks
+            .iter()
+            .zip(batches.iter())
+            .filter(|(_, b)| !b.is_empty())
+            .map(|(&k, b)| Ok((self.list[k].means.get()?, 0, b.len() as u64 * 32)))
+            .collect::<Result<_, GpuError>>()?;
+        let got = submit_read(ctx, enc, &mut self.staging, &copies)?;
+        for (b, bytes) in batches.iter_mut().filter(|b| !b.is_empty()).zip(&got) {
+            let (res, means, _) = b.resident_parts();
+            let len = means.len() * 32;
+            bytemuck::cast_slice_mut::<[f32; 8], u8>(means).copy_from_slice(&bytes[..len]);
+            res.stale.fill(true);
+        }
+        Ok(())
+    }
+
+    /// Gathers the tracks `slots` (distinct) into the scratch buffers, runs `kernel` on them
+    /// (when given) and scatters them back, in one submission; returns their means, and their
+    /// covariances when `with_covs` (no kernel: a fetch).
+    fn on_slots(
+        &mut self,
+        ctx: &GpuContext,
+        batch: &mut TrackBatch,
+        slots: &[usize],
+        kernel: Option<(&wgpu::ComputePipeline, Params, bool)>,
+        with_covs: bool,
+    ) -> Result<Fetched, GpuError> {
+        let m = slots.len() as u64;
+        let k = self.state(ctx, batch)?;
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        self.sync(ctx, k, batch, &mut enc)?;
+        let idx: Vec<u32> = slots.iter().map(|&s| s as u32).collect();
+        let [bi, bm, bc, _, _] = &mut self.scratch;
+        bi.fit(ctx, m * 4, None)?;
+        bm.fit(ctx, m * 32, None)?;
+        bc.fit(ctx, m * 256, None)?;
+        write(ctx, bi.get()?, 0, bytemuck::cast_slice(&idx));
+        write(
+            ctx,
+            &self.u_copy,
+            0,
+            bytemuck::cast_slice(&[u32s(slots.len())?, 0, 0, 0]),
+        );
+        let st = &self.list[k];
+        let sc = &self.scratch;
+        let (idx_b, sm, scv) = (sc[IDX].get()?, sc[MEANS].get()?, sc[COVS].get()?);
+        let (dm, dc) = (st.means.get()?, st.covs.get()?);
+        let gather = bind_group(
+            ctx,
+            &self.gather,
+            &[
+                (0, &self.u_copy),
+                (1, idx_b),
+                (2, dm),
+                (3, dc),
+                (4, sm),
+                (5, scv),
+            ],
+        );
+        dispatch(ctx, &mut enc, &self.gather, &gather, m)?;
+        if let Some((pipe, params, predict)) = kernel {
+            write(ctx, &self.u_kernel, 0, bytemuck::bytes_of(&params));
+            let group = if predict {
+                bind_group(
+                    ctx,
+                    pipe,
+                    &[
+                        (0, &self.u_kernel),
+                        (1, self.segs.get()?),
+                        (2, sm),
+                        (3, scv),
+                    ],
+                )
+            } else {
+                bind_group(
+                    ctx,
+                    pipe,
+                    &[
+                        (0, &self.u_kernel),
+                        (1, sc[MEAS].get()?),
+                        (2, sc[CONF].get()?),
+                        (3, sm),
+                        (4, scv),
+                    ],
+                )
+            };
+            dispatch(ctx, &mut enc, pipe, &group, m)?;
+            let scatter = bind_group(
+                ctx,
+                &self.scatter,
+                &[
+                    (0, &self.u_copy),
+                    (1, idx_b),
+                    (2, sm),
+                    (3, scv),
+                    (4, dm),
+                    (5, dc),
+                ],
+            );
+            dispatch(ctx, &mut enc, &self.scatter, &scatter, m)?;
+        }
+        let mut copies = vec![(sm, 0, m * 32)];
+        if with_covs {
+            copies.push((scv, 0, m * 256));
+        }
+        let got = submit_read(ctx, enc, &mut self.staging, &copies)?;
+        let floats = |b: &[u8]| le_words(b).map(f32::from_bits).collect::<Vec<f32>>();
+        let means = floats(&got[0])
+            .chunks_exact(8)
+            .map(|c| c.try_into().unwrap_or([0.0; 8]))
+            .collect();
+        let covs = got
+            .get(1)
+            .map(|b| {
+                floats(b)
+                    .chunks_exact(64)
+                    .map(|c| c.try_into().unwrap_or([0.0; 64]))
+                    .collect()
+            })
+            .unwrap_or_default();
+        Ok((means, covs))
+    }
+
+    /// Kalman update of the matched `(slot, detection)` pairs on the device.
+    pub fn update(
+        &mut self,
+        ctx: &GpuContext,
+        kernels: &Kernels<'_>,
+        batch: &mut TrackBatch,
+        (matches, meas, conf): MatchInput<'_>,
+    ) -> Result<(), GpuError> {
+        if matches.is_empty() {
+            return Ok(());
+        }
+        let m = matches.len() as u64;
+        self.scratch[MEAS].fit(ctx, m * 16, None)?;
+        self.scratch[CONF].fit(ctx, m * 4, None)?;
+        write(
+            ctx,
+            self.scratch[MEAS].get()?,
+            0,
+            bytemuck::cast_slice(meas),
+        );
+        write(
+            ctx,
+            self.scratch[CONF].get()?,
+            0,
+            bytemuck::cast_slice(conf),
+        );
+        let (flag, wp, _, nsa) = model_code(batch.model());
+        let params = Params {
+            n: u32s(matches.len())?,
+            flag,
+            cols: u32::from(nsa),
+            f0: wp,
+            ..Default::default()
+        };
+        let slots: Vec<usize> = matches.iter().map(|p| p.0).collect();
+        let (means, _) = self.on_slots(
+            ctx,
+            batch,
+            &slots,
+            Some((kernels.update, params, false)),
+            false,
+        )?;
+        let (res, host, _) = batch.resident_parts();
+        for (&s, m) in slots.iter().zip(means) {
+            host[s] = m;
+            res.stale[s] = true;
+        }
+        Ok(())
+    }
+
+    /// Kalman predict of the tracks `slots` (distinct, in range) on the device.
+    pub fn predict_slots(
+        &mut self,
+        ctx: &GpuContext,
+        kernels: &Kernels<'_>,
+        batch: &mut TrackBatch,
+        slots: &[usize],
+    ) -> Result<(), GpuError> {
+        if slots.is_empty() {
+            return Ok(());
+        }
+        let (model, wp, wv, _) = model_code(batch.model());
+        let seg = PredictSeg {
+            start: 0,
+            end: u32s(slots.len())?,
+            model,
+            wp,
+            wv,
+            ..Default::default()
+        };
+        self.segs.fit(ctx, 32, None)?;
+        write(ctx, self.segs.get()?, 0, bytemuck::bytes_of(&seg));
+        let params = Params {
+            n: seg.end,
+            nseg: 1,
+            ..Default::default()
+        };
+        let (means, _) = self.on_slots(
+            ctx,
+            batch,
+            slots,
+            Some((kernels.predict, params, true)),
+            false,
+        )?;
+        let (res, host, _) = batch.resident_parts();
+        for (&s, m) in slots.iter().zip(means) {
+            host[s] = m;
+            res.stale[s] = true;
+        }
+        Ok(())
+    }
+
+    /// Brings the covariances of `slots` back to the host where the device's are newer.
+    pub fn fetch(
+        &mut self,
+        ctx: &GpuContext,
+        batch: &mut TrackBatch,
+        slots: &[usize],
+    ) -> Result<(), GpuError> {
+        let mut want: Vec<usize> = slots
+            .iter()
+            .copied()
+            .filter(|&s| !batch.cov_on_host(s))
+            .collect();
+        want.sort_unstable();
+        want.dedup();
+        if want.is_empty() {
+            return Ok(());
+        }
+        let (means, covs) = self.on_slots(ctx, batch, &want, None, true)?;
+        let (res, host_m, host_c) = batch.resident_parts();
+        for ((&s, m), c) in want.iter().zip(means).zip(covs) {
+            host_m[s] = m;
+            host_c[s] = c;
+            res.stale[s] = false;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,142 @@
+//! The device pair search (`Backend::iou_pairs` on the GPU, `shaders/iou_pairs.wgsl`) against
+//! the CPU's `association::cost::iou_pairs`: the same pairs in the same order, IoU values within
+//! 1e-6 relative (a few ULP: Vulkan allows 2.5 ULP on a division, and the shader compiler may
+//! fuse a multiply-add; measured: at most 1 ULP), on seeded crowds and on degenerate boxes (zero and negative
+//! extents, reversed corners, NaN and infinite coordinates, boxes far away and boxes covering
+//! the whole scene), both IoU conventions, empty inputs and 10,000 x 10,000 boxes; and that
+//! only the pairs come back (the bytes read back are counted).
+
+mod common;
+
+use crowdsort::association::cost::iou_pairs;
+use crowdsort::compute::{Backend, GpuBackend, GpuOptions};
+
+fn gpu() -> Option<GpuBackend> {
+    match GpuBackend::new(&GpuOptions::default()) {
+        Ok(g) => {
+            assert_eq!(g.adapter_info().backend, wgpu::Backend::Vulkan);
+            Some(g)
+        }
+        Err(e) => {
+            common::skip(&format!("no Vulkan adapter ({e})"));
+            None
+        }
+    }
+}
+
+/// splitmix64 values in `[0, 1)`.
+struct Rng(u64);
+
+impl Rng {
+    fn f(&mut self) -> f32 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let z = (self.0 ^ (self.0 >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        let z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+    }
+}
+
+/// `n` people-sized `xyxy` boxes in an `extent`-wide square; with `odd`, every 11th box is one
+/// of the degenerate kinds.
+fn boxes(rng: &mut Rng, n: usize, extent: f32, odd: bool) -> Vec<[f32; 4]> {
+    (0..n)
+        .map(|k| {
+            let (x, y) = (rng.f() * extent, rng.f() * extent);
+            let (w, h) = (2.0 + rng.f() * 40.0, 4.0 + rng.f() * 90.0);
+            let b = [x, y, x + w, y + h];
+            if !odd || k % 11 != 5 {
+                return b;
+            }
+            match (k / 11) % 9 {
+                0 => [x, y, x, y + h],
+                1 => [x + w, y, x, y + h],
+                2 => [x, y + h, x + w, y],
+                3 => [f32::NAN, y, x + w, y + h],
+                4 => [x, y, f32::INFINITY, y + h],
+                5 => [x + 1e5, y - 1e5, x + 1e5 + w, y - 1e5 + h],
+                6 => [-10.0, -10.0, extent + 10.0, extent + 10.0],
+                7 => [x, y, x + 0.5, y + 0.5],
+                _ => [x, y, x - 0.4, y + h],
+            }
+        })
+        .collect()
+}
+
+fn check(g: &mut GpuBackend, a: &[[f32; 4]], b: &[[f32; 4]], plus_one: bool, what: &str) {
+    let want = iou_pairs(a, b, plus_one);
+    let mut got = vec![(9, 9, 9.0)];
+    g.take_transfer_counts();
+    g.iou_pairs(a, b, plus_one, &mut got).expect("device pairs");
+    let n = g.take_transfer_counts().expect("GPU transfer counts");
+    assert_eq!(got.len(), want.len(), "{what}: number of pairs");
+    for (k, (x, y)) in got.iter().zip(&want).enumerate() {
+        assert!(
+            x.0 == y.0 && x.1 == y.1 && (x.2 - y.2).abs() <= 1e-6 * y.2,
+            "{what}: pair {k}: device {x:?}, cpu {y:?}"
+        );
+    }
+    if !a.is_empty() && b.iter().any(|r| r.iter().all(|v| v.is_finite())) {
+        // The pair count (4 bytes), then 12 bytes a pair when there are any: never a matrix.
+        let pairs_bytes = if want.is_empty() {
+            0
+        } else {
+            (want.len() as u64 * 12).next_multiple_of(4)
+        };
+        assert_eq!(n.down_bytes, 4 + pairs_bytes, "{what}: bytes read back");
+        assert_eq!(n.readbacks, 1 + u64::from(!want.is_empty()), "{what}");
+    }
+}
+
+#[test]
+fn device_pairs_equal_the_cpu_on_crowds_and_degenerate_boxes() {
+    let Some(mut g) = gpu() else { return };
+    let mut rng = Rng(7);
+    for (n_a, n_b, extent, odd) in [
+        (1, 1, 50.0, false),
+        (40, 60, 300.0, true),
+        (300, 250, 800.0, true),
+        (500, 500, 400.0, true),
+        (1000, 900, 2000.0, false),
+        (64, 2000, 1500.0, true),
+    ] {
+        let a = boxes(&mut rng, n_a, extent, odd);
+        let b = boxes(&mut rng, n_b, extent, odd);
+        for plus_one in [false, true] {
+            check(
+                &mut g,
+                &a,
+                &b,
+                plus_one,
+                &format!("{n_a}x{n_b} extent {extent} plus_one {plus_one}"),
+            );
+        }
+    }
+}
+
+#[test]
+fn device_pairs_handle_empty_and_non_finite_sides() {
+    let Some(mut g) = gpu() else { return };
+    let mut rng = Rng(11);
+    let a = boxes(&mut rng, 30, 200.0, true);
+    check(&mut g, &a, &[], false, "no columns");
+    check(&mut g, &[], &a, false, "no rows");
+    let nan = vec![[f32::NAN; 4]; 5];
+    check(&mut g, &a, &nan, false, "non-finite columns");
+    check(&mut g, &nan, &a, true, "non-finite rows");
+    let same = vec![[10.0, 10.0, 50.0, 90.0]; 20];
+    check(&mut g, &same, &same, false, "identical boxes");
+}
+
+#[test]
+fn device_pairs_equal_the_cpu_at_ten_thousand_boxes() {
+    let Some(mut g) = gpu() else { return };
+    let mut rng = Rng(3);
+    // About 10,000 people at crowd density: several overlaps per box.
+    let a = boxes(&mut rng, 10_000, 2500.0, true);
+    let b: Vec<[f32; 4]> = a
+        .iter()
+        .map(|r| [r[0] + 1.5, r[1] - 2.0, r[2] + 1.0, r[3] + 0.5])
+        .collect();
+    check(&mut g, &a, &b, false, "10k x 10k");
+    check(&mut g, &b, &a, true, "10k x 10k plus_one");
+}

@@ -1,0 +1,281 @@
+//! The device-resident track state of the GPU backend (`compute::gpu::state`): after every
+//! sequence of predicts, updates, subset predicts, removals, moves and new tracks the state
+//! fetched back equals the CPU reference (means and covariances within 1e-4 relative, as in
+//! `backend_parity.rs`), and the traffic is what the design promises: a predict reads back
+//! 32 bytes a track and uploads no track that the device already holds, an update reads back
+//! 32 bytes a match, moving tracks on the host uploads nothing but the slot map, and only new
+//! tracks go up whole (288 bytes).
+
+mod common;
+
+use crowdsort::compute::{Backend, GpuBackend, GpuOptions, TransferCounts};
+use crowdsort::motion::{MotionModel, TrackBatch, XyahParams};
+
+fn gpu() -> Option<GpuBackend> {
+    match GpuBackend::new(&GpuOptions::default()) {
+        Ok(g) => Some(g),
+        Err(e) => {
+            common::skip(&format!("no Vulkan adapter ({e})"));
+            None
+        }
+    }
+}
+
+fn boxes(n: usize, seed: usize) -> Vec<[f32; 4]> {
+    (0..n)
+        .map(|k| {
+            let u = |j: usize| crowdsort::compute::workload::unit(4 * (k + seed * 7919) + j);
+            [
+                1800.0 * u(0),
+                1000.0 * u(1),
+                10.0 + 80.0 * u(2),
+                20.0 + 160.0 * u(3),
+            ]
+        })
+        .collect()
+}
+
+fn start(model: MotionModel, n: usize) -> TrackBatch {
+    let mut b = TrackBatch::new(model);
+    for r in boxes(n, 0) {
+        b.push(r);
+    }
+    b
+}
+
+fn close(a: f32, b: f32) -> bool {
+    (a == b) || (a - b).abs() <= 1e-4 * a.abs().max(b.abs()).max(1.0)
+}
+
+fn assert_same(what: &str, g: &mut GpuBackend, got: &mut TrackBatch, want: &TrackBatch) {
+    let all: Vec<usize> = (0..got.len()).collect();
+    g.fetch(got, &all).expect("fetch");
+    assert_eq!(got.len(), want.len(), "{what}: length");
+    for i in 0..got.len() {
+        let (gm, wm) = (got.mean(i), want.mean(i));
+        let (gc, wc) = (got.cov(i), want.cov(i));
+        for (k, (a, b)) in gm.iter().zip(wm).enumerate() {
+            assert!(close(*a, *b), "{what}: slot {i} mean[{k}]: {a} vs {b}");
+        }
+        for (k, (a, b)) in gc.iter().zip(wc).enumerate() {
+            assert!(close(*a, *b), "{what}: slot {i} cov[{k}]: {a} vs {b}");
+        }
+    }
+}
+
+fn counts(g: &mut GpuBackend) -> TransferCounts {
+    g.take_transfer_counts().expect("GPU counts")
+}
+
+#[test]
+fn resident_predict_and_update_move_only_means() {
+    let Some(mut g) = gpu() else { return };
+    for model in [MotionModel::Xysr, MotionModel::Xyah(XyahParams::default())] {
+        let n = 1000;
+        let mut got = start(model, n);
+        let mut want = got.clone();
+        counts(&mut g);
+        g.predict(&mut got).expect("predict");
+        want.predict_all();
+        let c = counts(&mut g);
+        assert_eq!(
+            c.down_bytes,
+            n as u64 * 32,
+            "{model:?}: first predict reads back means only"
+        );
+        assert!(
+            c.up_bytes >= n as u64 * 288,
+            "{model:?}: first predict uploads the tracks"
+        );
+        assert!(
+            !got.cov_on_host(0),
+            "the covariance now lives on the device"
+        );
+        // The means are current on the host without a fetch.
+        for (gm, wm) in got.means().iter().zip(want.means()) {
+            assert!(
+                gm.iter().zip(wm).all(|(a, b)| close(*a, *b)),
+                "{model:?}: {gm:?} vs {wm:?}"
+            );
+        }
+
+        g.predict(&mut got).expect("predict");
+        want.predict_all();
+        let c = counts(&mut g);
+        assert_eq!(c.down_bytes, n as u64 * 32);
+        assert!(
+            c.up_bytes < 256,
+            "{model:?}: second predict uploads {} bytes",
+            c.up_bytes
+        );
+        assert_eq!(
+            (c.submits, c.readbacks),
+            (1, 1),
+            "{model:?}: one round trip"
+        );
+
+        let dets = boxes(n, 1);
+        let matches: Vec<(usize, usize)> = (0..n).step_by(10).map(|t| (t, (t * 7) % n)).collect();
+        let conf = vec![0.8; n];
+        g.update(&mut got, &matches, &dets, &conf).expect("update");
+        for &(t, d) in &matches {
+            want.update(t, dets[d], conf[d]);
+        }
+        let c = counts(&mut g);
+        assert_eq!(
+            c.down_bytes,
+            matches.len() as u64 * 32,
+            "{model:?}: update reads back matched means"
+        );
+        assert!(
+            c.up_bytes < matches.len() as u64 * 64,
+            "{model:?}: update uploads {}",
+            c.up_bytes
+        );
+        assert_same(&format!("{model:?} after update"), &mut g, &mut got, &want);
+    }
+}
+
+#[test]
+fn moves_removals_and_new_tracks_stay_on_the_device() {
+    let Some(mut g) = gpu() else { return };
+    let model = MotionModel::Xyah(XyahParams {
+        nsa: true,
+        ..Default::default()
+    });
+    let n = 500;
+    let mut got = start(model, n);
+    let mut want = got.clone();
+    g.predict(&mut got).expect("predict");
+    want.predict_all();
+    // Host bookkeeping of a tracker: remove, compact, add.
+    for b in [&mut got, &mut want] {
+        b.swap_remove(3);
+        b.move_slot(10, 5);
+        b.move_slot(n - 2, 11);
+        b.truncate(n - 3);
+        b.push([5.0, 6.0, 30.0, 60.0]);
+    }
+    counts(&mut g);
+    g.predict(&mut got).expect("predict after moves");
+    want.predict_all();
+    let c = counts(&mut g);
+    let len = (n - 2) as u64;
+    // The slot map (4 bytes a slot), one new track (288), parameters: no moved track goes up.
+    assert!(
+        c.up_bytes <= len * 4 + 288 + 256,
+        "uploaded {} bytes",
+        c.up_bytes
+    );
+    assert_eq!(c.down_bytes, len * 32);
+    assert_same("after moves", &mut g, &mut got, &want);
+
+    // A subset predict (ByteTrack's pool) and a partial fetch.
+    let slots: Vec<usize> = (0..got.len()).filter(|s| s % 3 == 0).collect();
+    g.predict_slots(&mut got, &slots).expect("predict_slots");
+    want.predict_slots(&slots);
+    g.fetch(&mut got, &[1, 2]).expect("fetch");
+    assert!(got.cov_on_host(1) && got.cov_on_host(2) && !got.cov_on_host(0));
+    assert_eq!(got.cov(1), want.cov(1));
+    assert_same("after predict_slots", &mut g, &mut got, &want);
+}
+
+#[test]
+fn batches_keep_their_own_device_state() {
+    let Some(mut g) = gpu() else { return };
+    let mut a = start(MotionModel::Xysr, 40);
+    let mut b = start(MotionModel::Xyah(XyahParams::default()), 70);
+    let (mut wa, mut wb) = (a.clone(), b.clone());
+    for _ in 0..3 {
+        g.predict_many(std::slice::from_mut(&mut a)).expect("a");
+        g.predict(&mut b).expect("b");
+        wa.predict_all();
+        wb.predict_all();
+        // A short-lived batch on the same device leaves nothing behind.
+        let mut tmp = start(MotionModel::Xysr, 5);
+        g.predict(&mut tmp).expect("tmp");
+    }
+    assert_same("batch a", &mut g, &mut a, &wa);
+    assert_same("batch b", &mut g, &mut b, &wb);
+    // A clone is a new host-only batch.
+    let mut c = a.clone();
+    g.predict(&mut c).expect("clone");
+    wa.predict_all();
+    assert_same("clone", &mut g, &mut c, &wa);
+}
+
+/// xorshift64*.
+struct Rng(u64);
+
+impl Rng {
+    fn below(&mut self, n: usize) -> usize {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 33) as usize % n.max(1)
+    }
+}
+
+#[test]
+fn a_tracker_like_frame_loop_equals_the_cpu_every_frame() {
+    let Some(mut g) = gpu() else { return };
+    for model in [MotionModel::Xysr, MotionModel::Xyah(XyahParams::default())] {
+        let mut rng = Rng(99);
+        // From one track up: the means and covariance buffers grow at different sizes.
+        let mut got = start(model, 1);
+        let mut want = got.clone();
+        for frame in 0..40 {
+            let what = format!("{model:?} frame {frame}");
+            g.predict(&mut got).expect("predict");
+            want.predict_all();
+            // Compaction as SORT's retain_slots does it.
+            let keep: Vec<bool> = (0..got.len()).map(|_| rng.below(10) != 0).collect();
+            let mut w = 0;
+            for (r, &k) in keep.iter().enumerate() {
+                if k {
+                    if w != r {
+                        got.move_slot(r, w);
+                        want.move_slot(r, w);
+                    }
+                    w += 1;
+                }
+            }
+            got.truncate(w);
+            want.truncate(w);
+            let dets = boxes(got.len() + 12, frame + 1);
+            let mut matches = Vec::new();
+            for t in 0..got.len() {
+                if rng.below(4) != 0 {
+                    matches.push((t, rng.below(dets.len())));
+                }
+            }
+            let conf = vec![0.7; dets.len()];
+            g.update(&mut got, &matches, &dets, &conf).expect("update");
+            for &(t, d) in &matches {
+                want.update(t, dets[d], conf[d]);
+            }
+            // ByteTrack's edit of a lost track's mean before predicting it.
+            if !got.is_empty() {
+                let s = rng.below(got.len());
+                got.mean_mut(s)[7] = 0.0;
+                want.mean_mut(s)[7] = 0.0;
+            }
+            for d in dets.iter().take(rng.below(12)) {
+                got.push(*d);
+                want.push(*d);
+            }
+            if rng.below(3) == 0 && got.len() > 2 {
+                let s = rng.below(got.len());
+                got.swap_remove(s);
+                want.swap_remove(s);
+            }
+            for (i, (a, b)) in got.means().iter().zip(want.means()).enumerate() {
+                assert!(
+                    a.iter().zip(b).all(|(x, y)| close(*x, *y)),
+                    "{what}: slot {i}: {a:?} vs {b:?}"
+                );
+            }
+        }
+        assert_same(&format!("{model:?} end"), &mut g, &mut got, &want);
+    }
+}
