@@ -20,26 +20,38 @@ use crate::compute::SharedBackend;
 use crate::{Error, Result};
 
 /// In [`AssociationMode::Auto`], stages of more pairs than this take the sparse path on every
-/// backend: on a GPU the host's candidate pairs are then cheaper than reading the matrix
-/// back, and a stage whose sparse form deviates from the official code (OC-SORT's first
-/// round) stays dense below it.
+/// backend, and a stage whose sparse form deviates from the official code (OC-SORT's first
+/// round) stays dense up to it.
 pub const DENSE_MAX_PAIRS: usize = 250_000;
 
-/// On the CPU, IoU stages of at most this many pairs stay dense in
-/// [`AssociationMode::Auto`]: below about 64 x 64 the grid costs more than the matrix
-/// (measured with SORT and ByteTrack on random walkers; MOT17's frames are smaller).
+/// IoU stages of at most this many pairs stay dense in [`AssociationMode::Auto`]: below about
+/// 64 x 64 the grid costs more than the matrix (measured on the CPU with SORT and ByteTrack on
+/// random walkers; MOT17's frames are smaller). Above it the sparse path wins on a GPU too:
+/// its pairs are found on the device, and solving the small components costs far less than
+/// reading back and solving the whole matrix.
 pub const CPU_IOU_DENSE_MAX_PAIRS: usize = 4096;
 
-/// The CPU crossover of an IoU stage, for [`AssociationMode::sparse`].
-pub const IOU_STAGE: Option<usize> = Some(CPU_IOU_DENSE_MAX_PAIRS);
+/// What a stage's costs are, which decides where [`AssociationMode::Auto`] takes the sparse
+/// path.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StageCost {
+    /// IoU or score-fused IoU: sparse above [`CPU_IOU_DENSE_MAX_PAIRS`] pairs on every backend.
+    Iou,
+    /// Mahalanobis-gated motion and appearance costs: always sparse on the CPU; on a GPU dense
+    /// (the gating and cosine kernels) up to [`DENSE_MAX_PAIRS`].
+    Gated,
+    /// A stage whose sparse form deviates from the official code: dense up to
+    /// [`DENSE_MAX_PAIRS`] on every backend.
+    Official,
+}
 
 /// Which path a tracker's association stages take. Both give the same tracks; see the
 /// module docs.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum AssociationMode {
-    /// On the CPU, sparse above each stage's crossover (appearance stages always, IoU stages
-    /// above [`CPU_IOU_DENSE_MAX_PAIRS`]); on a GPU backend dense (the cost matrices are GPU
-    /// kernels) up to [`DENSE_MAX_PAIRS`] pairs a stage, sparse above.
+    /// By [`StageCost`]: IoU stages sparse above [`CPU_IOU_DENSE_MAX_PAIRS`] pairs on every
+    /// backend, gated appearance stages always on the CPU and above [`DENSE_MAX_PAIRS`] on a
+    /// GPU (where the dense matrices are kernels).
     #[default]
     Auto,
     /// Always the dense `tracks x detections` matrices.
@@ -49,24 +61,23 @@ pub enum AssociationMode {
 }
 
 impl AssociationMode {
-    /// Whether a `rows x cols` stage running on `backend` takes the sparse path.
-    /// `cpu_above` is the stage's crossover on the CPU (sparse above that many pairs), or
-    /// `None` when its sparse form does not give the dense result: `Auto` then keeps it dense
-    /// up to [`DENSE_MAX_PAIRS`] pairs on every backend.
+    /// Whether a `rows x cols` stage of `cost` running on `backend` takes the sparse path.
     pub fn sparse(
         self,
         backend: &SharedBackend,
         rows: usize,
         cols: usize,
-        cpu_above: Option<usize>,
+        cost: StageCost,
     ) -> bool {
         let pairs = rows.saturating_mul(cols);
         match self {
             Self::Dense => false,
             Self::Sparse => true,
-            Self::Auto => {
-                pairs > DENSE_MAX_PAIRS || cpu_above.is_some_and(|m| pairs > m && backend.is_cpu())
-            }
+            Self::Auto => match cost {
+                StageCost::Iou => pairs > CPU_IOU_DENSE_MAX_PAIRS,
+                StageCost::Gated => backend.is_cpu() || pairs > DENSE_MAX_PAIRS,
+                StageCost::Official => pairs > DENSE_MAX_PAIRS,
+            },
         }
     }
 }

@@ -9,10 +9,12 @@
 //!
 //! Fallback (`auto`): when a call of the primary backend fails with [`Error::Gpu`], the
 //! handle prints the reason on stderr, replaces the primary backend by [`CpuBackend`] for
-//! every holder of the handle and runs the same call again on the CPU. Track state lives in
-//! the host's [`crate::motion::TrackBatch`] and the GPU backend writes its results back only
-//! after the whole call succeeded, so the retried call sees unchanged inputs and no track is
-//! lost. Non-GPU errors (invalid input) are returned unchanged.
+//! every holder of the handle and runs the same call again on the CPU. For this the GPU
+//! backend of `auto` keeps the track state in the host's [`crate::motion::TrackBatch`]
+//! ([`GpuOptions::host_state`]) and writes its results back only after the whole call
+//! succeeded, so the retried call sees unchanged inputs and no track is lost (`gpu` keeps the
+//! state on the device, faster, and fails with the device). Non-GPU errors (invalid input)
+//! are returned unchanged.
 
 use std::fmt;
 use std::str::FromStr;

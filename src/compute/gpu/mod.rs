@@ -6,14 +6,23 @@
 //! between calls of one pipeline). The context, the pipeline builder and the resident buffers
 //! are also the building blocks of the crate's other GPU code, which `compute` does not know.
 //!
-//! Data flow per call: the host gathers the rows a kernel needs (all tracks for predict,
-//! the matched tracks for update, the requested tracks for gating, the touched gallery
-//! rows for EMA) into struct-of-arrays `f32` slices, uploads them into the persistent
-//! slots, dispatches, and reads back only the outputs, which are scattered into the
-//! caller's [`TrackBatch`] / slices. [`TrackBatch`] lives on the host; predict keeps the
-//! concatenated state resident in two dedicated slots with a host shadow of their
-//! content, uploads only the tracks whose bytes changed since (host updates, new or moved
-//! slots; everything when the layout changed) and downloads the whole predicted state.
+//! Two data flows for the track state:
+//!
+//! * **On the device** (the default; `state`): each [`TrackBatch`]'s means and covariances
+//!   stay in device buffers between frames. A predict reads back only the means (32 bytes a
+//!   track), an update gathers, updates and scatters the matched tracks on the device and reads
+//!   back their means; the host's removals and moves become a gather on the device, its new
+//!   tracks and edits the only uploads. Host code that needs covariances (camera-motion warps,
+//!   the appearance trackers' gates, OC-SORT's re-update) asks for them with
+//!   [`Backend::fetch`](super::Backend::fetch).
+//! * **On the host** ([`GpuOptions::host_state`], what `--backend auto` uses so that a failing
+//!   device hands every track to the CPU): each call gathers the rows a kernel needs, uploads
+//!   them (predict only the tracks whose bytes changed) and writes the results back.
+//!
+//! Sparse IoU (`pairs`) runs on the device: a uniform grid built by counting sort, the IoU of
+//! candidate pairs only and a compacted pair list, so that a crowd's frame never moves a
+//! `tracks x detections` matrix. [`TransferCounts`] counts every byte and round trip.
+//!
 //! Detections are converted to measurements on the host with the CPU's own
 //! `MotionModel::measurement`: computed in WGSL, xysr areas of far-away boxes differed from
 //! the CPU by 2e-4 relative on lavapipe (the shader compiler may treat `(x + w) - x` as

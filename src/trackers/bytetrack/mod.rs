@@ -33,7 +33,7 @@ use track::{Store, Track};
 use crate::association::assignment::Solver;
 use crate::association::cost::{fuse_score, fused};
 use crate::association::limited::{LimitedAssignment, assign_with_limit, assign_with_limit_sparse};
-use crate::association::sparse::IOU_STAGE;
+use crate::association::sparse::StageCost;
 use crate::association::sparse::{Entry, SparseCosts};
 use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
@@ -124,7 +124,7 @@ impl ByteTrack {
         let plus_one = self.config.iou_plus_one;
         let sparse = self
             .mode
-            .sparse(&self.backend, slots.len(), dets.len(), IOU_STAGE);
+            .sparse(&self.backend, slots.len(), dets.len(), StageCost::Iou);
         if sparse && limit <= 1.0 {
             // A pair without overlap costs 1 (fused or not): never below a limit of at most 1.
             let costs = timed(Phase::Costs, || -> Result<SparseCosts> {
@@ -341,9 +341,12 @@ impl Tracker for ByteTrack {
         // `sub_stracks(lost, removed)` runs before this frame's removals are added).
         st.lost
             .retain(|&s| tracks[s].life.first_removed().is_none_or(|r| r >= f));
-        let sparse = self
-            .mode
-            .sparse(&self.backend, st.tracked.len(), st.lost.len(), IOU_STAGE);
+        let sparse = self.mode.sparse(
+            &self.backend,
+            st.tracked.len(),
+            st.lost.len(),
+            StageCost::Iou,
+        );
         let (thresh, plus_one) = (self.config.duplicate_thresh, self.config.iou_plus_one);
         timed(Phase::Costs, || {
             st.remove_duplicates((&self.backend, sparse), thresh, plus_one)

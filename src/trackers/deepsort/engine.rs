@@ -26,6 +26,7 @@ use crate::appearance::{Gallery, GalleryKind};
 use crate::association::assignment::Solver;
 use crate::association::cascade::{global_matching, matching_cascade};
 use crate::association::cost::{fuse_motion, gate_cost};
+use crate::association::sparse::StageCost;
 use crate::association::stage::{StageResult, min_cost_matching, min_cost_matching_sparse};
 use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
@@ -317,9 +318,12 @@ impl Engine {
     /// `tracks` and in `dets`. Dense matrices or, on the sparse path, candidate pairs
     /// ([`SparseFrame`]) feed the same stages.
     fn associate(&mut self, dets: &FrameDets) -> Result<StageResult> {
-        let sparse = self
-            .mode
-            .sparse(&self.backend, self.tracks.len(), dets.tlwh.len(), Some(0));
+        let sparse = self.mode.sparse(
+            &self.backend,
+            self.tracks.len(),
+            dets.tlwh.len(),
+            StageCost::Gated,
+        );
         let Self {
             params: p,
             tracks,

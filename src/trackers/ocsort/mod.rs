@@ -41,7 +41,7 @@ use super::sort::{
 };
 use super::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker, kernels};
 use crate::association::assignment::{Solver, linear_sum_assignment};
-use crate::association::sparse::CPU_IOU_DENSE_MAX_PAIRS;
+use crate::association::sparse::StageCost;
 use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::{MotionModel, TrackBatch};
@@ -143,7 +143,11 @@ impl OcSort {
                 &self.backend,
                 rows,
                 cols,
-                exact.then_some(CPU_IOU_DENSE_MAX_PAIRS),
+                if exact {
+                    StageCost::Iou
+                } else {
+                    StageCost::Official
+                },
             )
     }
 

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use super::phases::{Phase, timed};
 use super::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker, kernels};
 use crate::association::assignment::Solver;
-use crate::association::sparse::IOU_STAGE;
+use crate::association::sparse::StageCost;
 use crate::compute::SharedBackend;
 use crate::geometry::{tlwh_to_xyxy, xysr_to_xyxy};
 use crate::motion::{MotionModel, TrackBatch};
@@ -135,10 +135,12 @@ impl Tracker for Sort {
         let trk_xyxy = predicted_xyxy(&self.batch);
         let thr = self.cfg.iou_threshold;
         let a = if thr > 0.0
-            && self
-                .mode
-                .sparse(&self.backend, det_xyxy.len(), trk_xyxy.len(), IOU_STAGE)
-        {
+            && self.mode.sparse(
+                &self.backend,
+                det_xyxy.len(),
+                trk_xyxy.len(),
+                StageCost::Iou,
+            ) {
             associate_sparse(
                 &self.backend,
                 &det_xyxy,
