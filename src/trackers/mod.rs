@@ -24,7 +24,7 @@ pub mod strongsort;
 
 pub use crate::io::TrackOutput;
 pub use registry::{TrackerKind, build, parameters_help};
-pub use runner::{SequenceDetections, run_sequence, run_sequence_with};
+pub use runner::{SequenceDetections, run_sequence, run_sequence_until, run_sequence_with};
 
 /// The detections of one frame, as a tracker receives them.
 #[derive(Debug, Clone, Copy)]

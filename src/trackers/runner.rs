@@ -2,6 +2,8 @@
 //! frame (keeping file order inside a frame), feeds every frame `1..=seq_length` (empty ones
 //! too) and collects the outputs as MOTChallenge result rows.
 
+use std::ops::ControlFlow;
+
 use super::{Detections, FrameInput, Tracker};
 use crate::Result;
 use crate::io::MotRecord;
@@ -40,6 +42,21 @@ pub fn run_sequence_with(
     seq: &SequenceDetections,
     on_frame: &mut dyn FnMut(u32),
 ) -> Result<Vec<MotRecord>> {
+    let (rows, _) = run_sequence_until(tracker, seq, &mut |f| {
+        on_frame(f);
+        ControlFlow::Continue(())
+    })?;
+    Ok(rows)
+}
+
+/// As [`run_sequence_with`], stopping after the first frame for which `on_frame` returns
+/// [`ControlFlow::Break`] (a stop request): returns the rows of the frames run and how many
+/// frames that was (`seq.frames.len()` when it ran to the end).
+pub fn run_sequence_until(
+    tracker: &mut dyn Tracker,
+    seq: &SequenceDetections,
+    on_frame: &mut dyn FnMut(u32) -> ControlFlow<()>,
+) -> Result<(Vec<MotRecord>, u32)> {
     tracker.reset();
     let mut out = Vec::new();
     let (mut boxes, mut scores, mut emb) = (Vec::new(), Vec::new(), Vec::new());
@@ -97,9 +114,11 @@ pub fn run_sequence_with(
                 visibility: -1.0,
             });
         }
-        on_frame(input.frame);
+        if on_frame(input.frame).is_break() {
+            return Ok((out, input.frame));
+        }
     }
-    Ok(out)
+    Ok((out, seq.frames.len() as u32))
 }
 
 /// The row range `rows` covers when it is one ascending run of consecutive rows.

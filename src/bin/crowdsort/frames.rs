@@ -253,6 +253,21 @@ impl FrameReader {
         })
     }
 
+    /// Passes over the next `n` frames (image files unread, video frames decoded and dropped).
+    pub fn skip(&mut self, n: usize) -> Result<()> {
+        match self {
+            Self::Images(rest, _) => rest.truncate(rest.len().saturating_sub(n)),
+            Self::Video { .. } => {
+                for _ in 0..n {
+                    if self.next_frame()?.is_none() {
+                        break;
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// The next frame, or `None` at the end.
     pub fn next_frame(&mut self) -> Result<Option<RgbImage>> {
         match self {

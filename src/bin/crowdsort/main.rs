@@ -14,10 +14,12 @@ mod detect;
 mod eval;
 mod fit;
 mod frames;
+mod interrupt;
 mod kernels;
 mod outputs;
 mod plot;
 mod presets;
+mod resume;
 mod runtime_dir;
 mod source;
 mod synth;
@@ -75,6 +77,10 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
+            if let Some(stopped) = e.downcast_ref::<interrupt::Interrupted>() {
+                eprintln!("{stopped}");
+                return std::process::ExitCode::from(stopped.signal.exit_code());
+            }
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE
         }

@@ -2,6 +2,7 @@
 //! embeddings and camera warps from files), post-processes, writes `OUT_DIR/<SEQ>.txt`
 //! atomically, and optionally scores the result.
 
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -15,6 +16,8 @@ use indicatif::ProgressBar;
 
 use crate::backend::BackendArgs;
 use crate::eval::{self as eval_cmd, BenchmarkArg};
+use crate::interrupt::Stop;
+use crate::resume::Progress;
 use crate::{checks, frames, presets};
 
 /// The two forms of `crowdsort track`, shown in its usage line.
@@ -81,6 +84,13 @@ pub struct TrackArgs {
     /// Benchmark rules for `--eval`.
     #[arg(long, value_enum, default_value_t = BenchmarkArg::Mot17)]
     pub benchmark: BenchmarkArg,
+    /// Continue a run into the same --out that SIGINT or SIGTERM stopped (it printed the
+    /// command): the same options are required, complete sequences are kept as they are and
+    /// the others tracked from their first frame, so the files equal an uninterrupted run's.
+    /// With --source, the frames detected before the stop are not detected again (with
+    /// --save-frames or --save-video they are: drawing needs the frames).
+    #[arg(long)]
+    pub resume: bool,
     /// Compute backend.
     #[command(flatten)]
     pub compute: BackendArgs,
@@ -339,7 +349,10 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     }
     // With --dets, camera motion is computed from frames only when asked for.
     let cmc = cmc_method(args, CmcMethod::None)?;
-    let loaded = seqs
+    let mut progress = Progress::start(args, seqs.len())?;
+    progress.report_kept(&seqs);
+    let todo: Vec<&String> = seqs.iter().filter(|s| !progress.is_complete(s)).collect();
+    let loaded = todo
         .iter()
         .map(|name| {
             load_sequence(
@@ -353,9 +366,10 @@ pub fn run(args: &TrackArgs) -> Result<()> {
             .with_context(|| format!("sequence {name}"))
         })
         .collect::<Result<Vec<_>>>()?;
-    if loaded
-        .iter()
-        .all(|(_, seq)| seq.frames.iter().all(Vec::is_empty))
+    if !loaded.is_empty()
+        && loaded
+            .iter()
+            .all(|(_, seq)| seq.frames.iter().all(Vec::is_empty))
     {
         bail!(
             "no detections in any sequence of {} ({})",
@@ -364,21 +378,32 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         );
     }
     let backend = args.compute.open()?;
-    for (name, (info, seq)) in seqs.iter().zip(&loaded) {
+    let stop = Stop::install()?;
+    for (name, (info, seq)) in todo.into_iter().zip(&loaded) {
         let mut tracker =
             trackers::build(args.tracker, config.as_deref(), info.frame_rate, &backend)?;
         let bar = ProgressBar::new(u64::from(info.seq_length)).with_style(frames::progress_style());
         bar.set_prefix(name.clone());
-        let rows = trackers::run_sequence_with(tracker.as_mut(), seq, &mut |f| {
-            bar.set_position(u64::from(f))
+        let (rows, done) = trackers::run_sequence_until(tracker.as_mut(), seq, &mut |f| {
+            bar.set_position(u64::from(f));
+            match stop.signal() {
+                Some(_) if f < info.seq_length => ControlFlow::Break(()),
+                _ => ControlFlow::Continue(()),
+            }
         })
         .with_context(|| format!("sequence {name}"))?;
         bar.finish_and_clear();
         let rows = finish(rows, args).with_context(|| format!("sequence {name}"))?;
-        let out = args.out.join(format!("{name}.txt"));
+        let out = progress.result(name);
         io::write_results(&out, &rows)?;
+        if let Some(signal) = stop.signal().filter(|_| done < info.seq_length) {
+            let total = Some(u64::from(info.seq_length));
+            return Err(progress.stop(name, done, total, signal)?);
+        }
+        progress.complete(name)?;
         eprintln!("{}", summary(name, info.seq_length, &rows, &out));
     }
+    progress.finish();
     if let Some(gt) = &args.eval {
         let benchmark = args.benchmark.into();
         let (per_seq, combined) = eval_cmd::score(gt, &args.out, &seqs, benchmark, Split::Full, 0)?;

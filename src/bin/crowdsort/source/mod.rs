@@ -3,10 +3,12 @@
 //! `--detect-backend gpu|auto`), ReID embeddings for the trackers that use appearance
 //! (`crowdsort::appearance::reid`, crops on the same device), then the tracker; tracks are
 //! written as MOTChallenge results like `track --dets`. The threads are in [`pipeline`],
-//! the replayable inputs of `--features-out` in [`features`].
+//! the replayable inputs of `--features-out` in [`features`], the frames kept for `--resume`
+//! in [`replay`].
 
 mod features;
 mod pipeline;
+mod replay;
 
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -22,9 +24,11 @@ use crowdsort::motion::cmc::CmcMethod;
 use crate::detect::{self, Backend as DetectBackend, JpegArg};
 use crate::eval as eval_cmd;
 use crate::frames::{self, SourceInfo};
+use crate::interrupt::Stop;
+use crate::resume::Progress;
 use crate::track::TrackArgs;
 use crate::{checks, video_out};
-use pipeline::Models;
+use pipeline::{Models, Outcome, Resume};
 
 /// Detector options of `crowdsort track --source` (flattened into `TrackArgs`).
 #[derive(Args, Debug, Clone)]
@@ -191,16 +195,36 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         })
         .transpose()?;
     let backend = args.compute.open()?;
-    for info in &sources {
+    let mut progress = Progress::start(args, sources.len())?;
+    progress.report_kept(&names);
+    let stop = Stop::install()?;
+    let todo: Vec<&SourceInfo> = sources
+        .iter()
+        .filter(|i| !progress.is_complete(&i.name))
+        .collect();
+    for info in todo {
         let models = Models {
             detector: &mut detector,
             reid: reid.as_mut(),
             backend: &backend,
             cmc,
         };
-        pipeline::run_sequence(args, info, config.as_deref(), models)
-            .with_context(|| format!("sequence {}", info.name))?;
+        let dir = progress.partial_dir();
+        let resume = Resume {
+            stop: &stop,
+            dir: &dir,
+            stopped_at: progress.stopped_at(&info.name),
+        };
+        match pipeline::run_sequence(args, info, config.as_deref(), models, resume)
+            .with_context(|| format!("sequence {}", info.name))?
+        {
+            Outcome::Done => progress.complete(&info.name)?,
+            Outcome::Stopped { frames, signal } => {
+                return Err(progress.stop(&info.name, frames, info.frames, signal)?);
+            }
+        }
     }
+    progress.finish();
     if let Some(gt) = &args.eval {
         let benchmark = args.benchmark.into();
         let (per_seq, combined) =

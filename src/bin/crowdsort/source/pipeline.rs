@@ -4,6 +4,7 @@
 //! Frames travel through bounded channels, so ReID of frame k runs while the detector works
 //! on frame k+1 and memory stays bounded.
 
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 use std::thread;
@@ -16,10 +17,12 @@ use crowdsort::detect::{Detection, Detector, GpuDetect, Letterbox, RgbImage};
 use crowdsort::io::warps::Warp;
 use crowdsort::io::{self, MotRecord, TrackOutput};
 use crowdsort::motion::cmc::{CameraMotion, CmcConfig, CmcMethod};
-use crowdsort::trackers::{self, Detections, EmbedFilter, FrameInput};
+use crowdsort::trackers::{self, Detections, EmbedFilter, FrameInput, Tracker};
 
 use super::features::FeaturesOut;
+use super::replay::{Frame, Replay};
 use crate::frames::{self, FrameReader, SourceInfo};
+use crate::interrupt::{Signal, Stop};
 use crate::outputs::{Annotated, StageTimes, TrackLog, writer_thread};
 use crate::presets;
 use crate::track::{TrackArgs, finish};
@@ -103,10 +106,34 @@ fn reader_thread(
     }
 }
 
-/// Runs the detector on every prepared frame of `rx` into `tx`, sending the input buffers
-/// back on `recycle`. Stops at the first error (sent on) or when the receiver is gone.
+/// Passes over the `done` frames a resumed run has tracked already; the camera motion, when
+/// there is one, sees the last of them, against which the next frame's motion is measured.
+fn skip_done(
+    reader: &mut FrameReader,
+    done: u32,
+    camera: Option<CameraMotion>,
+) -> Result<Option<CameraMotion>> {
+    match camera {
+        Some(mut camera) if done > 0 => {
+            reader.skip(done as usize - 1)?;
+            if let Some(img) = reader.next_frame()? {
+                let (w, h) = img.dimensions();
+                camera.push(img.as_raw(), w, h)?;
+            }
+            Ok(Some(camera))
+        }
+        camera => {
+            reader.skip(done as usize)?;
+            Ok(camera)
+        }
+    }
+}
+
+/// Runs the detector on every prepared frame of `rx` (frames `first + 1, ..`) into `tx`,
+/// sending the input buffers back on `recycle`. Stops at the first error (sent on) or when the receiver is gone.
 fn detector_thread(
     detector: &mut Detector,
+    first: u32,
     rx: Receiver<Result<Prepared>>,
     recycle: SyncSender<Vec<f32>>,
     tx: SyncSender<Result<Detected>>,
@@ -115,7 +142,7 @@ fn detector_thread(
         let result = item.and_then(|p| {
             let (dets, t) = detector
                 .detect_prepared(&p.input, &p.lb)
-                .with_context(|| format!("frame {}", k + 1))?;
+                .with_context(|| format!("frame {}", first as usize + k + 1))?;
             let _ = recycle.try_send(p.input);
             let times = StageTimes {
                 decode: p.decode,
@@ -179,13 +206,82 @@ fn embed(
     Ok(())
 }
 
-/// Detects, describes and tracks one sequence and writes its outputs.
+/// What a sequence's frames go to: the tracker, its results and the records of its inputs.
+struct Sink {
+    tracker: Box<dyn Tracker>,
+    dim: usize,
+    features: Option<FeaturesOut>,
+    kept: Option<FeaturesOut>,
+    log: TrackLog,
+    rows: Vec<MotRecord>,
+    all_scores: Vec<f32>,
+    tracking: Duration,
+}
+
+impl Sink {
+    /// Records frame `frame`'s inputs and tracks it; returns the tracks reported.
+    fn track(&mut self, frame: u32, f: Frame<'_>) -> Result<Vec<TrackOutput>> {
+        self.all_scores.extend_from_slice(f.scores);
+        for out in [&mut self.features, &mut self.kept].into_iter().flatten() {
+            out.push(frame, f.size, f.tlwh, f.scores, f.emb, f.warp)?;
+        }
+        let t = Instant::now();
+        let input = FrameInput {
+            frame,
+            detections: Detections {
+                tlwh: f.tlwh,
+                scores: f.scores,
+                embeddings: (self.dim > 0).then_some(f.emb),
+                embedding_dim: self.dim,
+            },
+            warp: f.warp,
+        };
+        let tracks: Vec<TrackOutput> = self
+            .tracker
+            .update(&input)
+            .with_context(|| format!("frame {frame}"))?
+            .into_iter()
+            .filter(|t| t.tlwh.iter().all(|v| v.is_finite()) && t.tlwh[2] > 0.0 && t.tlwh[3] > 0.0)
+            .collect();
+        self.tracking += t.elapsed();
+        self.rows.extend(tracks.iter().map(|t| t.record(frame)));
+        self.log.push(frame, &tracks);
+        Ok(tracks)
+    }
+}
+
+/// How a sequence ended.
+pub enum Outcome {
+    /// Every frame was tracked.
+    Done,
+    /// A signal stopped it after `frames` frames.
+    Stopped {
+        /// Frames tracked.
+        frames: u32,
+        /// The signal.
+        signal: Signal,
+    },
+}
+
+/// Where a sequence's run may stop and what it resumes from.
+pub struct Resume<'a> {
+    /// The stop request.
+    pub stop: &'a Stop,
+    /// Where the inputs of the frames done are kept when the run stops (and read back).
+    pub dir: &'a Path,
+    /// The frames an earlier run tracked before it stopped in this sequence.
+    pub stopped_at: Option<u32>,
+}
+
+/// Detects, describes and tracks one sequence and writes its outputs; after a stop request,
+/// the outputs of the frames tracked so far.
 pub fn run_sequence(
     args: &TrackArgs,
     info: &SourceInfo,
     config: Option<&str>,
     models: Models<'_>,
-) -> Result<()> {
+    resume: Resume<'_>,
+) -> Result<Outcome> {
     let src = &args.input;
     let start = Instant::now();
     let Models {
@@ -198,31 +294,65 @@ pub fn run_sequence(
         CmcMethod::None => None,
         m => Some(CameraMotion::new(m, &CmcConfig::default())?),
     };
-    let mut tracker = trackers::build(args.tracker, config, info.frame_rate, backend)
+    let tracker = trackers::build(args.tracker, config, info.frame_rate, backend)
         .context("tracker configuration")?;
     let filter = tracker.appearance();
-    let reader = FrameReader::open(&info.list, src.jpeg_decoder.into())?;
     let annotate = src.save_frames.is_some() || src.save_video.is_some();
-    let mut features = src
-        .features_out
-        .as_ref()
-        .map(|dir| FeaturesOut::new(dir, info, reid.as_ref().map_or(0, |r| r.dim())))
-        .transpose()?;
+    // Annotated output needs every frame drawn, so those runs detect again from frame 1.
+    let replay = match resume.stopped_at {
+        Some(k) if !annotate => Replay::load(resume.dir, &info.name, k)?,
+        _ => None,
+    };
+    let dim = reid.as_ref().map_or(0, |r| r.dim());
+    let mut sink = Sink {
+        tracker,
+        dim,
+        features: src
+            .features_out
+            .as_ref()
+            .map(|dir| FeaturesOut::new(dir, info, dim))
+            .transpose()?,
+        kept: (!annotate)
+            .then(|| FeaturesOut::new(resume.dir, info, dim))
+            .transpose()?,
+        log: TrackLog::new(src.jsonl.is_some()),
+        rows: Vec::new(),
+        all_scores: Vec::new(),
+        tracking: Duration::ZERO,
+    };
     let bar = frames::progress_bar(info);
-    let mut times = StageTimes::default();
-    let mut log = TrackLog::new(src.jsonl.is_some());
-    let mut rows: Vec<MotRecord> = Vec::new();
-    let (mut tlwh, mut scores, mut emb) = (Vec::new(), Vec::new(), Vec::new());
-    let mut all_scores: Vec<f32> = Vec::new();
     let mut frame = 0u32;
+    if let Some(r) = &replay {
+        r.for_each(|f, inputs| {
+            sink.track(f, inputs)?;
+            bar.inc(1);
+            Ok(())
+        })?;
+        frame = r.frames();
+        eprintln!(
+            "{}: frames 1-{frame} tracked from the kept detections; detecting from frame {}",
+            info.name,
+            frame + 1
+        );
+    }
+    let mut reader = FrameReader::open(&info.list, src.jpeg_decoder.into())?;
+    let mut times = StageTimes::default();
+    let (mut tlwh, mut scores, mut emb) = (Vec::new(), Vec::new(), Vec::new());
+    let mut stopped = None;
     let drawn = thread::scope(|s| -> Result<Option<Result<Duration>>> {
         let (tx, rx) = sync_channel(2);
         let (recycle_tx, recycle_rx) = sync_channel(4);
         let (det_tx, det_rx) = sync_channel(2);
         let input_size = detector.input_size();
         let gpu = detector.gpu().cloned();
-        s.spawn(move || reader_thread(reader, input_size, gpu, camera, tx, recycle_rx));
-        s.spawn(move || detector_thread(detector, rx, recycle_tx, det_tx));
+        let first = frame;
+        s.spawn(move || match skip_done(&mut reader, first, camera) {
+            Ok(camera) => reader_thread(reader, input_size, gpu, camera, tx, recycle_rx),
+            Err(e) => {
+                let _ = tx.send(Err(e));
+            }
+        });
+        s.spawn(move || detector_thread(detector, first, rx, recycle_tx, det_tx));
         let (draw_tx, draw_rx) = sync_channel::<Annotated>(4);
         let writer = annotate.then(|| {
             let (frames_dir, video) = (src.save_frames.clone(), src.save_video.clone());
@@ -243,49 +373,33 @@ pub fn run_sequence(
                 tlwh.push(det.tlwh());
                 scores.push(det.score);
             }
-            all_scores.extend_from_slice(&scores);
-            let dim = match reid.as_deref_mut() {
-                Some(r) => {
-                    embed(r, &d.img, &tlwh, &scores, filter, &mut emb, &mut times)
-                        .with_context(|| format!("frame {frame}: ReID"))?;
-                    r.dim()
-                }
-                None => 0,
-            };
-            if let Some(f) = &mut features {
-                f.push(frame, d.img.dimensions(), &tlwh, &scores, &emb, d.warp)?;
+            if let Some(r) = reid.as_deref_mut() {
+                embed(r, &d.img, &tlwh, &scores, filter, &mut emb, &mut times)
+                    .with_context(|| format!("frame {frame}: ReID"))?;
             }
-            let t1 = Instant::now();
-            let input = FrameInput {
-                frame,
-                detections: Detections {
-                    tlwh: &tlwh,
-                    scores: &scores,
-                    embeddings: (dim > 0).then_some(emb.as_slice()),
-                    embedding_dim: dim,
-                },
+            let inputs = Frame {
+                size: d.img.dimensions(),
+                tlwh: &tlwh,
+                scores: &scores,
+                emb: &emb,
                 warp: d.warp,
             };
-            let tracks: Vec<TrackOutput> = tracker
-                .update(&input)
-                .with_context(|| format!("frame {frame}"))?
-                .into_iter()
-                .filter(|t| {
-                    t.tlwh.iter().all(|v| v.is_finite()) && t.tlwh[2] > 0.0 && t.tlwh[3] > 0.0
-                })
-                .collect();
-            let t2 = Instant::now();
-            times.tracking += t2 - t1;
-            rows.extend(tracks.iter().map(|t| t.record(frame)));
-            log.push(frame, &tracks);
+            let tracks = sink.track(frame, inputs)?;
             // A failed writer stops taking frames; tracking goes on and its error is
             // reported after the results are written.
+            let t = Instant::now();
             if drawing {
                 let img = d.img;
                 drawing = draw_tx.send(Annotated { frame, img, tracks }).is_ok();
             }
-            times.writing += t2.elapsed();
+            times.writing += t.elapsed();
             bar.inc(1);
+            let last = info.frames.is_some_and(|n| u64::from(frame) >= n);
+            if let Some(signal) = resume.stop.signal().filter(|_| !last) {
+                // Dropping the receiver ends the detector and reader threads.
+                stopped = Some(signal);
+                break;
+            }
         }
         drop(draw_tx);
         bar.finish_and_clear();
@@ -299,20 +413,24 @@ pub fn run_sequence(
     if frame == 0 {
         bail!("no frames decoded");
     }
+    times.tracking = sink.tracking;
     let t = Instant::now();
-    let rows = finish(rows, args)?;
+    let rows = finish(std::mem::take(&mut sink.rows), args)?;
     let out = args.out.join(format!("{}.txt", info.name));
     io::write_results(&out, &rows)?;
     if let Some(path) = &src.jsonl {
-        log.write(path)?;
+        sink.log.write(path)?;
     }
-    if let Some(f) = features {
+    if let Some(f) = sink.features {
         let dir = f.finish()?;
         eprintln!(
             "{}: detections and embeddings -> {}",
             info.name,
             dir.display()
         );
+    }
+    if let (Some(kept), Some(_)) = (sink.kept, stopped) {
+        kept.finish()?;
     }
     times.writing += t.elapsed();
     if let Some(spent) = drawn {
@@ -323,11 +441,22 @@ pub fn run_sequence(
             )
         })?;
     }
+    if let Some(signal) = stopped {
+        return Ok(Outcome::Stopped {
+            frames: frame,
+            signal,
+        });
+    }
     eprintln!("{}", crate::track::summary(&info.name, frame, &rows, &out));
-    let hint = presets::hint(args.tracker, config, args.config.as_deref(), &all_scores);
+    let hint = presets::hint(
+        args.tracker,
+        config,
+        args.config.as_deref(),
+        &sink.all_scores,
+    );
     if let Some(h) = hint {
         eprintln!("{h}");
     }
     times.print(frame, start.elapsed());
-    Ok(())
+    Ok(Outcome::Done)
 }
