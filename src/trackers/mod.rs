@@ -117,6 +117,19 @@ pub struct StageSpec {
     pub threshold: f32,
 }
 
+/// What a tracker holds between frames, for checking that it stays bounded over long streams
+/// (`crowdsort bench soak`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct StateSize {
+    /// Tracks held, in any state.
+    pub tracks: usize,
+    /// Of those, tracks not matched in the last frame (kept for re-identification).
+    pub lost: usize,
+    /// Samples kept per track, summed: appearance embeddings (DeepSORT's banks, StrongSORT's
+    /// EMA) or OC-SORT's observation history; 0 for trackers that keep none.
+    pub samples: usize,
+}
+
 /// A multi-object tracker that consumes one frame at a time.
 pub trait Tracker {
     /// The tracker's name, e.g. "bytetrack".
@@ -127,6 +140,8 @@ pub trait Tracker {
     fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>>;
     /// Forgets every track and restarts ids at 1.
     fn reset(&mut self);
+    /// What the tracker holds now.
+    fn state_size(&self) -> StateSize;
     /// Chooses the association path (dense matrices or sparse candidate pairs; the tracks
     /// are the same). The default is [`AssociationMode::Auto`].
     fn set_association(&mut self, mode: AssociationMode);

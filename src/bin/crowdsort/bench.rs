@@ -1,6 +1,6 @@
-//! `crowdsort bench trackers` (and the dispatch to `bench kernels`): tracker-only speed with
-//! detections preloaded, printed as a table that says which embeddings the appearance trackers
-//! ran on, and optionally written as JSON
+//! `crowdsort bench trackers` (and the dispatch to `bench kernels`, `scale` and `soak`):
+//! tracker-only speed with detections preloaded, printed as a table that says which embeddings
+//! the appearance trackers ran on, and optionally written as JSON
 //! `{"trackers": {NAME: {"fps", "frames", "seconds", "detections", "embeddings"}}}`.
 
 use std::path::PathBuf;
@@ -13,6 +13,7 @@ use crowdsort::trackers::{self, SequenceDetections, TrackerKind};
 use crate::backend::BackendArgs;
 use crate::bench_kernels::{self, BenchKernelsArgs};
 use crate::bench_scale::{self, BenchScaleArgs};
+use crate::bench_soak::{self, BenchSoakArgs};
 use crate::{table, track};
 
 /// Benchmarks.
@@ -24,6 +25,8 @@ pub enum BenchCommand {
     Kernels(BenchKernelsArgs),
     /// Tracker time per frame and peak memory against crowd size, on simulated crowds.
     Scale(BenchScaleArgs),
+    /// A long simulated stream through each tracker: memory, ids and speed per window.
+    Soak(BenchSoakArgs),
 }
 
 /// Arguments of `crowdsort bench trackers`.
@@ -75,6 +78,7 @@ pub fn run(cmd: &BenchCommand) -> Result<()> {
         BenchCommand::Trackers(args) => args,
         BenchCommand::Kernels(args) => return bench_kernels::run(args),
         BenchCommand::Scale(args) => return bench_scale::run(args),
+        BenchCommand::Soak(args) => return bench_soak::run(args),
     };
     let names = track::select_sequences(&args.dets, &args.det_file, args.seqs.as_deref())?;
     let mut seqs: Vec<(f64, SequenceDetections)> = Vec::new();

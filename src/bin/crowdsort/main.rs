@@ -6,6 +6,7 @@ mod bench;
 mod bench_kernels;
 mod bench_scale;
 mod bench_scale_plot;
+mod bench_soak;
 mod checks;
 mod cmc;
 mod demo;

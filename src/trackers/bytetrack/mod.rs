@@ -369,6 +369,14 @@ impl Tracker for ByteTrack {
         self.store.clear();
     }
 
+    fn state_size(&self) -> crate::trackers::StateSize {
+        crate::trackers::StateSize {
+            tracks: self.store.tracks.len(),
+            lost: self.store.lost.len(),
+            samples: 0,
+        }
+    }
+
     fn set_association(&mut self, mode: AssociationMode) {
         self.mode = mode;
     }

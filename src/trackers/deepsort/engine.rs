@@ -142,6 +142,20 @@ impl Engine {
         self.frame = 0;
     }
 
+    /// The tracks held, those not matched in the last frame, and the embeddings in their
+    /// galleries.
+    pub fn state_size(&self) -> crate::trackers::StateSize {
+        crate::trackers::StateSize {
+            tracks: self.tracks.len(),
+            lost: self
+                .tracks
+                .iter()
+                .filter(|t| t.life.frames_since_update(self.frame) > 0)
+                .count(),
+            samples: self.tracks.iter().map(|t| t.gallery.len()).sum(),
+        }
+    }
+
     /// Advances by one frame.
     pub fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>> {
         let dets = self.select(input)?;

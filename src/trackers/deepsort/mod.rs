@@ -156,6 +156,10 @@ impl Tracker for DeepSort {
         self.engine.reset();
     }
 
+    fn state_size(&self) -> crate::trackers::StateSize {
+        self.engine.state_size()
+    }
+
     fn set_association(&mut self, mode: AssociationMode) {
         self.engine.mode = mode;
     }

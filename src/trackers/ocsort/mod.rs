@@ -381,6 +381,14 @@ impl Tracker for OcSort {
         self.next_id = 1;
     }
 
+    fn state_size(&self) -> super::StateSize {
+        super::StateSize {
+            tracks: self.tracks.len(),
+            lost: self.tracks.iter().filter(|t| t.time_since_update > 0).count(),
+            samples: self.tracks.iter().map(OcTrack::observations).sum(),
+        }
+    }
+
     fn set_association(&mut self, mode: AssociationMode) {
         self.mode = mode;
     }

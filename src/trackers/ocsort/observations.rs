@@ -162,6 +162,11 @@ pub(crate) struct OcTrack {
 }
 
 impl OcTrack {
+    /// The number of observations kept (the recent ones the velocity and OCR read).
+    pub fn observations(&self) -> usize {
+        self.recent.len()
+    }
+
     /// A track started from `det` (its filter is initialised, but the detection is not yet an
     /// observation, as in the official code).
     pub fn new(id: u64, det: Observation, delta_t: u32) -> Self {

@@ -197,6 +197,14 @@ impl Tracker for Sort {
         self.next_id = 1;
     }
 
+    fn state_size(&self) -> super::StateSize {
+        super::StateSize {
+            tracks: self.tracks.len(),
+            lost: self.tracks.iter().filter(|t| t.time_since_update > 0).count(),
+            samples: 0,
+        }
+    }
+
     fn set_association(&mut self, mode: AssociationMode) {
         self.mode = mode;
     }

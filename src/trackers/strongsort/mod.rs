@@ -192,6 +192,10 @@ impl Tracker for StrongSort {
         self.engine.reset();
     }
 
+    fn state_size(&self) -> crate::trackers::StateSize {
+        self.engine.state_size()
+    }
+
     fn set_association(&mut self, mode: AssociationMode) {
         self.engine.mode = mode;
     }
