@@ -187,7 +187,7 @@ fn sigint_writes_the_frames_done_and_resume_equals_an_uninterrupted_run() {
 
 #[test]
 fn sigterm_writes_the_frames_done_and_resume_equals_an_uninterrupted_run() {
-    stop_and_resume("TERM", 143, "ocsort");
+    stop_and_resume("TERM", 143, "sort");
 }
 
 #[test]

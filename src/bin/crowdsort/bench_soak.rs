@@ -251,7 +251,12 @@ fn report(args: &BenchSoakArgs, results: &[Value]) -> Result<()> {
                     format!("{:.1}", rss_at(r, args.frames)),
                     format!("{:.1}", f(r, "peak_rss_mb")),
                     n(r, "max_id"),
-                    format!("{} / {} / {}", n(ps, "tracks"), n(ps, "lost"), n(ps, "samples")),
+                    format!(
+                        "{} / {} / {}",
+                        n(ps, "tracks"),
+                        n(ps, "lost"),
+                        n(ps, "samples")
+                    ),
                 ],
             )
         })

@@ -12,6 +12,7 @@ mod cmc;
 mod demo;
 mod demo_sheet;
 mod detect;
+mod dets;
 mod eval;
 mod fit;
 mod frames;

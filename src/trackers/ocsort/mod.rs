@@ -384,7 +384,11 @@ impl Tracker for OcSort {
     fn state_size(&self) -> super::StateSize {
         super::StateSize {
             tracks: self.tracks.len(),
-            lost: self.tracks.iter().filter(|t| t.time_since_update > 0).count(),
+            lost: self
+                .tracks
+                .iter()
+                .filter(|t| t.time_since_update > 0)
+                .count(),
             samples: self.tracks.iter().map(OcTrack::observations).sum(),
         }
     }

@@ -200,7 +200,11 @@ impl Tracker for Sort {
     fn state_size(&self) -> super::StateSize {
         super::StateSize {
             tracks: self.tracks.len(),
-            lost: self.tracks.iter().filter(|t| t.time_since_update > 0).count(),
+            lost: self
+                .tracks
+                .iter()
+                .filter(|t| t.time_since_update > 0)
+                .count(),
             samples: 0,
         }
     }

@@ -2,13 +2,14 @@
 //! pass: YOLOv8 detection (`crowdsort::detect`, letterbox and head decoding on the GPU with
 //! `--detect-backend gpu|auto`), ReID embeddings for the trackers that use appearance
 //! (`crowdsort::appearance::reid`, crops on the same device), then the tracker; tracks are
-//! written as MOTChallenge results like `track --dets`. The threads are in [`pipeline`],
-//! the replayable inputs of `--features-out` in [`features`], the frames kept for `--resume`
-//! in [`replay`].
+//! written as MOTChallenge results like `track --dets`. The threads are in [`pipeline`] and
+//! [`threads`], the replayable inputs of `--features-out` in [`features`], the frames kept for
+//! `--resume` in [`replay`].
 
 mod features;
 mod pipeline;
 mod replay;
+mod threads;
 
 use std::path::PathBuf;
 use std::sync::Arc;

@@ -1,170 +1,31 @@
 //! The threads of `crowdsort track --source`, so that each stage overlaps the others: a
-//! reader (decode, letterbox, camera motion), a detector (ONNX Runtime, head decoding, NMS) and the calling
-//! thread (ReID crops and embeddings, tracking, results), with a writer for annotated output.
+//! reader (decode, letterbox, camera motion) and a detector (ONNX Runtime, head decoding, NMS),
+//! both in [`super::threads`], and the calling thread (ReID crops and embeddings, tracking,
+//! results), with a writer for annotated output.
 //! Frames travel through bounded channels, so ReID of frame k runs while the detector works
 //! on frame k+1 and memory stays bounded.
 
 use std::path::Path;
-use std::sync::Arc;
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::mpsc::sync_channel;
 use std::thread;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use crowdsort::appearance::reid::ReidModel;
 use crowdsort::compute::SharedBackend;
-use crowdsort::detect::{Detection, Detector, GpuDetect, Letterbox, RgbImage};
-use crowdsort::io::warps::Warp;
+use crowdsort::detect::{Detection, Detector, RgbImage};
 use crowdsort::io::{self, MotRecord, TrackOutput};
 use crowdsort::motion::cmc::{CameraMotion, CmcConfig, CmcMethod};
 use crowdsort::trackers::{self, Detections, EmbedFilter, FrameInput, Tracker};
 
 use super::features::FeaturesOut;
 use super::replay::{Frame, Replay};
+use super::threads::{detector_thread, reader_thread, skip_done};
 use crate::frames::{self, FrameReader, SourceInfo};
 use crate::interrupt::{Signal, Stop};
 use crate::outputs::{Annotated, StageTimes, TrackLog, writer_thread};
 use crate::presets;
 use crate::track::{TrackArgs, finish};
-
-/// One decoded and letterboxed frame from the reader thread.
-struct Prepared {
-    img: RgbImage,
-    lb: Letterbox,
-    input: Vec<f32>,
-    warp: Option<Warp>,
-    decode: Duration,
-    preprocess: Duration,
-    cmc: Duration,
-}
-
-/// One frame with its detections, from the detector thread.
-struct Detected {
-    img: RgbImage,
-    dets: Vec<Detection>,
-    warp: Option<Warp>,
-    times: StageTimes,
-}
-
-/// Reads and preprocesses every frame of `source` into `tx` (letterbox, and the camera motion
-/// from the previous frame when `cmc` is given), reusing the input buffers sent back on
-/// `recycle`.
-fn reader_thread(
-    mut reader: FrameReader,
-    input_size: (u32, u32),
-    gpu: Option<Arc<GpuDetect>>,
-    mut cmc: Option<CameraMotion>,
-    tx: SyncSender<Result<Prepared>>,
-    recycle: Receiver<Vec<f32>>,
-) {
-    let (iw, ih) = input_size;
-    loop {
-        let t0 = Instant::now();
-        let img = match reader.next_frame() {
-            Ok(Some(img)) => img,
-            Ok(None) => return,
-            Err(e) => {
-                let _ = tx.send(Err(e));
-                return;
-            }
-        };
-        let t1 = Instant::now();
-        let mut input = recycle.try_recv().unwrap_or_default();
-        input.resize(3 * iw as usize * ih as usize, 0.0);
-        let (w, h) = img.dimensions();
-        let lb = Letterbox::new(w, h, iw, ih).and_then(|lb| {
-            match &gpu {
-                Some(g) => g.letterbox(&lb, img.as_raw(), &mut input)?,
-                None => lb.fill_chw(img.as_raw(), &mut input)?,
-            }
-            Ok(lb)
-        });
-        let t2 = Instant::now();
-        let warp = match &mut cmc {
-            Some(c) => c.push(img.as_raw(), w, h).map_err(anyhow::Error::from),
-            None => Ok(None),
-        };
-        let item = lb
-            .map_err(anyhow::Error::from)
-            .and_then(|lb| Ok((lb, warp?)))
-            .map(|(lb, warp)| Prepared {
-                img,
-                lb,
-                input,
-                warp,
-                decode: t1 - t0,
-                preprocess: t2 - t1,
-                cmc: if cmc.is_some() {
-                    t2.elapsed()
-                } else {
-                    Duration::ZERO
-                },
-            });
-        if tx.send(item).is_err() {
-            return;
-        }
-    }
-}
-
-/// Passes over the `done` frames a resumed run has tracked already; the camera motion, when
-/// there is one, sees the last of them, against which the next frame's motion is measured.
-fn skip_done(
-    reader: &mut FrameReader,
-    done: u32,
-    camera: Option<CameraMotion>,
-) -> Result<Option<CameraMotion>> {
-    match camera {
-        Some(mut camera) if done > 0 => {
-            reader.skip(done as usize - 1)?;
-            if let Some(img) = reader.next_frame()? {
-                let (w, h) = img.dimensions();
-                camera.push(img.as_raw(), w, h)?;
-            }
-            Ok(Some(camera))
-        }
-        camera => {
-            reader.skip(done as usize)?;
-            Ok(camera)
-        }
-    }
-}
-
-/// Runs the detector on every prepared frame of `rx` (frames `first + 1, ..`) into `tx`,
-/// sending the input buffers back on `recycle`. Stops at the first error (sent on) or when the receiver is gone.
-fn detector_thread(
-    detector: &mut Detector,
-    first: u32,
-    rx: Receiver<Result<Prepared>>,
-    recycle: SyncSender<Vec<f32>>,
-    tx: SyncSender<Result<Detected>>,
-) {
-    for (k, item) in rx.into_iter().enumerate() {
-        let result = item.and_then(|p| {
-            let (dets, t) = detector
-                .detect_prepared(&p.input, &p.lb)
-                .with_context(|| format!("frame {}", first as usize + k + 1))?;
-            let _ = recycle.try_send(p.input);
-            let times = StageTimes {
-                decode: p.decode,
-                preprocess: p.preprocess,
-                cmc: p.cmc,
-                inference: t.inference,
-                postprocess: t.postprocess,
-                ..StageTimes::default()
-            };
-            Ok(Detected {
-                img: p.img,
-                dets,
-                warp: p.warp,
-                times,
-            })
-        });
-        let failed = result.is_err();
-        if tx.send(result).is_err() || failed {
-            return;
-        }
-    }
-}
 
 /// The models and devices one `track --source` run shares across its sequences.
 pub struct Models<'a> {
