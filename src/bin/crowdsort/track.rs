@@ -2,6 +2,7 @@
 //! embeddings and camera warps from files), post-processes, writes `OUT_DIR/<SEQ>.txt`
 //! atomically, and optionally scores the result.
 
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
@@ -9,12 +10,15 @@ use clap::builder::{PossibleValue, PossibleValuesParser, TypedValueParser};
 use clap::{ArgGroup, Args};
 use crowdsort::eval::Split;
 use crowdsort::io::{self, MotRecord};
-use crowdsort::motion::cmc::{CmcConfig, CmcMethod};
-use crowdsort::trackers::{self, SequenceDetections, TrackerKind, postprocess};
+use crowdsort::motion::cmc::CmcMethod;
+use crowdsort::trackers::{self, TrackerKind, postprocess};
 use indicatif::ProgressBar;
 
 use crate::backend::BackendArgs;
+pub use crate::dets::{load_sequence, select_sequences};
 use crate::eval::{self as eval_cmd, BenchmarkArg};
+use crate::interrupt::Stop;
+use crate::resume::Progress;
 use crate::{checks, frames, presets};
 
 /// The two forms of `crowdsort track`, shown in its usage line.
@@ -81,6 +85,13 @@ pub struct TrackArgs {
     /// Benchmark rules for `--eval`.
     #[arg(long, value_enum, default_value_t = BenchmarkArg::Mot17)]
     pub benchmark: BenchmarkArg,
+    /// Continue a run into the same --out that SIGINT or SIGTERM stopped (it printed the
+    /// command): the same options are required, complete sequences are kept as they are and
+    /// the others tracked from their first frame, so the files equal an uninterrupted run's.
+    /// With --source, the frames detected before the stop are not detected again (with
+    /// --save-frames or --save-video they are: drawing needs the frames).
+    #[arg(long)]
+    pub resume: bool,
     /// Compute backend.
     #[command(flatten)]
     pub compute: BackendArgs,
@@ -187,116 +198,6 @@ pub fn distinct_ids(rows: &[MotRecord]) -> usize {
     ids.len()
 }
 
-/// Sequence folders of `dir` holding `det_file` (or the named ones, which must).
-pub fn select_sequences(
-    dir: &Path,
-    det_file: &Path,
-    seqs: Option<&[String]>,
-) -> Result<Vec<String>> {
-    if !dir.is_dir() {
-        bail!("detection folder {} does not exist", dir.display());
-    }
-    if let Some(named) = seqs {
-        for s in named {
-            let f = dir.join(s).join(det_file);
-            if !f.is_file() {
-                bail!("sequence {s}: detection file {} not found", f.display());
-            }
-        }
-        return Ok(named.to_vec());
-    }
-    let mut found: Vec<String> = std::fs::read_dir(dir)
-        .with_context(|| format!("reading {}", dir.display()))?
-        .filter_map(|e| e.ok())
-        .filter(|e| e.path().join(det_file).is_file() && e.path().join("seqinfo.ini").is_file())
-        .map(|e| e.file_name().to_string_lossy().into_owned())
-        .collect();
-    found.sort();
-    if found.is_empty() {
-        let without_seqinfo: Vec<String> = std::fs::read_dir(dir)
-            .with_context(|| format!("reading {}", dir.display()))?
-            .filter_map(|e| e.ok())
-            .filter(|e| e.path().join(det_file).is_file())
-            .map(|e| e.file_name().to_string_lossy().into_owned())
-            .collect();
-        if let Some(first) = without_seqinfo.first() {
-            bail!(
-                "{}: no seqinfo.ini (each sequence folder needs one beside {}; {} folder(s) \
-                 lack it)",
-                dir.join(first).display(),
-                det_file.display(),
-                without_seqinfo.len()
-            );
-        }
-        bail!(
-            "no sequence folder of {} has {}",
-            dir.display(),
-            det_file.display()
-        );
-    }
-    Ok(found)
-}
-
-/// Loads one sequence's detections (and embeddings / warps when asked for).
-pub fn load_sequence(
-    dir: &Path,
-    det_file: &Path,
-    features: Option<&Path>,
-    warps: Option<&Path>,
-    cmc: CmcMethod,
-    min_score: Option<f32>,
-) -> Result<(io::SeqInfo, SequenceDetections)> {
-    let info = io::read_seqinfo(&dir.join("seqinfo.ini"))?;
-    let det_path = dir.join(det_file);
-    let records = io::mot::read_detections_in(&det_path, info.seq_length)?;
-    if records.is_empty() {
-        eprintln!("warning: {} holds no detections", det_path.display());
-    }
-    let mut seq = SequenceDetections::from_records(&records, info.seq_length, None)?;
-    if let Some(f) = features {
-        let npy = dir.join(f);
-        io::npy::attach_embeddings(&mut seq, io::npy::read_npy_f32(&npy)?)
-            .with_context(|| format!("{} for {}", npy.display(), det_path.display()))?;
-    }
-    match (warps, cmc) {
-        (Some(w), _) => {
-            seq.warps = Some(io::warps::read_warps(
-                &dir.join(w),
-                &info.name,
-                info.seq_length,
-            )?);
-        }
-        (None, CmcMethod::None) => {}
-        (None, method) => seq.warps = Some(frame_warps(dir, &info, method)?),
-    }
-    if let Some(m) = min_score {
-        seq.drop_below(m);
-    }
-    Ok((info, seq))
-}
-
-/// The camera motion of the sequence in `dir`, estimated by `method` from its frames
-/// (`<imDir>` of `seqinfo.ini`, one image per frame).
-fn frame_warps(
-    dir: &Path,
-    info: &io::SeqInfo,
-    method: CmcMethod,
-) -> Result<Vec<Option<io::warps::Warp>>> {
-    let frames = dir.join(&info.im_dir);
-    let files = io::list_images(&frames)
-        .with_context(|| format!("--cmc {method}: the frames of {}", info.name))?;
-    if files.len() != info.seq_length as usize {
-        bail!(
-            "--cmc {method}: {} holds {} images, seqinfo.ini says seqLength={}",
-            frames.display(),
-            files.len(),
-            info.seq_length
-        );
-    }
-    let prefix = format!("{} cmc", info.name);
-    crate::cmc::warps_with_progress(&files, method, &CmcConfig::default(), prefix)
-}
-
 /// Applies `--post` and the output filter to one sequence's rows.
 pub fn finish(rows: Vec<MotRecord>, args: &TrackArgs) -> Result<Vec<MotRecord>> {
     let rows = match args.post.as_str() {
@@ -339,7 +240,10 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     }
     // With --dets, camera motion is computed from frames only when asked for.
     let cmc = cmc_method(args, CmcMethod::None)?;
-    let loaded = seqs
+    let mut progress = Progress::start(args, seqs.len())?;
+    progress.report_kept(&seqs);
+    let todo: Vec<&String> = seqs.iter().filter(|s| !progress.is_complete(s)).collect();
+    let loaded = todo
         .iter()
         .map(|name| {
             load_sequence(
@@ -353,9 +257,10 @@ pub fn run(args: &TrackArgs) -> Result<()> {
             .with_context(|| format!("sequence {name}"))
         })
         .collect::<Result<Vec<_>>>()?;
-    if loaded
-        .iter()
-        .all(|(_, seq)| seq.frames.iter().all(Vec::is_empty))
+    if !loaded.is_empty()
+        && loaded
+            .iter()
+            .all(|(_, seq)| seq.frames.iter().all(Vec::is_empty))
     {
         bail!(
             "no detections in any sequence of {} ({})",
@@ -364,21 +269,32 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         );
     }
     let backend = args.compute.open()?;
-    for (name, (info, seq)) in seqs.iter().zip(&loaded) {
+    let stop = Stop::install()?;
+    for (name, (info, seq)) in todo.into_iter().zip(&loaded) {
         let mut tracker =
             trackers::build(args.tracker, config.as_deref(), info.frame_rate, &backend)?;
         let bar = ProgressBar::new(u64::from(info.seq_length)).with_style(frames::progress_style());
         bar.set_prefix(name.clone());
-        let rows = trackers::run_sequence_with(tracker.as_mut(), seq, &mut |f| {
-            bar.set_position(u64::from(f))
+        let (rows, done) = trackers::run_sequence_until(tracker.as_mut(), seq, &mut |f| {
+            bar.set_position(u64::from(f));
+            match stop.signal() {
+                Some(_) if f < info.seq_length => ControlFlow::Break(()),
+                _ => ControlFlow::Continue(()),
+            }
         })
         .with_context(|| format!("sequence {name}"))?;
         bar.finish_and_clear();
         let rows = finish(rows, args).with_context(|| format!("sequence {name}"))?;
-        let out = args.out.join(format!("{name}.txt"));
+        let out = progress.result(name);
         io::write_results(&out, &rows)?;
+        if let Some(signal) = stop.signal().filter(|_| done < info.seq_length) {
+            let total = Some(u64::from(info.seq_length));
+            return Err(progress.stop(name, done, total, signal)?);
+        }
+        progress.complete(name)?;
         eprintln!("{}", summary(name, info.seq_length, &rows, &out));
     }
+    progress.finish();
     if let Some(gt) = &args.eval {
         let benchmark = args.benchmark.into();
         let (per_seq, combined) = eval_cmd::score(gt, &args.out, &seqs, benchmark, Split::Full, 0)?;
