@@ -57,6 +57,10 @@ pub struct BenchScaleArgs {
     /// Write a log-log plot of ms per frame against objects here (SVG).
     #[arg(long, value_name = "F.svg")]
     pub plot: Option<PathBuf>,
+    /// Write a log-log plot of the host-device bytes per frame (up + down) of the GPU
+    /// backends against objects here (SVG).
+    #[arg(long, value_name = "F.svg")]
+    pub transfers_plot: Option<PathBuf>,
     /// Internal: run one `TRACKER/BACKEND/OBJECTS` configuration and print its JSON line.
     #[arg(long, hide = true, value_name = "T/B/N")]
     pub one: Option<String>,
@@ -356,6 +360,7 @@ fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
     print_transfers(results);
     let mut exponents = serde_json::Map::new();
     let mut series = Vec::new();
+    let mut traffic = Vec::new();
     for t in &args.tracker {
         for b in &args.backend {
             let pts: Vec<(f64, f64)> = results
@@ -378,7 +383,23 @@ fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
                 );
                 exponents.insert(format!("{}/{b}", t.name()), json!(e));
             }
-            series.push((format!("{} {b}", t.name()), b.starts_with("gpu"), pts));
+            series.push((format!("{} {b}", t.name()), bench_scale_plot::style(b), pts));
+            let bytes: Vec<(f64, f64)> = results
+                .iter()
+                .filter(|r| r["tracker"] == t.name() && r["backend"] == b.as_str())
+                .filter_map(|r| {
+                    let x = &r["transfers_per_frame"];
+                    let kib = (x["up_bytes"].as_f64()? + x["down_bytes"].as_f64()?) / 1024.0;
+                    Some((f(r, "objects"), kib))
+                })
+                .collect();
+            if !bytes.is_empty() {
+                traffic.push((
+                    format!("{} {b}", t.name()),
+                    bench_scale_plot::style(b),
+                    bytes,
+                ));
+            }
         }
         let ms_of = |b: &str, n: usize| {
             results
@@ -403,7 +424,22 @@ fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
         println!("wrote {}", path.display());
     }
     if let Some(path) = &args.plot {
-        let svg = bench_scale_plot::svg(&series, &devices.join(", "));
+        let title = "Tracker time per frame against crowd size (log-log)";
+        let svg = bench_scale_plot::svg(&series, title, "ms per frame", &devices.join(", "));
+        crowdsort::io::write_atomic(path, svg.as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.transfers_plot {
+        if traffic.is_empty() {
+            bail!("--transfers-plot needs a GPU backend in --backend");
+        }
+        let title = "Host-device traffic per frame against crowd size (log-log)";
+        let svg = bench_scale_plot::svg(
+            &traffic,
+            title,
+            "KiB per frame (up + down)",
+            &devices.join(", "),
+        );
         crowdsort::io::write_atomic(path, svg.as_bytes())?;
         println!("wrote {}", path.display());
     }

@@ -1,6 +1,7 @@
-//! The log-log SVG plot of `crowdsort bench scale`: milliseconds per frame against objects
-//! per frame, one line per tracker and backend (GPU dashed), the legend beside the plot area
-//! and the devices named once in the title.
+//! The log-log SVG plots of `crowdsort bench scale`: milliseconds (or bytes moved) per frame
+//! against objects per frame, one line per tracker and backend (a line style per backend:
+//! CPU solid, GPU dashed, the host-state GPU path dotted), the legend beside the plot area and
+//! the devices named once under the title.
 
 use std::fmt::Write;
 
@@ -14,8 +15,18 @@ const COLOURS: [&str; 8] = [
     "#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf", "#8c564b", "#e377c2",
 ];
 
-/// One line: its label, whether it is a GPU run (dashed) and its `(objects, ms)` points.
-pub type Series = (String, bool, Vec<(f64, f64)>);
+/// One line: its label, its line style (0 solid, 1 dashed, 2 dotted) and its `(objects, y)`
+/// points.
+pub type Series = (String, u8, Vec<(f64, f64)>);
+
+/// The line style of a backend name.
+pub fn style(backend: &str) -> u8 {
+    match backend {
+        "cpu" => 0,
+        "gpu" => 1,
+        _ => 2,
+    }
+}
 
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
@@ -23,8 +34,8 @@ fn esc(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
-/// The SVG document.
-pub fn svg(series: &[Series], devices: &str) -> String {
+/// The SVG document: `title`, the `devices` under it, `y_label` on the vertical axis.
+pub fn svg(series: &[Series], title: &str, y_label: &str, devices: &str) -> String {
     let pts = series
         .iter()
         .flat_map(|s| s.2.iter())
@@ -49,10 +60,11 @@ pub fn svg(series: &[Series], devices: &str) -> String {
         s,
         r##"<svg xmlns="http://www.w3.org/2000/svg" width="{W}" height="{H}" viewBox="0 0 {W} {H}" font-family="sans-serif" font-size="13">
 <rect width="100%" height="100%" fill="white"/>
-<text x="{}" y="24" text-anchor="middle" font-size="16">Tracker time per frame against crowd size (log-log)</text>
+<text x="{}" y="24" text-anchor="middle" font-size="16">{}</text>
 <text x="{}" y="44" text-anchor="middle" fill="#555">{}</text>
 "##,
         W / 2.0,
+        esc(title),
         W / 2.0,
         esc(devices)
     );
@@ -81,14 +93,15 @@ pub fn svg(series: &[Series], devices: &str) -> String {
         s,
         r##"<rect x="{LEFT}" y="{TOP}" width="{pw}" height="{ph}" fill="none" stroke="#333"/>
 <text x="{}" y="{}" text-anchor="middle">objects per frame</text>
-<text x="18" y="{}" text-anchor="middle" transform="rotate(-90 18 {})">ms per frame</text>"##,
+<text x="18" y="{}" text-anchor="middle" transform="rotate(-90 18 {})">{}</text>"##,
         LEFT + pw / 2.0,
         H - 16.0,
         TOP + ph / 2.0,
-        TOP + ph / 2.0
+        TOP + ph / 2.0,
+        esc(y_label)
     );
     let mut tracker_colour: Vec<String> = Vec::new();
-    for (k, (label, gpu, points)) in series.iter().enumerate() {
+    for (k, (label, line, points)) in series.iter().enumerate() {
         let tracker = label.split(' ').next().unwrap_or("").to_string();
         let ci = tracker_colour
             .iter()
@@ -98,10 +111,10 @@ pub fn svg(series: &[Series], devices: &str) -> String {
                 tracker_colour.len() - 1
             });
         let colour = COLOURS[ci % COLOURS.len()];
-        let dash = if *gpu {
-            r#" stroke-dasharray="7 4""#
-        } else {
-            ""
+        let dash = match line {
+            0 => "",
+            1 => r#" stroke-dasharray="7 4""#,
+            _ => r#" stroke-dasharray="2 3""#,
         };
         let path: Vec<String> = points
             .iter()
