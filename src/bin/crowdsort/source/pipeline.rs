@@ -10,7 +10,7 @@ use std::sync::mpsc::sync_channel;
 use std::thread;
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use crowdsort::appearance::reid::ReidModel;
 use crowdsort::compute::SharedBackend;
 use crowdsort::detect::{Detection, Detector, RgbImage};
@@ -200,6 +200,9 @@ pub fn run_sequence(
     let mut times = StageTimes::default();
     let (mut tlwh, mut scores, mut emb) = (Vec::new(), Vec::new(), Vec::new());
     let mut stopped = None;
+    // A failure on a frame (decoding, detection, ReID, tracking) ends the loop; the results of
+    // the frames before it are written, then the error is returned.
+    let mut failed: Option<anyhow::Error> = None;
     let drawn = thread::scope(|s| -> Result<Option<Result<Duration>>> {
         let (tx, rx) = sync_channel(2);
         let (recycle_tx, recycle_rx) = sync_channel(4);
@@ -222,7 +225,13 @@ pub fn run_sequence(
         });
         let mut drawing = annotate;
         for item in det_rx {
-            let d = item?;
+            let d = match item {
+                Ok(d) => d,
+                Err(e) => {
+                    failed = Some(e.context(format!("frame {}", frame + 1)));
+                    break;
+                }
+            };
             frame += 1;
             times.add(&d.times);
             tlwh.clear();
@@ -234,9 +243,12 @@ pub fn run_sequence(
                 tlwh.push(det.tlwh());
                 scores.push(det.score);
             }
-            if let Some(r) = reid.as_deref_mut() {
-                embed(r, &d.img, &tlwh, &scores, filter, &mut emb, &mut times)
-                    .with_context(|| format!("frame {frame}: ReID"))?;
+            if let Some(r) = reid.as_deref_mut()
+                && let Err(e) = embed(r, &d.img, &tlwh, &scores, filter, &mut emb, &mut times)
+            {
+                failed = Some(e.context(format!("frame {frame}: ReID")));
+                frame -= 1;
+                break;
             }
             let inputs = Frame {
                 size: d.img.dimensions(),
@@ -245,7 +257,14 @@ pub fn run_sequence(
                 emb: &emb,
                 warp: d.warp,
             };
-            let tracks = sink.track(frame, inputs)?;
+            let tracks = match sink.track(frame, inputs) {
+                Ok(t) => t,
+                Err(e) => {
+                    failed = Some(e.context(format!("frame {frame}: tracking")));
+                    frame -= 1;
+                    break;
+                }
+            };
             // A failed writer stops taking frames; tracking goes on and its error is
             // reported after the results are written.
             let t = Instant::now();
@@ -272,7 +291,7 @@ pub fn run_sequence(
             .transpose()
     })?;
     if frame == 0 {
-        bail!("no frames decoded");
+        return Err(failed.unwrap_or_else(|| anyhow::anyhow!("no frames decoded")));
     }
     times.tracking = sink.tracking;
     let t = Instant::now();
@@ -301,6 +320,12 @@ pub fn run_sequence(
                 out.display()
             )
         })?;
+    }
+    if let Some(e) = failed {
+        return Err(e.context(format!(
+            "stopped after frame {frame}; the results of frames 1-{frame} are in {}",
+            out.display()
+        )));
     }
     if let Some(signal) = stopped {
         return Ok(Outcome::Stopped {
