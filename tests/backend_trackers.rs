@@ -250,3 +250,40 @@ fn failing_backend_falls_back_to_the_cpu_without_losing_tracks() {
         assert!(matches!(e, Error::Gpu(GpuError::DeviceLost(_))), "{e}");
     }
 }
+
+#[test]
+fn a_device_lost_mid_call_hands_over_to_the_cpu_without_losing_tracks() {
+    // A real GPU backend (the host-state path of `--backend auto`) whose device is lost at
+    // its k-th wait: during a predict, an IoU read-back or an update's read-back, whichever
+    // the k-th one is. The CPU then continues from the same track state.
+    if gpu().is_none() {
+        return;
+    }
+    let (fps, seq) = demo();
+    for kind in TrackerKind::ALL {
+        let mut t = trackers::build(kind, None, fps, &SharedBackend::cpu()).unwrap();
+        let want = run_sequence(t.as_mut(), &seq).unwrap();
+        for k in [1, 2, 3, 5, 8, 13, 21, 60] {
+            let opts = GpuOptions {
+                host_state: true,
+                fail_at_wait: Some(k),
+                ..Default::default()
+            };
+            let g = GpuBackend::new(&opts).unwrap();
+            let shared = SharedBackend::with_cpu_fallback(Box::new(g));
+            let mut t = trackers::build(kind, None, fps, &shared).unwrap();
+            let got = run_sequence(t.as_mut(), &seq).unwrap();
+            compare(&format!("{} lost at wait {k}", kind.name()), &want, &got);
+            assert_eq!(shared.name(), "cpu", "{}: wait {k}", kind.name());
+        }
+        // `--backend gpu` (state on the device): one clear error.
+        let opts = GpuOptions {
+            fail_at_wait: Some(5),
+            ..Default::default()
+        };
+        let strict = SharedBackend::new(Box::new(GpuBackend::new(&opts).unwrap()));
+        let mut t = trackers::build(kind, None, fps, &strict).unwrap();
+        let e = run_sequence(t.as_mut(), &seq).unwrap_err();
+        assert!(matches!(e, Error::Gpu(GpuError::DeviceLost(_))), "{e}");
+    }
+}

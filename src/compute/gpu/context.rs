@@ -27,6 +27,9 @@ pub struct GpuOptions {
     /// on the device; with [`GpuOptions::host_state`] this is the backend's earlier data flow,
     /// kept for comparison (`bench scale --backend gpu-host`).
     pub host_pairs: bool,
+    /// Fault injection for tests: the `n`-th wait for the device (every read-back waits)
+    /// and all later ones fail with [`GpuError::DeviceLost`], as a device lost mid-call would.
+    pub fail_at_wait: Option<u64>,
 }
 
 /// Shared slot for the first error reported asynchronously by wgpu.
@@ -45,6 +48,9 @@ pub(crate) struct GpuContext {
     /// Bytes moved and round trips made on this device.
     pub traffic: super::devbuf::Traffic,
     errors: ErrorSlot,
+    /// [`GpuOptions::fail_at_wait`] and the waits so far.
+    fail_at_wait: Option<u64>,
+    waits: std::sync::atomic::AtomicU64,
 }
 
 /// Preference order of device types when no name is given (lower is better).
@@ -135,6 +141,8 @@ impl GpuContext {
             limits,
             traffic: Default::default(),
             errors,
+            fail_at_wait: opts.fail_at_wait,
+            waits: Default::default(),
         })
     }
 
@@ -148,6 +156,13 @@ impl GpuContext {
 
     /// Block until all submitted work is done, then report any captured error.
     pub fn wait(&self) -> Result<(), GpuError> {
+        let n = self
+            .waits
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+            + 1;
+        if self.fail_at_wait.is_some_and(|k| n >= k) {
+            return Err(GpuError::DeviceLost(format!("injected at wait {n}")));
+        }
         self.device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| GpuError::DeviceLost(e.to_string()))?;
