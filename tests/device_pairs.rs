@@ -140,3 +140,22 @@ fn device_pairs_equal_the_cpu_at_ten_thousand_boxes() {
     check(&mut g, &a, &b, false, "10k x 10k");
     check(&mut g, &b, &a, true, "10k x 10k plus_one");
 }
+
+#[test]
+fn inputs_beyond_one_binding_are_searched_on_the_host_not_refused() {
+    let opts = GpuOptions {
+        max_storage_binding_bytes: Some(4096),
+        ..Default::default()
+    };
+    let Ok(mut g) = GpuBackend::new(&opts) else {
+        common::skip("no Vulkan adapter");
+        return;
+    };
+    let mut rng = Rng(5);
+    // 600 boxes are 9,600 bytes: more than one 4 KiB binding.
+    let a = boxes(&mut rng, 600, 900.0, true);
+    let b = boxes(&mut rng, 700, 900.0, true);
+    let mut got = Vec::new();
+    g.iou_pairs(&a, &b, false, &mut got).expect("not refused");
+    assert_eq!(got, iou_pairs(&a, &b, false), "the host's pairs, exactly");
+}

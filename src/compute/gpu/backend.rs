@@ -146,11 +146,15 @@ impl Backend for GpuBackend {
         plus_one: bool,
         out: &mut Vec<(u32, u32, f32)>,
     ) -> Result<()> {
-        if self.host_pairs {
-            *out = crate::association::cost::iou_pairs(a_xyxy, b_xyxy, plus_one);
-            return Ok(());
+        if !self.host_pairs {
+            match self.device_pairs(a_xyxy, b_xyxy, plus_one, out) {
+                // Inputs beyond one binding are searched on the host rather than refused.
+                Err(crate::GpuError::Limits(_)) => {}
+                r => return Ok(r?),
+            }
         }
-        Ok(self.device_pairs(a_xyxy, b_xyxy, plus_one, out)?)
+        *out = crate::association::cost::iou_pairs(a_xyxy, b_xyxy, plus_one);
+        Ok(())
     }
 
     fn take_transfer_counts(&mut self) -> Option<super::TransferCounts> {
