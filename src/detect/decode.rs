@@ -70,10 +70,54 @@ pub struct HeadShape {
     pub num_anchors: usize,
 }
 
+/// Most classes a detection head may have (LVIS has 1203, Objects365 365): bounds what a
+/// model's declared output shape makes crowdsort allocate (class names, masks).
+pub const MAX_CLASSES: usize = 1 << 16;
+
 impl HeadShape {
-    /// Number of values of the output tensor, `(4 + C) * N`.
+    /// The number of classes `C` of a model whose declared output shape is `[1, 4 + C, N]`
+    /// (batch and anchors may be dynamic, -1); errors naming `tensor` unless
+    /// `1 <= C <= MAX_CLASSES`.
+    pub fn classes_of(shape: &[i64], tensor: &str) -> Result<usize> {
+        match shape[..] {
+            [1 | -1, rows, 1.. | -1] if rows > 4 && rows - 4 <= MAX_CLASSES as i64 => {
+                Ok(rows as usize - 4)
+            }
+            _ => Err(Error::Model {
+                tensor: tensor.into(),
+                msg: format!(
+                    "expected shape [1, 4 + classes, anchors] with 1 <= classes <= \
+                     {MAX_CLASSES}, found {shape:?}"
+                ),
+            }),
+        }
+    }
+
+    /// The layout of an output that a run produced with shape `shape` for a model of
+    /// `num_classes` classes: `[1, 4 + num_classes, N]` with `N >= 1`, else an error naming
+    /// `tensor`.
+    pub fn of_output(shape: &[i64], num_classes: usize, tensor: &str) -> Result<Self> {
+        match shape[..] {
+            [1, rows, n] if rows == 4 + num_classes as i64 && n > 0 => Ok(HeadShape {
+                num_classes,
+                num_anchors: usize::try_from(n).unwrap_or(usize::MAX),
+            }),
+            _ => Err(Error::Model {
+                tensor: tensor.into(),
+                msg: format!(
+                    "produced shape {shape:?}, expected [1, {}, anchors]",
+                    4 + num_classes
+                ),
+            }),
+        }
+    }
+
+    /// Number of values of the output tensor, `(4 + C) * N` (saturating at `usize::MAX`, a
+    /// length no output has).
     pub fn len(&self) -> usize {
-        (4 + self.num_classes) * self.num_anchors
+        self.num_classes
+            .saturating_add(4)
+            .saturating_mul(self.num_anchors)
     }
 
     /// Whether the output holds no anchors.
@@ -84,7 +128,7 @@ impl HeadShape {
     /// Errors unless `out` holds exactly [`HeadShape::len`] values of at least one class (the
     /// check both the CPU and the GPU decoders make).
     pub fn check(&self, out: &[f32]) -> Result<()> {
-        if out.len() != self.len() || self.num_classes == 0 {
+        if out.len() != self.len() || self.len() == usize::MAX || self.num_classes == 0 {
             return Err(Error::Invalid(format!(
                 "detection head: {} values for {} classes x {} anchors",
                 out.len(),

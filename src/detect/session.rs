@@ -104,16 +104,9 @@ fn check_input(outlet: &Outlet, config: &DetectConfig) -> Result<(u32, u32)> {
     Ok((dim(w)?, dim(h)?))
 }
 
-/// Number of classes from the output's shape `[1, 4 + C, N]`.
+/// Number of classes from the output's shape `[1, 4 + C, N]` ([`HeadShape::classes_of`]).
 fn check_output(outlet: &Outlet) -> Result<usize> {
-    let shape = f32_shape(outlet, "the detection output")?;
-    match shape[..] {
-        [1 | -1, rows, 1.. | -1] if rows > 4 => Ok(rows as usize - 4),
-        _ => Err(model_err(
-            outlet.name(),
-            format!("expected shape [1, 4 + classes, anchors] with classes >= 1, found {shape:?}"),
-        )),
-    }
+    HeadShape::classes_of(&f32_shape(outlet, "the detection output")?, outlet.name())
 }
 
 impl Detector {
@@ -278,22 +271,7 @@ impl Detector {
         let (out_shape, data) = value
             .try_extract_tensor::<f32>()
             .map_err(|e| model_err(&self.output_name, e.to_string()))?;
-        let head = match out_shape[..] {
-            [1, rows, n] if rows == 4 + self.num_classes as i64 && n > 0 => HeadShape {
-                num_classes: self.num_classes,
-                num_anchors: n as usize,
-            },
-            _ => {
-                return Err(model_err(
-                    &self.output_name,
-                    format!(
-                        "produced shape {:?}, expected [1, {}, anchors]",
-                        &out_shape[..],
-                        4 + self.num_classes
-                    ),
-                ));
-            }
-        };
+        let head = HeadShape::of_output(&out_shape[..], self.num_classes, &self.output_name)?;
         let t2 = Instant::now();
 
         let mask = self.class_mask.as_deref();

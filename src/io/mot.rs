@@ -229,9 +229,24 @@ fn parse_lines(
 
 /// TrackEval rejects a file in which one id appears twice in the same frame; so do we.
 fn check_unique_ids(rows: &[MotRecord], text: &str, path: &Path) -> Result<()> {
+    let Some((frame, id)) = repeated_id(rows) else {
+        return Ok(());
+    };
+    report_repeated(rows, text, path, frame, id)
+}
+
+/// The smallest frame in which an id repeats, with that id (the smallest one repeated there).
+fn repeated_id(rows: &[MotRecord]) -> Option<(u32, i64)> {
+    let frames = rows.iter().map(|r| r.frame as usize).max().unwrap_or(0);
+    if frames > 4 * rows.len() + 1024 {
+        // Few rows spread over many frames (frame numbers up to 2^32 - 1 are allowed): one
+        // sort of the rows, no buffer sized by the largest frame number.
+        let mut keys: Vec<(u32, i64)> = rows.iter().map(|r| (r.frame, r.id)).collect();
+        keys.sort_unstable();
+        return keys.windows(2).find(|w| w[0] == w[1]).map(|w| w[0]);
+    }
     // Rows bucketed by frame (counting sort), then each frame's ids sorted: linear in the rows
     // but for the small per-frame sorts.
-    let frames = rows.iter().map(|r| r.frame as usize).max().unwrap_or(0);
     let mut starts = vec![0usize; frames + 2];
     for r in rows {
         starts[r.frame as usize + 1] += 1;
@@ -245,15 +260,16 @@ fn check_unique_ids(rows: &[MotRecord], text: &str, path: &Path) -> Result<()> {
         ids[fill[r.frame as usize]] = r.id;
         fill[r.frame as usize] += 1;
     }
-    let repeated = (0..=frames).find_map(|f| {
+    (0..=frames).find_map(|f| {
         let frame_ids = &mut ids[starts[f]..starts[f + 1]];
         frame_ids.sort_unstable();
         let w = frame_ids.windows(2).find(|w| w[0] == w[1])?;
         Some((f as u32, w[0]))
-    });
-    let Some((frame, id)) = repeated else {
-        return Ok(());
-    };
+    })
+}
+
+/// The error for id `id` repeated in frame `frame`, naming the line of its second row.
+fn report_repeated(rows: &[MotRecord], text: &str, path: &Path, frame: u32, id: i64) -> Result<()> {
     // The first row that repeats an earlier (frame, id), in file order.
     let mut seen = HashSet::new();
     let r = rows
@@ -281,25 +297,45 @@ fn check_unique_ids(rows: &[MotRecord], text: &str, path: &Path) -> Result<()> {
 
 /// Reads a ground-truth file (`gt/gt.txt`); frames must lie in `1..=seq_length`.
 pub fn read_gt(path: &Path, seq_length: u32) -> Result<Vec<MotRecord>> {
-    parse(&read_text(path)?, path, Kind::Gt, Some(seq_length))
+    parse_gt(&read_text(path)?, path, seq_length)
 }
 
 /// Reads a tracker result file; frames must lie in `1..=seq_length`, boxes must have positive
 /// size and no id may repeat within a frame.
 pub fn read_results(path: &Path, seq_length: u32) -> Result<Vec<MotRecord>> {
-    parse(&read_text(path)?, path, Kind::Results, Some(seq_length))
+    parse_results(&read_text(path)?, path, seq_length)
 }
 
 /// Reads a detection file (7 or 10 columns, rows in any order), keeping the file order.
 /// Scores may be any finite number (DPM margins are negative); boxes must have positive size.
 pub fn read_detections(path: &Path) -> Result<Vec<MotRecord>> {
-    parse(&read_text(path)?, path, Kind::Detections, None)
+    parse_detections(&read_text(path)?, path, None)
 }
 
 /// [`read_detections`] for a sequence of `seq_length` frames: a row outside `1..=seq_length`
 /// is an error naming the file and line.
 pub fn read_detections_in(path: &Path, seq_length: u32) -> Result<Vec<MotRecord>> {
-    parse(&read_text(path)?, path, Kind::Detections, Some(seq_length))
+    parse_detections(&read_text(path)?, path, Some(seq_length))
+}
+
+/// [`read_gt`] on the text of a file; `path` is used in error messages only.
+pub fn parse_gt(text: &str, path: &Path, seq_length: u32) -> Result<Vec<MotRecord>> {
+    parse(text, path, Kind::Gt, Some(seq_length))
+}
+
+/// [`read_results`] on the text of a file; `path` is used in error messages only.
+pub fn parse_results(text: &str, path: &Path, seq_length: u32) -> Result<Vec<MotRecord>> {
+    parse(text, path, Kind::Results, Some(seq_length))
+}
+
+/// [`read_detections`] (`seq_length` `None`) or [`read_detections_in`] on the text of a
+/// file; `path` is used in error messages only.
+pub fn parse_detections(
+    text: &str,
+    path: &Path,
+    seq_length: Option<u32>,
+) -> Result<Vec<MotRecord>> {
+    parse(text, path, Kind::Detections, seq_length)
 }
 
 /// Formats tracker results as MOTChallenge text, `frame,id,x,y,w,h,conf,-1,-1,-1`, sorted by

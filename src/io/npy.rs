@@ -43,10 +43,16 @@ pub fn read_npy_f32(path: &Path) -> Result<NpyMatrix> {
         path: path.to_path_buf(),
         cause: source,
     })?;
-    parse_npy_f32(&bytes).map_err(|msg| invalid(path, msg))
+    parse_npy_f32(&bytes, path)
 }
 
-fn parse_npy_f32(bytes: &[u8]) -> std::result::Result<NpyMatrix, String> {
+/// [`read_npy_f32`] on the bytes of a file; `path` is used in error messages only. The data
+/// section's length is checked against the header's shape before anything is allocated.
+pub fn parse_npy_f32(bytes: &[u8], path: &Path) -> Result<NpyMatrix> {
+    parse_bytes(bytes).map_err(|msg| invalid(path, msg))
+}
+
+fn parse_bytes(bytes: &[u8]) -> std::result::Result<NpyMatrix, String> {
     if bytes.len() < 10 || &bytes[..6] != MAGIC {
         return Err("not a .npy file (bad magic string)".into());
     }
@@ -304,12 +310,12 @@ mod tests {
     fn reads_v1_and_v2() {
         let vals = [1.0, 2.0, 3.0, -4.0, 5.5, 6.0];
         for v in [1, 2] {
-            let m = parse_npy_f32(&npy(v, F4, &floats(&vals))).unwrap();
+            let m = parse_bytes(&npy(v, F4, &floats(&vals))).unwrap();
             assert_eq!((m.rows, m.cols), (2, 3));
             assert_eq!(m.row(1), &vals[3..]);
         }
         let empty = "{'descr': '<f4', 'fortran_order': False, 'shape': (0, 512), }";
-        assert_eq!(parse_npy_f32(&npy(1, empty, &[])).unwrap().rows, 0);
+        assert_eq!(parse_bytes(&npy(1, empty, &[])).unwrap().rows, 0);
     }
 
     #[test]

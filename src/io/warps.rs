@@ -63,7 +63,17 @@ pub fn read_warps(path: &Path, seq: &str, seq_length: u32) -> Result<Vec<Option<
         path: path.to_path_buf(),
         cause: source,
     })?;
-    parse_warps(&text, seq, seq_length)
+    parse_warps_json(&text, path, seq, seq_length)
+}
+
+/// [`read_warps`] on the text of an `ecc.json` file; `path` is used in error messages only.
+pub fn parse_warps_json(
+    text: &str,
+    path: &Path,
+    seq: &str,
+    seq_length: u32,
+) -> Result<Vec<Option<Warp>>> {
+    parse_warps(text, seq, seq_length)
         .map_err(|msg| Error::Invalid(format!("{}: {msg}", path.display())))
 }
 

@@ -104,6 +104,54 @@ fn check_input(shape: &[i64], name: &str) -> Result<(Option<usize>, u32, u32)> {
     Ok((batch, h as u32, w as u32))
 }
 
+/// Longest embedding a model may declare (OSNet's is 512, ResNet-50's 2048): bounds what its
+/// output shape makes crowdsort allocate.
+pub const MAX_DIM: usize = 1 << 16;
+
+/// The embedding length `D` of a model whose declared output shape is `[B, D]` (`B` may be
+/// dynamic); errors naming `tensor` unless `1 <= D <= MAX_DIM`.
+pub fn embedding_dim(shape: &[i64], tensor: &str) -> Result<usize> {
+    match shape[..] {
+        [_, d] if d >= 1 && d <= MAX_DIM as i64 => Ok(d as usize),
+        _ => Err(model_err(
+            tensor,
+            format!("expected shape [B, D] with a fixed D in 1..={MAX_DIM}, found {shape:?}"),
+        )),
+    }
+}
+
+/// Checks the output of one run on `rows` crops: shape `[rows, dim]`, `rows * dim` values, all
+/// finite; errors name `tensor` (and the row and column of a non-finite value).
+pub fn check_embeddings(
+    shape: &[i64],
+    data: &[f32],
+    rows: usize,
+    dim: usize,
+    tensor: &str,
+) -> Result<()> {
+    let want = rows.checked_mul(dim);
+    if i64::try_from(rows).ok() != shape.first().copied()
+        || i64::try_from(dim).ok() != shape.get(1).copied()
+        || shape.len() != 2
+        || want != Some(data.len())
+    {
+        return Err(model_err(
+            tensor,
+            format!(
+                "produced shape {shape:?} with {} values, expected [{rows}, {dim}]",
+                data.len()
+            ),
+        ));
+    }
+    if let Some(i) = data.iter().position(|v| !v.is_finite()) {
+        return Err(model_err(
+            tensor,
+            format!("non-finite value at row {}, column {}", i / dim, i % dim),
+        ));
+    }
+    Ok(())
+}
+
 impl ReidModel {
     /// Loads the ONNX model at `path` (ONNX Runtime from [`ortlib::environment`]) and checks
     /// its tensors.
@@ -144,15 +192,7 @@ impl ReidModel {
             .ok_or_else(|| model_err("output", "the model has no output"))?;
         let output_name = output.name().to_string();
         let out_shape = f32_shape(output, "the embedding output")?;
-        let dim = match out_shape[..] {
-            [_, d] if d >= 1 => d as usize,
-            _ => {
-                return Err(model_err(
-                    &output_name,
-                    format!("expected shape [B, D] with a fixed D, found {out_shape:?}"),
-                ));
-            }
-        };
+        let dim = embedding_dim(&out_shape, &output_name)?;
         Ok(Self {
             session,
             input_name,
@@ -278,26 +318,7 @@ impl ReidModel {
         let (got, data) = value
             .try_extract_tensor::<f32>()
             .map_err(|e| model_err(&self.output_name, e.to_string()))?;
-        if got[..] != [rows as i64, self.dim as i64] {
-            return Err(model_err(
-                &self.output_name,
-                format!(
-                    "produced shape {:?}, expected [{rows}, {}]",
-                    &got[..],
-                    self.dim
-                ),
-            ));
-        }
-        if let Some(i) = data.iter().position(|v| !v.is_finite()) {
-            return Err(model_err(
-                &self.output_name,
-                format!(
-                    "non-finite value at row {}, column {}",
-                    i / self.dim,
-                    i % self.dim
-                ),
-            ));
-        }
+        check_embeddings(&got[..], data, rows, self.dim, &self.output_name)?;
         out.extend_from_slice(&data[..keep * self.dim]);
         Ok(())
     }
