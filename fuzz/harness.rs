@@ -10,8 +10,7 @@
 
 use std::path::Path;
 
-use crowdsort::appearance::reid::model::{check_embeddings, embedding_dim};
-use crowdsort::association::cost::l2_normalize;
+use crowdsort::appearance::reid::model::{check_embeddings, embedding_dim, normalize_embeddings};
 use crowdsort::compute::SharedBackend;
 use crowdsort::detect::config::class_names;
 use crowdsort::detect::decode::{HeadShape, NmsParams, postprocess};
@@ -293,7 +292,7 @@ pub fn yolo_decode(data: &[u8]) {
 }
 
 /// ReID output handling for an arbitrary declared shape, produced shape and values:
-/// [`embedding_dim`], [`check_embeddings`], then [`l2_normalize`], after which every row has
+/// [`embedding_dim`], [`check_embeddings`], then [`normalize_embeddings`], after which every row has
 /// unit length (or was zero).
 pub fn reid_output(data: &[u8]) {
     let mut b = Bytes { data };
@@ -318,7 +317,7 @@ pub fn reid_output(data: &[u8]) {
         .chunks_exact(dim)
         .map(|r| r.iter().all(|v| *v == 0.0))
         .collect();
-    l2_normalize(&mut emb, dim);
+    normalize_embeddings(&mut emb, dim);
     for (r, row) in emb.chunks_exact(dim).enumerate() {
         let n2: f64 = row.iter().map(|v| f64::from(*v) * f64::from(*v)).sum();
         assert!(

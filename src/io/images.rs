@@ -21,6 +21,11 @@ use crate::{Error, Result};
 /// File extensions (lower case) that [`list_images`] picks up.
 pub const IMAGE_EXTENSIONS: [&str; 3] = ["jpg", "jpeg", "png"];
 
+/// Most bytes of decoded RGB8 pixels a JPEG may claim (its header's width x height x 3) before
+/// libjpeg decodes it: the `image` crate's default allocation limit, about a 13,000 x 13,000
+/// frame. A tiny file claiming 65,500 x 65,500 is refused instead of allocating 12 GiB.
+pub const MAX_DECODED_BYTES: usize = 512 << 20;
+
 /// Which decoder reads JPEG files.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -109,6 +114,13 @@ fn decode_libjpeg(data: &[u8]) -> std::result::Result<Option<RgbImage>, String> 
         let space = header.color_space();
         if matches!(space, ColorSpace::JCS_CMYK | ColorSpace::JCS_YCCK) {
             return Ok(None);
+        }
+        let (w, h) = (header.width(), header.height());
+        if w.saturating_mul(h).saturating_mul(3) > MAX_DECODED_BYTES {
+            return Err(std::io::Error::other(format!(
+                "a {w}x{h} image needs more than the {} MiB limit of decoded pixels",
+                MAX_DECODED_BYTES >> 20
+            )));
         }
         let mut started = header.rgb()?;
         let (w, h) = (started.width(), started.height());

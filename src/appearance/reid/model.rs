@@ -152,6 +152,33 @@ pub fn check_embeddings(
     Ok(())
 }
 
+/// L2-normalises each `dim`-long row of `rows` in place, as [`l2_normalize`] does (the same
+/// bits) where a row's squared norm is a normal `f32`; a row whose squared norm overflows to
+/// infinity (values beyond about 1.8e19) or underflows is first divided by its largest
+/// magnitude, so that every non-zero finite row comes out with unit length. Zero rows stay
+/// zero.
+pub fn normalize_embeddings(rows: &mut [f32], dim: usize) {
+    if dim == 0 {
+        return;
+    }
+    for row in rows.chunks_exact_mut(dim) {
+        let mut n2 = 0.0f32;
+        for v in row.iter() {
+            n2 += v * v;
+        }
+        if !n2.is_normal() {
+            let max = row.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+            if max == 0.0 || !max.is_finite() {
+                continue;
+            }
+            for v in row.iter_mut() {
+                *v /= max;
+            }
+        }
+        l2_normalize(row, dim);
+    }
+}
+
 impl ReidModel {
     /// Loads the ONNX model at `path` (ONNX Runtime from [`ortlib::environment`]) and checks
     /// its tensors.
@@ -299,7 +326,7 @@ impl ReidModel {
             }
             self.run(chunk, rows, count, &mut out)?;
         }
-        l2_normalize(&mut out, self.dim);
+        normalize_embeddings(&mut out, self.dim);
         Ok(out)
     }
 
@@ -327,6 +354,40 @@ impl ReidModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rows_of_any_finite_scale_come_out_unit_length() {
+        let mut rows = vec![3.0, 4.0, 1e20, -1e20, 1e-30, 0.0, 0.0, 0.0];
+        normalize_embeddings(&mut rows, 2);
+        let mut plain = vec![3.0, 4.0];
+        l2_normalize(&mut plain, 2);
+        assert_eq!(rows[..2], plain[..]);
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        assert!(
+            (rows[2] - h).abs() < 1e-6 && (rows[3] + h).abs() < 1e-6,
+            "{rows:?}"
+        );
+        assert_eq!(rows[4..], [1.0, 0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn output_checks_name_the_tensor() {
+        assert_eq!(embedding_dim(&[-1, 512], "emb").unwrap(), 512);
+        for bad in [&[-1, -1][..], &[-1, 0], &[1, 1 << 40], &[512]] {
+            let e = embedding_dim(bad, "emb").unwrap_err().to_string();
+            assert!(e.contains("'emb'") && e.contains("[B, D]"), "{e}");
+        }
+        assert!(check_embeddings(&[2, 2], &[0.0; 4], 2, 2, "emb").is_ok());
+        for (shape, data) in [
+            (&[2, 2][..], &[0.0; 3][..]),
+            (&[2, 3], &[0.0; 4]),
+            (&[4], &[0.0; 4]),
+        ] {
+            assert!(check_embeddings(shape, data, 2, 2, "emb").is_err());
+        }
+        let e = check_embeddings(&[2, 2], &[0.0, 0.0, 0.0, f32::NAN], 2, 2, "emb").unwrap_err();
+        assert!(e.to_string().contains("row 1, column 1"), "{e}");
+    }
 
     #[test]
     fn input_shapes() {
