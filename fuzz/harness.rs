@@ -247,7 +247,7 @@ pub fn yolo_decode(data: &[u8]) {
         return;
     };
     // A run's output holds exactly what its shape says; longer ones cannot be built here.
-    let skew = usize::from(b.u8() % 8 == 0);
+    let skew = usize::from(b.u8().is_multiple_of(8));
     if head.len() > 1 << 18 {
         return;
     }
@@ -263,7 +263,7 @@ pub fn yolo_decode(data: &[u8]) {
         0 => None,
         n => Some(
             (0..classes + usize::from(n) - 2)
-                .map(|_| b.u8() % 2 == 0)
+                .map(|_| b.u8().is_multiple_of(2))
                 .collect(),
         ),
     };
@@ -307,7 +307,7 @@ pub fn reid_output(data: &[u8]) {
     let Some(count) = count.filter(|&n| n <= 1 << 18) else {
         return;
     };
-    let skew = usize::from(b.u8() % 8 == 0);
+    let skew = usize::from(b.u8().is_multiple_of(8));
     let mut emb: Vec<f32> = (0..count + skew).map(|_| b.f32()).collect();
     if check_embeddings(&produced, &emb, rows, dim, "output").is_err() {
         return;

@@ -9,8 +9,11 @@ mod harness;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 
+/// A harness function: one fuzz input in, a panic on a bug.
+type Harness = fn(&[u8]);
+
 /// Every fuzz target with its harness.
-const TARGETS: [(&str, fn(&[u8])); 8] = [
+const TARGETS: [(&str, Harness); 8] = [
     ("mot_lines", harness::mot_lines),
     ("seqinfo", harness::seqinfo),
     ("tracker_config", harness::tracker_config),
