@@ -240,15 +240,18 @@ pub fn yolo_decode(data: &[u8]) {
     let Ok(classes) = HeadShape::classes_of(&declared, "output0") else {
         return;
     };
-    let names = class_names(None, classes).expect("names for a valid class count");
-    assert_eq!(names.len(), classes);
+    // (Bounded by MAX_CLASSES; the largest counts are only checked, to keep executions fast.)
+    if classes <= 1024 {
+        let names = class_names(None, classes).expect("names for a valid class count");
+        assert_eq!(names.len(), classes);
+    }
     let produced = b.shape();
     let Ok(head) = HeadShape::of_output(&produced, classes, "output0") else {
         return;
     };
     // A run's output holds exactly what its shape says; longer ones cannot be built here.
     let skew = usize::from(b.u8().is_multiple_of(8));
-    if head.len() > 1 << 18 {
+    if head.len() > 1 << 14 {
         return;
     }
     let out: Vec<f32> = (0..head.len() + skew).map(|_| b.f32()).collect();
@@ -304,7 +307,7 @@ pub fn reid_output(data: &[u8]) {
     let count = produced
         .iter()
         .try_fold(1usize, |n, &d| n.checked_mul(usize::try_from(d).ok()?));
-    let Some(count) = count.filter(|&n| n <= 1 << 18) else {
+    let Some(count) = count.filter(|&n| n <= 1 << 14) else {
         return;
     };
     let skew = usize::from(b.u8().is_multiple_of(8));

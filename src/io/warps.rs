@@ -121,11 +121,14 @@ fn parse_matrix(value: &Value) -> std::result::Result<Warp, String> {
             .filter(|c| c.len() == 3)
             .ok_or("warp must be a 3x3 array")?;
         for (c, v) in cols.iter().enumerate() {
-            let x = v
+            // A number finite in f64 but beyond f32's range (1e39) would become infinite.
+            m[r][c] = v
                 .as_f64()
+                .map(|x| x as f32)
                 .filter(|x| x.is_finite())
-                .ok_or_else(|| format!("entry ({r}, {c}) is not a finite number"))?;
-            m[r][c] = x as f32;
+                .ok_or_else(|| {
+                    format!("entry ({r}, {c}) is not a finite number within f32 range: {v}")
+                })?;
         }
     }
     Ok(warp_from_rows(m))
@@ -174,6 +177,10 @@ mod tests {
             (
                 "{\"S\": {\"2\": [[1, 0, \"x\"], [0, 1, 0], [0, 0, 1]]}}".to_string(),
                 "frame 2: entry (0, 2)",
+            ),
+            (
+                "{\"S\": {\"2\": [[1, 0, -4e60], [0, 1, 0], [0, 0, 1]]}}".to_string(),
+                "frame 2: entry (0, 2) is not a finite number within f32 range",
             ),
             (format!("{{\"S\": {{\"two\": {EYE}}}}}"), "\"two\""),
             (format!("{{\"Q\": {{\"2\": {EYE}}}}}"), "no sequence \"S\""),
