@@ -63,7 +63,17 @@ pub fn read_warps(path: &Path, seq: &str, seq_length: u32) -> Result<Vec<Option<
         path: path.to_path_buf(),
         cause: source,
     })?;
-    parse_warps(&text, seq, seq_length)
+    parse_warps_json(&text, path, seq, seq_length)
+}
+
+/// [`read_warps`] on the text of an `ecc.json` file; `path` is used in error messages only.
+pub fn parse_warps_json(
+    text: &str,
+    path: &Path,
+    seq: &str,
+    seq_length: u32,
+) -> Result<Vec<Option<Warp>>> {
+    parse_warps(text, seq, seq_length)
         .map_err(|msg| Error::Invalid(format!("{}: {msg}", path.display())))
 }
 
@@ -111,11 +121,14 @@ fn parse_matrix(value: &Value) -> std::result::Result<Warp, String> {
             .filter(|c| c.len() == 3)
             .ok_or("warp must be a 3x3 array")?;
         for (c, v) in cols.iter().enumerate() {
-            let x = v
+            // A number finite in f64 but beyond f32's range (1e39) would become infinite.
+            m[r][c] = v
                 .as_f64()
+                .map(|x| x as f32)
                 .filter(|x| x.is_finite())
-                .ok_or_else(|| format!("entry ({r}, {c}) is not a finite number"))?;
-            m[r][c] = x as f32;
+                .ok_or_else(|| {
+                    format!("entry ({r}, {c}) is not a finite number within f32 range: {v}")
+                })?;
         }
     }
     Ok(warp_from_rows(m))
@@ -164,6 +177,10 @@ mod tests {
             (
                 "{\"S\": {\"2\": [[1, 0, \"x\"], [0, 1, 0], [0, 0, 1]]}}".to_string(),
                 "frame 2: entry (0, 2)",
+            ),
+            (
+                "{\"S\": {\"2\": [[1, 0, -4e60], [0, 1, 0], [0, 0, 1]]}}".to_string(),
+                "frame 2: entry (0, 2) is not a finite number within f32 range",
             ),
             (format!("{{\"S\": {{\"two\": {EYE}}}}}"), "\"two\""),
             (format!("{{\"Q\": {{\"2\": {EYE}}}}}"), "no sequence \"S\""),

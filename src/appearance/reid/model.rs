@@ -104,6 +104,81 @@ fn check_input(shape: &[i64], name: &str) -> Result<(Option<usize>, u32, u32)> {
     Ok((batch, h as u32, w as u32))
 }
 
+/// Longest embedding a model may declare (OSNet's is 512, ResNet-50's 2048): bounds what its
+/// output shape makes crowdsort allocate.
+pub const MAX_DIM: usize = 1 << 16;
+
+/// The embedding length `D` of a model whose declared output shape is `[B, D]` (`B` may be
+/// dynamic); errors naming `tensor` unless `1 <= D <= MAX_DIM`.
+pub fn embedding_dim(shape: &[i64], tensor: &str) -> Result<usize> {
+    match shape[..] {
+        [_, d] if d >= 1 && d <= MAX_DIM as i64 => Ok(d as usize),
+        _ => Err(model_err(
+            tensor,
+            format!("expected shape [B, D] with a fixed D in 1..={MAX_DIM}, found {shape:?}"),
+        )),
+    }
+}
+
+/// Checks the output of one run on `rows` crops: shape `[rows, dim]`, `rows * dim` values, all
+/// finite; errors name `tensor` (and the row and column of a non-finite value).
+pub fn check_embeddings(
+    shape: &[i64],
+    data: &[f32],
+    rows: usize,
+    dim: usize,
+    tensor: &str,
+) -> Result<()> {
+    let want = rows.checked_mul(dim);
+    if i64::try_from(rows).ok() != shape.first().copied()
+        || i64::try_from(dim).ok() != shape.get(1).copied()
+        || shape.len() != 2
+        || want != Some(data.len())
+    {
+        return Err(model_err(
+            tensor,
+            format!(
+                "produced shape {shape:?} with {} values, expected [{rows}, {dim}]",
+                data.len()
+            ),
+        ));
+    }
+    if let Some(i) = data.iter().position(|v| !v.is_finite()) {
+        return Err(model_err(
+            tensor,
+            format!("non-finite value at row {}, column {}", i / dim, i % dim),
+        ));
+    }
+    Ok(())
+}
+
+/// L2-normalises each `dim`-long row of `rows` in place, as [`l2_normalize`] does (the same
+/// bits) where a row's squared norm is a normal `f32`; a row whose squared norm overflows to
+/// infinity (values beyond about 1.8e19) or underflows is first divided by its largest
+/// magnitude, so that every non-zero finite row comes out with unit length. Zero rows stay
+/// zero.
+pub fn normalize_embeddings(rows: &mut [f32], dim: usize) {
+    if dim == 0 {
+        return;
+    }
+    for row in rows.chunks_exact_mut(dim) {
+        let mut n2 = 0.0f32;
+        for v in row.iter() {
+            n2 += v * v;
+        }
+        if !n2.is_normal() {
+            let max = row.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+            if max == 0.0 || !max.is_finite() {
+                continue;
+            }
+            for v in row.iter_mut() {
+                *v /= max;
+            }
+        }
+        l2_normalize(row, dim);
+    }
+}
+
 impl ReidModel {
     /// Loads the ONNX model at `path` (ONNX Runtime from [`ortlib::environment`]) and checks
     /// its tensors.
@@ -144,15 +219,7 @@ impl ReidModel {
             .ok_or_else(|| model_err("output", "the model has no output"))?;
         let output_name = output.name().to_string();
         let out_shape = f32_shape(output, "the embedding output")?;
-        let dim = match out_shape[..] {
-            [_, d] if d >= 1 => d as usize,
-            _ => {
-                return Err(model_err(
-                    &output_name,
-                    format!("expected shape [B, D] with a fixed D, found {out_shape:?}"),
-                ));
-            }
-        };
+        let dim = embedding_dim(&out_shape, &output_name)?;
         Ok(Self {
             session,
             input_name,
@@ -259,7 +326,7 @@ impl ReidModel {
             }
             self.run(chunk, rows, count, &mut out)?;
         }
-        l2_normalize(&mut out, self.dim);
+        normalize_embeddings(&mut out, self.dim);
         Ok(out)
     }
 
@@ -278,26 +345,7 @@ impl ReidModel {
         let (got, data) = value
             .try_extract_tensor::<f32>()
             .map_err(|e| model_err(&self.output_name, e.to_string()))?;
-        if got[..] != [rows as i64, self.dim as i64] {
-            return Err(model_err(
-                &self.output_name,
-                format!(
-                    "produced shape {:?}, expected [{rows}, {}]",
-                    &got[..],
-                    self.dim
-                ),
-            ));
-        }
-        if let Some(i) = data.iter().position(|v| !v.is_finite()) {
-            return Err(model_err(
-                &self.output_name,
-                format!(
-                    "non-finite value at row {}, column {}",
-                    i / self.dim,
-                    i % self.dim
-                ),
-            ));
-        }
+        check_embeddings(&got[..], data, rows, self.dim, &self.output_name)?;
         out.extend_from_slice(&data[..keep * self.dim]);
         Ok(())
     }
@@ -306,6 +354,40 @@ impl ReidModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rows_of_any_finite_scale_come_out_unit_length() {
+        let mut rows = vec![3.0, 4.0, 1e20, -1e20, 1e-30, 0.0, 0.0, 0.0];
+        normalize_embeddings(&mut rows, 2);
+        let mut plain = vec![3.0, 4.0];
+        l2_normalize(&mut plain, 2);
+        assert_eq!(rows[..2], plain[..]);
+        let h = std::f32::consts::FRAC_1_SQRT_2;
+        assert!(
+            (rows[2] - h).abs() < 1e-6 && (rows[3] + h).abs() < 1e-6,
+            "{rows:?}"
+        );
+        assert_eq!(rows[4..], [1.0, 0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn output_checks_name_the_tensor() {
+        assert_eq!(embedding_dim(&[-1, 512], "emb").unwrap(), 512);
+        for bad in [&[-1, -1][..], &[-1, 0], &[1, 1 << 40], &[512]] {
+            let e = embedding_dim(bad, "emb").unwrap_err().to_string();
+            assert!(e.contains("'emb'") && e.contains("[B, D]"), "{e}");
+        }
+        assert!(check_embeddings(&[2, 2], &[0.0; 4], 2, 2, "emb").is_ok());
+        for (shape, data) in [
+            (&[2, 2][..], &[0.0; 3][..]),
+            (&[2, 3], &[0.0; 4]),
+            (&[4], &[0.0; 4]),
+        ] {
+            assert!(check_embeddings(shape, data, 2, 2, "emb").is_err());
+        }
+        let e = check_embeddings(&[2, 2], &[0.0, 0.0, 0.0, f32::NAN], 2, 2, "emb").unwrap_err();
+        assert!(e.to_string().contains("row 1, column 1"), "{e}");
+    }
 
     #[test]
     fn input_shapes() {
