@@ -3,9 +3,10 @@
 //! a video file/stream decoded by the `ffmpeg` program (raw RGB24 frames on a pipe, size and
 //! rate from `ffprobe`). Annotated videos are written by [`crate::video_out`].
 
-use std::io::Read;
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdout, Command, Stdio};
+use std::process::{Child, Command, Stdio};
+
+use crate::video_in::VideoReader;
 
 use anyhow::{Context, Result, bail};
 use crowdsort::detect::RgbImage;
@@ -216,14 +217,8 @@ pub fn progress_style() -> ProgressStyle {
 pub enum FrameReader {
     /// Image files still to read, in reverse order, and the JPEG decoder.
     Images(Vec<PathBuf>, JpegDecoder),
-    /// The running `ffmpeg` decoder and its raw RGB24 output.
-    Video {
-        child: Child,
-        stdout: ChildStdout,
-        path: String,
-        width: u32,
-        height: u32,
-    },
+    /// The running `ffmpeg` decoder (see [`crate::video_in`]).
+    Video(VideoReader),
 }
 
 impl FrameReader {
@@ -235,21 +230,7 @@ impl FrameReader {
                 path,
                 width,
                 height,
-            } => {
-                let what = format!("reading video {path}");
-                let args = [
-                    "-v", "error", "-i", path, "-f", "rawvideo", "-pix_fmt", "rgb24", "-",
-                ];
-                let mut child = spawn("ffmpeg", &args, &what, Stdio::null(), Stdio::piped())?;
-                let stdout = child.stdout.take().context("ffmpeg without stdout")?;
-                Self::Video {
-                    child,
-                    stdout,
-                    path: path.clone(),
-                    width: *width,
-                    height: *height,
-                }
-            }
+            } => Self::Video(VideoReader::open("ffmpeg", path, (*width, *height))?),
         })
     }
 
@@ -257,7 +238,7 @@ impl FrameReader {
     pub fn skip(&mut self, n: usize) -> Result<()> {
         match self {
             Self::Images(rest, _) => rest.truncate(rest.len().saturating_sub(n)),
-            Self::Video { .. } => {
+            Self::Video(_) => {
                 for _ in 0..n {
                     if self.next_frame()?.is_none() {
                         break;
@@ -275,41 +256,7 @@ impl FrameReader {
                 Some(path) => Ok(Some(load_image_with(&path, *jpeg)?)),
                 None => Ok(None),
             },
-            Self::Video {
-                child,
-                stdout,
-                path,
-                width,
-                height,
-            } => {
-                let mut buf = vec![0u8; *width as usize * *height as usize * 3];
-                let mut filled = 0;
-                while filled < buf.len() {
-                    let n = stdout
-                        .read(&mut buf[filled..])
-                        .with_context(|| format!("reading frames of {path} from ffmpeg"))?;
-                    if n == 0 {
-                        break;
-                    }
-                    filled += n;
-                }
-                if filled == 0 {
-                    let status = child.wait().context("waiting for ffmpeg")?;
-                    if !status.success() {
-                        bail!("ffmpeg failed decoding {path} ({status})");
-                    }
-                    return Ok(None);
-                }
-                if filled < buf.len() {
-                    bail!(
-                        "{path}: ffmpeg ended mid-frame ({filled} of {} bytes)",
-                        buf.len()
-                    );
-                }
-                RgbImage::from_raw(*width, *height, buf)
-                    .map(Some)
-                    .with_context(|| format!("{path}: frame buffer of the wrong size"))
-            }
+            Self::Video(v) => v.next_frame(),
         }
     }
 }

@@ -27,6 +27,7 @@ mod source;
 mod synth;
 mod table;
 mod track;
+mod video_in;
 mod video_out;
 
 use clap::{Parser, Subcommand};
