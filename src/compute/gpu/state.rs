@@ -23,7 +23,7 @@ use super::devbuf::{DevBuf, bind_group, check_binding, dispatch, submit_read, wr
 use super::exec::Params;
 use super::{PredictSeg, le_words, model_code};
 use crate::GpuError;
-use crate::motion::{HOST, TrackBatch};
+use crate::motion::{HOST, MotionModel, TrackBatch};
 
 /// Means and covariances read back for some slots.
 type Fetched = (Vec<[f32; 8]>, Vec<[f32; 64]>);
@@ -85,6 +85,19 @@ fn uniform(ctx: &GpuContext, bytes: u64) -> wgpu::Buffer {
 
 fn u32s(v: usize) -> Result<u32, GpuError> {
     u32::try_from(v).map_err(|_| GpuError::Limits(format!("{v} tracks exceed u32")))
+}
+
+/// The one segment of a predict over `n` tracks of `model`.
+fn predict_seg(model: &MotionModel, n: usize) -> Result<PredictSeg, GpuError> {
+    let (model, wp, wv, _) = model_code(model);
+    Ok(PredictSeg {
+        start: 0,
+        end: u32s(n)?,
+        model,
+        wp,
+        wv,
+        ..Default::default()
+    })
 }
 
 impl States {
@@ -288,15 +301,7 @@ impl States {
             self.sync(ctx, k, b, &mut enc)?;
             let n = b.len();
             let st = &mut self.list[k];
-            let (model, wp, wv, _) = model_code(b.model());
-            let seg = PredictSeg {
-                start: 0,
-                end: u32s(n)?,
-                model,
-                wp,
-                wv,
-                ..Default::default()
-            };
+            let seg = predict_seg(b.model(), n)?;
             st.segs.fit(ctx, 32, None)?;
             write(ctx, st.segs.get()?, 0, bytemuck::bytes_of(&seg));
             let params = Params {
@@ -478,19 +483,7 @@ impl States {
             ..Default::default()
         };
         let slots: Vec<usize> = matches.iter().map(|p| p.0).collect();
-        let (means, _) = self.on_slots(
-            ctx,
-            batch,
-            &slots,
-            Some((kernels.update, params, false)),
-            false,
-        )?;
-        let (res, host, _) = batch.resident_parts();
-        for (&s, m) in slots.iter().zip(means) {
-            host[s] = m;
-            res.stale[s] = true;
-        }
-        Ok(())
+        self.kernel_on_slots(ctx, batch, &slots, (kernels.update, params, false))
     }
 
     /// Kalman predict of the tracks `slots` (distinct, in range) on the device.
@@ -504,15 +497,7 @@ impl States {
         if slots.is_empty() {
             return Ok(());
         }
-        let (model, wp, wv, _) = model_code(batch.model());
-        let seg = PredictSeg {
-            start: 0,
-            end: u32s(slots.len())?,
-            model,
-            wp,
-            wv,
-            ..Default::default()
-        };
+        let seg = predict_seg(batch.model(), slots.len())?;
         self.segs.fit(ctx, 32, None)?;
         write(ctx, self.segs.get()?, 0, bytemuck::bytes_of(&seg));
         let params = Params {
@@ -520,13 +505,19 @@ impl States {
             nseg: 1,
             ..Default::default()
         };
-        let (means, _) = self.on_slots(
-            ctx,
-            batch,
-            slots,
-            Some((kernels.predict, params, true)),
-            false,
-        )?;
+        self.kernel_on_slots(ctx, batch, slots, (kernels.predict, params, true))
+    }
+
+    /// Runs `kernel` on the tracks `slots` (see [`States::on_slots`]) and takes their new
+    /// means; their covariances are now newer on the device.
+    fn kernel_on_slots(
+        &mut self,
+        ctx: &GpuContext,
+        batch: &mut TrackBatch,
+        slots: &[usize],
+        kernel: (&wgpu::ComputePipeline, Params, bool),
+    ) -> Result<(), GpuError> {
+        let (means, _) = self.on_slots(ctx, batch, slots, Some(kernel), false)?;
         let (res, host, _) = batch.resident_parts();
         for (&s, m) in slots.iter().zip(means) {
             host[s] = m;
