@@ -2,9 +2,10 @@
 // xyah (Wojke 2017 DeepSORT; NSA of Du 2023 StrongSORT when `cols != 0`): `P - (K S) K^T`.
 // xysr (Bewley 2016 SORT): padding cleared, Joseph form. Mirrors
 // `crowdsort::motion::kalman::correct`: Cholesky of the 4x4 innovation covariance with
-// pivots floored at 1e-12, non-finite results discarded. Measurements `meas` (xyah or
-// xysr) come from the host's `MotionModel::measurement`, the CPU function itself: a
-// Vulkan compiler may legally simplify `(x + w) - x` to `w` and break parity.
+// pivots floored at 1e-12, a bad measurement skipped, a non-finite result marked by an
+// all-NaN mean. Measurements `meas` (xyah or xysr) come from the host's
+// `MotionModel::measurement`, the CPU function itself: a Vulkan compiler may legally
+// simplify `(x + w) - x` to `w` and break parity.
 
 struct Params {
     n: u32,
@@ -185,9 +186,20 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     for (var i = 0u; i < 64u; i++) {
         ok = ok && finite(np[i]);
     }
-    if (ok) {
+    // A bad measurement leaves the state unchanged; a non-finite result from good inputs
+    // leaves an all-NaN mean, for the host to re-initiate the track.
+    var inputs_ok = finite(z.x) && finite(z.y) && finite(z.z) && finite(z.w);
+    for (var k = 0u; k < 4u; k++) {
+        inputs_ok = inputs_ok && finite(r[k]);
+    }
+    if (inputs_ok) {
         m = nm;
         p = np;
+        if (!ok) {
+            for (var i = 0u; i < 8u; i++) {
+                m[i] = bitcast<f32>(0x7fc00000u);
+            }
+        }
     }
     for (var i = 0u; i < 8u; i++) {
         means[t * 8u + i] = m[i];

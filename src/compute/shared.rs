@@ -21,6 +21,7 @@ use std::str::FromStr;
 use std::sync::{Arc, Mutex};
 
 use super::{Backend, CpuBackend, GpuBackend, GpuOptions};
+use crate::motion::TrackBatch;
 use crate::{Error, Result};
 
 /// The backend and what happens when it fails.
@@ -90,6 +91,28 @@ impl SharedBackend {
     /// The transfer counts of the backend in use since the last call (`None` on the CPU).
     pub fn take_transfer_counts(&self) -> Option<super::TransferCounts> {
         self.slot.lock().ok()?.backend.take_transfer_counts()
+    }
+
+    /// Kalman update of the `(slot, detection)` pairs `matches` on the backend
+    /// ([`Backend::update`]). A track whose state came out non-finite is re-initiated from its
+    /// detection ([`TrackBatch::reset_non_finite`]) with a warning on stderr, instead of
+    /// carrying NaN into the next frame's costs.
+    pub fn update(
+        &self,
+        batch: &mut TrackBatch,
+        matches: &[(usize, usize)],
+        dets_tlwh: &[[f32; 4]],
+        det_conf: &[f32],
+    ) -> Result<()> {
+        self.call(|b| b.update(batch, matches, dets_tlwh, det_conf))?;
+        let reset = batch.reset_non_finite(matches, dets_tlwh);
+        if reset > 0 {
+            eprintln!(
+                "crowdsort: warning: the Kalman state of {reset} track(s) became non-finite \
+                 (a degenerate covariance); re-initiated from their detections"
+            );
+        }
+        Ok(())
     }
 
     /// Run `f` on the backend (see the module docs for the fallback).

@@ -269,7 +269,7 @@ impl TrackBatch {
     /// Kalman update of the `(slot, detection)` pairs `matches` (distinct, in-range slots;
     /// out-of-range slots and detections are skipped) with `tlwh` boxes and confidences
     /// `conf` (a missing entry counts as 0), in place; large batches in parallel over chunks
-    /// of slots.
+    /// of slots. A non-finite result leaves an all-NaN mean ([`Self::reset_non_finite`]).
     pub fn update_many(&mut self, matches: &[(usize, usize)], dets: &[[f32; 4]], conf: &[f32]) {
         self.res.touch_all();
         let model = self.model;
@@ -301,6 +301,25 @@ impl TrackBatch {
         );
     }
 
+    /// Re-initiates from its detection every slot of `matches` whose mean is no longer finite
+    /// (a degenerate covariance turns the Kalman gain into NaN or infinity), so that the value
+    /// does not spread to later frames and other tracks' costs; returns how many were reset.
+    pub fn reset_non_finite(&mut self, matches: &[(usize, usize)], dets: &[[f32; 4]]) -> usize {
+        let mut reset = 0;
+        for &(t, d) in matches {
+            let bad = self
+                .means
+                .get(t)
+                .is_some_and(|m| m.iter().any(|v| !v.is_finite()));
+            if let (true, Some(&det)) = (bad, dets.get(d)) {
+                let (mean, cov) = self.model.initiate(det);
+                self.set_state(t, mean, cov);
+                reset += 1;
+            }
+        }
+        reset
+    }
+
     /// Kalman predict for slot `i` only.
     pub fn predict(&mut self, i: usize) {
         if i < self.len() {
@@ -312,7 +331,7 @@ impl TrackBatch {
     }
 
     /// Kalman update of slot `i` with a `tlwh` detection. `confidence` matters only for
-    /// xyah with NSA (StrongSORT).
+    /// xyah with NSA (StrongSORT). A non-finite result leaves an all-NaN mean.
     pub fn update(&mut self, i: usize, tlwh: [f32; 4], confidence: f32) {
         if i < self.len() {
             self.res.touch(i);

@@ -145,15 +145,23 @@ pub enum CovUpdate {
     Joseph,
 }
 
-/// Kalman measurement update in place with measurement `z` and diagonal noise `r`.
-/// Leaves the state unchanged if the result would not be finite.
+/// Kalman measurement update in place with measurement `z` and diagonal noise `r`; returns
+/// whether the state was updated with finite values.
+///
+/// A non-finite `z` or `r` (a bad measurement) leaves the state unchanged. A non-finite
+/// result from finite inputs (a broken covariance) is not kept: the mean becomes all NaN, the
+/// mark every backend leaves for the host, which re-initiates such a track from its detection
+/// ([`crate::motion::TrackBatch::reset_non_finite`]) rather than let it go on silently.
 pub fn correct(
     mean: &mut [f32; 8],
     cov: &mut [f32; 64],
     z: [f32; 4],
     r: [f32; 4],
     form: CovUpdate,
-) {
+) -> bool {
+    if !z.iter().chain(r.iter()).all(|v| v.is_finite()) {
+        return false;
+    }
     let s = innovation_cov(cov, r);
     let l = cholesky4(&s, 4);
     // Kalman gain K (8x4): row i solves S k = P[i, :4] (S symmetric).
@@ -173,10 +181,10 @@ pub fn correct(
         CovUpdate::Simple => simple_cov(cov, &k, &s),
         CovUpdate::Joseph => joseph_cov(cov, &k, r),
     };
-    if new_mean.iter().chain(new_cov.iter()).all(|v| v.is_finite()) {
-        *mean = new_mean;
-        *cov = new_cov;
-    }
+    let finite = new_mean.iter().chain(new_cov.iter()).all(|v| v.is_finite());
+    *mean = if finite { new_mean } else { [f32::NAN; 8] };
+    *cov = new_cov;
+    finite
 }
 
 /// `P - (K S) K^T`.

@@ -147,7 +147,9 @@ impl MotionModel {
         let z = self.measurement(tlwh);
         let r = self.measurement_noise(mean, confidence);
         match self {
-            MotionModel::Xyah(_) => correct(mean, cov, z, r, CovUpdate::Simple),
+            MotionModel::Xyah(_) => {
+                correct(mean, cov, z, r, CovUpdate::Simple);
+            }
             MotionModel::Xysr => {
                 clear_pad(mean, cov);
                 correct(mean, cov, z, r, CovUpdate::Joseph);

@@ -65,18 +65,23 @@ fn singular_matrix_is_floored_not_nan() {
 }
 
 #[test]
-fn non_finite_update_is_discarded() {
-    let mut mean = [1.0; 8];
-    let mut cov = diag_from_std([1.0; 8]);
-    let before = (mean, cov);
-    correct(
-        &mut mean,
-        &mut cov,
-        [f32::NAN; 4],
-        [1.0; 4],
-        CovUpdate::Joseph,
-    );
-    assert_eq!((mean, cov), before);
+fn non_finite_update_marks_the_mean() {
+    for form in [CovUpdate::Joseph, CovUpdate::Simple] {
+        let mut mean = [1.0; 8];
+        let mut cov = diag_from_std([1.0; 8]);
+        cov[9] = f32::NAN;
+        let finite = correct(&mut mean, &mut cov, [2.0; 4], [1.0; 4], form);
+        assert!(!finite);
+        assert!(mean.iter().all(|v| v.is_nan()), "{form:?}: {mean:?}");
+        let mut mean = [1.0; 8];
+        let mut cov = diag_from_std([1.0; 8]);
+        assert!(correct(&mut mean, &mut cov, [2.0; 4], [1.0; 4], form));
+        assert!(mean.iter().all(|v| v.is_finite()));
+        // A bad measurement leaves the state as it was.
+        let before = (mean, cov);
+        assert!(!correct(&mut mean, &mut cov, [f32::NAN; 4], [1.0; 4], form));
+        assert_eq!((mean, cov), before);
+    }
 }
 
 #[test]

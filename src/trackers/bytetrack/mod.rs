@@ -168,7 +168,7 @@ impl ByteTrack {
         let batch = &mut self.store.batch;
         let backend = &self.backend;
         timed(Phase::Update, || {
-            backend.call(|b| b.update(batch, pairs, frame.tlwh, frame.scores))
+            backend.update(batch, pairs, frame.tlwh, frame.scores)
         })?;
         for &(slot, det) in pairs {
             self.store.hit(slot, self.frame, frame.scores[det]);

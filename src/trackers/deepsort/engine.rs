@@ -184,7 +184,7 @@ impl Engine {
             .collect();
         timed(Phase::Update, || {
             self.backend
-                .call(|b| b.update(&mut self.batch, &pairs, &dets.tlwh, &dets.scores))?;
+                .update(&mut self.batch, &pairs, &dets.tlwh, &dets.scores)?;
             self.update_galleries(&dets, &assoc.matches)
         })?;
         let mut new_feats = std::mem::take(&mut self.scratch[1]);

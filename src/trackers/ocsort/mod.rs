@@ -353,7 +353,7 @@ impl Tracker for OcSort {
 
         timed(Phase::Update, || {
             self.backend
-                .call(|b| b.update(&mut self.batch, &updates, dets.tlwh, dets.scores))
+                .update(&mut self.batch, &updates, dets.tlwh, dets.scores)
         })?;
         let freezing: Vec<usize> = u_trks
             .iter()

@@ -126,8 +126,11 @@ impl ReUpdate {
             let (w, h) = (w1 + k * step[2], h1 + k * step[3]);
             let vz = [z1[0] + k * step[0], z1[1] + k * step[1], w * h, w / h];
             let (mut mean, mut cov) = (*batch.mean(slot), *batch.cov(slot));
-            correct(&mut mean, &mut cov, vz, XYSR_R_VAR, CovUpdate::Joseph);
-            batch.set_state(slot, mean, cov);
+            // A non-finite virtual update is skipped; the real update that follows re-initiates
+            // the track if its state stays broken (`SharedBackend::update`).
+            if correct(&mut mean, &mut cov, vz, XYSR_R_VAR, CovUpdate::Joseph) {
+                batch.set_state(slot, mean, cov);
+            }
             last = Some((vz, self.history_len));
             self.history_len += 1;
             if i + 1 != gap {

@@ -160,7 +160,7 @@ impl Tracker for Sort {
         let pairs: Vec<(usize, usize)> = a.matches.iter().map(|&(d, t)| (t, d)).collect();
         timed(Phase::Update, || {
             self.backend
-                .call(|b| b.update(&mut self.batch, &pairs, dets.tlwh, dets.scores))
+                .update(&mut self.batch, &pairs, dets.tlwh, dets.scores)
         })?;
         for &(d, t) in &a.matches {
             let trk = &mut self.tracks[t];
