@@ -9,7 +9,10 @@ chosen to exercise decoding, per-class NMS, clipping and the confidence threshol
 class-0 score of anchor 0, which is the mean of the input tensor (so tests can check that the
 pre-processed image reaches the model). Its `names` metadata is a Python dict repr, as
 Ultralytics writes it. `tiny_dynamic.onnx` is the same with a dynamic batch and input size;
-the other files break one rule each, for the error tests.
+the other files break one rule each, for the error tests. `tiny_fails_dark.onnx` is
+`tiny_yolo.onnx` whose last node, a Gather at an index computed from the input, fails inside
+ONNX Runtime when the input's mean is at most 0.2 (a dark frame): a real runtime failure on
+the frame a test chooses.
 
 Usage: python3 scripts/make_tiny_onnx.py [OUT_DIR]   (default: assets/models)
 Needs the `onnx` and `numpy` packages.
@@ -44,7 +47,7 @@ SCORES = np.array(
 NAMES = "{0: 'cat', 1: \"dog's\"}"
 
 
-def build(input_name="images", input_shape=(1, 3, 64, 64), with_scores=True):
+def build(input_name="images", input_shape=(1, 3, 64, 64), with_scores=True, fail_dark=False):
     boxes = numpy_helper.from_array(BOXES[None], "boxes")
     scores = numpy_helper.from_array(SCORES[None], "scores")
     mask = np.zeros((1, 2, N), dtype=np.float32)
@@ -54,7 +57,24 @@ def build(input_name="images", input_shape=(1, 3, 64, 64), with_scores=True):
         helper.make_node("Mul", ["mask", "mean"], ["mean_at_0"]),
         helper.make_node("Add", ["scores", "mean_at_0"], ["live_scores"]),
     ]
-    if with_scores:
+    inits = []
+    if with_scores and fail_dark:
+        # The head gathered along its batch axis at index 0 for bright inputs and 99 for dark
+        # ones (mean <= 0.2): out of bounds, an error inside ONNX Runtime's Gather that no
+        # graph optimisation can remove, since the index depends on the input.
+        nodes += [
+            helper.make_node("Concat", ["boxes", "live_scores"], ["head"], axis=1),
+            helper.make_node("LessOrEqual", ["mean", "dark_limit"], ["dark"]),
+            helper.make_node("Cast", ["dark"], ["dark_i"], to=TensorProto.INT64),
+            helper.make_node("Mul", ["dark_i", "far"], ["index"]),
+            helper.make_node("Gather", ["head", "index"], ["output0"], axis=0),
+        ]
+        inits = [
+            numpy_helper.from_array(np.array(0.2, dtype=np.float32), "dark_limit"),
+            numpy_helper.from_array(np.array([99], dtype=np.int64), "far"),
+        ]
+        out_shape = [1, 4 + 2, N]
+    elif with_scores:
         nodes.append(helper.make_node("Concat", ["boxes", "live_scores"], ["output0"], axis=1))
         out_shape = [1, 4 + 2, N]
     else:
@@ -66,7 +86,7 @@ def build(input_name="images", input_shape=(1, 3, 64, 64), with_scores=True):
         "tiny_yolo",
         [helper.make_tensor_value_info(input_name, TensorProto.FLOAT, list(input_shape))],
         [helper.make_tensor_value_info("output0", TensorProto.FLOAT, out_shape)],
-        initializer=[boxes, scores, numpy_helper.from_array(mask, "mask")],
+        initializer=[boxes, scores, numpy_helper.from_array(mask, "mask")] + inits,
     )
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)], producer_name="crowdsort")
     model.ir_version = 8
@@ -84,6 +104,7 @@ def main():
         "tiny_bad_input_rank.onnx": build(input_shape=(1, 3, 64)),
         "tiny_bad_output.onnx": build(with_scores=False),
         "tiny_dynamic.onnx": build(input_shape=("batch", 3, "height", "width")),
+        "tiny_fails_dark.onnx": build(fail_dark=True),
     }
     for name, model in models.items():
         path = os.path.join(out, name)

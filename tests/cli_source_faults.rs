@@ -3,6 +3,11 @@
 //! and the results of every frame before it are written (the same rows as a run over those
 //! frames alone). Needs the shared frames, the YOLOv8n model and ONNX Runtime (`SKIPPED: ...`
 //! without them, a failure with `CROWDSORT_STRICT=1`).
+//!
+//! The same holds when ONNX Runtime itself fails on a frame: `assets/models/tiny_fails_dark.onnx`
+//! (written by `scripts/make_tiny_onnx.py`) ends in a Reshape whose target shape is computed
+//! from the input and is invalid for a dark frame, so ONNX Runtime's run errors on exactly the
+//! frame the test makes dark. Needs only ONNX Runtime.
 
 mod common;
 
@@ -73,5 +78,60 @@ fn a_truncated_frame_stops_the_run_and_keeps_the_results_before_it() {
     assert_eq!(
         partial, whole,
         "the results of frames 1-3 are written as a run over them alone"
+    );
+}
+
+#[test]
+fn onnx_runtime_failing_on_a_frame_stops_the_run_and_keeps_the_results_before_it() {
+    if !common::ort_available() {
+        return;
+    }
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/models/tiny_fails_dark.onnx");
+    let tmp = tempfile::tempdir().unwrap();
+    let (bad, good) = (tmp.path().join("bad"), tmp.path().join("good"));
+    for dir in [&bad, &good] {
+        std::fs::create_dir_all(dir).unwrap();
+    }
+    // Mid-grey frames (input mean 0.59) give the model's constant detections; frame 5 is black
+    // (mean 0), which the model's Reshape cannot take.
+    for i in 1..=8 {
+        let grey = if i == 5 { 0 } else { 150 };
+        let img = image::RgbImage::from_pixel(64, 64, image::Rgb([grey; 3]));
+        img.save(bad.join(format!("{i:06}.png"))).unwrap();
+        if i < 5 {
+            img.save(good.join(format!("{i:06}.png"))).unwrap();
+        }
+    }
+    let run = |src: &Path, out: &Path| {
+        common::crowdsort_cmd(&["track", "--tracker", "sort"])
+            .args(["--source", s(src), "--model", s(&model), "--out", s(out)])
+            .output()
+            .unwrap()
+    };
+    let (out_bad, out_good) = (tmp.path().join("out-bad"), tmp.path().join("out-good"));
+    let o = run(&bad, &out_bad);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success(),
+        "an ONNX Runtime failure must fail the run"
+    );
+    assert!(
+        err.contains("stopped after frame 4") && err.contains("frame 5") && err.contains("Gather"),
+        "the error names the frame and ONNX Runtime's cause: {err}"
+    );
+    assert_eq!(err.matches("panicked").count(), 0, "{err}");
+    let o = run(&good, &out_good);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let partial = std::fs::read_to_string(out_bad.join("bad.txt")).unwrap();
+    let whole = std::fs::read_to_string(out_good.join("good.txt")).unwrap();
+    // The model's constant head gives 5 boxes above the default confidence on a grey frame.
+    assert_eq!(
+        whole.lines().count(),
+        4 * 5,
+        "5 boxes tracked in frames 1-4: {whole}"
+    );
+    assert_eq!(
+        partial, whole,
+        "frames 1-4 are written as a run over them alone"
     );
 }
