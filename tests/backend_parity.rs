@@ -394,10 +394,22 @@ fn chunked_dispatch_matches_cpu() {
     gpu.cosine_min_bank(&dets, &bank, &owners, 40, dim, &mut g)
         .expect("chunked bank");
     assert_close("chunked min_bank", &g, &w, 0.0, 1e-5);
-    // Detections are bound whole: 20,000 x 16 B exceed the 256 KiB binding.
-    let many = vec![[0.0, 0.0, 10.0, 10.0]; 20_000];
-    let r = gpu.gating_matrix(&b, &idx[..2], &many, false, &mut g);
-    assert!(matches!(r, Err(Error::Gpu(GpuError::Limits(_)))), "{r:?}");
+    // Detection sets beyond one binding (20,000 x 16 B against 256 KiB) are split into
+    // blocks of columns for gating, and into blocks of boxes on either side for IoU.
+    let many: Vec<[f32; 4]> = (0..20_000).map(|k| rng.tlwh(k)).collect();
+    CpuBackend
+        .gating_matrix(&b, &idx[..3], &many, false, &mut w)
+        .expect("cpu gating");
+    gpu.gating_matrix(&b, &idx[..3], &many, false, &mut g)
+        .expect("gating of 20,000 detections");
+    assert_close("column-blocked gating", &g, &w, 1e-4, 0.0);
+    let (few, lots) = (xyxy(&mut rng, 3), xyxy(&mut rng, 20_000));
+    for (a, d) in [(&few, &lots), (&lots, &few)] {
+        CpuBackend.iou_matrix(a, d, false, &mut w).expect("cpu iou");
+        gpu.iou_matrix(a, d, false, &mut g)
+            .expect("iou of 20,000 boxes");
+        assert_close("blocked iou", &g, &w, 0.0, 1e-5);
+    }
 }
 
 #[test]

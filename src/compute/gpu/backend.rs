@@ -2,6 +2,7 @@
 //! around the kernels of `shaders/` (math of Wojke 2017 DeepSORT, Bewley 2016 SORT and
 //! Du 2023 StrongSORT, mirrored from the CPU reference).
 
+use super::blocks::blocked;
 use super::exec::{Params, bind, run};
 use super::{GpuBackend, idx, model_code};
 use crate::Result;
@@ -125,7 +126,7 @@ impl Backend for GpuBackend {
         out: &mut Vec<f32>,
     ) -> Result<()> {
         let mut all = Vec::with_capacity(1);
-        self.iou_pairs(&[(a_xyxy, b_xyxy)], plus_one, &mut all)?;
+        Backend::iou_many(self, &[(a_xyxy, b_xyxy)], plus_one, &mut all)?;
         *out = all.pop().unwrap_or_default();
         Ok(())
     }
@@ -136,7 +137,24 @@ impl Backend for GpuBackend {
         plus_one: bool,
         out: &mut Vec<Vec<f32>>,
     ) -> Result<()> {
-        Ok(self.iou_pairs(pairs, plus_one, out)?)
+        let cap = self.rows_per_binding(4);
+        let (na, nb) = pairs
+            .iter()
+            .fold((0, 0), |(x, y), (a, b)| (x + a.len(), y + b.len()));
+        if na <= cap && nb <= cap {
+            return Ok(self.iou_pairs(pairs, plus_one, out)?);
+        }
+        // Box sets beyond one binding: each pair on its own, in blocks of boxes.
+        out.resize_with(pairs.len(), Vec::new);
+        for (&(a, b), o) in pairs.iter().zip(out.iter_mut()) {
+            blocked((a.len(), cap), (b.len(), cap), o, |r, c, part| {
+                let mut one = Vec::with_capacity(1);
+                self.iou_pairs(&[(&a[r], &b[c])], plus_one, &mut one)?;
+                *part = one.pop().unwrap_or_default();
+                Ok(())
+            })?;
+        }
+        Ok(())
     }
 
     fn iou_pairs(
@@ -169,60 +187,18 @@ impl Backend for GpuBackend {
         only_position: bool,
         out: &mut Vec<f32>,
     ) -> Result<()> {
-        let valid = |i: usize| i < tracks.len();
-        let means: Vec<[f32; 8]> = track_idx
-            .iter()
-            .map(|&i| if valid(i) { *tracks.mean(i) } else { [0.0; 8] })
-            .collect();
-        let covs: Vec<[f32; 64]> = track_idx
-            .iter()
-            .map(|&i| if valid(i) { *tracks.cov(i) } else { [0.0; 64] })
-            .collect();
-        let (model, wp, _, _) = model_code(tracks.model());
-        let cols = dets_tlwh.len();
-        self.up(0, &means)?;
-        self.up(1, &covs)?;
-        let meas: Vec<[f32; 4]> = dets_tlwh
-            .iter()
-            .map(|d| tracks.model().measurement(*d))
-            .collect();
-        self.up(2, &meas)?;
-        let params = Params {
-            cols: idx(cols)?,
-            flag: model | (u32::from(only_position) << 1),
-            f0: wp,
-            ..Default::default()
-        };
-        // One thread per track row: means, covariances and output rows are chunked.
-        let rows = track_idx.len();
-        out.clear();
-        out.resize(rows * cols, 0.0);
-        if rows * cols == 0 {
-            return Ok(());
+        // Columns a binding holds for a workgroup's 64 output rows (the detections' 16 B
+        // each are less).
+        let cap = self.rows_per_binding(64);
+        if dets_tlwh.len() <= cap {
+            return self.gating_whole(tracks, track_idx, dets_tlwh, only_position, out);
         }
-        self.bufs.output(&self.ctx, 3, (rows * cols) as u64 * 4)?;
-        let row_bytes = cols as u64 * 4;
-        let binds = [
-            bind(1, 0, 32),
-            bind(2, 1, 256),
-            bind(3, 2, 0),
-            bind(4, 3, row_bytes),
-        ];
-        run(
-            &self.ctx,
-            &self.pipes.gating,
-            &self.bufs,
-            params,
-            &binds,
-            rows as u64,
-        )?;
-        self.down(3, out)?;
-        for (r, &i) in track_idx.iter().enumerate() {
-            if !valid(i) {
-                out[r * cols..(r + 1) * cols].fill(f32::INFINITY);
-            }
-        }
-        Ok(())
+        // More detections than one binding holds: blocks of detection columns, each entry
+        // computed as in one call.
+        let (rows, cols) = (track_idx.len(), dets_tlwh.len());
+        blocked((rows, usize::MAX), (cols, cap), out, |r, c, part| {
+            self.gating_whole(tracks, &track_idx[r], &dets_tlwh[c], only_position, part)
+        })
     }
 
     fn cosine_matrix(
@@ -243,27 +219,13 @@ impl Backend for GpuBackend {
         }
         // Blocks of rows that each fit one binding; every entry is computed exactly as in
         // one call, so the result does not depend on the blocking.
-        out.clear();
-        out.resize(ra * rb, 0.0);
-        let mut part = Vec::new();
-        for a0 in (0..ra).step_by(cap) {
-            let a1 = (a0 + cap).min(ra);
-            for b0 in (0..rb).step_by(cap) {
-                let b1 = (b0 + cap).min(rb);
-                self.cosine_whole(
-                    &a[a0 * dim..a1 * dim],
-                    &b[b0 * dim..b1 * dim],
-                    dim,
-                    &mut part,
-                )?;
-                let w = b1 - b0;
-                for (i, row) in part.chunks_exact(w).enumerate() {
-                    let at = (a0 + i) * rb + b0;
-                    out[at..at + w].copy_from_slice(row);
-                }
-            }
-        }
-        Ok(())
+        blocked((ra, cap), (rb, cap), out, |r, c, part| {
+            let (a, b) = (
+                &a[r.start * dim..r.end * dim],
+                &b[c.start * dim..c.end * dim],
+            );
+            self.cosine_whole(a, b, dim, part)
+        })
     }
 
     fn cosine_min_bank(
