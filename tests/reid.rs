@@ -13,6 +13,7 @@ use common::{ort_available, shared_path, skip};
 use crowdsort::appearance::reid::crop::{self, NormTable};
 use crowdsort::appearance::reid::{GpuCrops, ReidConfig, ReidModel};
 use crowdsort::compute::GpuOptions;
+use crowdsort::detect::{GpuDetect, Letterbox};
 use crowdsort::io::{load_image, npy, read_detections};
 
 /// xorshift64* PRNG.
@@ -107,6 +108,60 @@ fn gpu_crops_split_batches_over_the_binding_limit() {
     gpu.crops(&rgb, (w, h), &b, (32, 64), &table, &mut dev)
         .unwrap();
     assert!(cpu == dev, "chunked GPU crops differ from the CPU's");
+}
+
+/// Crops on the detector's device read the frame its letterbox kept there (the host's copy
+/// given alongside is garbage, so a crop equal to the real frame's proves no upload was used),
+/// and once the ring has reused the frame's slot they fall back to the host's copy.
+#[test]
+fn gpu_crops_read_the_frame_the_letterbox_kept_on_the_device() {
+    let Some(det) = GpuDetect::new(&GpuOptions::default())
+        .map_err(|e| skip(&format!("no Vulkan adapter ({e})")))
+        .ok()
+    else {
+        return;
+    };
+    let gpu = GpuCrops::on_device_of(&det).unwrap();
+    let mut rng = Rng(0xf4a3e);
+    let table = NormTable::default();
+    let (w, h) = (320, 200);
+    let lb = Letterbox::new(w, h, 64, 64).unwrap();
+    let mut input = vec![0.0; 3 * 64 * 64];
+    let rgb = frame(&mut rng, w, h);
+    let kept = det.letterbox_kept(&lb, &rgb, &mut input).unwrap();
+    let mut want = vec![0.0; input.len()];
+    lb.fill_chw(&rgb, &mut want).unwrap();
+    assert!(input == want, "the kept letterbox is the letterbox");
+    let b = boxes(&mut rng, w, h, 10);
+    let garbage = frame(&mut rng, w, h);
+    let (mut cpu, mut dev) = (Vec::new(), Vec::new());
+    crop::fill_batch(&rgb, (w, h), &b, (32, 64), &table, &mut cpu).unwrap();
+    let on_device = gpu
+        .crops_from(&kept, &garbage, (w, h), &b, ((32, 64), &table), &mut dev)
+        .unwrap();
+    assert!(on_device, "the kept frame is read on the device");
+    assert!(cpu == dev, "crops of the kept frame differ from the CPU's");
+    // Ten more frames reuse every slot of the ring: the old handle is stale.
+    for _ in 0..10 {
+        let other = frame(&mut rng, w, h);
+        det.letterbox_kept(&lb, &other, &mut input).unwrap();
+    }
+    let on_device = gpu
+        .crops_from(&kept, &garbage, (w, h), &b, ((32, 64), &table), &mut dev)
+        .unwrap();
+    assert!(!on_device, "a reused slot is not read");
+    crop::fill_batch(&garbage, (w, h), &b, (32, 64), &table, &mut cpu).unwrap();
+    assert!(cpu == dev, "a stale frame falls back to the host's copy");
+    // Crops on another device cannot read this device's frames and upload instead.
+    let own = GpuCrops::new(&GpuOptions::default()).unwrap();
+    let fresh = det.letterbox_kept(&lb, &rgb, &mut input).unwrap();
+    let used = own
+        .crops_from(&fresh, &garbage, (w, h), &b, ((32, 64), &table), &mut dev)
+        .unwrap();
+    assert!(
+        !used && cpu == dev,
+        "another device uploads the host's copy"
+    );
 }
 
 fn osnet() -> Option<std::path::PathBuf> {

@@ -11,11 +11,13 @@
 //! ([`decode::finish`]). NMS runs in network-input pixels as in Ultralytics, so the boxes
 //! are mapped back to the source only after it, on the host (at most `max_det` of them).
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use super::decode::{self, Candidate, Detection, HeadShape, NmsParams};
 use super::letterbox::Letterbox;
-use crate::compute::gpu::{GpuContext, GpuOptions, Resident, le_words, padded, pipeline};
+use crate::compute::gpu::{
+    DeviceFrame, FrameRing, GpuContext, GpuOptions, Resident, le_words, padded, pipeline,
+};
 use crate::{Error, GpuError, Result};
 
 /// Threads per workgroup side of the letterbox (8 x 8) and of the decode (64).
@@ -57,7 +59,9 @@ struct DecodeParams {
 /// geometry changes. The letterbox and the decode have separate state, so one thread can
 /// letterbox frame k+1 while another decodes frame k.
 pub struct GpuDetect {
-    ctx: GpuContext,
+    ctx: Arc<GpuContext>,
+    /// The frames [`GpuDetect::letterbox_kept`] keeps for later stages on this device.
+    ring: Arc<FrameRing>,
     letterbox: wgpu::ComputePipeline,
     decode: wgpu::ComputePipeline,
     lb_state: Mutex<Resident<6>>,
@@ -95,7 +99,9 @@ impl GpuDetect {
         if let Some(e) = pollster::block_on(scope.pop()) {
             return Err(GpuError::Shader(e.to_string()));
         }
+        let ctx = Arc::new(ctx);
         Ok(Self {
+            ring: FrameRing::new(Arc::clone(&ctx)),
             ctx,
             letterbox,
             decode,
@@ -109,9 +115,37 @@ impl GpuDetect {
         &self.ctx.info
     }
 
+    /// The ring of frames that [`Self::letterbox_kept`] keeps on this device.
+    pub(crate) fn frames(&self) -> &Arc<FrameRing> {
+        &self.ring
+    }
+
     /// GPU twin of [`Letterbox::fill_chw`]: letterboxes the RGB8 image `rgb` into `out`
     /// (CHW, `3 * dst_h * dst_w` floats), bit for bit the CPU result.
     pub fn letterbox(&self, lb: &Letterbox, rgb: &[u8], out: &mut [f32]) -> Result<()> {
+        self.letterbox_inner(lb, rgb, out, false).map(|_| ())
+    }
+
+    /// [`Self::letterbox`], keeping the uploaded frame on the device (a device-side copy into
+    /// a ring of recent frames) for the ReID crops of a `GpuCrops` on this device
+    /// (`GpuCrops::on_device_of`), which then read it there instead of uploading it again.
+    pub fn letterbox_kept(
+        &self,
+        lb: &Letterbox,
+        rgb: &[u8],
+        out: &mut [f32],
+    ) -> Result<DeviceFrame> {
+        self.letterbox_inner(lb, rgb, out, true)?
+            .ok_or_else(|| GpuError::Validation("letterbox kept no frame".into()).into())
+    }
+
+    fn letterbox_inner(
+        &self,
+        lb: &Letterbox,
+        rgb: &[u8],
+        out: &mut [f32],
+        keep: bool,
+    ) -> Result<Option<DeviceFrame>> {
         let src_len = lb.src_w as usize * lb.src_h as usize * 3;
         let plane = lb.dst_w as usize * lb.dst_h as usize;
         if rgb.len() != src_len || out.len() != 3 * plane {
@@ -155,7 +189,7 @@ impl GpuDetect {
             ],
             [
                 wgpu::BufferUsages::UNIFORM,
-                storage,
+                storage | wgpu::BufferUsages::COPY_SRC,
                 storage,
                 storage,
                 storage,
@@ -183,7 +217,14 @@ impl GpuDetect {
             for (o, w) in out.iter_mut().zip(le_words(parts[0])) {
                 *o = f32::from_bits(w);
             }
-        })
+        })?;
+        if !keep {
+            return Ok(None);
+        }
+        let src = res
+            .buffer(1)
+            .ok_or_else(|| GpuError::Validation("letterbox frame buffer missing".into()))?;
+        Ok(Some(self.ring.keep(src, rgb.len() as u64)?))
     }
 
     /// GPU twin of [`decode::decode_candidates`]: the same candidates, sorted by score

@@ -4,11 +4,18 @@
 //! the device's storage-binding limit). The kernel gets the CPU's own integer taps and
 //! normalisation table, so only integer arithmetic and table look-ups run on the device and
 //! the output is bit for bit the CPU's.
+//!
+//! Made with [`GpuCrops::on_device_of`] a detector's [`GpuDetect`], the crops share its device
+//! and read each frame from the ring that [`GpuDetect::letterbox_kept`] filled
+//! ([`GpuCrops::crops_from`]): the frame crosses the bus once, for the letterbox.
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use super::crop::{self, CropRect, NormTable};
-use crate::compute::gpu::{GpuContext, GpuOptions, Resident, le_words, padded, pipeline};
+use crate::compute::gpu::{
+    DeviceFrame, FrameRing, GpuContext, GpuOptions, Resident, le_words, padded, pipeline,
+};
+use crate::detect::GpuDetect;
 use crate::{Error, GpuError, Result};
 
 /// Threads per workgroup (one per output pixel of one box).
@@ -24,10 +31,12 @@ struct CropParams {
     boxes: u32,
 }
 
-/// ReID crops on a Vulkan device (its own device and pipeline); buffers are kept between
-/// frames and re-created only when a frame or batch needs more room.
+/// ReID crops on a Vulkan device (its own, or a detector's); buffers are kept between frames
+/// and re-created only when a frame or batch needs more room.
 pub struct GpuCrops {
-    ctx: GpuContext,
+    ctx: Arc<GpuContext>,
+    /// The detector's ring of kept frames, when on its device.
+    ring: Option<Arc<FrameRing>>,
     pipe: wgpu::ComputePipeline,
     state: Mutex<Resident<6>>,
 }
@@ -35,7 +44,16 @@ pub struct GpuCrops {
 impl GpuCrops {
     /// Opens a Vulkan adapter chosen by `opts` and builds the pipeline.
     pub fn new(opts: &GpuOptions) -> Result<Self, GpuError> {
-        let ctx = GpuContext::new(opts)?;
+        Self::build(Arc::new(GpuContext::new(opts)?), None)
+    }
+
+    /// On the device of `detect`, reading the frames its [`GpuDetect::letterbox_kept`] keeps.
+    pub fn on_device_of(detect: &GpuDetect) -> Result<Self, GpuError> {
+        let ring = Arc::clone(detect.frames());
+        Self::build(Arc::clone(ring.context()), Some(ring))
+    }
+
+    fn build(ctx: Arc<GpuContext>, ring: Option<Arc<FrameRing>>) -> Result<Self, GpuError> {
         let scope = ctx.device.push_error_scope(wgpu::ErrorFilter::Validation);
         let src = include_str!("../../../shaders/reid_crop.wgsl");
         let pipe = pipeline(&ctx.device, "reid_crop", src, "main");
@@ -44,6 +62,7 @@ impl GpuCrops {
         }
         Ok(Self {
             ctx,
+            ring,
             pipe,
             state: Mutex::default(),
         })
@@ -63,6 +82,42 @@ impl GpuCrops {
         boxes: &[[f32; 4]],
         out_size: (u32, u32),
         table: &NormTable,
+        out: &mut Vec<f32>,
+    ) -> Result<()> {
+        self.crops_inner(None, rgb, size, boxes, (out_size, table), out)
+    }
+
+    /// [`Self::crops`] of a frame the detector kept on this device: read there (a device-side
+    /// copy, nothing uploaded) while its ring slot still holds it, else uploaded from `rgb`,
+    /// the host's copy of the same frame. Returns whether the device's copy was used.
+    pub fn crops_from(
+        &self,
+        frame: &DeviceFrame,
+        rgb: &[u8],
+        size: (u32, u32),
+        boxes: &[[f32; 4]],
+        (out_size, table): ((u32, u32), &NormTable),
+        out: &mut Vec<f32>,
+    ) -> Result<bool> {
+        let mut used = false;
+        self.crops_inner(
+            Some((frame, &mut used)),
+            rgb,
+            size,
+            boxes,
+            (out_size, table),
+            out,
+        )?;
+        Ok(used)
+    }
+
+    fn crops_inner(
+        &self,
+        frame: Option<(&DeviceFrame, &mut bool)>,
+        rgb: &[u8],
+        size: (u32, u32),
+        boxes: &[[f32; 4]],
+        (out_size, table): ((u32, u32), &NormTable),
         out: &mut Vec<f32>,
     ) -> Result<()> {
         crop::check_frame(rgb, size.0, size.1)?;
@@ -91,7 +146,16 @@ impl GpuCrops {
             out_size,
         )?;
         let flat: Vec<f32> = table.0.iter().flatten().copied().collect();
-        state.write(&self.ctx, 1, rgb)?;
+        let on_device = match (frame, &self.ring, state.buffer(1)) {
+            (Some((f, used)), Some(ring), Some(dst)) if f.bytes() == rgb.len() as u64 => {
+                *used = ring.copy_out(f, dst)?;
+                *used
+            }
+            _ => false,
+        };
+        if !on_device {
+            state.write(&self.ctx, 1, rgb)?;
+        }
         state.write(&self.ctx, 4, bytemuck::cast_slice(&flat))?;
         for (rects, dst) in rects.chunks(chunk).zip(out.chunks_mut(chunk * per_box)) {
             self.run(&mut state, size.0, rects, out_size, dst)?;

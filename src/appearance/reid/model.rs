@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::crop::{self, IMAGENET_MEAN, IMAGENET_STD, NormTable};
 use super::gpu::GpuCrops;
 use crate::association::cost::l2_normalize;
+use crate::compute::gpu::DeviceFrame;
 use crate::detect::ortlib;
 use crate::detect::session::{f32_shape, model_err, runtime_err};
 use crate::{Error, Result};
@@ -276,15 +277,32 @@ impl ReidModel {
         height: u32,
         boxes: &[[f32; 4]],
     ) -> Result<(Vec<f32>, ReidTimes)> {
+        self.embed_frame(None, rgb, (width, height), boxes)
+    }
+
+    /// [`ReidModel::embed_timed`] of a frame that may also be on the device: with GPU crops
+    /// on the detector's device ([`GpuCrops::on_device_of`]), `frame` is read there and `rgb`
+    /// (the host's copy) is uploaded only if the device no longer holds it.
+    pub fn embed_frame(
+        &mut self,
+        frame: Option<&DeviceFrame>,
+        rgb: &[u8],
+        (width, height): (u32, u32),
+        boxes: &[[f32; 4]],
+    ) -> Result<(Vec<f32>, ReidTimes)> {
         if boxes.is_empty() {
             return Ok((Vec::new(), ReidTimes::default()));
         }
         let t0 = Instant::now();
         let mut input = std::mem::take(&mut self.input);
         let size = (self.width, self.height);
-        let filled = match &self.gpu {
-            Some(g) => g.crops(rgb, (width, height), boxes, size, &self.table, &mut input),
-            None => crop::fill_batch(rgb, (width, height), boxes, size, &self.table, &mut input),
+        let wh = (width, height);
+        let filled = match (&self.gpu, frame) {
+            (Some(g), Some(f)) => g
+                .crops_from(f, rgb, wh, boxes, (size, &self.table), &mut input)
+                .map(|_| ()),
+            (Some(g), None) => g.crops(rgb, wh, boxes, size, &self.table, &mut input),
+            (None, _) => crop::fill_batch(rgb, wh, boxes, size, &self.table, &mut input),
         };
         let t1 = Instant::now();
         let result = filled.and_then(|()| self.infer(&input, boxes.len()));

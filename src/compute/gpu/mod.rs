@@ -36,6 +36,7 @@ mod context;
 mod cosine;
 mod devbuf;
 mod exec;
+mod frames;
 mod pairs;
 mod pipelines;
 mod resident;
@@ -44,6 +45,8 @@ mod state;
 pub(crate) use context::GpuContext;
 pub use context::{GpuOptions, device_label};
 pub use devbuf::TransferCounts;
+pub use frames::DeviceFrame;
+pub(crate) use frames::FrameRing;
 pub(crate) use pipelines::pipeline;
 pub(crate) use resident::{Resident, le_words, padded};
 

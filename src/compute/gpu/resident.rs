@@ -82,6 +82,11 @@ impl<const N: usize> Resident<N> {
         Ok(())
     }
 
+    /// The buffer of binding `slot`, once [`Self::fit`] made it.
+    pub fn buffer(&self, slot: usize) -> Option<&wgpu::Buffer> {
+        self.bufs.get(slot)?.as_ref()
+    }
+
     /// Writes `bytes` at the start of binding `slot` (zero-padded to 4 bytes).
     pub fn write(&self, ctx: &GpuContext, slot: usize, bytes: &[u8]) -> Result<()> {
         let buf = self.bufs[slot]

@@ -17,7 +17,7 @@ use std::sync::Arc;
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use crowdsort::appearance::reid::{GpuCrops, ReidConfig, ReidModel};
-use crowdsort::compute::gpu::GpuOptions;
+use crowdsort::detect::GpuDetect;
 use crowdsort::detect::{ClassSelector, DetectConfig, Detector};
 use crowdsort::eval::Split;
 use crowdsort::motion::cmc::CmcMethod;
@@ -176,7 +176,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     let detector = Detector::new(model, &detector_config(src))
         .with_context(|| format!("loading detector {}", model.display()))?;
     let gpu = detect::open_gpu(src.detect_backend, args.compute.adapter.as_deref())?;
-    let crops_gpu = gpu.as_ref().map(|_| open_crops(args)).transpose()?;
+    let crops_gpu = gpu.as_deref().map(open_crops).transpose()?;
     let mut detector = detect::with_gpu(detector, gpu);
     let mut reid = src
         .reid
@@ -235,13 +235,9 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     Ok(())
 }
 
-/// The GPU of the ReID crops, on the adapter the detector's pre/post-processing opened.
-fn open_crops(args: &TrackArgs) -> Result<Arc<GpuCrops>> {
-    let opts = GpuOptions {
-        adapter_name: args.compute.adapter.clone(),
-        ..GpuOptions::default()
-    };
+/// The GPU of the ReID crops: the detector's device, reading the frames its letterbox kept.
+fn open_crops(gpu: &GpuDetect) -> Result<Arc<GpuCrops>> {
     Ok(Arc::new(
-        GpuCrops::new(&opts).context("ReID crops on the GPU (--detect-backend)")?,
+        GpuCrops::on_device_of(gpu).context("ReID crops on the GPU (--detect-backend)")?,
     ))
 }

@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use crowdsort::appearance::reid::ReidModel;
 use crowdsort::compute::SharedBackend;
+use crowdsort::compute::gpu::DeviceFrame;
 use crowdsort::detect::{Detection, Detector, RgbImage};
 use crowdsort::io::{self, MotRecord, TrackOutput};
 use crowdsort::motion::cmc::{CameraMotion, CmcConfig, CmcMethod};
@@ -43,7 +44,7 @@ pub struct Models<'a> {
 /// those `filter` keeps (the others stay zero, as the tracker drops them unread).
 fn embed(
     reid: &mut ReidModel,
-    img: &RgbImage,
+    (img, kept): (&RgbImage, Option<&DeviceFrame>),
     tlwh: &[[f32; 4]],
     scores: &[f32],
     filter: Option<EmbedFilter>,
@@ -56,7 +57,7 @@ fn embed(
         .collect();
     let boxes: Vec<[f32; 4]> = keep.iter().map(|&i| tlwh[i]).collect();
     let (w, h) = img.dimensions();
-    let (emb, t) = reid.embed_timed(img.as_raw(), w, h, &boxes)?;
+    let (emb, t) = reid.embed_frame(kept, img.as_raw(), (w, h), &boxes)?;
     times.crops += t.crop;
     times.reid += t.inference;
     out.clear();
@@ -209,9 +210,12 @@ pub fn run_sequence(
         let (det_tx, det_rx) = sync_channel(2);
         let input_size = detector.input_size();
         let gpu = detector.gpu().cloned();
+        // ReID crops run on the detector's device (`--detect-backend`) and read the frames
+        // the letterbox kept there.
+        let keep = gpu.is_some() && reid.is_some();
         let first = frame;
         s.spawn(move || match skip_done(&mut reader, first, camera) {
-            Ok(camera) => reader_thread(reader, input_size, gpu, camera, tx, recycle_rx),
+            Ok(camera) => reader_thread(reader, input_size, (gpu, keep), camera, tx, recycle_rx),
             Err(e) => {
                 let _ = tx.send(Err(e));
             }
@@ -244,7 +248,15 @@ pub fn run_sequence(
                 scores.push(det.score);
             }
             if let Some(r) = reid.as_deref_mut()
-                && let Err(e) = embed(r, &d.img, &tlwh, &scores, filter, &mut emb, &mut times)
+                && let Err(e) = embed(
+                    r,
+                    (&d.img, d.kept.as_ref()),
+                    &tlwh,
+                    &scores,
+                    filter,
+                    &mut emb,
+                    &mut times,
+                )
             {
                 failed = Some(e.context(format!("frame {frame}: ReID")));
                 frame -= 1;

@@ -7,6 +7,7 @@ use std::sync::mpsc::{Receiver, SyncSender};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
+use crowdsort::compute::gpu::DeviceFrame;
 use crowdsort::detect::{Detection, Detector, GpuDetect, Letterbox, RgbImage};
 use crowdsort::io::warps::Warp;
 use crowdsort::motion::cmc::CameraMotion;
@@ -19,6 +20,8 @@ pub struct Prepared {
     img: RgbImage,
     lb: Letterbox,
     input: Vec<f32>,
+    /// The frame as the GPU letterbox kept it on the device, for the ReID crops.
+    kept: Option<DeviceFrame>,
     warp: Option<Warp>,
     decode: Duration,
     preprocess: Duration,
@@ -29,6 +32,8 @@ pub struct Prepared {
 pub struct Detected {
     /// The decoded frame.
     pub img: RgbImage,
+    /// The frame on the device, when the GPU letterbox kept it there for the ReID crops.
+    pub kept: Option<DeviceFrame>,
     /// Its detections.
     pub dets: Vec<Detection>,
     /// The camera warp from the previous frame.
@@ -39,11 +44,12 @@ pub struct Detected {
 
 /// Reads and preprocesses every frame of `source` into `tx` (letterbox, and the camera motion
 /// from the previous frame when `cmc` is given), reusing the input buffers sent back on
-/// `recycle`.
+/// `recycle`. With `gpu` the letterbox runs there, and with `keep` it keeps each frame on the
+/// device for the ReID crops.
 pub fn reader_thread(
     mut reader: FrameReader,
     input_size: (u32, u32),
-    gpu: Option<Arc<GpuDetect>>,
+    (gpu, keep): (Option<Arc<GpuDetect>>, bool),
     mut cmc: Option<CameraMotion>,
     tx: SyncSender<Result<Prepared>>,
     recycle: Receiver<Vec<f32>>,
@@ -63,8 +69,10 @@ pub fn reader_thread(
         let mut input = recycle.try_recv().unwrap_or_default();
         input.resize(3 * iw as usize * ih as usize, 0.0);
         let (w, h) = img.dimensions();
+        let mut kept = None;
         let lb = Letterbox::new(w, h, iw, ih).and_then(|lb| {
             match &gpu {
+                Some(g) if keep => kept = Some(g.letterbox_kept(&lb, img.as_raw(), &mut input)?),
                 Some(g) => g.letterbox(&lb, img.as_raw(), &mut input)?,
                 None => lb.fill_chw(img.as_raw(), &mut input)?,
             }
@@ -82,6 +90,7 @@ pub fn reader_thread(
                 img,
                 lb,
                 input,
+                kept,
                 warp,
                 decode: t1 - t0,
                 preprocess: t2 - t1,
@@ -146,6 +155,7 @@ pub fn detector_thread(
             };
             Ok(Detected {
                 img: p.img,
+                kept: p.kept,
                 dets,
                 warp: p.warp,
                 times,
