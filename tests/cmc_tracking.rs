@@ -108,7 +108,8 @@ fn compensation_improves_strongsort_on_a_panning_camera() {
     for (name, warps) in estimated {
         let with = score(Some(warps));
         eprintln!("StrongSORT HOTA on the pan: {name} {with:.3}");
-        // Measured: TODO
+        // Measured: no CMC 45.280, ECC 50.368, phase 50.368, true warps 50.420; asserted:
+        // more than 2 HOTA gained (a regression bound, well under the 5.1 measured).
         assert!(
             with > without + 2.0,
             "{name}: {with:.3} vs {without:.3} without CMC"

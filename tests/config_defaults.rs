@@ -50,6 +50,7 @@ fn sort_defaults() {
         max_age = 1          # sort.py --max_age 1
         min_hits = 3         # sort.py --min_hits 3
         iou_threshold = 0.3  # sort.py --iou_threshold 0.3
+        cmc = false          # no camera-motion compensation in the official code
         "#,
     );
 }
@@ -88,6 +89,7 @@ fn bytetrack_defaults() {
         iou_plus_one = true              # cython_bbox's +1 pixel extents
         std_weight_position = 0.05       # kalman_filter.py 1/20
         std_weight_velocity = 0.00625    # kalman_filter.py 1/160
+        cmc = false                      # no camera-motion compensation in the official code
         [filter]                         # no output filter
         "#,
     );

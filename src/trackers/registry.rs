@@ -51,9 +51,23 @@ impl TrackerKind {
         }
     }
 
-    /// True for the trackers that warp their tracks by the camera motion (StrongSORT's ECC).
-    pub fn uses_camera_motion(self) -> bool {
-        self == TrackerKind::StrongSort
+    /// True when this tracker, with the configuration `config` (TOML; `None`: the defaults),
+    /// warps its tracks by the camera motion: StrongSORT unless `ecc = false` (its paper's
+    /// ECC), SORT and ByteTrack with `cmc = true` (BoT-SORT-style, off by default), never
+    /// DeepSORT or OC-SORT. A configuration that does not parse counts as the defaults (the
+    /// tracker's construction reports it).
+    pub fn compensates_camera_motion(self, config: Option<&str>) -> bool {
+        fn parsed<T: DeserializeOwned + Default>(config: Option<&str>) -> T {
+            config
+                .and_then(|c| toml::from_str(c).ok())
+                .unwrap_or_default()
+        }
+        match self {
+            TrackerKind::StrongSort => parsed::<StrongSortConfig>(config).ecc,
+            TrackerKind::Sort => parsed::<SortConfig>(config).cmc,
+            TrackerKind::ByteTrack => parsed::<ByteTrackConfig>(config).cmc,
+            TrackerKind::DeepSort | TrackerKind::OcSort => false,
+        }
     }
 
     /// True for the trackers that need appearance embeddings with their detections.

@@ -107,13 +107,15 @@ fn cmc_parser() -> impl TypedValueParser<Value = CmcMethod> {
 }
 
 /// The camera-motion method of a run: `--cmc`, else `default` for trackers that compensate
-/// camera motion; `--cmc` other than none for a tracker that does not is an error.
-pub fn cmc_method(args: &TrackArgs, default: CmcMethod) -> Result<CmcMethod> {
-    let takes = args.tracker.uses_camera_motion();
+/// camera motion (with the configuration `config`); `--cmc` other than none for a tracker
+/// that does not is an error.
+pub fn cmc_method(args: &TrackArgs, config: Option<&str>, default: CmcMethod) -> Result<CmcMethod> {
+    let takes = args.tracker.compensates_camera_motion(config);
     match args.cmc {
         Some(m) if m != CmcMethod::None && !takes => bail!(
-            "{} does not compensate camera motion, so --cmc {m} would be ignored (strongsort \
-             does)",
+            "{} does not compensate camera motion with this configuration, so --cmc {m} would \
+             be ignored (strongsort does by default; sort and bytetrack with `cmc = true` in \
+             --config)",
             args.tracker.name()
         ),
         Some(m) => Ok(m),
@@ -239,7 +241,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         checks::ground_truth(gt, &seqs)?;
     }
     // With --dets, camera motion is computed from frames only when asked for.
-    let cmc = cmc_method(args, CmcMethod::None)?;
+    let cmc = cmc_method(args, config.as_deref(), CmcMethod::None)?;
     let mut progress = Progress::start(args, seqs.len())?;
     progress.report_kept(&seqs);
     let todo: Vec<&String> = seqs.iter().filter(|s| !progress.is_complete(s)).collect();

@@ -46,6 +46,11 @@ pub struct ByteTrackConfig {
     pub std_weight_position: f32,
     /// Kalman velocity noise relative to the box height. Default 1/160.
     pub std_weight_velocity: f32,
+    /// Camera-motion compensation, BoT-SORT style: after the predict, the boxes of the
+    /// confirmed, lost and tentative tracks are moved by the frame's camera warp (`--cmc`,
+    /// `--warps-file`; StrongSORT's `camera_update` on the box). Default false: the official
+    /// ByteTrack has none.
+    pub cmc: bool,
     /// Which reported boxes to hide (off by default; see [`OutputFilter`]).
     pub filter: OutputFilter,
 }
@@ -66,6 +71,7 @@ impl Default for ByteTrackConfig {
             iou_plus_one: true,
             std_weight_position: 1.0 / 20.0,
             std_weight_velocity: 1.0 / 160.0,
+            cmc: false,
             filter: OutputFilter::default(),
         }
     }

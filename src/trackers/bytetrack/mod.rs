@@ -37,6 +37,7 @@ use crate::association::sparse::StageCost;
 use crate::association::sparse::{Entry, SparseCosts};
 use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
+use crate::motion::cmc::apply_warp;
 use crate::motion::{MotionModel, XyahParams};
 use crate::trackers::lifecycle::{Lifecycle, TrackState, max_frames_lost};
 use crate::trackers::phases::{Phase, timed};
@@ -260,6 +261,11 @@ impl Tracker for ByteTrack {
         timed(Phase::Predict, || {
             kernels::predict_slots(&self.backend, batch, &pool)
         })?;
+        if let (true, Some(warp)) = (self.config.cmc, input.warp) {
+            for &s in pool.iter().chain(&unconfirmed) {
+                apply_warp(batch, s, &warp);
+            }
+        }
         let (matches, pool_left, high_left) =
             self.associate(&pool, &high, &dets, true, self.config.match_thresh)?;
         let mut refound = Vec::new();

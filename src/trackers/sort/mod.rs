@@ -16,6 +16,7 @@ use crate::association::assignment::Solver;
 use crate::association::sparse::StageCost;
 use crate::compute::SharedBackend;
 use crate::geometry::{tlwh_to_xyxy, xysr_to_xyxy};
+use crate::motion::cmc::apply_warp_all;
 use crate::motion::{MotionModel, TrackBatch};
 use crate::{Error, Result};
 
@@ -32,6 +33,10 @@ pub struct SortConfig {
     /// Smallest IoU between a detection and a predicted track box for them to be matched.
     /// Default 0.3.
     pub iou_threshold: f32,
+    /// Camera-motion compensation, BoT-SORT style: after the predict, every track's box is
+    /// moved by the frame's camera warp (`--cmc`, `--warps-file`; StrongSORT's
+    /// `camera_update` on the box). Default false: the official SORT has none.
+    pub cmc: bool,
 }
 
 impl Default for SortConfig {
@@ -40,6 +45,7 @@ impl Default for SortConfig {
             max_age: 1,
             min_hits: 3,
             iou_threshold: 0.3,
+            cmc: false,
         }
     }
 }
@@ -121,6 +127,9 @@ impl Tracker for Sort {
         timed(Phase::Predict, || {
             self.backend.call(|b| b.predict(&mut self.batch))
         })?;
+        if let (true, Some(warp)) = (self.cfg.cmc, input.warp) {
+            apply_warp_all(&mut self.batch, &warp);
+        }
         let mut keep = Vec::with_capacity(self.tracks.len());
         for (i, t) in self.tracks.iter_mut().enumerate() {
             if t.time_since_update > 0 {

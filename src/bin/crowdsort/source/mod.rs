@@ -130,8 +130,7 @@ pub fn run(args: &TrackArgs) -> Result<()> {
         ),
         _ => {}
     }
-    // StrongSORT's paper setting: ECC from the frames.
-    let cmc = crate::track::cmc_method(args, CmcMethod::Ecc)?;
+
     if args.features_file.is_some() || args.warps_file.is_some() || args.seqs.is_some() {
         bail!("--features-file, --warps-file and --seqs apply to --dets only");
     }
@@ -143,6 +142,8 @@ pub fn run(args: &TrackArgs) -> Result<()> {
     // output folders, ground truth, ffmpeg, the model and the GPU.
     let config = crate::track::read_config(args)?;
     checks::tracker_config(args.tracker, config.as_deref(), args.config.as_deref())?;
+    // StrongSORT's paper setting: ECC from the frames (and for trackers configured with cmc).
+    let cmc = crate::track::cmc_method(args, config.as_deref(), CmcMethod::Ecc)?;
     let mut sources: Vec<SourceInfo> = src
         .source
         .iter()
