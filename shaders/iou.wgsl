@@ -1,7 +1,8 @@
 // IoU matrices (Bewley 2016 SORT; `plus_one` = cython_bbox convention of Zhang 2022
 // ByteTrack), one thread per output entry. Several independent (A, B) pairs share one
 // dispatch (MultiStream): `segs` holds each pair's offsets. Mirrors
-// `crowdsort::geometry::iou` (Rust `f32::min`/`max` NaN semantics emulated).
+// `crowdsort::geometry::iou` through `iou_pad` of `iou_common.wgsl`, prepended when built.
+// requires: iou_common.wgsl
 
 struct Params {
     n: u32,
@@ -29,16 +30,6 @@ struct Seg {
 @group(0) @binding(3) var<storage, read> boxes_b: array<vec4<f32>>;
 @group(0) @binding(4) var<storage, read_write> out: array<f32>;
 
-// Rust `f32::min`: a NaN operand yields the other one.
-fn rmin(a: f32, b: f32) -> f32 {
-    return select(select(b, a, a < b), a, b != b);
-}
-
-// Rust `f32::max`: a NaN operand yields the other one.
-fn rmax(a: f32, b: f32) -> f32 {
-    return select(select(b, a, a > b), a, b != b);
-}
-
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let t = gid.x + gid.y * nwg.x * 64u;
@@ -57,21 +48,5 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let a = boxes_a[seg.a_off + local / seg.cols];
     let b = boxes_b[seg.b_off + local % seg.cols];
     let pad = select(0.0, 1.0, params.flag != 0u);
-    let iw = rmin(a.z, b.z) - rmax(a.x, b.x) + pad;
-    let ih = rmin(a.w, b.w) - rmax(a.y, b.y) + pad;
-    var inter = 0.0;
-    if (iw > 0.0 && ih > 0.0) {
-        inter = iw * ih;
-    }
-    let area_a = rmax(a.z - a.x + pad, 0.0) * rmax(a.w - a.y + pad, 0.0);
-    let area_b = rmax(b.z - b.x + pad, 0.0) * rmax(b.w - b.y + pad, 0.0);
-    let uni = area_a + area_b - inter;
-    var v = 0.0;
-    if (uni > 0.0) {
-        let r = inter / uni;
-        if (r >= 0.0) {
-            v = rmin(r, 1.0);
-        }
-    }
-    out[t] = v;
+    out[t] = iou_pad(a, b, pad);
 }

@@ -10,7 +10,8 @@
 // only in the cell of its reference point `(max(a.x1, b.x1), max(a.y1, b.y1))`, which lies
 // in both boxes' (padded) cell ranges whenever the boxes overlap: every pair once, none lost.
 // Within a row the order follows the atomic fill; the host sorts each row by `j`.
-// IoU mirrors `iou.wgsl` and `crowdsort::geometry::iou` operation by operation.
+// IoU is `iou_pad` of `iou_common.wgsl` (prepended when built), as in `iou.wgsl`.
+// requires: iou_common.wgsl
 
 struct Grid {
     // Rows (A boxes) and columns (B boxes).
@@ -78,34 +79,8 @@ fn clamp_cell(v: f32, origin: f32, inv: f32, dims: u32) -> i32 {
     return clamp(cell_of(v, origin, inv, dims - 1u), 0, i32(dims) - 1);
 }
 
-// Rust `f32::min` / `max`: a NaN operand yields the other one (boxes here are finite).
-fn rmin(a: f32, b: f32) -> f32 {
-    return select(select(b, a, a < b), a, b != b);
-}
-
-fn rmax(a: f32, b: f32) -> f32 {
-    return select(select(b, a, a > b), a, b != b);
-}
-
 fn iou(a: vec4<f32>, b: vec4<f32>) -> f32 {
-    let pad = grid.pad;
-    let iw = rmin(a.z, b.z) - rmax(a.x, b.x) + pad;
-    let ih = rmin(a.w, b.w) - rmax(a.y, b.y) + pad;
-    var inter = 0.0;
-    if (iw > 0.0 && ih > 0.0) {
-        inter = iw * ih;
-    }
-    let area_a = rmax(a.z - a.x + pad, 0.0) * rmax(a.w - a.y + pad, 0.0);
-    let area_b = rmax(b.z - b.x + pad, 0.0) * rmax(b.w - b.y + pad, 0.0);
-    let uni = area_a + area_b - inter;
-    var v = 0.0;
-    if (uni > 0.0) {
-        let r = inter / uni;
-        if (r >= 0.0) {
-            v = rmin(r, 1.0);
-        }
-    }
-    return v;
+    return iou_pad(a, b, grid.pad);
 }
 
 fn thread(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {

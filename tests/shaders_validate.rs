@@ -7,12 +7,28 @@ use std::path::Path;
 fn every_shader_parses_and_validates() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
     let mut names = Vec::new();
+    let mut composed = Vec::new();
     for entry in std::fs::read_dir(&dir).expect("shaders/ folder") {
         let path = entry.expect("dir entry").path();
         if path.extension().is_none_or(|e| e != "wgsl") {
             continue;
         }
-        let src = std::fs::read_to_string(&path).expect("read shader");
+        let own = std::fs::read_to_string(&path).expect("read shader");
+        // `// requires: a.wgsl b.wgsl` lines name the sources the pipelines prepend, in order.
+        let mut src = String::new();
+        for line in own
+            .lines()
+            .filter_map(|l| l.trim().strip_prefix("// requires:"))
+        {
+            for dep in line.split_whitespace() {
+                src += &std::fs::read_to_string(dir.join(dep)).expect("read required shader");
+            }
+        }
+        src += &own;
+        composed.push((
+            path.file_name().unwrap().to_string_lossy().into_owned(),
+            src.clone(),
+        ));
         let module = naga::front::wgsl::parse_str(&src)
             .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&src)));
         naga::valid::Validator::new(
@@ -29,11 +45,23 @@ fn every_shader_parses_and_validates() {
         );
     }
     names.sort();
+    // The sources the library builds are these compositions, character for character.
+    for (name, built) in [
+        ("iou.wgsl", crowdsort::compute::gpu::IOU_WGSL),
+        ("iou_pairs.wgsl", crowdsort::compute::gpu::IOU_PAIRS_WGSL),
+    ] {
+        let (_, src) = composed
+            .iter()
+            .find(|(n, _)| n == name)
+            .expect("composed shader");
+        assert_eq!(src, built, "{name}: the library builds another composition");
+    }
     for want in [
         "cosine.wgsl",
         "ema.wgsl",
         "gating.wgsl",
         "iou.wgsl",
+        "iou_common.wgsl",
         "iou_pairs.wgsl",
         "kalman_predict.wgsl",
         "kalman_update.wgsl",

@@ -48,6 +48,7 @@ pub use devbuf::TransferCounts;
 pub use frames::DeviceFrame;
 pub(crate) use frames::FrameRing;
 pub(crate) use pipelines::pipeline;
+pub use pipelines::{IOU_PAIRS_WGSL, IOU_WGSL};
 pub(crate) use resident::{Resident, le_words, padded};
 
 use std::time::Instant;

@@ -125,7 +125,7 @@ fn items_bound(b: &[[f32; 4]], g: &GridParams, cells: u64) -> u64 {
 impl PairSearch {
     /// Compile the five entry points of `iou_pairs.wgsl`.
     pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
-        let src = include_str!("../../../shaders/iou_pairs.wgsl");
+        let src = super::pipelines::IOU_PAIRS_WGSL;
         let pipe = |e: &str| super::pipeline(&ctx.device, "iou_pairs", src, e);
         let [bin_count, bin_fill, pair_count, pair_write, scan] =
             super::pipelines::scoped(&ctx.device, || {

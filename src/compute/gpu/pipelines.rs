@@ -6,6 +6,18 @@
 
 use crate::GpuError;
 
+/// `shaders/iou.wgsl` as built: `iou_common.wgsl` (the IoU both IoU kernels share) first.
+pub const IOU_WGSL: &str = concat!(
+    include_str!("../../../shaders/iou_common.wgsl"),
+    include_str!("../../../shaders/iou.wgsl")
+);
+
+/// `shaders/iou_pairs.wgsl` as built, after `iou_common.wgsl`.
+pub const IOU_PAIRS_WGSL: &str = concat!(
+    include_str!("../../../shaders/iou_common.wgsl"),
+    include_str!("../../../shaders/iou_pairs.wgsl")
+);
+
 /// One cached pipeline per kernel entry point.
 pub(crate) struct Pipelines {
     /// `kalman_predict.wgsl`: xyah / xysr predict over all (concatenated) tracks.
@@ -82,12 +94,7 @@ impl Pipelines {
                 include_str!("../../../shaders/gating.wgsl"),
                 "main",
             ),
-            iou: pipeline(
-                device,
-                "iou",
-                include_str!("../../../shaders/iou.wgsl"),
-                "main",
-            ),
+            iou: pipeline(device, "iou", IOU_WGSL, "main"),
             cosine: pipeline(device, "cosine", cosine, "matrix"),
             min_bank: pipeline(device, "min_bank", cosine, "min_bank"),
             l2norm: pipeline(
