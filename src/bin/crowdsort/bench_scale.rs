@@ -15,7 +15,7 @@ use clap::Args;
 use crowdsort::compute::{BackendChoice, GpuBackend, GpuOptions, SharedBackend, open_backend};
 use crowdsort::synth::{CameraMotion, Simulator, SynthConfig};
 use crowdsort::trackers::phases::{self, Phase};
-use crowdsort::trackers::{Detections, FrameInput, TrackerKind, build};
+use crowdsort::trackers::{FrameInput, TrackerKind, build};
 use serde_json::{Value, json};
 
 use crate::{bench_scale_plot, table, track};
@@ -188,13 +188,7 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
                 .ok_or_else(|| anyhow!("the simulator ended before frame {f}"))?;
             let input = FrameInput {
                 frame: f,
-                detections: Detections {
-                    tlwh: &frame.det_tlwh,
-                    scores: &frame.det_scores,
-                    embeddings: (dim > 0).then_some(&frame.embeddings[..]),
-                    embedding_dim: dim,
-                },
-                warp: None,
+                ..frame.tracker_input(dim, false)
             };
             let start = Instant::now();
             rows += tracker.update(&input)?.len();

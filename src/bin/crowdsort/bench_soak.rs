@@ -13,7 +13,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use clap::Args;
 use crowdsort::compute::SharedBackend;
 use crowdsort::synth::{CameraMotion, Simulator, SynthConfig};
-use crowdsort::trackers::{Detections, FrameInput, StateSize, TrackerKind, build};
+use crowdsort::trackers::{FrameInput, StateSize, TrackerKind, build};
 use serde_json::{Value, json};
 
 use crate::{table, track};
@@ -125,13 +125,7 @@ fn soak_one(args: &BenchSoakArgs, kind: TrackerKind) -> Result<String> {
             .ok_or_else(|| anyhow!("the simulator ended before frame {f}"))?;
         let input = FrameInput {
             frame: f,
-            detections: Detections {
-                tlwh: &frame.det_tlwh,
-                scores: &frame.det_scores,
-                embeddings: (dim > 0).then_some(&frame.embeddings[..]),
-                embedding_dim: dim,
-            },
-            warp: None,
+            ..frame.tracker_input(dim, false)
         };
         let t = Instant::now();
         let outputs = tracker.update(&input)?;
