@@ -185,6 +185,19 @@ fn gpu_pipeline_gives_the_cpu_tracks() {
         );
         let stderr = String::from_utf8_lossy(&res.stderr);
         assert!(res.status.success(), "{stderr}");
+        if backend == "gpu" {
+            // Every frame's crops read the frame the letterbox uploaded: the ring outlasts the
+            // frames in flight between the reader and the ReID.
+            let line = stderr
+                .lines()
+                .find(|l| l.starts_with("reid crops: "))
+                .unwrap_or_else(|| panic!("no device-frame line: {stderr}"));
+            let n: Vec<u32> = line
+                .split_whitespace()
+                .filter_map(|w| w.parse().ok())
+                .collect();
+            assert!(n.len() == 2 && n[0] == n[1] && n[0] > 20, "{line}");
+        }
         runs.push(jsonl_tracks(&jsonl));
     }
     let (cpu, gpu) = (&runs[0], &runs[1]);

@@ -57,6 +57,9 @@ pub struct ReidTimes {
     pub crop: Duration,
     /// The ONNX Runtime runs and the L2 normalisation.
     pub inference: Duration,
+    /// The crops read the frame the detector kept on the device ([`ReidModel::embed_frame`])
+    /// rather than uploading it.
+    pub frame_on_device: bool,
 }
 
 /// A loaded ReID model.
@@ -297,10 +300,11 @@ impl ReidModel {
         let mut input = std::mem::take(&mut self.input);
         let size = (self.width, self.height);
         let wh = (width, height);
+        let mut frame_on_device = false;
         let filled = match (&self.gpu, frame) {
             (Some(g), Some(f)) => g
                 .crops_from(f, rgb, wh, boxes, (size, &self.table), &mut input)
-                .map(|_| ()),
+                .map(|used| frame_on_device = used),
             (Some(g), None) => g.crops(rgb, wh, boxes, size, &self.table, &mut input),
             (None, _) => crop::fill_batch(rgb, wh, boxes, size, &self.table, &mut input),
         };
@@ -310,6 +314,7 @@ impl ReidModel {
         let times = ReidTimes {
             crop: t1 - t0,
             inference: t1.elapsed(),
+            frame_on_device,
         };
         Ok((result?, times))
     }

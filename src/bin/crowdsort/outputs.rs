@@ -49,6 +49,9 @@ pub struct StageTimes {
     pub tracking: Duration,
     /// Results, JSON lines, drawing and encoding (partly on the writer thread).
     pub writing: Duration,
+    /// Frames whose ReID crops ran on the GPU from a frame the letterbox kept there, and how
+    /// many of them read it on the device (the others uploaded it again).
+    pub kept_frames: (u32, u32),
 }
 
 impl StageTimes {
@@ -63,6 +66,8 @@ impl StageTimes {
         self.cmc += other.cmc;
         self.tracking += other.tracking;
         self.writing += other.writing;
+        self.kept_frames.0 += other.kept_frames.0;
+        self.kept_frames.1 += other.kept_frames.1;
     }
 
     /// Prints mean ms/frame and share per stage (the ReID and camera-motion stages only when
@@ -95,6 +100,12 @@ impl StageTimes {
             eprintln!(
                 "  {name:<12} {:9.2} ms/frame  {share:5.1}%",
                 d.as_secs_f64() * 1e3 / n
+            );
+        }
+        let (kept, read) = self.kept_frames;
+        if kept > 0 {
+            eprintln!(
+                "reid crops: {read} of {kept} frames read on the device (the letterbox's upload)"
             );
         }
         let fps = n / wall.as_secs_f64().max(1e-9);

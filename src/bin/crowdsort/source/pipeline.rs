@@ -59,6 +59,10 @@ fn embed(
     let (w, h) = img.dimensions();
     let (emb, t) = reid.embed_frame(kept, img.as_raw(), (w, h), &boxes)?;
     times.crops += t.crop;
+    if kept.is_some() && !boxes.is_empty() {
+        times.kept_frames.0 += 1;
+        times.kept_frames.1 += u32::from(t.frame_on_device);
+    }
     times.reid += t.inference;
     out.clear();
     out.resize(tlwh.len() * dim, 0.0);
