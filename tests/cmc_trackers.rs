@@ -1,5 +1,5 @@
-//! BoT-SORT-style camera-motion compensation for SORT and ByteTrack (`cmc = true` in their
-//! configs, off by default): on a simulated crowd filmed by a shaking camera (300 people,
+//! Camera-motion compensation for SORT, ByteTrack (BoT-SORT style) and OC-SORT (Deep OC-SORT
+//! style, observations included) with `cmc = true` in their configs, off by default: on a simulated crowd filmed by a shaking camera (300 people,
 //! 150 frames at 1920x1080, `crowdsort::synth`'s `shake`, its true per-frame warps), moving
 //! the predicted boxes by the warp raises HOTA and lowers the identity switches. The off
 //! switch leaves the tracks unchanged when the input has no warps, and the CLI accepts
@@ -31,7 +31,7 @@ fn run(
 }
 
 #[test]
-fn compensation_helps_sort_and_bytetrack_under_camera_shake() {
+fn compensation_helps_sort_bytetrack_and_ocsort_under_camera_shake() {
     let seq = simulate(&SynthConfig {
         objects: 300,
         frames: 150,
@@ -45,8 +45,13 @@ fn compensation_helps_sort_and_bytetrack_under_camera_shake() {
     let dets = seq.detections();
     assert!(dets.warps.is_some(), "the shaking camera gives warps");
     // Measured (this seed): SORT HOTA 51.089 -> 53.287, IDSW 447 -> 406; ByteTrack HOTA
-    // 63.639 -> 65.109, IDSW 171 -> 159. Asserted: at least +1 HOTA and fewer switches.
-    for kind in [TrackerKind::Sort, TrackerKind::ByteTrack] {
+    // 63.639 -> 65.109, IDSW 171 -> 159; OC-SORT HOTA 51.311 -> 52.427, IDSW 128 -> 49.
+    // Asserted: at least +1 HOTA and fewer switches.
+    for kind in [
+        TrackerKind::Sort,
+        TrackerKind::ByteTrack,
+        TrackerKind::OcSort,
+    ] {
         let score = |config| {
             seq.evaluate(&run(kind, config, &dets, seq.fps), Benchmark::Mot17)
                 .unwrap()
@@ -116,6 +121,7 @@ fn cli_takes_cmc_only_when_the_tracker_compensates() {
     use TrackerKind::*;
     assert!(Sort.compensates_camera_motion(Some("cmc = true")));
     assert!(ByteTrack.compensates_camera_motion(Some("cmc = true")));
+    assert!(OcSort.compensates_camera_motion(Some("cmc = true")));
     assert!(!Sort.compensates_camera_motion(None) && !ByteTrack.compensates_camera_motion(None));
     assert!(!OcSort.compensates_camera_motion(None) && !DeepSort.compensates_camera_motion(None));
     assert!(StrongSort.compensates_camera_motion(None));

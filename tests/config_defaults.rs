@@ -111,6 +111,7 @@ fn ocsort_defaults() {
         inertia = 0.2         # OCSort(inertia=0.2)
         asso_func = "iou"     # OCSort(asso_func="iou")
         use_byte = false      # OCSort(use_byte=False)
+        cmc = false           # no camera-motion compensation in the official code
         "#,
     );
 }

@@ -53,8 +53,8 @@ impl TrackerKind {
 
     /// True when this tracker, with the configuration `config` (TOML; `None`: the defaults),
     /// warps its tracks by the camera motion: StrongSORT unless `ecc = false` (its paper's
-    /// ECC), SORT and ByteTrack with `cmc = true` (BoT-SORT-style, off by default), never
-    /// DeepSORT or OC-SORT. A configuration that does not parse counts as the defaults (the
+    /// ECC), SORT, ByteTrack and OC-SORT with `cmc = true` (BoT-SORT / Deep OC-SORT style, off
+    /// by default), never DeepSORT. A configuration that does not parse counts as the defaults (the
     /// tracker's construction reports it).
     pub fn compensates_camera_motion(self, config: Option<&str>) -> bool {
         fn parsed<T: DeserializeOwned + Default>(config: Option<&str>) -> T {
@@ -66,7 +66,8 @@ impl TrackerKind {
             TrackerKind::StrongSort => parsed::<StrongSortConfig>(config).ecc,
             TrackerKind::Sort => parsed::<SortConfig>(config).cmc,
             TrackerKind::ByteTrack => parsed::<ByteTrackConfig>(config).cmc,
-            TrackerKind::DeepSort | TrackerKind::OcSort => false,
+            TrackerKind::OcSort => parsed::<OcSortConfig>(config).cmc,
+            TrackerKind::DeepSort => false,
         }
     }
 

@@ -17,6 +17,15 @@ fn warp_point(warp: &Mat3, x: f32, y: f32) -> (f32, f32) {
     (c0.x * x + c1.x * y + c2.x, c0.y * x + c1.y * y + c2.y)
 }
 
+/// A `tlwh` box with both corners mapped by `warp` (the same corner mapping as
+/// [`apply_warp`]), for boxes kept outside the Kalman state (e.g. OC-SORT's observations).
+pub fn warp_tlwh(warp: &Mat3, tlwh: [f32; 4]) -> [f32; 4] {
+    let b = tlwh_to_xyxy(tlwh);
+    let (x1, y1) = warp_point(warp, b[0], b[1]);
+    let (x2, y2) = warp_point(warp, b[2], b[3]);
+    [x1, y1, x2 - x1, y2 - y1]
+}
+
 /// StrongSORT `get_matrix`: `warp` if its Frobenius distance to the identity is below
 /// `max_dist` (official: `100`) and all entries are finite, otherwise the identity.
 pub fn warp_or_identity(warp: &Mat3, max_dist: f32) -> Mat3 {

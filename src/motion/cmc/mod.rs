@@ -25,7 +25,7 @@ use std::str::FromStr;
 use glam::{Affine2, Mat3, Vec2};
 use serde::{Deserialize, Serialize};
 
-pub use apply::{apply_warp, apply_warp_all, warp_or_identity};
+pub use apply::{apply_warp, apply_warp_all, warp_or_identity, warp_tlwh};
 pub use ecc::EccMotion;
 use ecc::{EccCriteria, EccError, EccInput, find_transform_ecc};
 pub use frames::{corner_error, sequence_warps};

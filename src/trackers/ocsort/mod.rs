@@ -44,6 +44,7 @@ use crate::association::assignment::{Solver, linear_sum_assignment};
 use crate::association::sparse::StageCost;
 use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
+use crate::motion::cmc::apply_warp_all;
 use crate::motion::{MotionModel, TrackBatch};
 use crate::{Error, Result};
 use association::direction_term;
@@ -75,6 +76,10 @@ pub struct OcSortConfig {
     pub asso_func: AssoFunc,
     /// Whether to run the BYTE round on low-score detections. Default false.
     pub use_byte: bool,
+    /// Camera-motion compensation, as Deep OC-SORT adds it: after the predict, the Kalman box
+    /// and the boxes each track keeps (observations, ORU state) are moved by the frame's
+    /// camera warp (`--cmc`, `--warps-file`). Default false: the official OC-SORT has none.
+    pub cmc: bool,
 }
 
 impl Default for OcSortConfig {
@@ -89,6 +94,7 @@ impl Default for OcSortConfig {
             inertia: 0.2,
             asso_func: AssoFunc::Iou,
             use_byte: false,
+            cmc: false,
         }
     }
 }
@@ -258,6 +264,10 @@ impl Tracker for OcSort {
         timed(Phase::Predict, || {
             self.backend.call(|b| b.predict(&mut self.batch))
         })?;
+        if let (true, Some(warp)) = (self.cfg.cmc, input.warp) {
+            apply_warp_all(&mut self.batch, &warp);
+            self.tracks.iter_mut().for_each(|t| t.warp(&warp));
+        }
         let mut keep = Vec::with_capacity(self.tracks.len());
         for (i, t) in self.tracks.iter_mut().enumerate() {
             t.predict();

@@ -10,7 +10,10 @@
 
 use std::collections::VecDeque;
 
-use crate::geometry::{tlwh_to_xysr, tlwh_to_xyxy};
+use glam::Mat3;
+
+use crate::geometry::{tlwh_to_xysr, tlwh_to_xyxy, xysr_to_tlwh};
+use crate::motion::cmc::warp_tlwh;
 use crate::motion::kalman::{CovUpdate, correct};
 use crate::motion::{TrackBatch, XYSR_R_VAR};
 
@@ -192,6 +195,36 @@ impl OcTrack {
             self.hit_streak = 0;
         }
         self.time_since_update += 1;
+    }
+
+    /// Moves the boxes this track keeps beside its Kalman state (last and recent
+    /// observations, ORU's last measurement and frozen state) by the camera `warp`, as Deep
+    /// OC-SORT's camera-motion correction does; the velocity direction is left as it is.
+    pub fn warp(&mut self, warp: &Mat3) {
+        let xysr = |z: [f32; 4]| tlwh_to_xysr(warp_tlwh(warp, xysr_to_tlwh(z)));
+        let finite = |b: [f32; 4]| b.iter().all(|v| v.is_finite());
+        for o in self
+            .last
+            .iter_mut()
+            .chain(self.recent.iter_mut().map(|(_, o)| o))
+        {
+            let b = warp_tlwh(warp, o.tlwh);
+            if finite(b) {
+                o.tlwh = b;
+            }
+        }
+        if let Some((z, _)) = &mut self.oru.last {
+            let w = xysr(*z);
+            if finite(w) {
+                *z = w;
+            }
+        }
+        if let Some(f) = &mut self.oru.frozen {
+            let w = xysr([f.mean[0], f.mean[1], f.mean[2], f.mean[3]]);
+            if finite(w) {
+                f.mean[..4].copy_from_slice(&w);
+            }
+        }
     }
 
     /// The OCM direction `[dy, dx]`, zero before two observations.
