@@ -1,6 +1,8 @@
 //! `crowdsort eval` end to end on the built-in demo data: the JSON it writes equals TrackEval's
 //! own output on the same files (`tests/data/demo_trackeval_*.json`, made with
-//! `scripts/trackeval_reference.py` and trackeval 1.3.0), and bad input fails cleanly.
+//! `scripts/trackeval_reference.py` and trackeval 1.3.0), the printed tables are exactly
+//! `tests/data/demo_eval_MOT17.txt` (a regression pin of the layout, whose every number is
+//! TrackEval's value at the printed precision, checked here), and bad input fails cleanly.
 
 mod common;
 
@@ -60,6 +62,47 @@ fn demo_matches_trackeval_for_mot17_and_mot15_rules() {
             assert_same(&ours["sequences"][seq], fields, &format!("{bench} {seq}"));
         }
     }
+}
+
+#[test]
+fn printed_tables_are_pinned_and_carry_trackevals_values() {
+    let o = crowdsort(&[
+        "eval",
+        "--gt",
+        "assets/demo/gt",
+        "--tracker",
+        "assets/demo/tracker",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let pinned = std::fs::read_to_string(root().join("tests/data/demo_eval_MOT17.txt")).unwrap();
+    assert_eq!(stdout, pinned, "the printed tables changed");
+    // Every cell is TrackEval's value at the printed precision: 3 decimals for ratios,
+    // integers for counts.
+    let theirs = read_json(&root().join("tests/data/demo_trackeval_MOT17.json"));
+    let mut checked = 0;
+    for block in pinned.split("\n\n").filter(|b| !b.trim().is_empty()) {
+        let mut lines = block.lines();
+        let header: Vec<&str> = lines.next().unwrap().split_whitespace().skip(1).collect();
+        for line in lines {
+            let cells: Vec<&str> = line.split_whitespace().collect();
+            let fields = match cells[0] {
+                "COMBINED" => &theirs["combined"],
+                seq => &theirs["sequences"][seq],
+            };
+            for (key, cell) in header.iter().zip(&cells[1..]) {
+                let want = &fields[*key];
+                let shown = if want.is_u64() || want.is_i64() {
+                    want.to_string()
+                } else {
+                    format!("{:.3}", want.as_f64().unwrap())
+                };
+                assert_eq!(*cell, shown, "{} {key}", cells[0]);
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked > 100, "only {checked} cells checked");
 }
 
 #[test]
