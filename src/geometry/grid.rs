@@ -3,10 +3,11 @@
 //! its extent covers, and a query visits only the cells of its own (padded) extent.
 //!
 //! Queries return a superset of the boxes whose extent intersects the query rectangle, each
-//! once and in ascending order: callers compute the exact cost of every candidate with the same function as the
-//! dense path, so the candidate set never changes a result, only how many pairs are looked at.
+//! once and in ascending order: callers compute the exact cost of every candidate with the
+//! same function as the dense path, so the candidate set never changes a result, only how
+//! many pairs are looked at.
 //! Boxes with a non-finite coordinate are never returned (their overlap with anything is 0 in
-//! [`super::iou`]'s guards).
+//! [`super::iou()`]'s guards).
 //!
 //! Layout: compressed rows (`start[cell]..start[cell + 1]` into `items`), built in two passes
 //! (count, then fill), so the grid costs `O(n + cells)` memory with no per-cell allocation.
@@ -36,7 +37,7 @@ fn finite(b: &[f32; 4]) -> bool {
 
 impl BoxGrid {
     /// Bins `boxes` (`xyxy`). The cell size is the mean box extent (at least 1 unit), enlarged
-    /// when the grid would need more than [`MAX_CELLS_PER_BOX`] cells per box.
+    /// when the grid would need more than `MAX_CELLS_PER_BOX` (4) cells per box.
     pub fn new(boxes: &[[f32; 4]]) -> Self {
         let mut g = Self::default();
         let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
@@ -157,7 +158,7 @@ impl BoxGrid {
 }
 
 /// Every `(a, b)` pair of finite `xyxy` boxes whose intersection is positive under the `pad`
-/// convention of [`super::iou`] (0, or 1 for `cython_bbox`), sorted by `a` then `b`, found
+/// convention of [`super::iou()`] (0, or 1 for `cython_bbox`), sorted by `a` then `b`, found
 /// through a [`BoxGrid`] over `b`. This includes every pair of finite boxes with a non-zero
 /// IoU (and a few degenerate ones whose IoU is 0).
 pub fn overlapping_pairs(a: &[[f32; 4]], b: &[[f32; 4]], pad: f32) -> Vec<(u32, u32)> {

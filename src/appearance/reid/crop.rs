@@ -2,7 +2,7 @@
 //! image with its corners rounded outwards to whole pixels (`floor` of the top-left, `ceil` of
 //! the bottom-right, as the crops `img[y0:y1, x0:x1]` of BoxMOT and StrongSORT's OSNet
 //! pipelines), resized to the model's `W x H` with OpenCV's `INTER_LINEAR` in its 8-bit fixed
-//! point (the taps of [`Letterbox`](crate::detect::Letterbox), so `cv2.resize` of the crop is
+//! point (the taps of [`crate::detect::Letterbox`], so `cv2.resize` of the crop is
 //! reproduced) and normalised per channel, `(v / 255 - mean) / std` (torchreid's ImageNet
 //! statistics by default), into one `[3, H, W]` block of the batch tensor per box.
 //!

@@ -8,7 +8,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use super::context::GpuContext;
 use crate::GpuError;
 
-/// Host-device traffic since the last [`super::GpuBackend::take_transfer_counts`]: what
+/// Host-device traffic since the last `Backend::take_transfer_counts`: what
 /// decides the speed of a GPU path on a real bus (each submission and each wait for a
 /// read-back costs a round trip whatever its size).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

@@ -29,8 +29,8 @@ pub(crate) struct FrameRing {
     ring: Mutex<Ring>,
 }
 
-/// A frame on the device: a slot of a [`FrameRing`] and the upload it held when the handle
-/// was made. Cheap to clone and to send between threads.
+/// A frame on the device: a slot of the detector's ring of kept frames and the upload it held
+/// when the handle was made. Cheap to clone and to send between threads.
 #[derive(Clone)]
 pub struct DeviceFrame {
     ring: Arc<FrameRing>,
