@@ -114,8 +114,8 @@ pub fn cmc_method(args: &TrackArgs, config: Option<&str>, default: CmcMethod) ->
     match args.cmc {
         Some(m) if m != CmcMethod::None && !takes => bail!(
             "{} does not compensate camera motion with this configuration, so --cmc {m} would \
-             be ignored (strongsort does by default; sort and bytetrack with `cmc = true` in \
-             --config)",
+             be ignored (strongsort does by default; sort, bytetrack and ocsort with `cmc = true` \
+             in --config)",
             args.tracker.name()
         ),
         Some(m) => Ok(m),

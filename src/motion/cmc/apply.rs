@@ -8,7 +8,7 @@
 
 use glam::Mat3;
 
-use crate::geometry::{tlwh_to_xyxy, xyxy_to_xysr};
+use crate::geometry::{tlwh_to_xyxy, xyxy_to_tlwh, xyxy_to_xysr};
 use crate::motion::{MotionModel, TrackBatch};
 
 /// Map `(x, y, 1)` with rows 0 and 1 of `warp` (in the official code's operation order).
@@ -17,13 +17,20 @@ fn warp_point(warp: &Mat3, x: f32, y: f32) -> (f32, f32) {
     (c0.x * x + c1.x * y + c2.x, c0.y * x + c1.y * y + c2.y)
 }
 
-/// A `tlwh` box with both corners mapped by `warp` (the same corner mapping as
-/// [`apply_warp`]), for boxes kept outside the Kalman state (e.g. OC-SORT's observations).
-pub fn warp_tlwh(warp: &Mat3, tlwh: [f32; 4]) -> [f32; 4] {
+/// The `xyxy` box of `tlwh` with its top-left and bottom-right corners mapped by `warp`.
+fn warp_corners(warp: &Mat3, tlwh: [f32; 4]) -> [f32; 4] {
     let b = tlwh_to_xyxy(tlwh);
     let (x1, y1) = warp_point(warp, b[0], b[1]);
     let (x2, y2) = warp_point(warp, b[2], b[3]);
-    [x1, y1, x2 - x1, y2 - y1]
+    [x1, y1, x2, y2]
+}
+
+/// A `tlwh` box with both corners mapped by `warp` (the corner mapping of [`apply_warp`]),
+/// for boxes kept outside the Kalman state (e.g. OC-SORT's observations); `None` when the
+/// result is not finite.
+pub fn warp_tlwh(warp: &Mat3, tlwh: [f32; 4]) -> Option<[f32; 4]> {
+    let b = xyxy_to_tlwh(warp_corners(warp, tlwh));
+    b.iter().all(|v| v.is_finite()).then_some(b)
 }
 
 /// StrongSORT `get_matrix`: `warp` if its Frobenius distance to the identity is below
@@ -51,9 +58,7 @@ pub fn apply_warp(batch: &mut TrackBatch, i: usize, warp: &Mat3) {
     if i >= batch.len() {
         return;
     }
-    let b = tlwh_to_xyxy(batch.tlwh(i));
-    let (x1, y1) = warp_point(warp, b[0], b[1]);
-    let (x2, y2) = warp_point(warp, b[2], b[3]);
+    let [x1, y1, x2, y2] = warp_corners(warp, batch.tlwh(i));
     let (w, h) = (x2 - x1, y2 - y1);
     let state = match batch.model() {
         MotionModel::Xyah(_) => {

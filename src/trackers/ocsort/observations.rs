@@ -201,29 +201,28 @@ impl OcTrack {
     /// observations, ORU's last measurement and frozen state) by the camera `warp`, as Deep
     /// OC-SORT's camera-motion correction does; the velocity direction is left as it is.
     pub fn warp(&mut self, warp: &Mat3) {
-        let xysr = |z: [f32; 4]| tlwh_to_xysr(warp_tlwh(warp, xysr_to_tlwh(z)));
-        let finite = |b: [f32; 4]| b.iter().all(|v| v.is_finite());
+        let xysr = |z: [f32; 4]| {
+            let w = tlwh_to_xysr(warp_tlwh(warp, xysr_to_tlwh(z))?);
+            w.iter().all(|v| v.is_finite()).then_some(w)
+        };
         for o in self
             .last
             .iter_mut()
             .chain(self.recent.iter_mut().map(|(_, o)| o))
         {
-            let b = warp_tlwh(warp, o.tlwh);
-            if finite(b) {
+            if let Some(b) = warp_tlwh(warp, o.tlwh) {
                 o.tlwh = b;
             }
         }
-        if let Some((z, _)) = &mut self.oru.last {
-            let w = xysr(*z);
-            if finite(w) {
-                *z = w;
-            }
+        if let Some((z, _)) = &mut self.oru.last
+            && let Some(w) = xysr(*z)
+        {
+            *z = w;
         }
-        if let Some(f) = &mut self.oru.frozen {
-            let w = xysr([f.mean[0], f.mean[1], f.mean[2], f.mean[3]]);
-            if finite(w) {
-                f.mean[..4].copy_from_slice(&w);
-            }
+        if let Some(f) = &mut self.oru.frozen
+            && let Some(w) = xysr([f.mean[0], f.mean[1], f.mean[2], f.mean[3]])
+        {
+            f.mean[..4].copy_from_slice(&w);
         }
     }
 
