@@ -8,17 +8,9 @@
 mod common;
 
 use crowdsort::compute::SharedBackend;
-use crowdsort::eval::{Benchmark, Metrics};
+use crowdsort::eval::Benchmark;
 use crowdsort::synth::{CameraMotion, SynthConfig, simulate};
 use crowdsort::trackers::{self, SequenceDetections, TrackerKind};
-
-fn field(m: &Metrics, name: &str) -> f64 {
-    m.summary()
-        .into_iter()
-        .find(|(k, _)| *k == name)
-        .map(|(_, v)| v.as_f64())
-        .unwrap()
-}
 
 fn run(
     kind: TrackerKind,
@@ -57,8 +49,8 @@ fn compensation_helps_sort_bytetrack_and_ocsort_under_camera_shake() {
                 .unwrap()
         };
         let (off, on) = (score(None), score(Some("cmc = true")));
-        let (h0, h1) = (field(&off, "HOTA"), field(&on, "HOTA"));
-        let (s0, s1) = (field(&off, "IDSW"), field(&on, "IDSW"));
+        let (h0, h1) = (off.field("HOTA").unwrap(), on.field("HOTA").unwrap());
+        let (s0, s1) = (off.field("IDSW").unwrap(), on.field("IDSW").unwrap());
         eprintln!(
             "{}: HOTA {h0:.3} -> {h1:.3}, IDSW {s0} -> {s1}",
             kind.name()

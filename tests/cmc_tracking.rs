@@ -29,13 +29,6 @@ fn offset(k: usize) -> Vec2 {
     )
 }
 
-fn hota(m: &Metrics) -> f64 {
-    m.summary()
-        .into_iter()
-        .find(|(k, _)| *k == "HOTA")
-        .map_or(f64::NAN, |(_, v)| v.as_f64())
-}
-
 #[test]
 fn compensation_improves_strongsort_on_a_panning_camera() {
     let Some(dir) = common::shared_path("data/frames/ADL-Rundle-6") else {
@@ -100,7 +93,9 @@ fn compensation_improves_strongsort_on_a_panning_camera() {
         let rows = run_sequence(&mut t, &dets).unwrap();
         let part =
             eval::prepare_sequence(&info, &gt, &rows, Benchmark::Mot15, Split::Full).unwrap();
-        hota(&Metrics::combine(&eval::evaluate_all(&[part]).unwrap()))
+        Metrics::combine(&eval::evaluate_all(&[part]).unwrap())
+            .field("HOTA")
+            .unwrap_or(f64::NAN)
     };
     let without = score(None);
     let oracle = score(Some(truth));

@@ -69,15 +69,6 @@ fn eval(gt: &[MotRecord], tr: &[MotRecord]) -> Metrics {
     evaluate(&data).unwrap()
 }
 
-fn field(m: &Metrics, name: &str) -> f64 {
-    m.summary()
-        .iter()
-        .find(|(k, _)| *k == name)
-        .unwrap()
-        .1
-        .as_f64()
-}
-
 proptest! {
     #[test]
     fn perfect_tracker_scores_100(gt in tracks(true)) {
@@ -86,12 +77,12 @@ proptest! {
         for name in ["HOTA", "DetA", "AssA", "DetRe", "DetPr", "AssRe", "AssPr", "LocA", "OWTA",
             "HOTA(0)", "LocA(0)", "HOTALocA(0)", "MOTA", "MOTP", "MODA", "CLR_Re", "CLR_Pr",
             "MTR", "sMOTA", "IDF1", "IDR", "IDP"] {
-            let v = field(&m, name);
+            let v = m.field(name).unwrap();
             prop_assert!((v - 100.0).abs() < 1e-9, "{} = {}", name, v);
         }
         // (Frag may be non-zero: TrackEval counts a gap in the gt track as a fragmentation.)
         for name in ["CLR_FN", "CLR_FP", "IDSW", "IDFN", "IDFP", "PT", "ML"] {
-            prop_assert_eq!(field(&m, name), 0.0, "{}", name);
+            prop_assert_eq!(m.field(name).unwrap(), 0.0, "{}", name);
         }
     }
 
@@ -108,7 +99,7 @@ proptest! {
                 _ => prop_assert!((0.0..=100.0 + 1e-9).contains(&v), "{} = {}", name, v),
             }
         }
-        let f = |n| field(&m, n);
+        let f = |n| m.field(n).unwrap();
         prop_assert_eq!(f("CLR_TP") + f("CLR_FN"), f("GT_Dets"));
         prop_assert_eq!(f("CLR_TP") + f("CLR_FP"), f("Dets"));
         prop_assert_eq!(f("IDTP") + f("IDFN"), f("GT_Dets"));

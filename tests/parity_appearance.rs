@@ -90,18 +90,10 @@ fn score(root: &Path, tracker: &mut dyn Tracker, post: Option<&GsiConfig>) -> Me
     m
 }
 
-/// A summary field of TrackEval's table, in percent.
-fn field(m: &Metrics, name: &str) -> f64 {
-    m.summary()
-        .into_iter()
-        .find(|(k, _)| *k == name)
-        .map_or(f64::NAN, |(_, v)| v.as_f64())
-}
-
 /// Asserts every `(field, want, tolerance)` of `targets`.
 fn check(what: &str, m: &Metrics, targets: &[(&str, f64, f64)]) {
     for &(name, want, tol) in targets {
-        let got = field(m, name);
+        let got = m.field(name).unwrap_or(f64::NAN);
         assert!(
             (got - want).abs() <= tol,
             "{what} {name}: {got:.4}, expected {want} ± {tol}"

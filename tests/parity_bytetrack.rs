@@ -54,15 +54,6 @@ fn track_and_score(
     Metrics::combine(&evaluate_all(&data).unwrap())
 }
 
-/// The summary value `name` (percent for ratios).
-fn field(m: &Metrics, name: &str) -> f64 {
-    m.summary()
-        .into_iter()
-        .find(|(k, _)| *k == name)
-        .map(|(_, v)| v.as_f64())
-        .unwrap()
-}
-
 /// Prints the headline figures and asserts each `(name, target, tolerance)`.
 fn check(label: &str, m: &Metrics, targets: &[(&str, f64, f64)]) {
     let names = [
@@ -70,11 +61,11 @@ fn check(label: &str, m: &Metrics, targets: &[(&str, f64, f64)]) {
     ];
     let line: Vec<String> = names
         .iter()
-        .map(|n| format!("{n} {:.3}", field(m, n)))
+        .map(|n| format!("{n} {:.3}", m.field(n).unwrap()))
         .collect();
     eprintln!("{label}: {}", line.join(" "));
     for &(name, target, tol) in targets {
-        let v = field(m, name);
+        let v = m.field(name).unwrap();
         assert!(
             (v - target).abs() <= tol,
             "{label}: {name} {v:.3}, target {target} ± {tol}"

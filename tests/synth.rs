@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::time::Instant;
 
 use crowdsort::compute::SharedBackend;
-use crowdsort::eval::{Benchmark, Metrics};
+use crowdsort::eval::Benchmark;
 use crowdsort::io;
 use crowdsort::synth::{
     self, CameraMotion, CrowdConfig, DetectorConfig, Simulator, SynthConfig, SynthFrame, occlusion,
@@ -44,14 +44,6 @@ fn bits(f: &SynthFrame) -> Vec<u64> {
             .map(|x| u64::from(x.to_bits())),
     );
     v
-}
-
-fn field(m: &Metrics, name: &str) -> f64 {
-    m.summary()
-        .into_iter()
-        .find(|(k, _)| *k == name)
-        .map(|(_, v)| v.as_f64())
-        .unwrap()
 }
 
 #[test]
@@ -128,14 +120,23 @@ fn ground_truth_scores_100_against_itself() {
     for bench in [Benchmark::Mot17, Benchmark::Mot15] {
         let m = seq.evaluate(&gt, bench).unwrap();
         for name in ["HOTA", "DetA", "AssA", "MOTA", "IDF1"] {
-            assert!((field(&m, name) - 100.0).abs() < 1e-9, "{bench:?} {name}");
+            assert!(
+                (m.field(name).unwrap() - 100.0).abs() < 1e-9,
+                "{bench:?} {name}"
+            );
         }
-        assert_eq!(field(&m, "IDSW"), 0.0);
+        assert_eq!(m.field("IDSW").unwrap(), 0.0);
     }
     // And a perturbed copy does not.
     let mut off = gt.clone();
     off.iter_mut().for_each(|r| r.x += 0.3 * r.w);
-    assert!(field(&seq.evaluate(&off, Benchmark::Mot17).unwrap(), "HOTA") < 90.0);
+    assert!(
+        seq.evaluate(&off, Benchmark::Mot17)
+            .unwrap()
+            .field("HOTA")
+            .unwrap()
+            < 90.0
+    );
 }
 
 #[test]
@@ -410,7 +411,10 @@ fn bytetrack_scores_well_and_worse_as_density_rises() {
         .unwrap();
         let mut t = trackers::build(TrackerKind::ByteTrack, None, seq.fps, &backend).unwrap();
         let rows = trackers::run_sequence(t.as_mut(), &seq.detections()).unwrap();
-        field(&seq.evaluate(&rows, Benchmark::Mot17).unwrap(), "HOTA")
+        seq.evaluate(&rows, Benchmark::Mot17)
+            .unwrap()
+            .field("HOTA")
+            .unwrap()
     };
     let h: Vec<f64> = [200, 800, 2000].into_iter().map(hota).collect();
     eprintln!("ByteTrack HOTA at 200 / 800 / 2000 people in 1920x1080: {h:?}");

@@ -218,6 +218,15 @@ impl Metrics {
         out
     }
 
+    /// One summary field by its TrackEval name (`"HOTA"`, `"IDSW"`, ...), as [`Self::summary`]
+    /// gives it (ratios in percent); `None` for a name it does not list.
+    pub fn field(&self, name: &str) -> Option<f64> {
+        self.summary()
+            .into_iter()
+            .find(|(k, _)| *k == name)
+            .map(|(_, v)| v.as_f64())
+    }
+
     /// The columns of TrackEval's detailed CSV (ratios as fractions), in its order: HOTA's
     /// scalars and per-alpha arrays (`HOTA___5` .. `HOTA___95`, `HOTA___AUC` = mean), CLEAR's
     /// floats then counts, Identity, Count.

@@ -64,13 +64,6 @@ pub struct Row {
     fps: f64,
 }
 
-fn field(m: &Metrics, name: &str) -> f64 {
-    m.summary()
-        .into_iter()
-        .find(|(k, _)| *k == name)
-        .map_or(f64::NAN, |(_, v)| v.as_f64())
-}
-
 /// The backends to run on: the CPU, and the GPU as `--gpu` says.
 fn backends(args: &DemoArgs) -> Result<Vec<(&'static str, SharedBackend)>> {
     let mut out = vec![("cpu", SharedBackend::cpu())];
@@ -195,9 +188,9 @@ fn print_table(seq: &SynthSequence, rows: &[Row]) {
         .map(|r| {
             let mut c: Vec<String> = cols[..5]
                 .iter()
-                .map(|f| format!("{:.2}", field(&r.metrics, f)))
+                .map(|f| format!("{:.2}", r.metrics.field(f).unwrap_or(f64::NAN)))
                 .collect();
-            c.push(format!("{}", field(&r.metrics, "IDSW")));
+            c.push(format!("{}", r.metrics.field("IDSW").unwrap_or(f64::NAN)));
             c.push(format!("{:.0}", r.fps));
             (r.name.clone(), c)
         })
@@ -248,7 +241,7 @@ fn chart(rows: &[Row], devices: &str) -> String {
     for (g, r) in rows.iter().enumerate() {
         let x0 = left + g as f64 * group_w + bar_w / 2.0;
         for (i, (name, colour)) in metrics.iter().enumerate() {
-            let v = field(&r.metrics, name).clamp(0.0, 100.0);
+            let v = r.metrics.field(name).unwrap_or(f64::NAN).clamp(0.0, 100.0);
             let bh = plot_h * v / 100.0;
             let x = x0 + i as f64 * bar_w;
             s.push_str(&format!(
