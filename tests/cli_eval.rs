@@ -36,24 +36,29 @@ fn assert_same(ours: &serde_json::Value, theirs: &serde_json::Value, ctx: &str) 
     }
 }
 
+/// `crowdsort eval` of the built-in demo tracker files against their ground truth, plus `extra`.
+fn eval_demo(extra: &[&str]) -> std::process::Output {
+    let args = [
+        "eval",
+        "--gt",
+        "assets/demo/gt",
+        "--tracker",
+        "assets/demo/tracker",
+    ];
+    crowdsort(&[&args[..], extra].concat())
+}
+
 #[test]
 fn demo_matches_trackeval_for_mot17_and_mot15_rules() {
     let dir = tempfile::tempdir().unwrap();
     for bench in ["MOT17", "MOT15"] {
         let out = dir.path().join(format!("{bench}.json"));
-        let o = crowdsort(&[
-            "eval",
-            "--gt",
-            "assets/demo/gt",
-            "--tracker",
-            "assets/demo/tracker",
+        let stdout = common::ok(&eval_demo(&[
             "--benchmark",
             bench,
             "--json",
             out.to_str().unwrap(),
-        ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-        let stdout = String::from_utf8_lossy(&o.stdout);
+        ]));
         assert!(stdout.contains("COMBINED") && stdout.contains("HOTA") && stdout.contains("IDF1"));
         let ours = read_json(&out);
         let theirs = read_json(&root().join(format!("tests/data/demo_trackeval_{bench}.json")));
@@ -66,15 +71,7 @@ fn demo_matches_trackeval_for_mot17_and_mot15_rules() {
 
 #[test]
 fn printed_tables_are_pinned_and_carry_trackevals_values() {
-    let o = crowdsort(&[
-        "eval",
-        "--gt",
-        "assets/demo/gt",
-        "--tracker",
-        "assets/demo/tracker",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let stdout = String::from_utf8_lossy(&o.stdout);
+    let stdout = common::ok(&eval_demo(&[]));
     let pinned = std::fs::read_to_string(root().join("tests/data/demo_eval_MOT17.txt")).unwrap();
     assert_eq!(stdout, pinned, "the printed tables changed");
     // Every cell is TrackEval's value at the printed precision: 3 decimals for ratios,
@@ -109,17 +106,7 @@ fn printed_tables_are_pinned_and_carry_trackevals_values() {
 fn seqs_flag_selects_and_missing_sequence_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("one.json");
-    let o = crowdsort(&[
-        "eval",
-        "--gt",
-        "assets/demo/gt",
-        "--tracker",
-        "assets/demo/tracker",
-        "--seqs",
-        "DEMO-02",
-        "--json",
-        out.to_str().unwrap(),
-    ]);
+    let o = eval_demo(&["--seqs", "DEMO-02", "--json", out.to_str().unwrap()]);
     assert!(o.status.success());
     let doc = read_json(&out);
     assert_eq!(doc["sequences"].as_object().unwrap().len(), 1);
@@ -130,15 +117,7 @@ fn seqs_flag_selects_and_missing_sequence_is_an_error() {
         "single sequence = its own combined",
     );
 
-    let o = crowdsort(&[
-        "eval",
-        "--gt",
-        "assets/demo/gt",
-        "--tracker",
-        "assets/demo/tracker",
-        "--seqs",
-        "NOPE",
-    ]);
+    let o = eval_demo(&["--seqs", "NOPE"]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("NOPE"));
 }
