@@ -56,6 +56,11 @@ impl DeviceFrame {
     }
 }
 
+/// Bytes copied for a frame of `bytes`: buffer copies move whole 4-byte words.
+fn copy_len(bytes: u64) -> u64 {
+    bytes.next_multiple_of(4).max(4)
+}
+
 fn poisoned() -> GpuError {
     GpuError::Validation("frame ring poisoned by an earlier panic".into())
 }
@@ -89,7 +94,7 @@ impl FrameRing {
         let mut ring = self.ring.lock().map_err(|_| poisoned())?;
         let slot = ring.next;
         ring.next = (slot + 1) % SLOTS;
-        let len = bytes.next_multiple_of(4).max(4);
+        let len = copy_len(bytes);
         if ring.bufs[slot].as_ref().is_none_or(|(_, cap)| *cap < len) {
             let buf = self.ctx.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some("kept frame"),
@@ -133,7 +138,7 @@ impl FrameRing {
         if ring.serial[frame.slot] != frame.serial {
             return Ok(false);
         }
-        let len = frame.bytes.next_multiple_of(4).max(4);
+        let len = copy_len(frame.bytes);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.copy_buffer_to_buffer(src, 0, dst, 0, len);
         self.ctx.queue.submit([enc.finish()]);
