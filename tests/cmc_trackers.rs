@@ -1,6 +1,7 @@
 //! Camera-motion compensation for SORT, ByteTrack (BoT-SORT style) and OC-SORT (Deep OC-SORT
-//! style, observations included) with `cmc = true` in their configs, off by default: on a simulated crowd filmed by a shaking camera (300 people,
-//! 150 frames at 1920x1080, `crowdsort::synth`'s `shake`, its true per-frame warps), moving
+//! style, observations included) with `cmc = true` in their configs, off by default: on a
+//! simulated crowd filmed by a shaking camera (300 people, 150 frames at 1920x1080,
+//! `crowdsort::synth`'s `shake`, its true per-frame warps), moving
 //! the predicted boxes by the warp raises HOTA and lowers the identity switches. The off
 //! switch leaves the tracks unchanged when the input has no warps, and the CLI accepts
 //! `--cmc` for these trackers only with the option on.

@@ -54,8 +54,8 @@ impl TrackerKind {
     /// True when this tracker, with the configuration `config` (TOML; `None`: the defaults),
     /// warps its tracks by the camera motion: StrongSORT unless `ecc = false` (its paper's
     /// ECC), SORT, ByteTrack and OC-SORT with `cmc = true` (BoT-SORT / Deep OC-SORT style, off
-    /// by default), never DeepSORT. A configuration that does not parse counts as the defaults (the
-    /// tracker's construction reports it).
+    /// by default), never DeepSORT. A configuration that does not parse counts as the defaults
+    /// (the tracker's construction reports it).
     pub fn compensates_camera_motion(self, config: Option<&str>) -> bool {
         fn parsed<T: DeserializeOwned + Default>(config: Option<&str>) -> T {
             config
