@@ -2,7 +2,7 @@
 //! tracked/lost and fragmentations, computed exactly as TrackEval's `trackeval/metrics/clear.py`
 //! (per-frame Hungarian matching at IoU >= 0.5 that first keeps the previous frame's matches).
 
-use super::data::SeqData;
+use super::data::{SeqData, Sparse};
 use super::matching::Matcher;
 use crate::Result;
 
@@ -166,28 +166,33 @@ pub fn eval_clear(data: &SeqData, matcher: &mut Matcher) -> Result<Clear> {
         }
         let nt = tr.len();
         scores.clear();
-        for (i, &g) in gt.iter().enumerate() {
-            let prev = prev_step_id[g as usize];
-            scores.extend(tr.iter().zip(&sim[i * nt..(i + 1) * nt]).map(|(&t, &s)| {
+        for i in 0..gt.len() {
+            let prev = prev_step_id[gt[i] as usize];
+            let (cols, vals) = sim.row(i);
+            scores.extend(cols.iter().zip(vals).map(|(&j, &s)| {
                 if s < THRESHOLD - EPS {
                     0.0
                 } else {
-                    1000.0 * f64::from(u8::from(t == prev)) + s
+                    1000.0 * f64::from(u8::from(tr[j as usize] == prev)) + s
                 }
             }));
         }
-        matcher.solve_max(&scores, gt.len(), nt, &mut matches)?;
+        let score = Sparse {
+            values: &scores,
+            ..sim
+        };
+        matcher.solve_max(score, &mut matches)?;
         matched.clear();
         let mut frame_iou = 0.0;
-        for &(r, col) in &matches {
-            if scores[r * nt + col] > EPS {
-                let (g, t) = (gt[r], tr[col]);
+        for &(r, k) in &matches {
+            if scores[k] > EPS {
+                let (g, t) = (gt[r], tr[sim.col_idx[k] as usize]);
                 let last = prev_id[g as usize];
                 if last != NONE && last != t {
                     c.id_switches += 1;
                 }
                 matched.push((g, t, prev_step_id[g as usize] != NONE));
-                frame_iou += sim[r * nt + col];
+                frame_iou += sim.values[k];
             }
         }
         gt.iter().for_each(|&g| gt_count[g as usize] += 1);

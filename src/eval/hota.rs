@@ -6,7 +6,7 @@
 //! The per-pair matrices (potential matches, and match counts per alpha) are kept sparse, over
 //! the (gt id, tracker id) pairs that ever overlap.
 
-use super::data::SeqData;
+use super::data::{SeqData, Sparse};
 use super::matching::Matcher;
 use super::pairs::PairTable;
 use crate::Result;
@@ -119,8 +119,8 @@ impl Hota {
     }
 }
 
-/// numpy's pairwise summation of a contiguous row (`np.sum(axis=1)`), for bit-identical
-/// similarity normalisation.
+/// numpy's pairwise summation of a contiguous array (`np.sum`, `np.mean`), for bit-identical
+/// results.
 pub(crate) fn pairwise_sum(a: &[f64]) -> f64 {
     let n = a.len();
     if n < 8 {
@@ -145,6 +145,41 @@ pub(crate) fn pairwise_sum(a: &[f64]) -> f64 {
     }
 }
 
+/// [`pairwise_sum`] of a dense row of length `n` that is zero except at the ascending columns
+/// `cols` (values `vals`), without forming it: adding a zero is exact, so only the grouping of
+/// the non-zero values into numpy's blocks and accumulators matters, and that follows from
+/// their columns. `lo` is the first column of the (sub)row.
+pub(crate) fn pairwise_sum_sparse(lo: usize, n: usize, cols: &[u32], vals: &[f64]) -> f64 {
+    if vals.is_empty() {
+        return 0.0;
+    }
+    if n < 8 {
+        vals.iter().fold(0.0, |s, &x| s + x)
+    } else if n <= 128 {
+        let full = n - n % 8;
+        let mut r = [0.0f64; 8];
+        let mut res = None;
+        for (&c, &x) in cols.iter().zip(vals) {
+            let off = c as usize - lo;
+            if off < full {
+                r[off % 8] += x;
+            } else {
+                let sum = res.get_or_insert(
+                    ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7])),
+                );
+                *sum += x;
+            }
+        }
+        res.unwrap_or(((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7])))
+    } else {
+        let half = n / 2;
+        let half = half - half % 8;
+        let split = cols.partition_point(|&c| (c as usize) < lo + half);
+        pairwise_sum_sparse(lo, half, &cols[..split], &vals[..split])
+            + pairwise_sum_sparse(lo + half, n - half, &cols[split..], &vals[split..])
+    }
+}
+
 /// Evaluates HOTA on one sequence.
 pub fn eval_hota(data: &SeqData, matcher: &mut Matcher) -> Result<Hota> {
     let mut res = Hota::zeros();
@@ -165,35 +200,29 @@ pub fn eval_hota(data: &SeqData, matcher: &mut Matcher) -> Result<Hota> {
     let mut table = PairTable::default();
     let mut potential: Vec<f64> = Vec::new();
     let mut pair_of: Vec<u32> = Vec::with_capacity(data.num_gt_dets());
-    let (mut col_sum, mut row_sum) = (Vec::new(), Vec::new());
+    let mut col_sum = Vec::new();
     for frame in data.frames() {
         let (gt, tr, sim) = (frame.gt_ids, frame.tracker_ids, frame.similarity);
         let nt = tr.len();
-        if !gt.is_empty() && nt > 0 {
-            col_sum.clear();
-            col_sum.resize(nt, 0.0);
-            for row in sim.chunks_exact(nt) {
-                col_sum.iter_mut().zip(row).for_each(|(c, &s)| *c += s);
-            }
-            row_sum.clear();
-            row_sum.extend(sim.chunks_exact(nt).map(pairwise_sum));
-            for (i, &g) in gt.iter().enumerate() {
-                for (j, &t) in tr.iter().enumerate() {
-                    let s = sim[i * nt + j];
-                    if s <= 0.0 {
-                        pair_of.push(u32::MAX);
-                        continue;
-                    }
-                    let p = table.index_of(g, t);
-                    if p == potential.len() {
-                        potential.push(0.0);
-                    }
-                    let denom = col_sum[j] + row_sum[i] - s;
-                    if denom > EPS {
-                        potential[p] += s / denom;
-                    }
-                    pair_of.push(p as u32);
+        // numpy's column sums add the rows in order; zeros change nothing.
+        col_sum.clear();
+        col_sum.resize(nt, 0.0);
+        for (_, j, s) in sim.entries() {
+            col_sum[j] += s;
+        }
+        for (i, &g) in gt.iter().enumerate() {
+            let (cols, vals) = sim.row(i);
+            let row_sum = pairwise_sum_sparse(0, nt, cols, vals);
+            for (&j, &s) in cols.iter().zip(vals) {
+                let p = table.index_of(g, tr[j as usize]);
+                if p == potential.len() {
+                    potential.push(0.0);
                 }
+                let denom = col_sum[j as usize] + row_sum - s;
+                if denom > EPS {
+                    potential[p] += s / denom;
+                }
+                pair_of.push(p as u32);
             }
         }
         gt.iter().for_each(|&g| gt_count[g as usize] += 1.0);
@@ -222,26 +251,30 @@ pub fn eval_hota(data: &SeqData, matcher: &mut Matcher) -> Result<Hota> {
             }
             continue;
         }
-        let pair_ids = &pair_of[entry..entry + ng * nt];
-        entry += ng * nt;
+        let nnz = sim.values.len();
+        let pair_ids = &pair_of[entry..entry + nnz];
+        entry += nnz;
         scores.clear();
-        scores.extend(sim.iter().zip(pair_ids).map(|(&s, &p)| {
-            if p == u32::MAX {
-                0.0
-            } else {
-                alignment[p as usize] * s
-            }
-        }));
-        matcher.solve_max(&scores, ng, nt, &mut matches)?;
+        scores.extend(
+            sim.values
+                .iter()
+                .zip(pair_ids)
+                .map(|(&s, &p)| alignment[p as usize] * s),
+        );
+        let score = Sparse {
+            values: &scores,
+            ..sim
+        };
+        matcher.solve_max(score, &mut matches)?;
         let mut frame_tp = [0u32; NUM_ALPHAS];
         let mut frame_loc = [0.0f64; NUM_ALPHAS];
-        for &(r, c) in &matches {
-            let s = sim[r * nt + c];
+        for &(_, k) in &matches {
+            let s = sim.values[k];
             let passed = alphas.iter().take_while(|&&al| s >= al - EPS).count();
             if passed == 0 {
                 continue;
             }
-            let p = pair_ids[r * nt + c] as usize;
+            let p = pair_ids[k] as usize;
             if match_slot[p] == u32::MAX {
                 match_slot[p] = match_counts.len() as u32;
                 match_counts.push([0; NUM_ALPHAS]);

@@ -63,16 +63,13 @@ pub fn eval_identity(data: &SeqData, solver: &mut Solver) -> Result<Identity> {
     let mut table = PairTable::default();
     let mut counts: Vec<u32> = Vec::new();
     for frame in data.frames() {
-        let nt = frame.tracker_ids.len();
-        for (i, &g) in frame.gt_ids.iter().enumerate() {
-            for (j, &s) in frame.similarity[i * nt..(i + 1) * nt].iter().enumerate() {
-                if s >= THRESHOLD {
-                    let p = table.index_of(g, frame.tracker_ids[j]);
-                    if p == counts.len() {
-                        counts.push(0);
-                    }
-                    counts[p] += 1;
+        for (i, j, s) in frame.similarity.entries() {
+            if s >= THRESHOLD {
+                let p = table.index_of(frame.gt_ids[i], frame.tracker_ids[j]);
+                if p == counts.len() {
+                    counts.push(0);
                 }
+                counts[p] += 1;
             }
         }
     }

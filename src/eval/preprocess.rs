@@ -3,8 +3,12 @@
 //! boxes grouped by frame in file order, IoU exactly as `_calculate_box_ious` (f64, same epsilon
 //! guards), distractor removal by Hungarian matching for MOT16/17/20, zero-marked and
 //! non-pedestrian ground truth dropped, ids relabelled to `0..n` in sorted order.
+//!
+//! The IoU matrix is computed sparse: a sweep over the tracker boxes sorted by left edge finds,
+//! for each gt box, every box that can overlap it in x, and only those pairs are computed (with
+//! TrackEval's formula, so every stored value is its value bit for bit; all others are 0).
 
-use super::data::{Offsets, SeqData};
+use super::data::{Offsets, SeqData, Sparse};
 use super::matching::Matcher;
 use super::{Benchmark, Split};
 use crate::io::{MotRecord, SeqInfo};
@@ -40,12 +44,6 @@ pub fn prepare_sequence(
     let mut pre = Preprocessor::new(&info.name, benchmark);
     let (gt_order, gt_starts) = group_by_frame(gt, first, num_timesteps);
     let (tr_order, tr_starts) = group_by_frame(tracker, first, num_timesteps);
-    // An upper bound of the similarity entries (every gt row against every tracker box), so
-    // that the flat array is never moved while it grows.
-    let bound: usize = (0..num_timesteps as usize)
-        .map(|t| (gt_starts[t + 1] - gt_starts[t]) * (tr_starts[t + 1] - tr_starts[t]))
-        .sum();
-    pre.data.similarity.reserve(bound);
     // Each frame's rows are gathered into reused buffers, in file order.
     let (mut gt_t, mut tr_t) = (Vec::new(), Vec::new());
     for t in 0..num_timesteps as usize {
@@ -103,14 +101,18 @@ struct Preprocessor<'a> {
     raw_gt_ids: Vec<i64>,
     raw_tracker_ids: Vec<i64>,
     matcher: Matcher,
-    sim: Vec<f64>,
+    /// The frame's IoU entries, sparse by gt row.
+    sim: FrameIous,
     scores: Vec<f64>,
     matches: Vec<(usize, usize)>,
     ids: Vec<i64>,
     corners: Corners,
     removed: Vec<bool>,
+    /// Positive distractor-matching scores per tracker column.
+    column_hits: Vec<u32>,
     keep_gt: Vec<usize>,
-    keep_tr: Vec<usize>,
+    /// New index of each tracker column, `u32::MAX` when removed.
+    new_col: Vec<u32>,
 }
 
 impl<'a> Preprocessor<'a> {
@@ -127,14 +129,15 @@ impl<'a> Preprocessor<'a> {
             raw_gt_ids: Vec::new(),
             raw_tracker_ids: Vec::new(),
             matcher: Matcher::default(),
-            sim: Vec::new(),
+            sim: FrameIous::default(),
             scores: Vec::new(),
             matches: Vec::new(),
             ids: Vec::new(),
             corners: Corners::default(),
             removed: Vec::new(),
+            column_hits: Vec::new(),
             keep_gt: Vec::new(),
-            keep_tr: Vec::new(),
+            new_col: Vec::new(),
         }
     }
 
@@ -166,10 +169,10 @@ impl<'a> Preprocessor<'a> {
         }
         let (ng, nt) = (gt.len(), tr.len());
         box_ious(gt, tr, &mut self.corners, &mut self.sim);
-
-        // Remove tracker boxes matched to distractor ground truth (not for MOT15).
         self.removed.clear();
         self.removed.resize(nt, false);
+
+        // Remove tracker boxes matched to distractor ground truth (not for MOT15).
         let mot15 = self.benchmark == Benchmark::Mot15;
         if !mot15 && ng > 0 && nt > 0 {
             if let Some(bad) = gt.iter().find(|r| !(1..=NUM_CLASSES).contains(&r.class)) {
@@ -183,6 +186,7 @@ impl<'a> Preprocessor<'a> {
             self.scores.clear();
             self.scores.extend(
                 self.sim
+                    .vals
                     .iter()
                     .map(|&s| if s < 0.5 - EPS { 0.0 } else { s }),
             );
@@ -194,23 +198,33 @@ impl<'a> Preprocessor<'a> {
         self.keep_gt.clear();
         self.keep_gt
             .extend((0..ng).filter(|&i| gt[i].conf.trunc() != 0.0 && (mot15 || gt[i].class == 1)));
-        self.keep_tr.clear();
-        self.keep_tr.extend((0..nt).filter(|&j| !self.removed[j]));
+        self.new_col.clear();
+        let mut kept = 0;
+        for (r, &removed) in tr.iter().zip(&self.removed) {
+            if removed {
+                self.new_col.push(u32::MAX);
+            } else {
+                self.new_col.push(kept);
+                self.raw_tracker_ids.push(r.id);
+                kept += 1;
+            }
+        }
         self.raw_gt_ids
             .extend(self.keep_gt.iter().map(|&i| gt[i].id));
-        self.raw_tracker_ids
-            .extend(self.keep_tr.iter().map(|&j| tr[j].id));
         let d = &mut self.data;
+        let base = d.sim_vals.len();
         for &i in &self.keep_gt {
-            let row = &self.sim[i * nt..(i + 1) * nt];
-            d.similarity.extend(self.keep_tr.iter().map(|&j| row[j]));
+            let (cols, vals) = self.sim.row(i);
+            for (&j, &v) in cols.iter().zip(vals) {
+                let c = self.new_col[j as usize];
+                if c != u32::MAX {
+                    d.sim_cols.push(c);
+                    d.sim_vals.push(v);
+                }
+            }
+            d.row_ends.push((d.sim_vals.len() - base) as u32);
         }
-        d.num_timesteps += 1;
-        d.offsets.push(Offsets {
-            gt: self.raw_gt_ids.len(),
-            tracker: self.raw_tracker_ids.len(),
-            sim: d.similarity.len(),
-        });
+        d.end_frame(self.raw_gt_ids.len(), self.raw_tracker_ids.len());
         Ok(())
     }
 
@@ -218,24 +232,28 @@ impl<'a> Preprocessor<'a> {
     /// a distractor row. A positive pair alone in its row and its column belongs to every
     /// optimal assignment (swapping it in would raise the total otherwise), so when every
     /// positive entry of the distractor rows is such a pair the solver is not needed and the
-    /// result is exactly TrackEval's; any other frame runs the SciPy-exact solver.
+    /// result is exactly TrackEval's; any other frame runs the matcher.
     fn remove_distractor_matches(&mut self, gt: &[MotRecord], nt: usize) -> Result<()> {
-        let ng = gt.len();
         let positive = |s: f64| s > 0.0;
+        self.column_hits.clear();
+        self.column_hits.resize(nt, 0);
+        for (k, &c) in self.sim.cols.iter().enumerate() {
+            self.column_hits[c as usize] += u32::from(positive(self.scores[k]));
+        }
         let mut any = false;
         let mut isolated = true;
         for (i, g) in gt.iter().enumerate() {
             if !self.is_distractor(g.class) {
                 continue;
             }
-            let row = &self.scores[i * nt..(i + 1) * nt];
-            let mut hits = row.iter().enumerate().filter(|(_, s)| positive(**s));
-            let Some((c, _)) = hits.next() else {
+            let range = self.sim.range(i);
+            let mut hits = range.filter(|&k| positive(self.scores[k]));
+            let Some(k) = hits.next() else {
                 continue;
             };
             any = true;
-            let alone_in_column = (0..ng).all(|r| r == i || !positive(self.scores[r * nt + c]));
-            if hits.next().is_some() || !alone_in_column {
+            let c = self.sim.cols[k] as usize;
+            if hits.next().is_some() || self.column_hits[c] != 1 {
                 isolated = false;
                 break;
             }
@@ -245,11 +263,16 @@ impl<'a> Preprocessor<'a> {
             return Ok(());
         }
         self.removed.iter_mut().for_each(|r| *r = false);
-        self.matcher
-            .solve_max(&self.scores, ng, nt, &mut self.matches)?;
-        for &(r, c) in &self.matches {
-            if self.scores[r * nt + c] > EPS && self.is_distractor(gt[r].class) {
-                self.removed[c] = true;
+        let score = Sparse {
+            cols: nt,
+            row_ends: &self.sim.row_ends,
+            col_idx: &self.sim.cols,
+            values: &self.scores,
+        };
+        self.matcher.solve_max(score, &mut self.matches)?;
+        for &(r, k) in &self.matches {
+            if self.scores[k] > EPS && self.is_distractor(gt[r].class) {
+                self.removed[self.sim.cols[k] as usize] = true;
             }
         }
         Ok(())
@@ -283,59 +306,80 @@ fn relabel(raw: &[i64]) -> (Vec<u32>, usize) {
     (ids, unique.len())
 }
 
-/// Tracker boxes of one frame as corner and area columns, for [`box_ious`].
+/// One frame's IoU matrix, sparse by gt row (columns ascending, only positive values).
+#[derive(Default)]
+struct FrameIous {
+    /// End of each gt row's entries.
+    row_ends: Vec<u32>,
+    cols: Vec<u32>,
+    vals: Vec<f64>,
+    /// Scratch: one row's `(col, iou)` before sorting by column.
+    row: Vec<(u32, f64)>,
+}
+
+impl FrameIous {
+    fn range(&self, i: usize) -> std::ops::Range<usize> {
+        let start = if i == 0 { 0 } else { self.row_ends[i - 1] };
+        start as usize..self.row_ends[i] as usize
+    }
+
+    fn row(&self, i: usize) -> (&[u32], &[f64]) {
+        let r = self.range(i);
+        (&self.cols[r.clone()], &self.vals[r])
+    }
+}
+
+/// Tracker boxes of one frame as corners and areas, sorted by left edge, for [`box_ious`].
 #[derive(Default)]
 struct Corners {
-    x0: Vec<f64>,
-    y0: Vec<f64>,
-    x1: Vec<f64>,
-    y1: Vec<f64>,
-    area: Vec<f64>,
+    /// `(x0, y0, x1, y1, area, column)` of each tracker box, by ascending `x0`.
+    boxes: Vec<([f64; 4], f64, u32)>,
 }
 
 /// IoU matrix (rows: gt, cols: tracker) of xywh boxes, exactly as TrackEval's
 /// `_calculate_box_ious`: corners as `x + w`, areas from the corners, zero IoU where an area or
-/// the union is not above machine epsilon. The tracker boxes are laid out as columns so that
-/// the inner loop has no branch (the same operations, selected afterwards) and vectorises.
-fn box_ious(gt: &[MotRecord], tr: &[MotRecord], c: &mut Corners, out: &mut Vec<f64>) {
+/// the union is not above machine epsilon. Only tracker boxes whose left edge lies within the
+/// widest box's width (with a wide margin) before the gt box's right edge are computed: every
+/// other box has no overlap in x, so its IoU is exactly 0 in the dense formula too.
+fn box_ious(gt: &[MotRecord], tr: &[MotRecord], c: &mut Corners, out: &mut FrameIous) {
     let corner = |r: &MotRecord| {
         let (x1, y1) = (r.x + r.w, r.y + r.h);
         ([r.x, r.y, x1, y1], (x1 - r.x) * (y1 - r.y))
     };
-    c.x0.clear();
-    c.y0.clear();
-    c.x1.clear();
-    c.y1.clear();
-    c.area.clear();
-    for r in tr {
+    c.boxes.clear();
+    c.boxes.extend(tr.iter().enumerate().map(|(j, r)| {
         let (b, area) = corner(r);
-        c.x0.push(b[0]);
-        c.y0.push(b[1]);
-        c.x1.push(b[2]);
-        c.y1.push(b[3]);
-        c.area.push(area);
-    }
-    out.clear();
-    out.resize(gt.len() * tr.len(), 0.0);
-    if tr.is_empty() {
-        return;
-    }
-    for (g, row) in gt.iter().zip(out.chunks_exact_mut(tr.len())) {
+        (b, area, j as u32)
+    }));
+    c.boxes.sort_by(|a, b| a.0[0].total_cmp(&b.0[0]));
+    let widest = c.boxes.iter().fold(0.0f64, |w, b| w.max(b.0[2] - b.0[0]));
+    out.row_ends.clear();
+    out.cols.clear();
+    out.vals.clear();
+    // Plain comparisons (the inputs are finite: no NaN rule needed); a tie between +0 and -0
+    // can only give a zero of the other sign, which no later step tells apart.
+    let min = |a: f64, b: f64| if a < b { a } else { b };
+    let max = |a: f64, b: f64| if a > b { a } else { b };
+    for g in gt {
         let (a, area_a) = corner(g);
-        let cols = c.x0.iter().zip(&c.y0).zip(&c.x1).zip(&c.y1).zip(&c.area);
-        // Plain comparisons (the inputs are finite: no NaN rule needed) compile to vector
-        // min/max; a tie between +0 and -0 can only give a zero of the other sign, which no
-        // later step tells apart.
-        let min = |a: f64, b: f64| if a < b { a } else { b };
-        let max = |a: f64, b: f64| if a > b { a } else { b };
-        for (o, ((((&bx0, &by0), &bx1), &by1), &area_b)) in row.iter_mut().zip(cols) {
-            let iw = max(min(a[2], bx1) - max(a[0], bx0), 0.0);
-            let ih = max(min(a[3], by1) - max(a[1], by0), 0.0);
+        // Overlap in x needs b.x0 < a.x1 and b.x0 + width > a.x0; the margin covers rounding.
+        let lo = a[0] - 2.0 * widest - 1.0 - a[0].abs() * 1e-9;
+        let first = c.boxes.partition_point(|b| b.0[0] < lo);
+        out.row.clear();
+        for &(b, area_b, j) in c.boxes[first..].iter().take_while(|b| b.0[0] <= a[2]) {
+            let iw = max(min(a[2], b[2]) - max(a[0], b[0]), 0.0);
+            let ih = max(min(a[3], b[3]) - max(a[1], b[1]), 0.0);
             let inter = iw * ih;
             let union = area_a + area_b - inter;
             let iou = inter / union;
             let degenerate = area_a <= EPS || area_b <= EPS || union <= EPS;
-            *o = if degenerate { 0.0 } else { iou };
+            if !degenerate && iou > 0.0 {
+                out.row.push((j, iou));
+            }
         }
+        out.row.sort_unstable_by_key(|e| e.0);
+        out.cols.extend(out.row.iter().map(|e| e.0));
+        out.vals.extend(out.row.iter().map(|e| e.1));
+        out.row_ends.push(out.cols.len() as u32);
     }
 }

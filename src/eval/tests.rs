@@ -73,9 +73,10 @@ fn iou_and_relabelling() {
     );
     let f = d.frame(0).unwrap();
     assert_eq!((f.gt_ids, f.tracker_ids), (&[1, 0][..], &[0][..]));
-    assert_eq!(f.similarity, &[50.0 / 150.0, 0.0]);
+    assert_eq!(f.similarity.to_dense(), [50.0 / 150.0, 0.0]);
+    assert_eq!(f.similarity.values.len(), 1);
     // A zero-area gt box has IoU 0 with everything.
-    assert_eq!(d.frame(1).unwrap().similarity, &[0.0]);
+    assert_eq!(d.frame(1).unwrap().similarity.to_dense(), [0.0]);
     assert_eq!(
         d.frame(2).unwrap().gt_ids.len() + d.frame(2).unwrap().tracker_ids.len(),
         0
@@ -222,11 +223,10 @@ fn dense_idtp(d: &SeqData) -> u64 {
     let mut pm = vec![0.0; g * t];
     let (mut gc, mut tc) = (vec![0.0; g], vec![0.0; t]);
     for f in d.frames() {
-        let nt = f.tracker_ids.len();
         for (i, &gi) in f.gt_ids.iter().enumerate() {
             for (j, &tj) in f.tracker_ids.iter().enumerate() {
                 pm[gi as usize * t + tj as usize] +=
-                    f64::from(u8::from(f.similarity[i * nt + j] >= 0.5));
+                    f64::from(u8::from(f.similarity.get(i, j) >= 0.5));
             }
         }
         f.gt_ids.iter().for_each(|&i| gc[i as usize] += 1.0);
@@ -317,7 +317,6 @@ fn matcher_shortcut_keeps_scipy_positive_pairs() {
         (state >> 33) as f64 / (1u64 << 31) as f64
     };
     let mut matcher = matching::Matcher::default();
-    let mut out = Vec::new();
     for case in 0..2000 {
         let (rows, cols) = (1 + (next() * 7.0) as usize, 1 + (next() * 7.0) as usize);
         let density = [0.05, 0.15, 0.4][case % 3];
@@ -331,7 +330,7 @@ fn matcher_shortcut_keeps_scipy_positive_pairs() {
                 .filter(|&(r, c)| score[r * cols + c] > 0.0)
                 .collect()
         };
-        matcher.solve_max(&score, rows, cols, &mut out).unwrap();
+        let out = matcher.solve_dense(&score, rows, cols);
         let want = crate::association::assignment::linear_sum_assignment_max(&score, rows, cols);
         assert_eq!(positive(&out), positive(&want.unwrap()), "case {case}");
     }

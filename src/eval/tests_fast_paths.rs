@@ -110,7 +110,6 @@ fn component_matching_equals_the_solver_also_with_ties() {
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
     let mut matcher = matching::Matcher::default();
-    let mut out = Vec::new();
     for case in 0..6000 {
         let (rows, cols) = (1 + (next() * 12.0) as usize, 1 + (next() * 12.0) as usize);
         let density = [0.05, 0.12, 0.3, 0.6][case % 4];
@@ -129,12 +128,92 @@ fn component_matching_equals_the_solver_also_with_ties() {
                 .filter(|&(r, c)| score[r * cols + c] > 0.0)
                 .collect()
         };
-        matcher.solve_max(&score, rows, cols, &mut out).unwrap();
+        let out = matcher.solve_dense(&score, rows, cols);
         let want = crate::association::assignment::linear_sum_assignment_max(&score, rows, cols);
         assert_eq!(
             positive(&out),
             positive(&want.unwrap()),
             "case {case}: {score:?}"
         );
+    }
+}
+
+#[test]
+fn sparse_pairwise_sum_is_numpy_bit_for_bit() {
+    // Rows of every length up to 700 (all branches of numpy's blocking), with 0 to all
+    // entries non-zero, values of mixed magnitudes so that the grouping shows in the rounding.
+    let mut state = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut differs_from_sequential = 0;
+    for n in 0..700usize {
+        let density = [0.0, 0.01, 0.1, 0.5, 1.0][n % 5];
+        let dense: Vec<f64> = (0..n)
+            .map(|_| {
+                if next() < density {
+                    next() * 10f64.powi((next() * 8.0) as i32 - 4)
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let cols: Vec<u32> = (0..n as u32)
+            .filter(|&j| dense[j as usize] != 0.0)
+            .collect();
+        let vals: Vec<f64> = cols.iter().map(|&j| dense[j as usize]).collect();
+        let want = hota::pairwise_sum(&dense);
+        let got = hota::pairwise_sum_sparse(0, n, &cols, &vals);
+        assert_eq!(got.to_bits(), want.to_bits(), "n {n}");
+        differs_from_sequential += usize::from(vals.iter().sum::<f64>() != want);
+    }
+    assert!(differs_from_sequential > 50, "{differs_from_sequential}");
+}
+
+#[test]
+fn large_components_are_solved_alone_exactly() {
+    // Bands of overlaps (each row meets a few neighbouring columns), so that components span
+    // 20 to 200 rows: beyond the exhaustive search, within and beyond the component budget.
+    // Discrete scores make ties common (the whole matrix must then be solved).
+    let mut state = 0x0bad_cafe_f00d_1234u64;
+    let mut next = move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut matcher = matching::Matcher::default();
+    for case in 0..120 {
+        let rows = 20 + (next() * 180.0) as usize;
+        let cols = rows + (next() * 20.0) as usize - 10;
+        let discrete = case % 3 == 0;
+        let mut score = vec![0.0; rows * cols];
+        for r in 0..rows {
+            let centre = r * cols / rows;
+            for c in centre.saturating_sub(2)..(centre + 3).min(cols) {
+                if next() < 0.6 {
+                    score[r * cols + c] = if discrete {
+                        [0.5, 1.0][(next() * 2.0) as usize]
+                    } else {
+                        0.1 + next()
+                    };
+                }
+            }
+        }
+        let positive = |pairs: &[(usize, usize)]| -> Vec<(usize, usize)> {
+            let mut p: Vec<_> = pairs
+                .iter()
+                .copied()
+                .filter(|&(r, c)| score[r * cols + c] > 0.0)
+                .collect();
+            p.sort_unstable();
+            p
+        };
+        let got = matcher.solve_dense(&score, rows, cols);
+        let want = crate::association::assignment::linear_sum_assignment_max(&score, rows, cols);
+        assert_eq!(positive(&got), positive(&want.unwrap()), "case {case}");
     }
 }
