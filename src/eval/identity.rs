@@ -5,12 +5,12 @@
 //!
 //! TrackEval solves a dense `(G + T)^2` assignment; its optimum keeps exactly the gt/tracker
 //! pairs of a maximum-weight matching on the co-occurrence counts, so this module solves that
-//! matching per connected component of the (sparse) co-occurrence graph instead. The counts
-//! are integers, so the result is identical, at a fraction of the memory and time.
+//! matching on the (sparse) co-occurrence graph instead. The counts are integers, so the
+//! total is identical, at a fraction of the memory and time.
 
 use super::data::SeqData;
 use super::pairs::PairTable;
-use crate::Result;
+#[cfg(doc)]
 use crate::association::assignment::Solver;
 
 const THRESHOLD: f64 = 0.5;
@@ -54,10 +54,10 @@ impl Identity {
 }
 
 /// Evaluates the identity metrics on one sequence.
-pub fn eval_identity(data: &SeqData, solver: &mut Solver) -> Result<Identity> {
+pub fn eval_identity(data: &SeqData) -> Identity {
     let (num_gt, num_tr) = (data.num_gt_dets() as u64, data.num_tracker_dets() as u64);
     if num_tr == 0 || num_gt == 0 {
-        return Ok(Identity::from_counts(0, num_gt, num_tr));
+        return Identity::from_counts(0, num_gt, num_tr);
     }
     // Co-occurrence counts of (gt id, tracker id) at IoU >= 0.5.
     let mut table = PairTable::default();
@@ -78,80 +78,114 @@ pub fn eval_identity(data: &SeqData, solver: &mut Solver) -> Result<Identity> {
         data.num_tracker_ids,
         table.pairs(),
         &counts,
-        solver,
-    )?;
-    Ok(Identity::from_counts(idtp, num_gt - idtp, num_tr - idtp))
+    );
+    Identity::from_counts(idtp, num_gt - idtp, num_tr - idtp)
 }
 
-/// Total weight of a maximum-weight matching of the bipartite graph with the given weighted
-/// edges, solved exactly per connected component.
-fn max_weight_matching(
+/// Total weight of a maximum-weight matching of the bipartite graph (gt nodes `0..num_gt`,
+/// tracker nodes `0..num_tr`) with the given positive integer edge weights.
+///
+/// Sparse successive shortest paths: each gt in turn is matched by a Dijkstra search over the
+/// edges alone (Crouse's dual updates, as in [`Solver`], with a heap instead of a scan of every
+/// column), where leaving a gt unmatched is a private extra column of cost `W` and an edge of
+/// weight `w` costs `W - w` (`W` the largest weight). Integer costs make every step exact, and
+/// memory and time follow the edges, not `gts x trackers` of a component.
+pub(super) fn max_weight_matching(
     num_gt: usize,
     num_tr: usize,
     edges: &[(u32, u32)],
     weights: &[u32],
-    solver: &mut Solver,
-) -> Result<u64> {
-    // Union-find over gt nodes 0..num_gt and tracker nodes num_gt.. .
-    let mut parent: Vec<usize> = (0..num_gt + num_tr).collect();
-    fn find(parent: &mut [usize], mut x: usize) -> usize {
-        while parent[x] != x {
-            parent[x] = parent[parent[x]];
-            x = parent[x];
-        }
-        x
+) -> u64 {
+    const NONE: u32 = u32::MAX;
+    let top = i64::from(weights.iter().copied().max().unwrap_or(0));
+    // Edges by gt (counting sort), as (tracker column, cost).
+    let mut starts = vec![0usize; num_gt + 1];
+    edges.iter().for_each(|&(g, _)| starts[g as usize + 1] += 1);
+    for g in 0..num_gt {
+        starts[g + 1] += starts[g];
     }
-    for &(g, t) in edges {
-        let (a, b) = (
-            find(&mut parent, g as usize),
-            find(&mut parent, num_gt + t as usize),
-        );
-        if a != b {
-            parent[a] = b;
-        }
+    let mut fill = starts.clone();
+    let mut adj = vec![(0u32, 0i64); edges.len()];
+    for (&(g, t), &w) in edges.iter().zip(weights) {
+        adj[fill[g as usize]] = (t, top - i64::from(w));
+        fill[g as usize] += 1;
     }
-    // Edges grouped by component root.
-    let mut by_root: Vec<(usize, usize)> = edges
-        .iter()
-        .enumerate()
-        .map(|(e, &(g, _))| (find(&mut parent, g as usize), e))
-        .collect();
-    by_root.sort_unstable();
-    let mut local = vec![u32::MAX; num_gt + num_tr];
-    let (mut gts, mut trs, mut cost, mut matches) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut total = 0u64;
-    for group in by_root.chunk_by(|a, b| a.0 == b.0) {
-        if let [(_, e)] = group {
-            total += u64::from(weights[*e]);
-            continue;
-        }
-        gts.clear();
-        trs.clear();
-        for &(_, e) in group {
-            let (g, t) = (edges[e].0 as usize, num_gt + edges[e].1 as usize);
-            for (node, list) in [(g, &mut gts), (t, &mut trs)] {
-                if local[node] == u32::MAX {
-                    local[node] = list.len() as u32;
-                    list.push(node);
+    // Columns: the trackers, then one "unmatched" column per gt.
+    let cols = num_tr + num_gt;
+    let (mut u, mut v) = (vec![0i64; num_gt], vec![0i64; cols]);
+    let (mut col4row, mut row4col) = (vec![NONE; num_gt], vec![NONE; cols]);
+    let (mut shortest, mut path, mut done) =
+        (vec![i64::MAX; cols], vec![NONE; cols], vec![false; cols]);
+    let (mut visited_rows, mut visited_cols, mut touched) = (Vec::new(), Vec::new(), Vec::new());
+    let mut heap = std::collections::BinaryHeap::new();
+    for start in (0..num_gt).filter(|&g| starts[g] < starts[g + 1]) {
+        let (mut row, mut min_val) = (start, 0i64);
+        visited_rows.clear();
+        visited_cols.clear();
+        heap.clear();
+        let sink = loop {
+            visited_rows.push(row);
+            let own = (num_tr + row, top);
+            let row_edges = adj[starts[row]..starts[row + 1]]
+                .iter()
+                .map(|&(t, c)| (t as usize, c));
+            for (col, cost) in row_edges.chain(std::iter::once(own)) {
+                let reduced = min_val + cost - u[row] - v[col];
+                if !done[col] && reduced < shortest[col] {
+                    if shortest[col] == i64::MAX {
+                        touched.push(col);
+                    }
+                    shortest[col] = reduced;
+                    path[col] = row as u32;
+                    heap.push(std::cmp::Reverse((reduced, col)));
                 }
             }
+            // The own column is always reachable, so the heap never runs dry.
+            let col = loop {
+                let std::cmp::Reverse((d, col)) = heap.pop().expect("own column in the heap");
+                if !done[col] && d == shortest[col] {
+                    break col;
+                }
+            };
+            min_val = shortest[col];
+            done[col] = true;
+            visited_cols.push(col);
+            if row4col[col] == NONE {
+                break col;
+            }
+            row = row4col[col] as usize;
+        };
+        // Crouse's dual updates keep every reduced cost non-negative.
+        u[start] += min_val;
+        for &r in &visited_rows[1..] {
+            u[r] += min_val - shortest[col4row[r] as usize];
         }
-        let nt = trs.len();
-        cost.clear();
-        cost.resize(gts.len() * nt, 0.0);
-        for &(_, e) in group {
-            let (g, t) = (edges[e].0 as usize, num_gt + edges[e].1 as usize);
-            cost[local[g] as usize * nt + local[t] as usize] = f64::from(weights[e]);
+        for &c in &visited_cols {
+            v[c] -= min_val - shortest[c];
         }
-        solver.solve_max(&cost, gts.len(), nt, &mut matches)?;
-        total += matches
-            .iter()
-            .map(|&(r, c)| cost[r * nt + c] as u64)
-            .sum::<u64>();
-        for &node in gts.iter().chain(&trs) {
-            local[node] = u32::MAX;
+        let mut col = sink;
+        loop {
+            let r = path[col] as usize;
+            row4col[col] = r as u32;
+            let prev = std::mem::replace(&mut col4row[r], col as u32);
+            if r == start {
+                break;
+            }
+            col = prev as usize;
+        }
+        for c in touched.drain(..) {
+            shortest[c] = i64::MAX;
+            done[c] = false;
         }
     }
-    Ok(total)
+    (0..num_gt)
+        .filter(|&g| (col4row[g] as usize) < num_tr)
+        .map(|g| {
+            let cost = adj[starts[g]..starts[g + 1]]
+                .iter()
+                .find(|e| e.0 == col4row[g])
+                .map_or(top, |e| e.1);
+            (top - cost) as u64
+        })
+        .sum()
 }

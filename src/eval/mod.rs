@@ -31,7 +31,6 @@ pub use identity::Identity;
 pub use preprocess::prepare_sequence;
 pub use results::{Count, Metrics, SUMMARY_FIELDS, Value};
 
-use crate::association::assignment::Solver;
 use crate::{Error, Result};
 
 /// The MOTChallenge benchmark whose evaluation rules apply.
@@ -101,7 +100,7 @@ pub fn evaluate(data: &SeqData) -> Result<Metrics> {
     let ((identity, hota), clear) = crate::parallel::join(
         || {
             crate::parallel::join(
-                || identity::eval_identity(data, &mut Solver::new()),
+                || identity::eval_identity(data),
                 || hota::eval_hota(data, &mut matching::Matcher::default()),
             )
         },
@@ -111,7 +110,7 @@ pub fn evaluate(data: &SeqData) -> Result<Metrics> {
     Ok(Metrics {
         hota: hota.map_err(panicked)??,
         clear: clear.map_err(panicked)??,
-        identity: identity?,
+        identity,
         count: Count {
             dets: data.num_tracker_dets() as u64,
             gt_dets: data.num_gt_dets() as u64,

@@ -217,3 +217,44 @@ fn large_components_are_solved_alone_exactly() {
         assert_eq!(positive(&got), positive(&want.unwrap()), "case {case}");
     }
 }
+
+#[test]
+fn sparse_identity_matching_equals_the_dense_assignment() {
+    // Random co-occurrence graphs, from a few isolated pairs to one component of 80 x 120
+    // nodes, with weights 1..=12 so that many optima tie (only the total must agree).
+    let mut state = 0x5eed_1d5e_ed1d_5eedu64;
+    let mut next = move |n: u64| {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state % n
+    };
+    for case in 0..300 {
+        let (g, t) = (1 + next(80) as usize, 1 + next(120) as usize);
+        let density = [2, 5, 20, 60][case % 4];
+        let mut dense = vec![0.0; g * t];
+        let (mut edges, mut weights) = (Vec::new(), Vec::new());
+        for i in 0..g {
+            for j in 0..t {
+                if next(1000) < density {
+                    let w = 1 + next(12) as u32;
+                    edges.push((i as u32, j as u32));
+                    weights.push(w);
+                    dense[i * t + j] = f64::from(w);
+                }
+            }
+        }
+        let want: f64 = crate::association::assignment::linear_sum_assignment_max(&dense, g, t)
+            .unwrap()
+            .iter()
+            .map(|&(r, c)| dense[r * t + c])
+            .sum();
+        let got = identity::max_weight_matching(g, t, &edges, &weights);
+        assert_eq!(
+            got as f64,
+            want,
+            "case {case}: {g} x {t}, {} edges",
+            edges.len()
+        );
+    }
+}
