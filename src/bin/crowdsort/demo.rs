@@ -37,7 +37,7 @@ pub struct DemoArgs {
     #[arg(long, value_name = "OUT_DIR", default_value = "target/demo")]
     pub out: PathBuf,
     /// People in view per frame.
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, default_value_t = 3000)]
     pub objects: usize,
     /// Frames to simulate.
     #[arg(long, default_value_t = 200)]
