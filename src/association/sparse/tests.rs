@@ -193,3 +193,60 @@ fn auto_chooses_the_path_by_stage_cost_and_backend() {
     assert!(!auto.sparse(&gpu, 500, 500, StageCost::Gated));
     assert!(auto.sparse(&gpu, 501, 500, StageCost::Gated));
 }
+
+/// A block-diagonal problem of `blocks` independent random blocks of up to 6 x 6 (so that
+/// there are far more components than [`PARALLEL_COMPONENTS`]).
+fn blocks(state: &mut u64, blocks: usize) -> (SparseCosts, Vec<SparseCosts>) {
+    let (mut whole, mut parts) = (SparseCosts::new(0, 0), Vec::new());
+    for _ in 0..blocks {
+        let (r, c) = (
+            1 + (rng(state) * 6.0) as usize,
+            1 + (rng(state) * 6.0) as usize,
+        );
+        let part = random(state, r, c, 0.5);
+        whole.entries.extend(part.entries.iter().map(|e| Entry {
+            row: e.row + whole.rows as u32,
+            col: e.col + whole.cols as u32,
+            cost: e.cost,
+        }));
+        whole.rows += r;
+        whole.cols += c;
+        parts.push(part);
+    }
+    (whole, parts)
+}
+
+#[test]
+fn many_components_solve_as_each_alone() {
+    // Thousands of components take the parallel path (on a machine with more than one
+    // thread); the result must be the concatenation of each block solved on its own.
+    let (mut state, mut solver) = (23u64, Solver::new());
+    let (whole, parts) = blocks(&mut state, 3000);
+    let (mut want, mut limited_want) = (Vec::new(), Vec::new());
+    let (mut row0, mut col0) = (0u32, 0u32);
+    for p in &parts {
+        for e in p.solve_components(0.0, &mut solver).unwrap() {
+            want.push((e.row + row0, e.col + col0, e.cost));
+        }
+        let (m, _, _) =
+            crate::association::limited::assign_with_limit_sparse(p, -0.3, &mut solver).unwrap();
+        limited_want.extend(
+            m.iter()
+                .map(|&(r, c)| (r + row0 as usize, c + col0 as usize)),
+        );
+        row0 += p.rows as u32;
+        col0 += p.cols as u32;
+    }
+    let got: Vec<(u32, u32, f64)> = whole
+        .solve_components(0.0, &mut solver)
+        .unwrap()
+        .iter()
+        .map(|e| (e.row, e.col, e.cost))
+        .collect();
+    assert!(got.len() > 3000, "{}", got.len());
+    assert_eq!(got, want);
+    let (limited, _, _) =
+        crate::association::limited::assign_with_limit_sparse(&whole, -0.3, &mut solver).unwrap();
+    assert!(limited.len() > 1000, "{}", limited.len());
+    assert_eq!(limited, limited_want);
+}
