@@ -12,7 +12,7 @@
 //! candidate pairs alone (see [`super::sparse`]), so a dense crowd never builds the matrix.
 
 use super::assignment::{Pairs, Solver, linear_sum_assignment};
-use super::sparse::{Component, SparseCosts, for_components, unmatched};
+use super::sparse::{Component, SparseCosts, unmatched};
 use crate::{Error, Result};
 
 /// Matched pairs, unmatched rows and unmatched columns of a cost-limited assignment.
@@ -62,6 +62,9 @@ pub fn assign_with_limit_sparse(
         )));
     }
     costs.check()?;
+    let mut sub = Vec::new();
+    let mut pairs = Vec::new();
+    let mut col_pos = vec![0usize; costs.cols];
     let below = SparseCosts {
         entries: costs
             .entries
@@ -76,18 +79,17 @@ pub fn assign_with_limit_sparse(
         .iter()
         .map(|e| (e.row as usize, e.col as usize))
         .collect();
-    let comps = rest.components();
-    let solved = for_components(&comps, solver, |comp, s| {
-        extended(comp, limit, &mut s.sub);
+    for comp in rest.components() {
+        extended(&comp, limit, &mut col_pos, &mut sub);
         let n = comp.rows.len() + comp.cols.len();
-        s.solver.solve(&s.sub, n, n, &mut s.pairs)?;
-        Ok(s.pairs
-            .iter()
-            .filter(|&&(i, j)| i < comp.rows.len() && j < comp.cols.len())
-            .map(|&(i, j)| (comp.rows[i], comp.cols[j]))
-            .collect())
-    })?;
-    out.extend(solved);
+        solver.solve(&sub, n, n, &mut pairs)?;
+        out.extend(
+            pairs
+                .iter()
+                .filter(|&&(i, j)| i < comp.rows.len() && j < comp.cols.len())
+                .map(|&(i, j)| (comp.rows[i], comp.cols[j])),
+        );
+    }
     out.sort_unstable();
     let (r, c) = unmatched(&out, costs.rows, costs.cols);
     Ok((out, r, c))
@@ -96,9 +98,12 @@ pub fn assign_with_limit_sparse(
 /// Writes into `out` lapjv's padded square matrix for one component: its candidate costs in
 /// the top-left block (`+inf`, never matched, where a pair is not a candidate), `limit / 2`
 /// in the off-diagonal blocks and `0` in the bottom-right one.
-fn extended(comp: &Component, limit: f64, out: &mut Vec<f64>) {
+fn extended(comp: &Component, limit: f64, col_pos: &mut [usize], out: &mut Vec<f64>) {
     let (k, m) = (comp.rows.len(), comp.cols.len());
     let n = k + m;
+    for (j, &c) in comp.cols.iter().enumerate() {
+        col_pos[c] = j;
+    }
     out.clear();
     out.resize(n * n, limit / 2.0);
     for line in out.chunks_exact_mut(n).take(k) {
@@ -109,7 +114,7 @@ fn extended(comp: &Component, limit: f64, out: &mut Vec<f64>) {
         while comp.rows[r] != e.row as usize {
             r += 1;
         }
-        out[r * n + comp.col_position(e.col)] = e.cost;
+        out[r * n + col_pos[e.col as usize]] = e.cost;
     }
     for line in out.chunks_exact_mut(n).skip(k) {
         line[m..].fill(0.0);

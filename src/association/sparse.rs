@@ -212,13 +212,13 @@ impl SparseCosts {
 
     /// Min-cost assignment of every component on its dense sub-matrix, the pairs that are not
     /// candidates costing `fill`; returns the assigned candidate pairs (sorted by row) with
-    /// their costs. Components of one pair are matched directly; many components are solved
-    /// on all cores ([`for_components`]).
+    /// their costs. Components of one pair are matched directly.
     pub fn solve_components(&self, fill: f64, solver: &mut Solver) -> Result<Vec<Entry>> {
         self.check()?;
         let (mut out, rest) = self.split_isolated();
-        let comps = rest.components();
-        let solved = for_components(&comps, solver, |comp, s| {
+        let (mut sub, mut present, mut pairs) = (Vec::new(), Vec::new(), Pairs::new());
+        let mut col_pos = vec![0usize; self.cols];
+        for comp in rest.components() {
             let (k, m) = (comp.rows.len(), comp.cols.len());
             if k == 1 || m == 1 {
                 // One row or one column: the solver assigns it its cheapest pair (the lowest
@@ -228,83 +228,31 @@ impl SparseCosts {
                     Some(b) if b.cost <= e.cost => Some(b),
                     _ => Some(*e),
                 });
-                return Ok(best.into_iter().collect());
+                out.extend(best);
+                continue;
             }
-            s.sub.clear();
-            s.sub.resize(k * m, fill);
-            s.present.clear();
-            s.present.resize(k * m, None);
+            for (j, &c) in comp.cols.iter().enumerate() {
+                col_pos[c] = j;
+            }
+            sub.clear();
+            sub.resize(k * m, fill);
+            present.clear();
+            present.resize(k * m, None);
             let mut r = 0;
             for e in &comp.entries {
                 while comp.rows[r] != e.row as usize {
                     r += 1;
                 }
-                let at = r * m + comp.col_position(e.col);
-                s.sub[at] = e.cost;
-                s.present[at] = Some(*e);
+                let at = r * m + col_pos[e.col as usize];
+                sub[at] = e.cost;
+                present[at] = Some(*e);
             }
-            s.solver.solve(&s.sub, k, m, &mut s.pairs)?;
-            Ok(s.pairs
-                .iter()
-                .filter_map(|&(i, j)| s.present[i * m + j])
-                .collect())
-        })?;
-        out.extend(solved);
+            solver.solve(&sub, k, m, &mut pairs)?;
+            out.extend(pairs.iter().filter_map(|&(i, j)| present[i * m + j]));
+        }
         out.sort_unstable_by_key(|e| (e.row, e.col));
         Ok(out)
     }
-}
-
-/// Components from this many on are solved on all cores.
-const PARALLEL_COMPONENTS: usize = 256;
-
-/// Reusable buffers of one component solve.
-#[derive(Default)]
-pub(crate) struct Scratch {
-    /// The exact solver.
-    pub solver: Solver,
-    /// A component's dense sub-matrix.
-    pub sub: Vec<f64>,
-    /// The solver's pairs.
-    pub pairs: Pairs,
-    /// The candidate entry at each sub-matrix position.
-    pub present: Vec<Option<Entry>>,
-}
-
-/// `solve(component, scratch)` for every component, the results concatenated in component
-/// order. From [`PARALLEL_COMPONENTS`] components on (and with more than one thread) they are
-/// split into contiguous chunks solved on all cores, each chunk with its own buffers; every
-/// component is solved by the same code on any thread, so the result does not depend on the
-/// thread count. Otherwise `solver` is used, on this thread.
-pub(crate) fn for_components<R: Send>(
-    comps: &[Component],
-    solver: &mut Solver,
-    solve: impl Fn(&Component, &mut Scratch) -> Result<Vec<R>> + Sync,
-) -> Result<Vec<R>> {
-    let run = |chunk: &[Component], s: &mut Scratch| -> Result<Vec<R>> {
-        let mut out = Vec::new();
-        for comp in chunk {
-            out.extend(solve(comp, s)?);
-        }
-        Ok(out)
-    };
-    if comps.len() < PARALLEL_COMPONENTS || crate::parallel::threads() == 1 {
-        let mut s = Scratch {
-            solver: std::mem::take(solver),
-            ..Scratch::default()
-        };
-        let out = run(comps, &mut s);
-        *solver = s.solver;
-        return out;
-    }
-    let parts = crate::parallel::map_chunks(comps, PARALLEL_COMPONENTS / 2, |_, chunk| {
-        run(chunk, &mut Scratch::default())
-    });
-    let mut out = Vec::new();
-    for part in parts {
-        out.extend(part?);
-    }
-    Ok(out)
 }
 
 /// One connected component of a [`SparseCosts`] graph.
@@ -316,13 +264,6 @@ pub struct Component {
     pub cols: Vec<usize>,
     /// Its candidate pairs, in `(row, col)` order.
     pub entries: Vec<Entry>,
-}
-
-impl Component {
-    /// Position of column `col` in [`Component::cols`] (which must hold it).
-    pub fn col_position(&self, col: u32) -> usize {
-        self.cols.partition_point(|&c| c < col as usize)
-    }
 }
 
 /// Root of `x` in the union-find forest `parent`, halving paths on the way.
