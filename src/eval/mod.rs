@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 pub use clear::{Clear, ClearCounts};
-pub use data::{Frame, SeqData};
+pub use data::{Frame, SeqData, Sparse};
 pub use hota::{Alphas, Hota, NUM_ALPHAS, alphas};
 pub use identity::Identity;
 pub use preprocess::prepare_sequence;
