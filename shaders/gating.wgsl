@@ -6,6 +6,8 @@
 // Detections arrive as measurements (xyah / xysr) from the host's
 // `MotionModel::measurement`, as in `kalman_update.wgsl`.
 // `flag` bit 0: xysr model; bit 1: only_position. `f0`: xyah position weight.
+// The factor is `innovation_factor` of `gate_common.wgsl` (prepended when built).
+// requires: gate_common.wgsl
 
 struct Params {
     n: u32,
@@ -32,38 +34,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     }
     let xysr = (params.flag & 1u) != 0u;
     let n = select(4u, 2u, (params.flag & 2u) != 0u);
-    var r: array<f32, 4>;
-    if (xysr) {
-        r = array<f32, 4>(1.0, 1.0, 10.0, 10.0);
-    } else {
-        let wh = params.f0 * means[i * 8u + 3u];
-        let sa = 1e-1f;
-        r = array<f32, 4>(wh * wh, wh * wh, sa * sa, wh * wh);
-    }
-    var s: array<f32, 16>;
-    for (var a = 0u; a < 4u; a++) {
-        for (var c = 0u; c < 4u; c++) {
-            s[a * 4u + c] = covs[i * 64u + a * 8u + c];
-        }
-        s[a * 4u + a] += r[a];
-    }
-    var l: array<f32, 16>;
-    for (var j = 0u; j < n; j++) {
-        var d = s[j * 4u + j];
-        for (var k = 0u; k < j; k++) {
-            d -= l[j * 4u + k] * l[j * 4u + k];
-        }
-        d = select(1e-12f, d, d > 1e-12f);
-        let ljj = sqrt(d);
-        l[j * 4u + j] = ljj;
-        for (var a = j + 1u; a < n; a++) {
-            var v = s[a * 4u + j];
-            for (var k = 0u; k < j; k++) {
-                v -= l[a * 4u + k] * l[j * 4u + k];
-            }
-            l[a * 4u + j] = v / ljj;
-        }
-    }
+    let l = innovation_factor(i, xysr, n, params.f0);
     for (var c = 0u; c < params.cols; c++) {
         let z = meas[c];
         var y: array<f32, 4>;

@@ -279,3 +279,60 @@ fn a_tracker_like_frame_loop_equals_the_cpu_every_frame() {
         assert_same(&format!("{model:?} end"), &mut g, &mut got, &want);
     }
 }
+
+#[test]
+fn gates_come_from_the_device_without_the_covariances() {
+    // DeepSORT's sparse gate: the device computes each track's Cholesky factor and reads back
+    // 40 bytes a track; the gates measure detections as the CPU's do (within 1e-4 relative:
+    // the device rounds square roots and divisions its own way) and bound the same boxes.
+    let Some(mut g) = gpu() else { return };
+    for model in [MotionModel::Xysr, MotionModel::Xyah(XyahParams::default())] {
+        let n = 500;
+        let mut got = start(model, n);
+        let mut want = got.clone();
+        let dets = boxes(n, 2);
+        for step in 0..3 {
+            g.predict(&mut got).expect("predict");
+            want.predict_all();
+            let matches: Vec<(usize, usize)> =
+                (step..n).step_by(3).map(|t| (t, (t * 11) % n)).collect();
+            g.update(&mut got, &matches, &dets, &[]).expect("update");
+            for &(t, d) in &matches {
+                want.update(t, dets[d], 0.0);
+            }
+        }
+        g.predict(&mut got).expect("predict");
+        want.predict_all();
+        for only_position in [false, true] {
+            counts(&mut g);
+            let slots: Vec<usize> = (0..n).chain([n + 3]).collect();
+            let mut gates = Vec::new();
+            g.gates(&mut got, &slots, only_position, &mut gates)
+                .expect("gates");
+            let c = counts(&mut g);
+            assert_eq!(c.down_bytes, n as u64 * 40, "{model:?}: factors only");
+            assert_eq!(c.readbacks, 1, "{model:?}: one round trip");
+            assert!(!got.cov_on_host(0), "no covariance was fetched");
+            assert_eq!(gates.len(), n + 1);
+            assert!(gates[n].is_none(), "an out-of-range slot has no gate");
+            let dof = if only_position { 1 } else { 3 };
+            let threshold = crowdsort::motion::CHI2INV95[dof];
+            for s in 0..n {
+                let (gg, wg) = (
+                    gates[s].expect("gate"),
+                    want.gate(s, only_position).unwrap(),
+                );
+                assert_eq!(gg.centre(), wg.centre(), "{model:?} slot {s}: host means");
+                let (gb, wb) = (gg.bounds(threshold), wg.bounds(threshold));
+                assert_eq!(gb.is_some(), wb.is_some(), "{model:?} slot {s}");
+                for (a, b) in gb.into_iter().flatten().zip(wb.into_iter().flatten()) {
+                    assert!(close(a, b), "{model:?} slot {s}: bound {a} vs {b}");
+                }
+                for d in dets.iter().step_by(50) {
+                    let (a, b) = (gg.distance(&model, *d), wg.distance(&model, *d));
+                    assert!(close(a, b), "{model:?} slot {s}: distance {a} vs {b}");
+                }
+            }
+        }
+    }
+}

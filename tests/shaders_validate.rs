@@ -1,5 +1,8 @@
-//! Every `shaders/*.wgsl` is parsed and validated by naga (no device needed). The folder
-//! is listed at run time, so new shaders are covered automatically.
+//! Every `shaders/*.wgsl` is parsed and validated by naga (no device needed), composed as the
+//! library builds it (the sources its `// requires:` lines name first). A shared source that
+//! reads the bindings of the shaders including it (`gate_common.wgsl`) is validated inside
+//! those compositions. The folder is listed at run time, so new shaders are covered
+//! automatically.
 
 use std::path::Path;
 
@@ -29,6 +32,15 @@ fn every_shader_parses_and_validates() {
             path.file_name().unwrap().to_string_lossy().into_owned(),
             src.clone(),
         ));
+        names.push(
+            path.file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned(),
+        );
+        if own.contains("// included only") {
+            continue;
+        }
         let module = naga::front::wgsl::parse_str(&src)
             .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&src)));
         naga::valid::Validator::new(
@@ -37,18 +49,17 @@ fn every_shader_parses_and_validates() {
         )
         .validate(&module)
         .unwrap_or_else(|e| panic!("{}: {}", path.display(), e.emit_to_string(&src)));
-        names.push(
-            path.file_name()
-                .unwrap_or_default()
-                .to_string_lossy()
-                .into_owned(),
-        );
     }
     names.sort();
     // The sources the library builds are these compositions, character for character.
     for (name, built) in [
         ("iou.wgsl", crowdsort::compute::gpu::IOU_WGSL),
         ("iou_pairs.wgsl", crowdsort::compute::gpu::IOU_PAIRS_WGSL),
+        ("gating.wgsl", crowdsort::compute::gpu::GATING_WGSL),
+        (
+            "gate_factor.wgsl",
+            crowdsort::compute::gpu::GATE_FACTOR_WGSL,
+        ),
     ] {
         let (_, src) = composed
             .iter()
@@ -59,6 +70,8 @@ fn every_shader_parses_and_validates() {
     for want in [
         "cosine.wgsl",
         "ema.wgsl",
+        "gate_common.wgsl",
+        "gate_factor.wgsl",
         "gating.wgsl",
         "iou.wgsl",
         "iou_common.wgsl",

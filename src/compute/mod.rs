@@ -28,7 +28,7 @@ pub use gpu::{GpuBackend, GpuOptions, TransferCounts, TransferTimes, device_labe
 pub use multi::MultiStream;
 pub use shared::{BackendChoice, SharedBackend, open_backend};
 
-use crate::motion::TrackBatch;
+use crate::motion::{Gate, TrackBatch};
 use crate::{Error, Result};
 
 /// One `(a, b)` pair of `xyxy` box lists for [`Backend::iou_many`].
@@ -77,6 +77,30 @@ pub trait Backend {
     /// [`TrackBatch::cov_on_host`]) before host code reads them. A no-op on the CPU and on a GPU
     /// backend that keeps the state on the host; out-of-range slots are ignored.
     fn fetch(&mut self, _tracks: &mut TrackBatch, _slots: &[usize]) -> Result<()> {
+        Ok(())
+    }
+
+    /// The Mahalanobis gates ([`TrackBatch::gate`]) of the tracks `slots` into `out`, `None`
+    /// for a slot out of range. The default makes the host's covariances current
+    /// ([`Backend::fetch`]) and builds the gates there; a GPU backend that keeps the state on
+    /// the device computes their Cholesky factors there (`shaders/gate_factor.wgsl`) and reads
+    /// back only those, 40 bytes a track instead of a covariance's 256 (the factors then carry
+    /// the device's rounding of square roots and divisions, as its gating kernel does).
+    fn gates(
+        &mut self,
+        tracks: &mut TrackBatch,
+        slots: &[usize],
+        only_position: bool,
+        out: &mut Vec<Option<Gate>>,
+    ) -> Result<()> {
+        let valid: Vec<usize> = slots
+            .iter()
+            .copied()
+            .filter(|&s| s < tracks.len())
+            .collect();
+        self.fetch(tracks, &valid)?;
+        out.clear();
+        out.extend(slots.iter().map(|&s| tracks.gate(s, only_position)));
         Ok(())
     }
 

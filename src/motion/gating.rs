@@ -65,6 +65,25 @@ impl Gate {
         .then_some(r)
     }
 
+    /// A gate from a track's mean and the lower Cholesky factor of its innovation covariance,
+    /// packed row by row (`l00, l10, l11, l20, ...`, as `shaders/gate_factor.wgsl` writes it),
+    /// over `n` dims (4, or 2 for the position only; the entries beyond are zero).
+    pub fn from_factor(mean: [f32; 8], packed: &[f32; 10], n: usize) -> Gate {
+        let mut l = [0.0f32; 16];
+        let mut k = 0;
+        for a in 0..4 {
+            for j in 0..=a {
+                l[a * 4 + j] = packed[k];
+                k += 1;
+            }
+        }
+        Gate {
+            mean,
+            l,
+            n: n.min(4),
+        }
+    }
+
     /// The projected centre `(x, y)`.
     pub fn centre(&self) -> [f32; 2] {
         [self.mean[0], self.mean[1]]

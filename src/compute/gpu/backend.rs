@@ -7,7 +7,7 @@ use super::exec::{Params, bind, run};
 use super::{GpuBackend, idx, model_code};
 use crate::Result;
 use crate::compute::{Backend, BoxPair, check_distinct, check_ema, check_matches};
-use crate::motion::TrackBatch;
+use crate::motion::{Gate, TrackBatch};
 
 impl Backend for GpuBackend {
     fn name(&self) -> String {
@@ -55,6 +55,38 @@ impl Backend for GpuBackend {
             .collect();
         if let Some(states) = self.states.as_mut() {
             states.fetch(&self.ctx, tracks, &slots)?;
+        }
+        Ok(())
+    }
+
+    fn gates(
+        &mut self,
+        tracks: &mut TrackBatch,
+        slots: &[usize],
+        only_position: bool,
+        out: &mut Vec<Option<Gate>>,
+    ) -> Result<()> {
+        let valid: Vec<usize> = slots
+            .iter()
+            .copied()
+            .filter(|&s| s < tracks.len())
+            .collect();
+        let Some((ctx, k, states)) = self.resident(tracks.len()) else {
+            self.fetch_all(tracks)?;
+            out.clear();
+            out.extend(slots.iter().map(|&s| tracks.gate(s, only_position)));
+            return Ok(());
+        };
+        let factors = states.gate_factors(ctx, &k, tracks, (&valid, only_position))?;
+        let n = if only_position { 2 } else { 4 };
+        let mut factors = factors.iter();
+        out.clear();
+        for &s in slots {
+            let gate = (s < tracks.len())
+                .then(|| factors.next())
+                .flatten()
+                .map(|f| Gate::from_factor(*tracks.mean(s), f, n));
+            out.push(gate);
         }
         Ok(())
     }

@@ -48,7 +48,7 @@ pub use devbuf::TransferCounts;
 pub use frames::DeviceFrame;
 pub(crate) use frames::FrameRing;
 pub(crate) use pipelines::pipeline;
-pub use pipelines::{IOU_PAIRS_WGSL, IOU_WGSL};
+pub use pipelines::{GATE_FACTOR_WGSL, GATING_WGSL, IOU_PAIRS_WGSL, IOU_WGSL};
 pub(crate) use resident::{Resident, le_words, padded};
 
 use std::time::Instant;
@@ -199,6 +199,7 @@ impl GpuBackend {
             state::Kernels {
                 predict: &self.pipes.predict,
                 update: &self.pipes.update,
+                gate: &self.pipes.gate_factor,
             },
             states,
         ))

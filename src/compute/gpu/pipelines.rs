@@ -18,6 +18,19 @@ pub const IOU_PAIRS_WGSL: &str = concat!(
     include_str!("../../../shaders/iou_pairs.wgsl")
 );
 
+/// `shaders/gating.wgsl` as built, after `gate_common.wgsl` (the innovation factor it shares
+/// with `gate_factor.wgsl`).
+pub const GATING_WGSL: &str = concat!(
+    include_str!("../../../shaders/gate_common.wgsl"),
+    include_str!("../../../shaders/gating.wgsl")
+);
+
+/// `shaders/gate_factor.wgsl` as built, after `gate_common.wgsl`.
+pub const GATE_FACTOR_WGSL: &str = concat!(
+    include_str!("../../../shaders/gate_common.wgsl"),
+    include_str!("../../../shaders/gate_factor.wgsl")
+);
+
 /// One cached pipeline per kernel entry point.
 pub(crate) struct Pipelines {
     /// `kalman_predict.wgsl`: xyah / xysr predict over all (concatenated) tracks.
@@ -26,6 +39,8 @@ pub(crate) struct Pipelines {
     pub update: wgpu::ComputePipeline,
     /// `gating.wgsl`: squared Mahalanobis matrix.
     pub gating: wgpu::ComputePipeline,
+    /// `gate_factor.wgsl`: the gates' Cholesky factors of device-resident tracks.
+    pub gate_factor: wgpu::ComputePipeline,
     /// `iou.wgsl`: segmented IoU matrices.
     pub iou: wgpu::ComputePipeline,
     /// `cosine.wgsl` `matrix`: `1 - a . b`.
@@ -88,12 +103,8 @@ impl Pipelines {
                 include_str!("../../../shaders/kalman_update.wgsl"),
                 "main",
             ),
-            gating: pipeline(
-                device,
-                "gating",
-                include_str!("../../../shaders/gating.wgsl"),
-                "main",
-            ),
+            gating: pipeline(device, "gating", GATING_WGSL, "main"),
+            gate_factor: pipeline(device, "gate_factor", GATE_FACTOR_WGSL, "main"),
             iou: pipeline(device, "iou", IOU_WGSL, "main"),
             cosine: pipeline(device, "cosine", cosine, "matrix"),
             min_bank: pipeline(device, "min_bank", cosine, "min_bank"),

@@ -52,6 +52,8 @@ pub(crate) struct Kernels<'a> {
     pub predict: &'a wgpu::ComputePipeline,
     /// `kalman_update.wgsl`.
     pub update: &'a wgpu::ComputePipeline,
+    /// `gate_factor.wgsl`.
+    pub gate: &'a wgpu::ComputePipeline,
 }
 
 /// Every resident batch of one device, and the scratch buffers of the calls.
@@ -551,5 +553,57 @@ impl States {
             res.stale[s] = false;
         }
         Ok(())
+    }
+
+    /// The gates' Cholesky factors (10 lower entries each, `gate_factor.wgsl`) of the tracks
+    /// `slots` (in range), computed from the device's state in one submission that reads back
+    /// only the factors; the host keeps its means and (stale) covariances as they are.
+    pub fn gate_factors(
+        &mut self,
+        ctx: &GpuContext,
+        kernels: &Kernels<'_>,
+        batch: &mut TrackBatch,
+        (slots, only_position): (&[usize], bool),
+    ) -> Result<Vec<[f32; 10]>, GpuError> {
+        if slots.is_empty() {
+            return Ok(Vec::new());
+        }
+        let m = slots.len() as u64;
+        let k = self.state(ctx, batch)?;
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        self.sync(ctx, k, batch, &mut enc)?;
+        let idx: Vec<u32> = slots.iter().map(|&s| s as u32).collect();
+        self.scratch[IDX].fit(ctx, m * 4, None)?;
+        self.scratch[MEAS].fit(ctx, m * 40, None)?;
+        write(ctx, self.scratch[IDX].get()?, 0, bytemuck::cast_slice(&idx));
+        let (flag, wp, _, _) = model_code(batch.model());
+        let params: [u32; 4] = [
+            u32s(slots.len())?,
+            flag | (u32::from(only_position) << 1),
+            wp.to_bits(),
+            0,
+        ];
+        write(ctx, &self.u_copy, 0, bytemuck::cast_slice(&params));
+        let st = &self.list[k];
+        let out = self.scratch[MEAS].get()?;
+        let group = bind_group(
+            ctx,
+            kernels.gate,
+            &[
+                (0, &self.u_copy),
+                (1, self.scratch[IDX].get()?),
+                (2, st.means.get()?),
+                (3, st.covs.get()?),
+                (4, out),
+            ],
+        );
+        dispatch(ctx, &mut enc, kernels.gate, &group, m)?;
+        let got = submit_read(ctx, enc, &mut self.staging, &[(out, 0, m * 40)])?;
+        Ok(le_words(&got[0])
+            .map(f32::from_bits)
+            .collect::<Vec<f32>>()
+            .chunks_exact(10)
+            .map(|c| c.try_into().unwrap_or([f32::NAN; 10]))
+            .collect())
     }
 }

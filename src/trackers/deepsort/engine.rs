@@ -28,7 +28,7 @@ use crate::association::cascade::{global_matching, matching_cascade};
 use crate::association::cost::{fuse_motion, gate_cost};
 use crate::association::sparse::StageCost;
 use crate::association::stage::{StageResult, min_cost_matching, min_cost_matching_sparse};
-use crate::compute::SharedBackend;
+use crate::compute::{Backend, CpuBackend, SharedBackend};
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::cmc::warp_or_identity;
 use crate::motion::{CHI2INV95, MotionModel, TrackBatch, XyahParams, apply_warp};
@@ -86,6 +86,10 @@ pub(super) struct FrameDets {
     scores: Vec<f32>,
     pub features: Vec<f32>,
     pub dim: usize,
+    /// The frame takes the sparse path: its appearance costs are computed on the host, so its
+    /// embeddings are normalised (and EMA galleries blended) there too, rather than on a
+    /// device that would only read them back.
+    sparse: bool,
 }
 
 /// Tracks, Kalman states and solver of a DeepSORT-family tracker.
@@ -161,6 +165,7 @@ impl Engine {
     /// Advances by one frame.
     pub fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>> {
         let dets = self.select(input)?;
+        let sparse = dets.sparse;
         timed(Phase::Predict, || {
             if let (Some(max), Some(warp)) = (self.params.max_warp_distance, input.warp) {
                 let warp = warp_or_identity(&warp, max);
@@ -171,12 +176,16 @@ impl Engine {
                 }
             }
             self.backend.call(|b| b.predict(&mut self.batch))?;
-            // The gate (on the host, or the dense gating kernel) reads the covariances.
+            if sparse {
+                return Ok(());
+            }
+            // The dense gating kernel reads the host's covariances (the sparse path asks the
+            // backend for the gates alone).
             let slots: Vec<usize> = self.tracks.iter().map(|t| t.slot).collect();
             kernels::fetch(&self.backend, &mut self.batch, &slots)
         })?;
         self.frame += 1;
-        let assoc = timed(Phase::Assign, || self.associate(&dets))?;
+        let assoc = timed(Phase::Assign, || self.associate(&dets, sparse))?;
         let pairs: Vec<(usize, usize)> = assoc
             .matches
             .iter()
@@ -260,13 +269,34 @@ impl Engine {
         for &o in &order {
             features.extend_from_slice(&emb[kept[o] * dim..(kept[o] + 1) * dim]);
         }
-        self.backend.call(|b| b.l2_normalize(&mut features, dim))?;
+        let sparse = self.mode.sparse(
+            &self.backend,
+            self.tracks.len(),
+            order.len(),
+            StageCost::Gated,
+        );
+        self.appearance_call(sparse, |b| b.l2_normalize(&mut features, dim))?;
         Ok(FrameDets {
             tlwh: order.iter().map(|&o| boxes[o]).collect(),
             scores: order.iter().map(|&o| scores[o]).collect(),
             features,
             dim,
+            sparse,
         })
+    }
+
+    /// `f` on the backend, or on the CPU reference for a frame on the sparse path (see
+    /// [`FrameDets`]).
+    fn appearance_call(
+        &self,
+        sparse: bool,
+        mut f: impl FnMut(&mut dyn Backend) -> Result<()>,
+    ) -> Result<()> {
+        if sparse {
+            f(&mut CpuBackend)
+        } else {
+            self.backend.call(f)
+        }
     }
 
     /// The embeddings of detections `ds`, L2-normalised again as each gallery stores them
@@ -281,7 +311,7 @@ impl Engine {
         for d in ds {
             out.extend_from_slice(&dets.features[d * dets.dim..(d + 1) * dets.dim]);
         }
-        self.backend.call(|b| b.l2_normalize(out, dets.dim))
+        self.appearance_call(dets.sparse, |b| b.l2_normalize(out, dets.dim))
     }
 
     /// Adds the matched detections' embeddings to their tracks' galleries: appended to the
@@ -318,8 +348,7 @@ impl Engine {
                     }
                 }
                 let idx: Vec<usize> = (0..matches.len()).collect();
-                self.backend
-                    .call(|b| b.ema_update(g, &idx, feats, dim, alpha))?;
+                self.appearance_call(dets.sparse, |b| b.ema_update(g, &idx, feats, dim, alpha))?;
                 for (&(k, _), e) in matches.iter().zip(rows(g, dim)) {
                     self.tracks[k].gallery.set_single(kind, e);
                 }
@@ -331,13 +360,7 @@ impl Engine {
     /// Appearance stage for confirmed tracks, then the IoU stage; indices are positions in
     /// `tracks` and in `dets`. Dense matrices or, on the sparse path, candidate pairs
     /// ([`SparseFrame`]) feed the same stages.
-    fn associate(&mut self, dets: &FrameDets) -> Result<StageResult> {
-        let sparse = self.mode.sparse(
-            &self.backend,
-            self.tracks.len(),
-            dets.tlwh.len(),
-            StageCost::Gated,
-        );
+    fn associate(&mut self, dets: &FrameDets, sparse: bool) -> Result<StageResult> {
         let Self {
             params: p,
             tracks,
@@ -352,6 +375,13 @@ impl Engine {
             (0..tracks.len()).partition(|&k| tracks[k].is_confirmed());
         let all_dets: Vec<usize> = (0..dets.tlwh.len()).collect();
         let mut grid = sparse.then(|| SparseFrame::new(dets));
+        let mut gates = Vec::new();
+        if sparse {
+            let slots: Vec<usize> = tracks.iter().map(|t| t.slot).collect();
+            timed(Phase::Costs, || {
+                backend.call(|b| b.gates(batch, &slots, false, &mut gates))
+            })?;
+        }
         let gated = |rows: &[usize], cols: &[usize]| -> Result<Vec<f32>> {
             let feats: Vec<f32> = cols
                 .iter()
@@ -376,7 +406,7 @@ impl Engine {
         let state = (&tracks[..], &*batch);
         let mut stage = |rows: &[usize], cols: &[usize]| match grid.as_mut() {
             Some(g) => {
-                let costs = timed(Phase::Costs, || g.gated(p, state, dets, rows, cols));
+                let costs = timed(Phase::Costs, || g.gated(p, state, &gates, dets, rows, cols));
                 min_cost_matching_sparse(solver, rows, cols, p.max_cosine_distance, costs)
             }
             None => {

@@ -17,7 +17,7 @@ use crate::appearance::GalleryKind;
 use crate::association::cost::{dot, fused_motion, gated};
 use crate::association::sparse::{Entry, SparseCosts};
 use crate::geometry::{BoxGrid, iou, tlwh_to_xyxy};
-use crate::motion::{CHI2INV95, TrackBatch};
+use crate::motion::{CHI2INV95, Gate, TrackBatch};
 
 /// A grid over one frame's detections and the scratch of its queries.
 pub(super) struct SparseFrame {
@@ -67,11 +67,14 @@ impl SparseFrame {
 
     /// The appearance stage's costs of the tracks `rows` against the detections `cols`, as
     /// positions in those lists: the pairs within the gate whose (blended) cost is at most
-    /// `p.max_cosine_distance`.
+    /// `p.max_cosine_distance`. `gates[k]` is track `k`'s gate ([`Backend::gates`]).
+    ///
+    /// [`Backend::gates`]: crate::compute::Backend::gates
     pub fn gated(
         &mut self,
         p: &EngineParams,
         (tracks, batch): (&[Track], &TrackBatch),
+        gates: &[Option<Gate>],
         dets: &FrameDets,
         rows: &[usize],
         cols: &[usize],
@@ -81,7 +84,7 @@ impl SparseFrame {
         let threshold = CHI2INV95[3];
         let limit = f64::from(p.max_cosine_distance);
         for (r, &k) in rows.iter().enumerate() {
-            let Some(gate) = batch.gate(tracks[k].slot, false) else {
+            let Some(gate) = gates.get(k).copied().flatten() else {
                 continue;
             };
             let rect = gate.bounds(threshold).map(|[rx, ry]| {
