@@ -317,11 +317,8 @@ fn gates_come_from_the_device_without_the_covariances() {
             assert!(gates[n].is_none(), "an out-of-range slot has no gate");
             let dof = if only_position { 1 } else { 3 };
             let threshold = crowdsort::motion::CHI2INV95[dof];
-            for s in 0..n {
-                let (gg, wg) = (
-                    gates[s].expect("gate"),
-                    want.gate(s, only_position).unwrap(),
-                );
+            for (s, gate) in gates[..n].iter().enumerate() {
+                let (gg, wg) = (gate.expect("gate"), want.gate(s, only_position).unwrap());
                 assert_eq!(gg.centre(), wg.centre(), "{model:?} slot {s}: host means");
                 let (gb, wb) = (gg.bounds(threshold), wg.bounds(threshold));
                 assert_eq!(gb.is_some(), wb.is_some(), "{model:?} slot {s}");
