@@ -3,7 +3,7 @@
 //! GPU backend with its device-resident state and device pair search: the same rows in the same
 //! order with the same ids, boxes within 1e-3 px (the tolerance of `backend_trackers.rs`: the
 //! GPU's IoU may differ from the CPU's by an ULP). Also checks that at this scale the GPU path
-//! reads back no matrix: fewer bytes per frame than one dense IoU matrix would take.
+//! reads back no matrix, no covariance and no embedding: under 200 bytes a person a frame.
 
 mod common;
 
@@ -111,10 +111,12 @@ fn gpu_equals_cpu_on_a_simulated_crowd_of_10000() {
         let c = run(kind, &cpu, 10_000, frames);
         let rows = compare(&format!("{} 10000", kind.name()), &c, &g);
         assert!(rows > 10_000, "{}: only {rows} rows", kind.name());
-        // A dense 10,000 x 10,000 IoU matrix alone would be 400 MB a frame.
+        // A dense 10,000 x 10,000 IoU matrix alone would be 400 MB a frame, the covariances
+        // 2.5 MB, and the appearance trackers' embeddings 2.5 MB each way: what comes back is
+        // means, pairs and gate factors (under 200 bytes a person).
         let per_frame = t.down_bytes / u64::from(frames);
         assert!(
-            per_frame < 8_000_000,
+            per_frame < 2_000_000,
             "{}: {per_frame} bytes read back a frame",
             kind.name()
         );
