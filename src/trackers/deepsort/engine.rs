@@ -12,23 +12,25 @@
 //! Confirmed tracks updated this frame or the frame before are reported with their Kalman box.
 //!
 //! The numeric work goes to the shared compute backend ([`SharedBackend`]): Kalman predict of
-//! all tracks, Kalman update (NSA) of the matched pairs, the Mahalanobis gating matrix, the
-//! cosine distances (minimum over the bank, or against the EMA embedding), the IoU matrix,
-//! the L2 normalisation of the detection embeddings and the EMA gallery update. The host
-//! keeps the per-track bookkeeping: the ECC warp of each track (StrongSORT, a 3x3 transform
-//! per track), gating thresholds and the motion blend on the returned matrices, the
-//! assignment and the life cycle.
+//! all tracks, Kalman update (NSA) of the matched pairs, and on the dense path the Mahalanobis
+//! gating matrix, the cosine distances (minimum over the bank, or against the EMA embedding),
+//! the IoU matrix, the L2 normalisation of the detection embeddings and the EMA gallery
+//! update. On the sparse path (crowds) the backend gives each track's gate
+//! ([`crate::compute::Backend::gates`]: on a GPU the Cholesky factors of the device-resident
+//! state, no covariance fetched), and the candidate costs, the normalisation and the EMA run
+//! on the host (`frame`, `super::sparse`). The host keeps the per-track bookkeeping: the ECC
+//! warp of each track (StrongSORT, a 3x3 transform per track), gating thresholds and the
+//! motion blend on the returned matrices, the assignment and the life cycle.
 
-use super::appearance::{appearance_cost, ema_row, rows};
-use super::nms::nms_order;
+use super::appearance::{appearance_cost, rows};
 use super::sparse::SparseFrame;
+use crate::Result;
 use crate::appearance::{Gallery, GalleryKind};
 use crate::association::assignment::Solver;
 use crate::association::cascade::{global_matching, matching_cascade};
 use crate::association::cost::{fuse_motion, gate_cost};
-use crate::association::sparse::StageCost;
 use crate::association::stage::{StageResult, min_cost_matching, min_cost_matching_sparse};
-use crate::compute::{Backend, CpuBackend, SharedBackend};
+use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::cmc::warp_or_identity;
 use crate::motion::{CHI2INV95, MotionModel, TrackBatch, XyahParams, apply_warp};
@@ -36,7 +38,8 @@ use crate::trackers::kernels;
 use crate::trackers::lifecycle::{Lifecycle, TrackState};
 use crate::trackers::phases::{Phase, timed};
 use crate::trackers::{AssociationMode, FrameInput, TrackOutput};
-use crate::{Error, Result};
+
+mod frame;
 
 /// Cost given to pairs outside the Mahalanobis gate (official `INFTY_COST`).
 pub(super) const INFTY_COST: f32 = 1e5;
@@ -238,123 +241,6 @@ impl Engine {
                 score: t.score,
             })
             .collect())
-    }
-
-    /// Checks the frame and keeps the detections the official app passes to its tracker.
-    fn select(&mut self, input: &FrameInput<'_>) -> Result<FrameDets> {
-        let d = &input.detections;
-        d.validate(input.frame)?;
-        let dim = d.embedding_dim;
-        let emb = match d.embeddings {
-            Some(e) if dim > 0 && e.len() == d.len() * dim => e,
-            _ if d.is_empty() => &[],
-            _ => {
-                return Err(Error::Invalid(format!(
-                    "frame {}: appearance trackers need one embedding per detection \
-                     ({} detections, embedding dim {dim})",
-                    input.frame,
-                    d.len()
-                )));
-            }
-        };
-        let p = &self.params;
-        let kept: Vec<usize> = (0..d.len())
-            .filter(|&i| d.scores[i] >= p.min_confidence && d.tlwh[i][3] >= p.min_detection_height)
-            .collect();
-        let boxes: Vec<[f32; 4]> = kept.iter().map(|&i| d.tlwh[i]).collect();
-        let scores: Vec<f32> = kept.iter().map(|&i| d.scores[i]).collect();
-        let order = nms_order(&boxes, &scores, p.nms_max_overlap);
-        let mut features = std::mem::take(&mut self.scratch[0]);
-        features.clear();
-        for &o in &order {
-            features.extend_from_slice(&emb[kept[o] * dim..(kept[o] + 1) * dim]);
-        }
-        let sparse = self.mode.sparse(
-            &self.backend,
-            self.tracks.len(),
-            order.len(),
-            StageCost::Gated,
-        );
-        self.appearance_call(sparse, |b| b.l2_normalize(&mut features, dim))?;
-        Ok(FrameDets {
-            tlwh: order.iter().map(|&o| boxes[o]).collect(),
-            scores: order.iter().map(|&o| scores[o]).collect(),
-            features,
-            dim,
-            sparse,
-        })
-    }
-
-    /// `f` on the backend, or on the CPU reference for a frame on the sparse path (see
-    /// [`FrameDets`]).
-    fn appearance_call(
-        &self,
-        sparse: bool,
-        mut f: impl FnMut(&mut dyn Backend) -> Result<()>,
-    ) -> Result<()> {
-        if sparse {
-            f(&mut CpuBackend)
-        } else {
-            self.backend.call(f)
-        }
-    }
-
-    /// The embeddings of detections `ds`, L2-normalised again as each gallery stores them
-    /// (the official `Track` normalises every feature it keeps).
-    fn gathered(
-        &self,
-        dets: &FrameDets,
-        ds: impl Iterator<Item = usize>,
-        out: &mut Vec<f32>,
-    ) -> Result<()> {
-        out.clear();
-        for d in ds {
-            out.extend_from_slice(&dets.features[d * dets.dim..(d + 1) * dets.dim]);
-        }
-        self.appearance_call(dets.sparse, |b| b.l2_normalize(out, dets.dim))
-    }
-
-    /// Adds the matched detections' embeddings to their tracks' galleries: appended to the
-    /// bank, or blended into the EMA embedding by the backend's EMA kernel.
-    fn update_galleries(&mut self, dets: &FrameDets, matches: &[(usize, usize)]) -> Result<()> {
-        let [_, mut feats, mut g] = std::mem::take(&mut self.scratch);
-        let result = self.update_galleries_with(dets, matches, &mut feats, &mut g);
-        self.scratch[1] = feats;
-        self.scratch[2] = g;
-        result
-    }
-
-    fn update_galleries_with(
-        &mut self,
-        dets: &FrameDets,
-        matches: &[(usize, usize)],
-        feats: &mut Vec<f32>,
-        g: &mut Vec<f32>,
-    ) -> Result<()> {
-        self.gathered(dets, matches.iter().map(|m| m.1), feats)?;
-        let dim = dets.dim;
-        match self.params.gallery {
-            GalleryKind::Bank { .. } => {
-                for (&(k, _), f) in matches.iter().zip(rows(feats, dim)) {
-                    self.tracks[k].gallery.push_normalized(f.to_vec());
-                }
-            }
-            kind @ GalleryKind::Ema { alpha } => {
-                g.clear();
-                for &(k, _) in matches {
-                    match ema_row(&self.tracks[k].gallery, dim) {
-                        Some(e) => g.extend_from_slice(e),
-                        None => g.resize(g.len() + dim, 0.0),
-                    }
-                }
-                let idx: Vec<usize> = (0..matches.len()).collect();
-                self.appearance_call(dets.sparse, |b| b.ema_update(g, &idx, feats, dim, alpha))?;
-                for (&(k, _), e) in matches.iter().zip(rows(g, dim)) {
-                    self.tracks[k].gallery.set_single(kind, e);
-                }
-            }
-        }
-        Ok(())
     }
 
     /// Appearance stage for confirmed tracks, then the IoU stage; indices are positions in
