@@ -1,5 +1,6 @@
 //! Every tracker on simulated crowds (`crowdsort::synth`, constant density, 1,000 and 10,000
-//! people a frame, 64-d identity embeddings for the appearance trackers) on the CPU and on the
+//! people a frame, camera shake with the simulator's warps given to the trackers, which
+//! StrongSORT applies, 64-d identity embeddings for the appearance trackers) on the CPU and on the
 //! GPU backend with its device-resident state and device pair search: the same rows in the same
 //! order with the same ids, boxes within 1e-3 px (the tolerance of `backend_trackers.rs`: the
 //! GPU's IoU may differ from the CPU's by an ULP). Also checks that at this scale the GPU path
@@ -34,7 +35,7 @@ fn run(
         objects,
         frames,
         seed: 21,
-        camera: CameraMotion::None,
+        camera: CameraMotion::Shake,
         embedding_dim: dim,
         ..SynthConfig::default()
     };
@@ -51,7 +52,7 @@ fn run(
                 embeddings: (dim > 0).then_some(&frame.embeddings[..]),
                 embedding_dim: dim,
             },
-            warp: None,
+            warp: Some(frame.warp),
         };
         out.push(tracker.update(&input).expect("update"));
     }

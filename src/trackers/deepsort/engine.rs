@@ -171,9 +171,9 @@ impl Engine {
         let sparse = dets.sparse;
         timed(Phase::Predict, || {
             if let (Some(max), Some(warp)) = (self.params.max_warp_distance, input.warp) {
+                // The warp moves the means alone (a device-resident covariance stays there;
+                // the edited means go up with the next call).
                 let warp = warp_or_identity(&warp, max);
-                let slots: Vec<usize> = self.tracks.iter().map(|t| t.slot).collect();
-                kernels::fetch(&self.backend, &mut self.batch, &slots)?;
                 for t in &self.tracks {
                     apply_warp(&mut self.batch, t.slot, &warp);
                 }
