@@ -99,8 +99,7 @@ pub trait Backend {
             .filter(|&s| s < tracks.len())
             .collect();
         self.fetch(tracks, &valid)?;
-        out.clear();
-        out.extend(slots.iter().map(|&s| tracks.gate(s, only_position)));
+        host_gates(tracks, slots, only_position, out);
         Ok(())
     }
 
@@ -202,6 +201,18 @@ pub trait Backend {
         dim: usize,
         alpha: f32,
     ) -> Result<()>;
+}
+
+/// The gates of the tracks `slots` from the host's copy of their state (see
+/// [`Backend::gates`]), `None` for a slot out of range.
+pub(crate) fn host_gates(
+    tracks: &TrackBatch,
+    slots: &[usize],
+    only_position: bool,
+    out: &mut Vec<Option<Gate>>,
+) {
+    out.clear();
+    out.extend(slots.iter().map(|&s| tracks.gate(s, only_position)));
 }
 
 /// Check that `idx` values are `< len` and pairwise distinct (`what` names them).

@@ -7,6 +7,16 @@ use super::*;
 use crate::association::assignment::linear_sum_assignment;
 use crate::io::MotRecord;
 
+/// Marsaglia's xorshift64 from a non-zero seed: the seeded inputs of these tests.
+fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
+    move || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        state
+    }
+}
+
 #[test]
 fn parallel_evaluation_does_not_depend_on_the_thread_count() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demo");
@@ -36,13 +46,8 @@ fn parallel_evaluation_does_not_depend_on_the_thread_count() {
 fn distractor_shortcut_equals_the_full_matching() {
     // Seeded frames of pedestrians (1), distractors (2, 7, 8, 12) and cars (3) with tracker
     // boxes near them, some doubled, so that both isolated and contested distractor pairs occur.
-    let mut state = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move |n: u64| {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state % n
-    };
+    let mut rng = xorshift(0x2545_f491_4f6c_dd1du64);
+    let mut next = move |n: u64| rng() % n;
     let frames = 300u32;
     let (mut gt, mut tr) = (Vec::new(), Vec::new());
     for f in 1..=frames {
@@ -102,13 +107,8 @@ fn distractor_shortcut_equals_the_full_matching() {
 fn component_matching_equals_the_solver_also_with_ties() {
     // Seeded sparse matrices with chains and blocks of overlaps; scores drawn from a small
     // set in half the cases, so that exact ties (which must go to the solver) are common.
-    let mut state = 0x1234_5678_9abc_def1u64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = xorshift(0x1234_5678_9abc_def1u64);
+    let mut next = move || (rng() >> 11) as f64 / (1u64 << 53) as f64;
     let mut matcher = matching::Matcher::default();
     for case in 0..6000 {
         let (rows, cols) = (1 + (next() * 12.0) as usize, 1 + (next() * 12.0) as usize);
@@ -142,13 +142,8 @@ fn component_matching_equals_the_solver_also_with_ties() {
 fn sparse_pairwise_sum_is_numpy_bit_for_bit() {
     // Rows of every length up to 700 (all branches of numpy's blocking), with 0 to all
     // entries non-zero, values of mixed magnitudes so that the grouping shows in the rounding.
-    let mut state = 0x9e37_79b9_7f4a_7c15u64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = xorshift(0x9e37_79b9_7f4a_7c15u64);
+    let mut next = move || (rng() >> 11) as f64 / (1u64 << 53) as f64;
     let mut differs_from_sequential = 0;
     for n in 0..700usize {
         let density = [0.0, 0.01, 0.1, 0.5, 1.0][n % 5];
@@ -178,13 +173,8 @@ fn large_components_are_solved_alone_exactly() {
     // Bands of overlaps (each row meets a few neighbouring columns), so that components span
     // 20 to 200 rows: beyond the exhaustive search, within and beyond the component budget.
     // Discrete scores make ties common (the whole matrix must then be solved).
-    let mut state = 0x0bad_cafe_f00d_1234u64;
-    let mut next = move || {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = xorshift(0x0bad_cafe_f00d_1234u64);
+    let mut next = move || (rng() >> 11) as f64 / (1u64 << 53) as f64;
     let mut matcher = matching::Matcher::default();
     for case in 0..120 {
         let rows = 20 + (next() * 180.0) as usize;
@@ -222,13 +212,8 @@ fn large_components_are_solved_alone_exactly() {
 fn sparse_identity_matching_equals_the_dense_assignment() {
     // Random co-occurrence graphs, from a few isolated pairs to one component of 80 x 120
     // nodes, with weights 1..=12 so that many optima tie (only the total must agree).
-    let mut state = 0x5eed_1d5e_ed1d_5eedu64;
-    let mut next = move |n: u64| {
-        state ^= state << 13;
-        state ^= state >> 7;
-        state ^= state << 17;
-        state % n
-    };
+    let mut rng = xorshift(0x5eed_1d5e_ed1d_5eedu64);
+    let mut next = move |n: u64| rng() % n;
     for case in 0..300 {
         let (g, t) = (1 + next(80) as usize, 1 + next(120) as usize);
         let density = [2, 5, 20, 60][case % 4];

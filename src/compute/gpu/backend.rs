@@ -6,7 +6,7 @@ use super::blocks::blocked;
 use super::exec::{Params, bind, run};
 use super::{GpuBackend, idx, model_code};
 use crate::Result;
-use crate::compute::{Backend, BoxPair, check_distinct, check_ema, check_matches};
+use crate::compute::{Backend, BoxPair, check_distinct, check_ema, check_matches, host_gates};
 use crate::motion::{Gate, TrackBatch};
 
 impl Backend for GpuBackend {
@@ -66,17 +66,16 @@ impl Backend for GpuBackend {
         only_position: bool,
         out: &mut Vec<Option<Gate>>,
     ) -> Result<()> {
+        let Some((ctx, k, states)) = self.resident(tracks.len()) else {
+            self.fetch_all(tracks)?;
+            host_gates(tracks, slots, only_position, out);
+            return Ok(());
+        };
         let valid: Vec<usize> = slots
             .iter()
             .copied()
             .filter(|&s| s < tracks.len())
             .collect();
-        let Some((ctx, k, states)) = self.resident(tracks.len()) else {
-            self.fetch_all(tracks)?;
-            out.clear();
-            out.extend(slots.iter().map(|&s| tracks.gate(s, only_position)));
-            return Ok(());
-        };
         let factors = states.gate_factors(ctx, &k, tracks, (&valid, only_position))?;
         let n = if only_position { 2 } else { 4 };
         let mut factors = factors.iter();
