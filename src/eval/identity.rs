@@ -56,10 +56,8 @@ impl Identity {
 /// Evaluates the identity metrics on one sequence.
 pub fn eval_identity(data: &SeqData) -> Identity {
     let (num_gt, num_tr) = (data.num_gt_dets() as u64, data.num_tracker_dets() as u64);
-    if num_tr == 0 || num_gt == 0 {
-        return Identity::from_counts(0, num_gt, num_tr);
-    }
-    // Co-occurrence counts of (gt id, tracker id) at IoU >= 0.5.
+    // Co-occurrence counts (none when either side is empty: IDTP 0, as TrackEval's early
+    // return gives) of (gt id, tracker id) at IoU >= 0.5.
     let mut table = PairTable::default();
     let mut counts: Vec<u32> = Vec::new();
     for frame in data.frames() {
