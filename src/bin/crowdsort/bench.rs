@@ -1,4 +1,5 @@
-//! `crowdsort bench trackers` (and the dispatch to `bench kernels`, `scale` and `soak`):
+//! `crowdsort bench trackers` (and the dispatch to `bench kernels`, `scale`, `soak` and
+//! `density`):
 //! tracker-only speed with detections preloaded, printed as a table that says which embeddings
 //! the appearance trackers ran on, and optionally written as JSON
 //! `{"trackers": {NAME: {"fps", "frames", "seconds", "detections", "embeddings"}}}`.
@@ -11,6 +12,7 @@ use clap::{Args, Subcommand};
 use crowdsort::trackers::{self, SequenceDetections, TrackerKind};
 
 use crate::backend::BackendArgs;
+use crate::bench_density::{self, BenchDensityArgs};
 use crate::bench_kernels::{self, BenchKernelsArgs};
 use crate::bench_scale::{self, BenchScaleArgs};
 use crate::bench_soak::{self, BenchSoakArgs};
@@ -27,6 +29,8 @@ pub enum BenchCommand {
     Scale(BenchScaleArgs),
     /// A long simulated stream through each tracker: memory, ids and speed per window.
     Soak(BenchSoakArgs),
+    /// Tracking quality (HOTA, MOTA, IDF1) against crowd density in one fixed scene.
+    Density(BenchDensityArgs),
 }
 
 /// Arguments of `crowdsort bench trackers`.
@@ -79,6 +83,7 @@ pub fn run(cmd: &BenchCommand) -> Result<()> {
         BenchCommand::Kernels(args) => return bench_kernels::run(args),
         BenchCommand::Scale(args) => return bench_scale::run(args),
         BenchCommand::Soak(args) => return bench_soak::run(args),
+        BenchCommand::Density(args) => return bench_density::run(args),
     };
     let names = track::select_sequences(&args.dets, &args.det_file, args.seqs.as_deref())?;
     let mut seqs: Vec<(f64, SequenceDetections)> = Vec::new();

@@ -18,6 +18,7 @@ use crowdsort::trackers::phases::{self, Phase};
 use crowdsort::trackers::{FrameInput, TrackerKind, build};
 use serde_json::{Value, json};
 
+use crate::bench_scale_plot::YAxis;
 use crate::{bench_scale_plot, table, track};
 
 /// Arguments of `crowdsort bench scale`.
@@ -419,7 +420,13 @@ fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
     }
     if let Some(path) = &args.plot {
         let title = "Tracker time per frame against crowd size (log-log)";
-        let svg = bench_scale_plot::svg(&series, title, "ms per frame", &devices.join(", "));
+        let svg = bench_scale_plot::svg(
+            &series,
+            title,
+            "ms per frame",
+            &devices.join(", "),
+            YAxis::Log,
+        );
         crowdsort::io::write_atomic(path, svg.as_bytes())?;
         println!("wrote {}", path.display());
     }
@@ -433,6 +440,7 @@ fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
             title,
             "KiB per frame (up + down)",
             &devices.join(", "),
+            YAxis::Log,
         );
         crowdsort::io::write_atomic(path, svg.as_bytes())?;
         println!("wrote {}", path.display());

@@ -1,7 +1,8 @@
-//! The log-log SVG plots of `crowdsort bench scale`: milliseconds (or bytes moved) per frame
-//! against objects per frame, one line per tracker and backend (a line style per backend:
-//! CPU solid, GPU dashed, the host-state GPU path dotted), the legend beside the plot area and
-//! the devices named once under the title.
+//! The SVG line plots of `crowdsort bench scale` and `bench density`: milliseconds (or bytes
+//! moved) per frame, or a metric, against objects per frame on a logarithmic axis, one line
+//! per tracker and backend (a line style per backend: CPU solid, GPU dashed, the host-state
+//! GPU path dotted), the legend beside the plot area and the devices named once under the
+//! title. The vertical axis is logarithmic, or linear over a given range ([`YAxis`]).
 
 use std::fmt::Write;
 
@@ -34,12 +35,20 @@ fn esc(s: &str) -> String {
         .replace('>', "&gt;")
 }
 
+/// The vertical axis of a plot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum YAxis {
+    /// Logarithmic, whole decades around the data.
+    Log,
+    /// Linear from the first value to the second, with five intervals.
+    Linear(f64, f64),
+}
+
 /// The SVG document: `title`, the `devices` under it, `y_label` on the vertical axis.
-pub fn svg(series: &[Series], title: &str, y_label: &str, devices: &str) -> String {
-    let pts = series
-        .iter()
-        .flat_map(|s| s.2.iter())
-        .filter(|p| p.0 > 0.0 && p.1 > 0.0);
+pub fn svg(series: &[Series], title: &str, y_label: &str, devices: &str, axis: YAxis) -> String {
+    let log = axis == YAxis::Log;
+    let shown = |p: &&(f64, f64)| p.0 > 0.0 && (p.1 > 0.0 || !log);
+    let pts = series.iter().flat_map(|s| s.2.iter()).filter(shown);
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     for &(x, y) in pts {
         x0 = x0.min(x.log10());
@@ -51,10 +60,14 @@ pub fn svg(series: &[Series], title: &str, y_label: &str, devices: &str) -> Stri
         (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
     }
     let (x0, x1) = (x0.floor(), x1.ceil().max(x0.floor() + 1.0));
-    let (y0, y1) = (y0.floor(), y1.ceil().max(y0.floor() + 1.0));
+    let (y0, y1) = match axis {
+        YAxis::Log => (y0.floor(), y1.ceil().max(y0.floor() + 1.0)),
+        YAxis::Linear(lo, hi) => (lo, hi),
+    };
     let (pw, ph) = (W - LEFT - RIGHT, H - TOP - BOTTOM);
     let sx = |x: f64| LEFT + (x.log10() - x0) / (x1 - x0) * pw;
-    let sy = |y: f64| TOP + ph - (y.log10() - y0) / (y1 - y0) * ph;
+    let ty = |y: f64| if log { y.log10() } else { y };
+    let sy = |y: f64| TOP + ph - (ty(y) - y0) / (y1 - y0) * ph;
     let mut s = String::new();
     let _ = write!(
         s,
@@ -78,15 +91,26 @@ pub fn svg(series: &[Series], title: &str, y_label: &str, devices: &str) -> Stri
             fmt_pow(d)
         );
     }
-    for d in (y0 as i32)..=(y1 as i32) {
-        let y = TOP + ph - (f64::from(d) - y0) / (y1 - y0) * ph;
+    let ticks: Vec<(f64, String)> = match axis {
+        YAxis::Log => ((y0 as i32)..=(y1 as i32))
+            .map(|d| (f64::from(d), fmt_pow(d)))
+            .collect(),
+        YAxis::Linear(lo, hi) => (0..=5)
+            .map(|k| {
+                let v = lo + f64::from(k) * (hi - lo) / 5.0;
+                (v, format!("{v:.0}"))
+            })
+            .collect(),
+    };
+    for (v, label) in ticks {
+        let y = TOP + ph - (v - y0) / (y1 - y0) * ph;
         let _ = writeln!(
             s,
             r##"<line x1="{LEFT}" y1="{y:.1}" x2="{}" y2="{y:.1}" stroke="#ddd"/><text x="{}" y="{:.1}" text-anchor="end">{}</text>"##,
             LEFT + pw,
             LEFT - 6.0,
             y + 4.0,
-            fmt_pow(d)
+            label
         );
     }
     let _ = writeln!(
@@ -118,7 +142,7 @@ pub fn svg(series: &[Series], title: &str, y_label: &str, devices: &str) -> Stri
         };
         let path: Vec<String> = points
             .iter()
-            .filter(|p| p.0 > 0.0 && p.1 > 0.0)
+            .filter(shown)
             .map(|&(x, y)| format!("{:.1},{:.1}", sx(x), sy(y)))
             .collect();
         let _ = writeln!(

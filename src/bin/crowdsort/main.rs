@@ -3,6 +3,7 @@
 
 mod backend;
 mod bench;
+mod bench_density;
 mod bench_kernels;
 mod bench_scale;
 mod bench_scale_plot;
