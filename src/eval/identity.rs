@@ -116,7 +116,9 @@ pub(super) fn max_weight_matching(
         (vec![i64::MAX; cols], vec![NONE; cols], vec![false; cols]);
     let (mut visited_rows, mut visited_cols, mut touched) = (Vec::new(), Vec::new(), Vec::new());
     let mut heap = std::collections::BinaryHeap::new();
-    for start in (0..num_gt).filter(|&g| starts[g] < starts[g + 1]) {
+    // A gt without edges goes straight to its own column (nothing to skip: it costs one heap
+    // push and pop).
+    for start in 0..num_gt {
         let (mut row, mut min_val) = (start, 0i64);
         visited_rows.clear();
         visited_cols.clear();

@@ -211,12 +211,20 @@ fn large_components_are_solved_alone_exactly() {
 #[test]
 fn sparse_identity_matching_equals_the_dense_assignment() {
     // Random co-occurrence graphs, from a few isolated pairs to one component of 80 x 120
-    // nodes, with weights 1..=12 so that many optima tie (only the total must agree).
+    // nodes, with weights 1..=12 so that many optima tie (only the total must agree); the
+    // first cases are one-row and one-column graphs with every pair an edge.
     let mut rng = xorshift(0x5eed_1d5e_ed1d_5eedu64);
     let mut next = move |n: u64| rng() % n;
+    let thin = [(1, 1), (1, 2), (2, 1), (1, 7), (7, 1)];
     for case in 0..300 {
-        let (g, t) = (1 + next(80) as usize, 1 + next(120) as usize);
-        let density = [2, 5, 20, 60][case % 4];
+        let (g, t, density) = match thin.get(case) {
+            Some(&(g, t)) => (g, t, 1000),
+            None => (
+                1 + next(80) as usize,
+                1 + next(120) as usize,
+                [2, 5, 20, 60][case % 4],
+            ),
+        };
         let mut dense = vec![0.0; g * t];
         let (mut edges, mut weights) = (Vec::new(), Vec::new());
         for i in 0..g {
