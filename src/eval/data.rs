@@ -92,20 +92,26 @@ impl<'a> Sparse<'a> {
 
     /// All entries as `(row, col, value)`, row-major.
     pub fn entries(self) -> impl Iterator<Item = (usize, usize, f64)> + 'a {
-        let (row_ends, col_idx, values) = (self.row_ends, self.col_idx, self.values);
-        (0..row_ends.len()).flat_map(move |i| {
-            let start = if i == 0 { 0 } else { row_ends[i - 1] as usize };
-            (start..row_ends[i] as usize).map(move |k| (i, col_idx[k] as usize, values[k]))
+        (0..self.rows()).flat_map(move |i| {
+            self.row_range(i)
+                .map(move |k| (i, self.col_idx[k] as usize, self.values[k]))
         })
     }
 
     /// The dense row-major matrix.
     pub fn to_dense(self) -> Vec<f64> {
-        let mut out = vec![0.0; self.rows() * self.cols];
+        let mut out = Vec::new();
+        self.fill_dense(&mut out);
+        out
+    }
+
+    /// The dense row-major matrix, into `out` (cleared first; its allocation is reused).
+    pub fn fill_dense(self, out: &mut Vec<f64>) {
+        out.clear();
+        out.resize(self.rows() * self.cols, 0.0);
         for (i, j, v) in self.entries() {
             out[i * self.cols + j] = v;
         }
-        out
     }
 }
 

@@ -116,11 +116,7 @@ impl Matcher {
     /// row, in `out`.
     pub(crate) fn solve_max(&mut self, score: Sparse<'_>, out: &mut Pairs) -> Result<()> {
         if !self.by_components(score, out)? {
-            self.dense.clear();
-            self.dense.resize(score.rows() * score.cols, 0.0);
-            for (i, j, v) in score.entries() {
-                self.dense[i * score.cols + j] = v;
-            }
+            score.fill_dense(&mut self.dense);
             self.solver
                 .solve_max(&self.dense, score.rows(), score.cols, &mut self.pairs)?;
             out.clear();

@@ -213,8 +213,9 @@ impl<'a> Preprocessor<'a> {
             .extend(self.keep_gt.iter().map(|&i| gt[i].id));
         let d = &mut self.data;
         let base = d.sim_vals.len();
+        let ious = self.sim.sparse(nt, &self.sim.vals);
         for &i in &self.keep_gt {
-            let (cols, vals) = self.sim.row(i);
+            let (cols, vals) = ious.row(i);
             for (&j, &v) in cols.iter().zip(vals) {
                 let c = self.new_col[j as usize];
                 if c != u32::MAX {
@@ -246,7 +247,7 @@ impl<'a> Preprocessor<'a> {
             if !self.is_distractor(g.class) {
                 continue;
             }
-            let range = self.sim.range(i);
+            let range = self.sim.sparse(nt, &self.scores).row_range(i);
             let mut hits = range.filter(|&k| positive(self.scores[k]));
             let Some(k) = hits.next() else {
                 continue;
@@ -263,12 +264,7 @@ impl<'a> Preprocessor<'a> {
             return Ok(());
         }
         self.removed.iter_mut().for_each(|r| *r = false);
-        let score = Sparse {
-            cols: nt,
-            row_ends: &self.sim.row_ends,
-            col_idx: &self.sim.cols,
-            values: &self.scores,
-        };
+        let score = self.sim.sparse(nt, &self.scores);
         self.matcher.solve_max(score, &mut self.matches)?;
         for &(r, k) in &self.matches {
             if self.scores[k] > EPS && self.is_distractor(gt[r].class) {
@@ -318,14 +314,14 @@ struct FrameIous {
 }
 
 impl FrameIous {
-    fn range(&self, i: usize) -> std::ops::Range<usize> {
-        let start = if i == 0 { 0 } else { self.row_ends[i - 1] };
-        start as usize..self.row_ends[i] as usize
-    }
-
-    fn row(&self, i: usize) -> (&[u32], &[f64]) {
-        let r = self.range(i);
-        (&self.cols[r.clone()], &self.vals[r])
+    /// The matrix of `cols` tracker columns, with `values` (its IoUs, or scores per entry).
+    fn sparse<'a>(&'a self, cols: usize, values: &'a [f64]) -> Sparse<'a> {
+        Sparse {
+            cols,
+            row_ends: &self.row_ends,
+            col_idx: &self.cols,
+            values,
+        }
     }
 }
 
