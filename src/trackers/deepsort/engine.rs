@@ -168,7 +168,6 @@ impl Engine {
     /// Advances by one frame.
     pub fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>> {
         let dets = self.select(input)?;
-        let sparse = dets.sparse;
         timed(Phase::Predict, || {
             if let (Some(max), Some(warp)) = (self.params.max_warp_distance, input.warp) {
                 // The warp moves the means alone (a device-resident covariance stays there;
@@ -179,7 +178,7 @@ impl Engine {
                 }
             }
             self.backend.call(|b| b.predict(&mut self.batch))?;
-            if sparse {
+            if dets.sparse {
                 return Ok(());
             }
             // The dense gating kernel reads the host's covariances (the sparse path asks the
@@ -188,7 +187,7 @@ impl Engine {
             kernels::fetch(&self.backend, &mut self.batch, &slots)
         })?;
         self.frame += 1;
-        let assoc = timed(Phase::Assign, || self.associate(&dets, sparse))?;
+        let assoc = timed(Phase::Assign, || self.associate(&dets))?;
         let pairs: Vec<(usize, usize)> = assoc
             .matches
             .iter()
@@ -246,7 +245,8 @@ impl Engine {
     /// Appearance stage for confirmed tracks, then the IoU stage; indices are positions in
     /// `tracks` and in `dets`. Dense matrices or, on the sparse path, candidate pairs
     /// ([`SparseFrame`]) feed the same stages.
-    fn associate(&mut self, dets: &FrameDets, sparse: bool) -> Result<StageResult> {
+    fn associate(&mut self, dets: &FrameDets) -> Result<StageResult> {
+        let sparse = dets.sparse;
         let Self {
             params: p,
             tracks,
