@@ -157,17 +157,12 @@ pub fn run(args: &BenchDensityArgs) -> Result<()> {
 }
 
 fn print_table(args: &BenchDensityArgs, rows: &[Row]) {
-    let header = ["HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW", "FPS"];
+    let header: Vec<&str> = table::SCORES.iter().copied().chain(["FPS"]).collect();
     let cells: Vec<(String, Vec<String>)> = rows
         .iter()
         .map(|r| {
-            let mut c: Vec<String> = header[..5]
-                .iter()
-                .map(|f| format!("{:.2}", r.metrics.field(f).unwrap_or(f64::NAN)))
-                .collect();
-            c.push(format!("{}", r.metrics.field("IDSW").unwrap_or(f64::NAN)));
-            c.push(format!("{:.0}", r.fps));
-            (format!("{} {:.0}", r.tracker.name(), r.people), c)
+            let name = format!("{} {:.0}", r.tracker.name(), r.people);
+            (name, table::score_cells(&r.metrics, r.fps))
         })
         .collect();
     println!(

@@ -174,26 +174,14 @@ pub fn run(args: &DemoArgs) -> Result<()> {
 }
 
 fn print_table(seq: &SynthSequence, rows: &[Row]) {
-    let cols = [
-        "HOTA",
-        "DetA",
-        "AssA",
-        "MOTA",
-        "IDF1",
-        "IDSW",
-        "FPS (tracker)",
-    ];
+    let cols: Vec<&str> = table::SCORES
+        .iter()
+        .copied()
+        .chain(["FPS (tracker)"])
+        .collect();
     let cells: Vec<(String, Vec<String>)> = rows
         .iter()
-        .map(|r| {
-            let mut c: Vec<String> = cols[..5]
-                .iter()
-                .map(|f| format!("{:.2}", r.metrics.field(f).unwrap_or(f64::NAN)))
-                .collect();
-            c.push(format!("{}", r.metrics.field("IDSW").unwrap_or(f64::NAN)));
-            c.push(format!("{:.0}", r.fps));
-            (r.name.clone(), c)
-        })
+        .map(|r| (r.name.clone(), table::score_cells(&r.metrics, r.fps)))
         .collect();
     let dets: usize = seq.frames.iter().map(|f| f.det_tlwh.len()).sum();
     println!(

@@ -10,6 +10,22 @@ pub fn cell(v: Value) -> String {
     }
 }
 
+/// The score columns of the demo's and `bench density`'s tables, before the speed column.
+pub const SCORES: [&str; 6] = ["HOTA", "DetA", "AssA", "MOTA", "IDF1", "IDSW"];
+
+/// The cells of [`SCORES`] (ratios in percent at 2 decimals, IDSW as a count) and the
+/// frames per second (no decimals).
+pub fn score_cells(m: &crowdsort::eval::Metrics, fps: f64) -> Vec<String> {
+    let field = |f: &str| m.field(f).unwrap_or(f64::NAN);
+    let mut c: Vec<String> = SCORES[..5]
+        .iter()
+        .map(|f| format!("{:.2}", field(f)))
+        .collect();
+    c.push(format!("{}", field("IDSW")));
+    c.push(format!("{fps:.0}"));
+    c
+}
+
 /// Renders a table with a header row and one row per `(name, cells)`.
 pub fn render(title: &str, header: &[&str], rows: &[(String, Vec<String>)]) -> String {
     let first = rows
