@@ -1,31 +1,41 @@
-// Sparse IoU on the device: every pair of finite boxes (a_i, b_j) with a positive IoU, found
-// through a uniform grid over the B boxes and compacted into a pair list, so that only the
-// pairs cross the bus (the device twin of `crowdsort::association::cost::iou_pairs`, the
-// uniform-grid candidate search of `crowdsort::geometry::BoxGrid`).
+// Sparse IoU on the device: every pair of finite boxes (a_i, b_j) of the same segment with a
+// positive IoU, found through a uniform grid over each segment's B boxes and compacted into one
+// pair list, so that only the pairs cross the bus (the device twin of
+// `crowdsort::association::cost::iou_pairs`, the uniform-grid candidate search of
+// `crowdsort::geometry::BoxGrid`). A segment is one independent `(A, B)` problem (a camera
+// stream of `MultiStream`); all segments run in the same dispatches, each on its own grid, its
+// cells one range of the shared cell table.
 //
 // Passes, all in one submission except the last: `bin_count` (each B box adds 1 to every
 // cell its extent covers), `scan` (exclusive prefix sum: cell starts), `bin_fill` (each B box
 // writes its index into those cells), `pair_count` (each A box counts its pairs), `scan` (row
-// starts), then `pair_write` (each A box writes its `(i, j, iou)` triples). A pair is counted
-// only in the cell of its reference point `(max(a.x1, b.x1), max(a.y1, b.y1))`, which lies
-// in both boxes' (padded) cell ranges whenever the boxes overlap: every pair once, none lost.
-// Within a row the order follows the atomic fill; the host sorts each row by `j`.
+// starts), then `pair_write` (each A box writes its `(i, j, iou)` triples, global indices). A
+// pair is counted only in the cell of its reference point `(max(a.x1, b.x1), max(a.y1, b.y1))`,
+// which lies in both boxes' (padded) cell ranges whenever the boxes overlap: every pair once,
+// none lost. Within a row the order follows the atomic fill; the host sorts each row by `j`.
 // IoU is `iou_pad` of `iou_common.wgsl` (prepended when built), as in `iou.wgsl`.
 // requires: iou_common.wgsl
 
 struct Grid {
-    // Rows (A boxes) and columns (B boxes).
+    // Rows (A boxes) and columns (B boxes) of all segments, and the segment count.
     n_a: u32,
     n_b: u32,
-    // Cells per axis.
+    n_seg: u32,
+    // 0, or 1 for the cython_bbox "+1 pixel" convention.
+    pad: f32,
+}
+
+// One segment: its first A and B box, its first cell, and its grid (no cell: no finite B box).
+struct Seg {
+    a_lo: u32,
+    b_lo: u32,
+    cell_base: u32,
     dim_x: u32,
     dim_y: u32,
     origin_x: f32,
     origin_y: f32,
     inv_x: f32,
     inv_y: f32,
-    // 0, or 1 for the cython_bbox "+1 pixel" convention.
-    pad: f32,
     pad0: u32,
     pad1: u32,
     pad2: u32,
@@ -53,9 +63,30 @@ struct ScanLen {
 @group(0) @binding(9) var<uniform> scan_len: ScanLen;
 @group(0) @binding(10) var<storage, read> counts: array<u32>;
 @group(0) @binding(11) var<storage, read_write> starts: array<u32>;
+// Segments in order of `a_lo` and `b_lo` (both non-decreasing).
+@group(0) @binding(12) var<storage, read> segs: array<Seg>;
 
 fn finite(b: vec4<f32>) -> bool {
     return all(abs(b) <= vec4<f32>(3.40282347e38));
+}
+
+// The segment holding box `i` of A (`of_a`) or of B: the last whose first box is `<= i`.
+fn seg_of(i: u32, of_a: bool) -> Seg {
+    var lo = 0u;
+    var hi = grid.n_seg;
+    while (hi - lo > 1u) {
+        let mid = (lo + hi) / 2u;
+        var first = segs[mid].b_lo;
+        if (of_a) {
+            first = segs[mid].a_lo;
+        }
+        if (first <= i) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    return segs[lo];
 }
 
 fn cell_of(v: f32, origin: f32, inv: f32, last: u32) -> i32 {
@@ -64,8 +95,11 @@ fn cell_of(v: f32, origin: f32, inv: f32, last: u32) -> i32 {
 }
 
 // Cell range `[lo, hi]` of the span `[p, q + pad]` (either corner order) on one axis, or
-// `lo > hi` when it misses the grid.
+// `lo > hi` when it misses the grid (or the grid has no cell).
 fn cell_range(p: f32, q: f32, origin: f32, inv: f32, dims: u32) -> vec2<i32> {
+    if (dims == 0u) {
+        return vec2<i32>(1, 0);
+    }
     let last = dims - 1u;
     let a = cell_of(min(p, q), origin, inv, last);
     let b = cell_of(max(p, q) + grid.pad, origin, inv, last);
@@ -79,6 +113,14 @@ fn clamp_cell(v: f32, origin: f32, inv: f32, dims: u32) -> i32 {
     return clamp(cell_of(v, origin, inv, dims - 1u), 0, i32(dims) - 1);
 }
 
+// The x (`.x`) and y (`.y`) cell ranges of box `b` in segment `g`'s grid.
+fn box_cells(b: vec4<f32>, g: Seg) -> array<vec2<i32>, 2> {
+    return array<vec2<i32>, 2>(
+        cell_range(b.x, b.z, g.origin_x, g.inv_x, g.dim_x),
+        cell_range(b.y, b.w, g.origin_y, g.inv_y, g.dim_y),
+    );
+}
+
 fn iou(a: vec4<f32>, b: vec4<f32>) -> f32 {
     return iou_pad(a, b, grid.pad);
 }
@@ -87,39 +129,33 @@ fn thread(gid: vec3<u32>, nwg: vec3<u32>) -> u32 {
     return gid.x + gid.y * nwg.x * 64u;
 }
 
-@compute @workgroup_size(64)
-fn bin_count(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let j = thread(gid, nwg);
+// Adds box `j` of B to every cell it covers: counts them (`fill` false), or writes `j` at
+// each cell's cursor (`fill`: `cell_count` was reset to the cell starts before that pass).
+fn bin(j: u32, fill: bool) {
     if (j >= grid.n_b || !finite(boxes_b[j])) {
         return;
     }
-    let b = boxes_b[j];
-    let rx = cell_range(b.x, b.z, grid.origin_x, grid.inv_x, grid.dim_x);
-    let ry = cell_range(b.y, b.w, grid.origin_y, grid.inv_y, grid.dim_y);
-    for (var cy = ry.x; cy <= ry.y; cy++) {
-        for (var cx = rx.x; cx <= rx.y; cx++) {
-            atomicAdd(&cell_count[u32(cy) * grid.dim_x + u32(cx)], 1u);
+    let g = seg_of(j, false);
+    let r = box_cells(boxes_b[j], g);
+    for (var cy = r[1].x; cy <= r[1].y; cy++) {
+        for (var cx = r[0].x; cx <= r[0].y; cx++) {
+            let c = g.cell_base + u32(cy) * g.dim_x + u32(cx);
+            let at = atomicAdd(&cell_count[c], 1u);
+            if (fill) {
+                items[at] = j;
+            }
         }
     }
 }
 
 @compute @workgroup_size(64)
+fn bin_count(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    bin(thread(gid, nwg), false);
+}
+
+@compute @workgroup_size(64)
 fn bin_fill(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
-    let j = thread(gid, nwg);
-    if (j >= grid.n_b || !finite(boxes_b[j])) {
-        return;
-    }
-    let b = boxes_b[j];
-    let rx = cell_range(b.x, b.z, grid.origin_x, grid.inv_x, grid.dim_x);
-    let ry = cell_range(b.y, b.w, grid.origin_y, grid.inv_y, grid.dim_y);
-    for (var cy = ry.x; cy <= ry.y; cy++) {
-        for (var cx = rx.x; cx <= rx.y; cx++) {
-            let c = u32(cy) * grid.dim_x + u32(cx);
-            // `cell_count` was reset to the cell starts before this pass: it is the cursor.
-            let at = atomicAdd(&cell_count[c], 1u);
-            items[at] = j;
-        }
-    }
+    bin(thread(gid, nwg), true);
 }
 
 // Visits the pairs of row `i`; writes them from `row_start[i]` when `write`, and returns
@@ -129,17 +165,17 @@ fn visit(i: u32, write: bool) -> u32 {
     if (!finite(a)) {
         return 0u;
     }
-    let rx = cell_range(a.x, a.z, grid.origin_x, grid.inv_x, grid.dim_x);
-    let ry = cell_range(a.y, a.w, grid.origin_y, grid.inv_y, grid.dim_y);
+    let g = seg_of(i, true);
+    let r = box_cells(a, g);
     var k = 0u;
-    for (var cy = ry.x; cy <= ry.y; cy++) {
-        for (var cx = rx.x; cx <= rx.y; cx++) {
-            let c = u32(cy) * grid.dim_x + u32(cx);
+    for (var cy = r[1].x; cy <= r[1].y; cy++) {
+        for (var cx = r[0].x; cx <= r[0].y; cx++) {
+            let c = g.cell_base + u32(cy) * g.dim_x + u32(cx);
             for (var s = cell_start[c]; s < cell_start[c + 1u]; s++) {
                 let j = items[s];
                 let b = boxes_b[j];
-                let px = clamp_cell(max(a.x, b.x), grid.origin_x, grid.inv_x, grid.dim_x);
-                let py = clamp_cell(max(a.y, b.y), grid.origin_y, grid.inv_y, grid.dim_y);
+                let px = clamp_cell(max(a.x, b.x), g.origin_x, g.inv_x, g.dim_x);
+                let py = clamp_cell(max(a.y, b.y), g.origin_y, g.inv_y, g.dim_y);
                 if (px != cx || py != cy) {
                     continue;
                 }

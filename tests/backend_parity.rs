@@ -318,6 +318,20 @@ fn multistream_matches_single_streams() {
                 .iou_matrix(&boxes, &dets[s], false, &mut w)
                 .expect("cpu");
             assert_close(&format!("{} stream {s}", be.name()), g, &w, 0.0, 1e-5);
+            // The sparse twin: the positive entries of the same matrix, in row order.
+            let want: Vec<(u32, u32, f32)> = (0..w.len())
+                .filter(|&k| w[k] > 0.0)
+                .map(|k| ((k / dets[s].len()) as u32, (k % dets[s].len()) as u32, w[k]))
+                .collect();
+            let mut sparse = Vec::new();
+            ms.iou_pairs(be.as_mut(), &dets, false, &mut sparse)
+                .expect("iou_pairs_many");
+            assert_eq!(sparse.len(), 3);
+            let got = &sparse[s];
+            assert_eq!(got.len(), want.len(), "{} stream {s} pairs", be.name());
+            for (x, y) in got.iter().zip(&want) {
+                assert!(x.0 == y.0 && x.1 == y.1 && (x.2 - y.2).abs() <= 1e-6 * y.2);
+            }
         }
     }
 }

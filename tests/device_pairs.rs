@@ -4,7 +4,8 @@
 //! fuse a multiply-add; measured: at most 1 ULP), on seeded crowds and on degenerate boxes (zero and negative
 //! extents, reversed corners, NaN and infinite coordinates, boxes far away and boxes covering
 //! the whole scene), both IoU conventions, empty inputs and 10,000 x 10,000 boxes; and that
-//! only the pairs come back (the bytes read back are counted).
+//! only the pairs come back (the bytes read back are counted). Many streams
+//! (`Backend::iou_pairs_many`) are searched together, in the round trips of one search.
 
 mod common;
 
@@ -139,6 +140,63 @@ fn device_pairs_equal_the_cpu_at_ten_thousand_boxes() {
         .collect();
     check(&mut g, &a, &b, false, "10k x 10k");
     check(&mut g, &b, &a, true, "10k x 10k plus_one");
+}
+
+#[test]
+fn many_streams_are_searched_together_each_on_its_own() {
+    let Some(mut g) = gpu() else { return };
+    let mut rng = Rng(19);
+    // All streams share one coordinate range, so that a box of one stream overlaps boxes of
+    // the others: a pair across streams would be found if the segments leaked. Empty sides,
+    // a stream of non-finite detections and a one-box stream sit between the crowds.
+    let sizes = [
+        (200, 180),
+        (0, 40),
+        (35, 0),
+        (1, 1),
+        (60, 0),
+        (300, 320),
+        (25, 25),
+        (0, 0),
+        (450, 400),
+    ];
+    let sets: Vec<(Vec<[f32; 4]>, Vec<[f32; 4]>)> = sizes
+        .iter()
+        .enumerate()
+        .map(|(k, &(na, nb))| {
+            let a = boxes(&mut rng, na, 600.0, k % 2 == 0);
+            let b = match k {
+                6 => vec![[f32::NAN; 4]; nb],
+                _ => boxes(&mut rng, nb, 600.0, k % 3 == 0),
+            };
+            (a, b)
+        })
+        .collect();
+    let pairs: Vec<(&[[f32; 4]], &[[f32; 4]])> =
+        sets.iter().map(|(a, b)| (a.as_slice(), b.as_slice())).collect();
+    for plus_one in [false, true] {
+        g.take_transfer_counts();
+        let mut got = vec![vec![(9, 9, 9.0)]; 2];
+        g.iou_pairs_many(&pairs, plus_one, &mut got).expect("device pairs");
+        let n = g.take_transfer_counts().expect("GPU transfer counts");
+        assert_eq!(got.len(), sets.len());
+        let mut total = 0u64;
+        for (k, ((a, b), got)) in sets.iter().zip(&got).enumerate() {
+            let want = iou_pairs(a, b, plus_one);
+            assert_eq!(got.len(), want.len(), "stream {k}: number of pairs");
+            for (x, y) in got.iter().zip(&want) {
+                assert!(
+                    x.0 == y.0 && x.1 == y.1 && (x.2 - y.2).abs() <= 1e-6 * y.2,
+                    "stream {k} plus_one {plus_one}: device {x:?}, cpu {y:?}"
+                );
+            }
+            total += want.len() as u64;
+        }
+        assert!(total > 1000, "the streams overlap: {total} pairs");
+        // One pair search for all streams: the count, then the pairs.
+        assert_eq!(n.readbacks, 2, "round trips for {} streams", sets.len());
+        assert_eq!(n.down_bytes, 4 + total * 12, "bytes read back");
+    }
 }
 
 #[test]

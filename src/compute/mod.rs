@@ -153,6 +153,23 @@ pub trait Backend {
         Ok(())
     }
 
+    /// [`Backend::iou_pairs`] of several independent `(a, b)` problems (the streams of a
+    /// [`MultiStream`]): `out[k]` is problem `k`'s pairs in its own indices. The GPU searches
+    /// them all in the same submissions, each on its own grid.
+    fn iou_pairs_many(
+        &mut self,
+        pairs: &[BoxPair<'_>],
+        plus_one: bool,
+        out: &mut Vec<Vec<(u32, u32, f32)>>,
+    ) -> Result<()> {
+        out.resize_with(pairs.len(), Vec::new);
+        out.truncate(pairs.len());
+        for (&(a, b), o) in pairs.iter().zip(out.iter_mut()) {
+            self.iou_pairs(a, b, plus_one, o)?;
+        }
+        Ok(())
+    }
+
     /// Squared Mahalanobis distances `track_idx x dets` (see
     /// [`TrackBatch::gating_distance`]); an out-of-range track index gives a row of
     /// `f32::INFINITY`.

@@ -1,6 +1,7 @@
 //! Several independent tracking streams (cameras, sequences) advanced together: the track
-//! batches are concatenated with offsets so that the GPU runs one predict dispatch and one
-//! IoU dispatch for all streams (the same batching idea as the per-track SoA layout).
+//! batches are concatenated with offsets so that the GPU runs one predict dispatch, one dense
+//! IoU dispatch, or one sparse pair search (each stream on its own grid) for all streams (the
+//! same batching idea as the per-track SoA layout).
 
 use super::{Backend, BoxPair};
 use crate::Result;
@@ -49,21 +50,38 @@ impl MultiStream {
         plus_one: bool,
         out: &mut Vec<Vec<f32>>,
     ) -> Result<()> {
-        let boxes: Vec<Vec<[f32; 4]>> = self
-            .streams
+        let boxes = self.boxes();
+        backend.iou_many(&pair_up(&boxes, dets_xyxy), plus_one, out)
+    }
+
+    /// Per-stream sparse IoU (see [`Backend::iou_pairs`]): `out[s]` holds stream `s`'s
+    /// `(track, detection, iou)` triples with a positive IoU, in its own indices (one pair
+    /// search on the GPU: the pair count and the pairs of all streams come back together).
+    pub fn iou_pairs(
+        &self,
+        backend: &mut dyn Backend,
+        dets_xyxy: &[Vec<[f32; 4]>],
+        plus_one: bool,
+        out: &mut Vec<Vec<(u32, u32, f32)>>,
+    ) -> Result<()> {
+        let boxes = self.boxes();
+        backend.iou_pairs_many(&pair_up(&boxes, dets_xyxy), plus_one, out)
+    }
+
+    /// Every stream's current track boxes, `xyxy`.
+    fn boxes(&self) -> Vec<Vec<[f32; 4]>> {
+        self.streams
             .iter()
             .map(|b| (0..b.len()).map(|i| tlwh_to_xyxy(b.tlwh(i))).collect())
-            .collect();
-        let pairs: Vec<BoxPair<'_>> = boxes
-            .iter()
-            .enumerate()
-            .map(|(s, t)| {
-                (
-                    t.as_slice(),
-                    dets_xyxy.get(s).map_or(&[][..], |d| d.as_slice()),
-                )
-            })
-            .collect();
-        backend.iou_many(&pairs, plus_one, out)
+            .collect()
     }
+}
+
+/// Each stream's track boxes with its detections (none where `dets` has no list).
+fn pair_up<'a>(boxes: &'a [Vec<[f32; 4]>], dets: &'a [Vec<[f32; 4]>]) -> Vec<BoxPair<'a>> {
+    boxes
+        .iter()
+        .enumerate()
+        .map(|(s, t)| (t.as_slice(), dets.get(s).map_or(&[][..], |d| d.as_slice())))
+        .collect()
 }

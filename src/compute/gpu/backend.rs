@@ -195,14 +195,31 @@ impl Backend for GpuBackend {
         plus_one: bool,
         out: &mut Vec<(u32, u32, f32)>,
     ) -> Result<()> {
+        let mut all = vec![std::mem::take(out)];
+        self.iou_pairs_many(&[(a_xyxy, b_xyxy)], plus_one, &mut all)?;
+        *out = all.pop().unwrap_or_default();
+        Ok(())
+    }
+
+    fn iou_pairs_many(
+        &mut self,
+        pairs: &[BoxPair<'_>],
+        plus_one: bool,
+        out: &mut Vec<Vec<(u32, u32, f32)>>,
+    ) -> Result<()> {
         if !self.host_pairs {
-            match self.device_pairs(a_xyxy, b_xyxy, plus_one, out) {
+            match self.device_pairs(pairs, plus_one, out) {
                 // Inputs beyond one binding are searched on the host rather than refused.
                 Err(crate::GpuError::Limits(_)) => {}
                 r => return Ok(r?),
             }
         }
-        *out = crate::association::cost::iou_pairs(a_xyxy, b_xyxy, plus_one);
+        out.clear();
+        out.extend(
+            pairs
+                .iter()
+                .map(|&(a, b)| crate::association::cost::iou_pairs(a, b, plus_one)),
+        );
         Ok(())
     }
 

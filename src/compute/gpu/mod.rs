@@ -170,19 +170,19 @@ impl GpuBackend {
         std::mem::take(&mut self.transfers)
     }
 
-    /// Sparse IoU on the device (see [`pairs`]).
+    /// Sparse IoU of several independent problems on the device, in one pair search (see
+    /// [`pairs`]).
     fn device_pairs(
         &mut self,
-        a: &[[f32; 4]],
-        b: &[[f32; 4]],
+        sets: &[crate::compute::BoxPair<'_>],
         plus_one: bool,
-        out: &mut Vec<(u32, u32, f32)>,
+        out: &mut Vec<Vec<(u32, u32, f32)>>,
     ) -> Result<(), GpuError> {
         if self.pairs.is_none() {
             self.pairs = Some(pairs::PairSearch::new(&self.ctx)?);
         }
         match self.pairs.as_mut() {
-            Some(search) => search.run(&self.ctx, a, b, plus_one, out),
+            Some(search) => search.run_many(&self.ctx, sets, plus_one, out),
             None => Ok(()),
         }
     }

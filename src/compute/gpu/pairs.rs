@@ -5,13 +5,17 @@
 //! `rows x cols` matrix. The result equals [`crate::association::cost::iou_pairs`] (same
 //! pairs, bit-equal IoU, sorted by row then column).
 //!
-//! Two submissions: the grid, the per-row counts and their prefix sum, then (once the host
-//! knows how many pairs there are) the write of the pairs; each reads back what it must.
+//! Several independent problems (the streams of [`crate::compute::MultiStream`]) run as
+//! segments of the same dispatches, each with its own grid in one shared cell table, so that
+//! 64 cameras cost the two submissions of one: the grid, the per-row counts and their prefix
+//! sum, then (once the host knows how many pairs there are) the write of the pairs; each
+//! reads back what it must.
 
 use super::context::GpuContext;
 use super::devbuf::{DevBuf, bind_group, check_binding, dispatch, submit_read, write};
 use super::le_words;
 use crate::GpuError;
+use crate::compute::BoxPair;
 
 /// The `Grid` uniform of `iou_pairs.wgsl`.
 #[repr(C)]
@@ -19,11 +23,21 @@ use crate::GpuError;
 struct GridParams {
     n_a: u32,
     n_b: u32,
+    n_seg: u32,
+    pad: f32,
+}
+
+/// One segment's `Seg` of `iou_pairs.wgsl`: its first boxes, first cell and grid.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
+struct SegGrid {
+    a_lo: u32,
+    b_lo: u32,
+    cell_base: u32,
     dim_x: u32,
     dim_y: u32,
     origin: [f32; 2],
     inv: [f32; 2],
-    pad: f32,
     fill: [u32; 3],
 }
 
@@ -40,7 +54,7 @@ pub(crate) struct PairSearch {
     grid_u: wgpu::Buffer,
     scan_cells_u: wgpu::Buffer,
     scan_rows_u: wgpu::Buffer,
-    bufs: [DevBuf; 8],
+    bufs: [DevBuf; 9],
     staging: DevBuf,
 }
 
@@ -53,11 +67,12 @@ const ITEMS: usize = 4;
 const ROW_COUNT: usize = 5;
 const ROW_START: usize = 6;
 const PAIRS: usize = 7;
+const SEGS: usize = 8;
 
 /// The uniform grid over the finite `b` boxes' spans `[lo, hi + pad]`: `(params, cells)`, with
 /// the mean box extent as cell size, enlarged while there would be more than
 /// [`MAX_CELLS_PER_BOX`] cells per box (and 64). `None` without a finite box.
-fn grid_params(b: &[[f32; 4]], pad: f32) -> Option<(GridParams, u64)> {
+fn grid_params(b: &[[f32; 4]], pad: f32) -> Option<(SegGrid, u64)> {
     let (mut lo, mut hi) = ([f32::INFINITY; 2], [f32::NEG_INFINITY; 2]);
     let (mut sum, mut n) = ([0f64; 2], 0usize);
     for r in b.iter().filter(|r| r.iter().all(|v| v.is_finite())) {
@@ -88,25 +103,22 @@ fn grid_params(b: &[[f32; 4]], pad: f32) -> Option<(GridParams, u64)> {
         cell = [cell[0] * 1.5, cell[1] * 1.5];
     }
     let d = dims(cell);
-    let p = GridParams {
-        n_a: 0,
-        n_b: b.len() as u32,
+    let p = SegGrid {
         dim_x: d[0] as u32,
         dim_y: d[1] as u32,
         origin: lo,
         inv: [(1.0 / cell[0]) as f32, (1.0 / cell[1]) as f32],
-        pad,
-        fill: [0; 3],
+        ..Default::default()
     };
     Some((p, u64::from(p.dim_x) * u64::from(p.dim_y)))
 }
 
 /// An upper bound of the grid entries of the finite `b` boxes (one cell of slack per axis for
 /// rounding on the device).
-fn items_bound(b: &[[f32; 4]], g: &GridParams, cells: u64) -> u64 {
+fn items_bound(b: &[[f32; 4]], g: &SegGrid, pad: f32, cells: u64) -> u64 {
     let span = |p: f32, q: f32, o: f32, inv: f32, dims: u32| {
         let a = ((p.min(q) - o) * inv).floor().max(0.0);
-        let z = ((p.max(q) + g.pad - o) * inv)
+        let z = ((p.max(q) + pad - o) * inv)
             .floor()
             .min(dims as f32 - 1.0);
         ((z - a).max(0.0) as u64 + 2).min(u64::from(dims))
@@ -157,42 +169,65 @@ impl PairSearch {
                 DevBuf::storage("row counts"),
                 DevBuf::storage("row starts"),
                 DevBuf::storage("pairs"),
+                DevBuf::storage("pair segments"),
             ],
             staging: DevBuf::readback("pairs read-back"),
         })
     }
 
-    /// Every pair of finite boxes `(a_i, b_j)` with `IoU > 0` (`plus_one`: the cython_bbox
-    /// convention), `(i, j, iou)` sorted by `i` then `j`, into `out`.
-    pub fn run(
+    /// For each problem `k` of `sets`, every pair of its finite boxes `(a_i, b_j)` with
+    /// `IoU > 0` (`plus_one`: the cython_bbox convention), `(i, j, iou)` in the problem's own
+    /// indices, sorted by `i` then `j`, into `out[k]`; all problems in the same submissions.
+    pub fn run_many(
         &mut self,
         ctx: &GpuContext,
-        a: &[[f32; 4]],
-        b: &[[f32; 4]],
+        sets: &[BoxPair<'_>],
         plus_one: bool,
-        out: &mut Vec<(u32, u32, f32)>,
+        out: &mut Vec<Vec<(u32, u32, f32)>>,
     ) -> Result<(), GpuError> {
-        out.clear();
+        out.resize_with(sets.len(), Vec::new);
+        out.truncate(sets.len());
+        out.iter_mut().for_each(Vec::clear);
         let pad = if plus_one { 1.0 } else { 0.0 };
-        let Some((mut g, cells)) = grid_params(b, pad) else {
-            return Ok(());
+        let limit = |what: &str, n: u64| {
+            u32::try_from(n).map_err(|_| GpuError::Limits(format!("{n} {what} exceed u32")))
         };
-        if a.is_empty() {
+        let (mut segs, mut a_all, mut b_all) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut cells, mut items) = (0u64, 0u64);
+        for &(a, b) in sets {
+            let mut seg = SegGrid::default();
+            if let Some((g, n)) = grid_params(b, pad).filter(|_| !a.is_empty()) {
+                items += items_bound(b, &g, pad, n);
+                seg = g;
+                seg.cell_base = limit("grid cells", cells)?;
+                cells += n;
+            }
+            seg.a_lo = limit("boxes", a_all.len() as u64)?;
+            seg.b_lo = limit("boxes", b_all.len() as u64)?;
+            segs.push(seg);
+            a_all.extend_from_slice(a);
+            b_all.extend_from_slice(b);
+        }
+        if cells == 0 {
             return Ok(());
         }
-        let rows = u32::try_from(a.len())
-            .map_err(|_| GpuError::Limits(format!("{} boxes exceed u32", a.len())))?;
-        g.n_a = rows;
-        let items = items_bound(b, &g, cells).max(1);
+        let rows = limit("boxes", a_all.len() as u64)?;
+        let g = GridParams {
+            n_a: rows,
+            n_b: limit("boxes", b_all.len() as u64)?,
+            n_seg: limit("segments", segs.len() as u64)?,
+            pad,
+        };
         let sizes = [
-            a.len() as u64 * 16,
-            b.len() as u64 * 16,
+            a_all.len() as u64 * 16,
+            b_all.len() as u64 * 16,
             cells * 4,
             (cells + 1) * 4,
-            items * 4,
-            a.len() as u64 * 4,
-            (a.len() as u64 + 1) * 4,
+            items.max(1) * 4,
+            a_all.len() as u64 * 4,
+            (a_all.len() as u64 + 1) * 4,
             16,
+            segs.len() as u64 * 48,
         ];
         let names = [
             "rows",
@@ -203,6 +238,7 @@ impl PairSearch {
             "rows",
             "rows",
             "pairs",
+            "segments",
         ];
         for (s, name) in sizes.iter().zip(names) {
             check_binding(ctx, name, *s)?;
@@ -210,11 +246,11 @@ impl PairSearch {
         for (buf, &s) in self.bufs.iter_mut().zip(&sizes) {
             buf.fit(ctx, s, None)?;
         }
-        write(ctx, self.bufs[A].get()?, 0, bytemuck::cast_slice(a));
-        write(ctx, self.bufs[B].get()?, 0, bytemuck::cast_slice(b));
+        write(ctx, self.bufs[A].get()?, 0, bytemuck::cast_slice(&a_all));
+        write(ctx, self.bufs[B].get()?, 0, bytemuck::cast_slice(&b_all));
+        write(ctx, self.bufs[SEGS].get()?, 0, bytemuck::cast_slice(&segs));
         write(ctx, &self.grid_u, 0, bytemuck::bytes_of(&g));
-        let cells32 = u32::try_from(cells)
-            .map_err(|_| GpuError::Limits(format!("{cells} grid cells exceed u32")))?;
+        let cells32 = limit("grid cells", cells)?;
         write(
             ctx,
             &self.scan_cells_u,
@@ -228,25 +264,25 @@ impl PairSearch {
             bytemuck::cast_slice(&[rows, 0, 0, 0]),
         );
 
-        let total = self.count(ctx, cells, (u64::from(rows), b.len() as u64))?;
+        let total = self.count(ctx, cells, (u64::from(rows), b_all.len() as u64))?;
         if total == 0 {
             return Ok(());
         }
         check_binding(ctx, "pairs", total * 12)?;
         self.bufs[PAIRS].fit(ctx, total * 12, None)?;
         let words = self.write_pairs(ctx, u64::from(rows), total)?;
-        out.extend(
-            words
-                .chunks_exact(3)
-                .map(|w| (w[0], w[1], f32::from_bits(w[2]))),
-        );
-        // Rows are contiguous and ascending; the atomic fill decides the order inside a row.
-        let mut s = 0;
-        while s < out.len() {
-            let row = out[s].0;
-            let e = s + out[s..].iter().take_while(|p| p.0 == row).count();
-            out[s..e].sort_unstable_by_key(|p| p.1);
-            s = e;
+        // Rows are contiguous and ascending, so are the segments; the atomic fill decides the
+        // order inside a row.
+        let mut k = 0;
+        for w in words.chunks_exact(3) {
+            while k + 1 < segs.len() && w[0] >= segs[k + 1].a_lo {
+                k += 1;
+            }
+            let (i, j) = (w[0] - segs[k].a_lo, w[1] - segs[k].b_lo);
+            out[k].push((i, j, f32::from_bits(w[2])));
+        }
+        for o in out.iter_mut() {
+            sort_rows(o);
         }
         Ok(())
     }
@@ -262,14 +298,22 @@ impl PairSearch {
         let (a, b) = (buf(A)?, buf(B)?);
         let (cc, cs, it) = (buf(CELL_COUNT)?, buf(CELL_START)?, buf(ITEMS)?);
         let (rc, rs, pr) = (buf(ROW_COUNT)?, buf(ROW_START)?, buf(PAIRS)?);
-        let g = &self.grid_u;
-        let bin_count = bind_group(ctx, &self.bin_count, &[(0, g), (2, b), (3, cc)]);
+        let (g, sg) = (&self.grid_u, buf(SEGS)?);
+        let bin_count = bind_group(
+            ctx,
+            &self.bin_count,
+            &[(0, g), (2, b), (3, cc), (5, it), (12, sg)],
+        );
         let scan_cells = bind_group(
             ctx,
             &self.scan,
             &[(9, &self.scan_cells_u), (10, cc), (11, cs)],
         );
-        let bin_fill = bind_group(ctx, &self.bin_fill, &[(0, g), (2, b), (3, cc), (5, it)]);
+        let bin_fill = bind_group(
+            ctx,
+            &self.bin_fill,
+            &[(0, g), (2, b), (3, cc), (5, it), (12, sg)],
+        );
         let pair_count = bind_group(
             ctx,
             &self.pair_count,
@@ -282,6 +326,7 @@ impl PairSearch {
                 (6, rc),
                 (7, rs),
                 (8, pr),
+                (12, sg),
             ],
         );
         let scan_rows = bind_group(
@@ -324,6 +369,7 @@ impl PairSearch {
                 (5, buf(ITEMS)?),
                 (7, buf(ROW_START)?),
                 (8, buf(PAIRS)?),
+                (12, buf(SEGS)?),
             ],
         );
         let mut enc = ctx.device.create_command_encoder(&Default::default());
@@ -334,6 +380,18 @@ impl PairSearch {
             .first()
             .map(|w| le_words(w).collect())
             .unwrap_or_default())
+    }
+}
+
+/// Sorts each row's run of `(i, j, iou)` triples by `j` (the rows are already contiguous
+/// and ascending).
+fn sort_rows(out: &mut [(u32, u32, f32)]) {
+    let mut s = 0;
+    while s < out.len() {
+        let row = out[s].0;
+        let e = s + out[s..].iter().take_while(|p| p.0 == row).count();
+        out[s..e].sort_unstable_by_key(|p| p.1);
+        s = e;
     }
 }
 
