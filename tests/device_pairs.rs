@@ -10,7 +10,9 @@
 mod common;
 
 use crowdsort::association::cost::iou_pairs;
-use crowdsort::compute::{Backend, GpuBackend, GpuOptions};
+use crowdsort::compute::{Backend, BoxPair, GpuBackend, GpuOptions};
+
+type Boxes = Vec<[f32; 4]>;
 
 fn gpu() -> Option<GpuBackend> {
     match GpuBackend::new(&GpuOptions::default()) {
@@ -160,7 +162,7 @@ fn many_streams_are_searched_together_each_on_its_own() {
         (0, 0),
         (450, 400),
     ];
-    let sets: Vec<(Vec<[f32; 4]>, Vec<[f32; 4]>)> = sizes
+    let sets: Vec<(Boxes, Boxes)> = sizes
         .iter()
         .enumerate()
         .map(|(k, &(na, nb))| {
@@ -172,12 +174,15 @@ fn many_streams_are_searched_together_each_on_its_own() {
             (a, b)
         })
         .collect();
-    let pairs: Vec<(&[[f32; 4]], &[[f32; 4]])> =
-        sets.iter().map(|(a, b)| (a.as_slice(), b.as_slice())).collect();
+    let pairs: Vec<BoxPair<'_>> = sets
+        .iter()
+        .map(|(a, b)| (a.as_slice(), b.as_slice()))
+        .collect();
     for plus_one in [false, true] {
         g.take_transfer_counts();
         let mut got = vec![vec![(9, 9, 9.0)]; 2];
-        g.iou_pairs_many(&pairs, plus_one, &mut got).expect("device pairs");
+        g.iou_pairs_many(&pairs, plus_one, &mut got)
+            .expect("device pairs");
         let n = g.take_transfer_counts().expect("GPU transfer counts");
         assert_eq!(got.len(), sets.len());
         let mut total = 0u64;

@@ -20,12 +20,14 @@
 pub mod cpu;
 pub mod gpu;
 mod multi;
+mod rendezvous;
 mod shared;
 pub mod workload;
 
 pub use cpu::{CpuBackend, cosine_min_bank, ema_update};
 pub use gpu::{GpuBackend, GpuOptions, TransferCounts, TransferTimes, device_label};
 pub use multi::MultiStream;
+pub(crate) use rendezvous::Rendezvous;
 pub use shared::{BackendChoice, SharedBackend, open_backend};
 
 use crate::motion::{Gate, TrackBatch};

@@ -20,6 +20,7 @@ use std::fmt;
 use std::str::FromStr;
 use std::sync::{Arc, Mutex};
 
+use super::rendezvous::{Rendezvous, Reply, Request};
 use super::{Backend, CpuBackend, GpuBackend, GpuOptions};
 use crate::motion::TrackBatch;
 use crate::{Error, Result};
@@ -35,6 +36,8 @@ struct Slot {
 #[derive(Clone)]
 pub struct SharedBackend {
     slot: Arc<Mutex<Slot>>,
+    /// The stream group this handle's batchable calls meet in, and its stream.
+    group: Option<(Arc<Rendezvous>, usize)>,
 }
 
 impl fmt::Debug for SharedBackend {
@@ -72,6 +75,59 @@ impl SharedBackend {
     fn with_slot(backend: Box<dyn Backend + Send>, fallback: bool) -> Self {
         Self {
             slot: Arc::new(Mutex::new(Slot { backend, fallback })),
+            group: None,
+        }
+    }
+
+    /// `n` handles to this backend whose predicts and pair searches meet at one
+    /// [`Rendezvous`] (stream `k` holds handle `k`), and that rendezvous.
+    pub(crate) fn grouped(&self, n: usize) -> (Arc<Rendezvous>, Vec<SharedBackend>) {
+        let plain = Self {
+            slot: self.slot.clone(),
+            group: None,
+        };
+        let meet = Arc::new(Rendezvous::new(plain.clone(), n));
+        let handles = (0..n)
+            .map(|k| Self {
+                group: Some((meet.clone(), k)),
+                ..plain.clone()
+            })
+            .collect();
+        (meet, handles)
+    }
+
+    /// Kalman predict of every track of `batch` ([`Backend::predict`]); in a stream group,
+    /// together with the other streams' predicts.
+    pub fn predict(&self, batch: &mut TrackBatch) -> Result<()> {
+        let Some((meet, stream)) = &self.group else {
+            return self.call(|b| b.predict(batch));
+        };
+        let owned = std::mem::replace(batch, TrackBatch::new(*batch.model()));
+        match meet.call(*stream, Request::Predict(owned)) {
+            Reply::Predict(back, r) => {
+                *batch = back;
+                r
+            }
+            Reply::Pairs(_) => Err(Error::Invalid("stream group: reply mismatch".into())),
+        }
+    }
+
+    /// Sparse IoU pairs of `a` against `b` ([`Backend::iou_pairs`]); in a stream group,
+    /// searched together with the other streams' (one device pair search).
+    pub fn iou_pairs(
+        &self,
+        a: &[[f32; 4]],
+        b: &[[f32; 4]],
+        plus_one: bool,
+    ) -> Result<Vec<(u32, u32, f32)>> {
+        let Some((meet, stream)) = &self.group else {
+            let mut out = Vec::new();
+            self.call(|k| k.iou_pairs(a, b, plus_one, &mut out))?;
+            return Ok(out);
+        };
+        match meet.call(*stream, Request::Pairs(a.to_vec(), b.to_vec(), plus_one)) {
+            Reply::Pairs(r) => r,
+            Reply::Predict(..) => Err(Error::Invalid("stream group: reply mismatch".into())),
         }
     }
 

@@ -41,9 +41,7 @@ pub(crate) fn iou_pairs(
     b: &[[f32; 4]],
     plus_one: bool,
 ) -> Result<Vec<(u32, u32, f32)>> {
-    let mut out = Vec::new();
-    backend.call(|k| k.iou_pairs(a, b, plus_one, &mut out))?;
-    Ok(out)
+    backend.iou_pairs(a, b, plus_one)
 }
 
 /// The sparse twin of [`iou_cost`] on the backend: `(i, j, 1 - iou)` for the pairs with a

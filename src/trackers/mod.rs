@@ -12,6 +12,7 @@ use crate::{Error, Result};
 pub mod bytetrack;
 pub mod deepsort;
 pub mod filter;
+pub mod group;
 mod kernels;
 pub mod lifecycle;
 pub mod ocsort;
@@ -23,6 +24,7 @@ pub mod sort;
 pub mod strongsort;
 
 pub use crate::io::TrackOutput;
+pub use group::StreamGroup;
 pub use registry::{TrackerKind, build, parameters_help};
 pub use runner::{SequenceDetections, run_sequence, run_sequence_until, run_sequence_with};
 
@@ -130,8 +132,9 @@ pub struct StateSize {
     pub samples: usize,
 }
 
-/// A multi-object tracker that consumes one frame at a time.
-pub trait Tracker {
+/// A multi-object tracker that consumes one frame at a time (`Send`, so that the streams of a
+/// [`StreamGroup`] run on threads of their own).
+pub trait Tracker: Send {
     /// The tracker's name, e.g. "bytetrack".
     fn name(&self) -> &'static str;
     /// The association stages the tracker runs each frame, in order.

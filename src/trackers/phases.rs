@@ -49,6 +49,22 @@ pub fn enable(on: bool) {
     ENABLED.with(|e| e.set(on));
 }
 
+/// Whether recording is on for this thread.
+pub fn enabled() -> bool {
+    ENABLED.with(Cell::get)
+}
+
+/// Adds `times` (recorded on another thread) to this thread's.
+pub fn absorb(times: PhaseTimes) {
+    for (k, d) in times.spent.iter().enumerate() {
+        SPENT.with(|s| {
+            let mut v = s.get();
+            v[k] += *d;
+            s.set(v);
+        });
+    }
+}
+
 /// The times recorded on this thread since the last call, resetting them.
 pub fn take() -> PhaseTimes {
     PhaseTimes {

@@ -118,9 +118,7 @@ fn grid_params(b: &[[f32; 4]], pad: f32) -> Option<(SegGrid, u64)> {
 fn items_bound(b: &[[f32; 4]], g: &SegGrid, pad: f32, cells: u64) -> u64 {
     let span = |p: f32, q: f32, o: f32, inv: f32, dims: u32| {
         let a = ((p.min(q) - o) * inv).floor().max(0.0);
-        let z = ((p.max(q) + pad - o) * inv)
-            .floor()
-            .min(dims as f32 - 1.0);
+        let z = ((p.max(q) + pad - o) * inv).floor().min(dims as f32 - 1.0);
         ((z - a).max(0.0) as u64 + 2).min(u64::from(dims))
     };
     let total: u64 = b

@@ -177,7 +177,7 @@ impl Engine {
                     apply_warp(&mut self.batch, t.slot, &warp);
                 }
             }
-            self.backend.call(|b| b.predict(&mut self.batch))?;
+            self.backend.predict(&mut self.batch)?;
             if dets.sparse {
                 return Ok(());
             }

@@ -261,9 +261,7 @@ impl Tracker for OcSort {
             .filter(|&i| dets.scores[i] > lo && dets.scores[i] < hi)
             .collect();
 
-        timed(Phase::Predict, || {
-            self.backend.call(|b| b.predict(&mut self.batch))
-        })?;
+        timed(Phase::Predict, || self.backend.predict(&mut self.batch))?;
         if let (true, Some(warp)) = (self.cfg.cmc, input.warp) {
             apply_warp_all(&mut self.batch, &warp);
             self.tracks.iter_mut().for_each(|t| t.warp(&warp));

@@ -124,9 +124,7 @@ impl Tracker for Sort {
         dets.validate(input.frame)?;
         self.frame_count += 1;
 
-        timed(Phase::Predict, || {
-            self.backend.call(|b| b.predict(&mut self.batch))
-        })?;
+        timed(Phase::Predict, || self.backend.predict(&mut self.batch))?;
         if let (true, Some(warp)) = (self.cfg.cmc, input.warp) {
             apply_warp_all(&mut self.batch, &warp);
         }

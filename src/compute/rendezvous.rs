@@ -1,0 +1,155 @@
+//! The meeting point of lockstep streams (the cameras of a [`crate::trackers::StreamGroup`]):
+//! each stream runs its tracker's frame on its own thread, and its batchable backend calls
+//! (the Kalman predict of all its tracks, the sparse IoU pair search) wait here until every
+//! stream still in the frame is waiting too; then the last to arrive runs them all as one
+//! call of the backend ([`super::Backend::predict_many`],
+//! [`super::Backend::iou_pairs_many`]), so that 64
+//! cameras pay the submissions and round trips of one. Other calls go straight to the
+//! backend, one at a time.
+//!
+//! Inputs travel by value (a [`TrackBatch`] is moved in and back, boxes are copied), so no
+//! borrow crosses a thread. A stream that finishes its frame ([`Rendezvous::finish`]) no
+//! longer counts; if the others are all waiting then, it runs their calls. The batched calls
+//! give each stream exactly what its own call would (the backends' `_many` contracts), so the
+//! tracks do not depend on which streams met.
+
+use std::sync::{Condvar, Mutex, MutexGuard, PoisonError};
+
+use super::{BoxPair, SharedBackend};
+use crate::motion::TrackBatch;
+use crate::{Error, Result};
+
+/// A call waiting for the others.
+pub(crate) enum Request {
+    /// [`super::Backend::predict`] of this batch.
+    Predict(TrackBatch),
+    /// [`super::Backend::iou_pairs`] of `(a, b, plus_one)`.
+    Pairs(Vec<[f32; 4]>, Vec<[f32; 4]>, bool),
+}
+
+/// A call's result.
+pub(crate) enum Reply {
+    /// The batch back, predicted unless the call failed.
+    Predict(TrackBatch, Result<()>),
+    /// The pairs.
+    Pairs(Result<Vec<(u32, u32, f32)>>),
+}
+
+#[derive(Default)]
+struct Meet {
+    /// Streams still in the frame.
+    running: usize,
+    /// The waiting calls, with their stream.
+    waiting: Vec<(usize, Request)>,
+    /// Replies not yet taken, by stream.
+    replies: Vec<Option<Reply>>,
+}
+
+/// Where the streams of one group meet; holds the (ungrouped) backend handle that runs the
+/// batched calls.
+pub(crate) struct Rendezvous {
+    backend: SharedBackend,
+    meet: Mutex<Meet>,
+    woken: Condvar,
+}
+
+impl Rendezvous {
+    /// A meeting point for `streams` streams over `backend`.
+    pub fn new(backend: SharedBackend, streams: usize) -> Self {
+        let meet = Meet {
+            replies: (0..streams).map(|_| None).collect(),
+            ..Meet::default()
+        };
+        Self {
+            backend,
+            meet: Mutex::new(meet),
+            woken: Condvar::new(),
+        }
+    }
+
+    fn lock(&self) -> MutexGuard<'_, Meet> {
+        // A panic elsewhere leaves the counts consistent: every change is one statement.
+        self.meet.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+
+    /// A frame starts: `running` streams take part.
+    pub fn begin(&self, running: usize) {
+        self.lock().running = running;
+    }
+
+    /// Stream `stream` waits with `request` until the batch it joins has run.
+    pub fn call(&self, stream: usize, request: Request) -> Reply {
+        let mut m = self.lock();
+        m.waiting.push((stream, request));
+        if m.waiting.len() >= m.running {
+            self.run(&mut m);
+        }
+        loop {
+            if let Some(r) = m.replies.get_mut(stream).and_then(Option::take) {
+                return r;
+            }
+            m = self.woken.wait(m).unwrap_or_else(PoisonError::into_inner);
+        }
+    }
+
+    /// Stream done with its frame; runs the others' calls if they are all waiting.
+    pub fn finish(&self) {
+        let mut m = self.lock();
+        m.running = m.running.saturating_sub(1);
+        if m.running > 0 && m.waiting.len() >= m.running {
+            self.run(&mut m);
+        }
+    }
+
+    /// Runs every waiting call, batched by kind, and wakes the streams.
+    fn run(&self, m: &mut Meet) {
+        let mut waiting = std::mem::take(&mut m.waiting);
+        waiting.sort_by_key(|w| w.0);
+        let (mut predict, mut pairs) = (Vec::new(), Vec::new());
+        for (s, r) in waiting {
+            match r {
+                Request::Predict(b) => predict.push((s, b)),
+                Request::Pairs(a, b, p) => pairs.push((s, a, b, p)),
+            }
+        }
+        if !predict.is_empty() {
+            let (streams, mut batches): (Vec<usize>, Vec<TrackBatch>) = predict.into_iter().unzip();
+            let n = streams.len();
+            let r = self.backend.call(|b| b.predict_many(&mut batches));
+            for ((s, batch), r) in streams.into_iter().zip(batches).zip(share(r, n)) {
+                m.replies[s] = Some(Reply::Predict(batch, r));
+            }
+        }
+        for plus_one in [false, true] {
+            let group: Vec<_> = pairs.iter().filter(|p| p.3 == plus_one).collect();
+            if group.is_empty() {
+                continue;
+            }
+            let sets: Vec<BoxPair<'_>> = group.iter().map(|p| (&p.1[..], &p.2[..])).collect();
+            let mut out = Vec::new();
+            let r = self
+                .backend
+                .call(|b| b.iou_pairs_many(&sets, plus_one, &mut out));
+            let mut out = out.into_iter();
+            for (p, r) in group.iter().zip(share(r, sets.len())) {
+                let got = r.map(|()| out.next().unwrap_or_default());
+                m.replies[p.0] = Some(Reply::Pairs(got));
+            }
+        }
+        self.woken.notify_all();
+    }
+}
+
+/// `n` results of one batched call, one per stream: the error as it is for the first, a copy
+/// for the others (a GPU error stays a GPU error, so that `auto` falls back; others keep their
+/// message).
+fn share(r: Result<()>, n: usize) -> Vec<Result<()>> {
+    let again = |r: &Result<()>| match r {
+        Ok(()) => Ok(()),
+        Err(Error::Gpu(g)) => Err(Error::Gpu(g.clone())),
+        Err(e) => Err(Error::Invalid(e.to_string())),
+    };
+    let mut all: Vec<Result<()>> = (1..n).map(|_| again(&r)).collect();
+    all.insert(0, r);
+    all
+}
