@@ -461,3 +461,77 @@ fn predict_uploads_only_changed_tracks() {
     gpu.predict(&mut b).expect("predict");
     assert_eq!(gpu.predict_upload_bytes(), 1001 * 288);
 }
+
+#[test]
+fn batched_updates_and_subset_predicts_equal_one_batch_at_a_time() {
+    let mut rng = Rng(0xB47C);
+    for mut be in backends() {
+        let models = models();
+        let sizes = [50, 0, 7, 300];
+        let start: Vec<TrackBatch> = sizes
+            .iter()
+            .enumerate()
+            .map(|(k, &n)| batch(models[k % 3], n, &mut rng))
+            .collect();
+        let dets: Vec<Vec<[f32; 4]>> = sizes
+            .iter()
+            .map(|&n| (0..n).map(|k| rng.tlwh(k)).collect())
+            .collect();
+        let conf: Vec<Vec<f32>> = sizes
+            .iter()
+            .map(|&n| (0..n).map(|_| rng.f(0.0, 1.0)).collect())
+            .collect();
+        let matches: Vec<Vec<(usize, usize)>> = sizes
+            .iter()
+            .map(|&n| {
+                (0..n)
+                    .filter(|t| t % 3 != 1)
+                    .map(|t| (t, n - 1 - t))
+                    .collect()
+            })
+            .collect();
+        let slots: Vec<Vec<usize>> = sizes
+            .iter()
+            .map(|&n| (0..n).rev().filter(|t| t % 2 == 0).collect())
+            .collect();
+        let mut want = start.clone();
+        for (k, b) in want.iter_mut().enumerate() {
+            CpuBackend
+                .update(b, &matches[k], &dets[k], &conf[k])
+                .expect("cpu update");
+            CpuBackend.predict_slots(b, &slots[k]).expect("cpu predict");
+        }
+        let mut got = start.clone();
+        let inputs: Vec<_> = (0..sizes.len())
+            .map(|k| (&matches[k][..], &dets[k][..], &conf[k][..]))
+            .collect();
+        be.take_transfer_counts();
+        be.update_many(&mut got, &inputs).expect("update_many");
+        let updated = be.take_transfer_counts();
+        be.predict_slots_many(&mut got, &slots)
+            .expect("predict_slots_many");
+        let predicted = be.take_transfer_counts();
+        if be.name() != "cpu" {
+            // One submission and one read-back for all batches, each.
+            for (what, t) in [("update", updated), ("predict", predicted)] {
+                let t = t.expect("GPU counts");
+                assert_eq!(t.readbacks, 1, "{what}: round trips for 4 batches");
+            }
+        }
+        for (k, (g, w)) in got.iter_mut().zip(&want).enumerate() {
+            fetch_all(be.as_mut(), g);
+            assert_state(&format!("{} batch {k}", be.name()), g, w);
+        }
+        let err = be
+            .update_many(&mut got, &inputs[..2])
+            .expect_err("2 inputs");
+        assert!(
+            err.to_string().contains("2 inputs for 4 track batches"),
+            "{err}"
+        );
+        let err = be
+            .predict_slots_many(&mut got, &[vec![0, 0], vec![], vec![], vec![]])
+            .expect_err("a slot twice");
+        assert!(err.to_string().contains("given twice"), "{err}");
+    }
+}

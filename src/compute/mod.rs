@@ -36,6 +36,10 @@ use crate::{Error, Result};
 /// One `(a, b)` pair of `xyxy` box lists for [`Backend::iou_many`].
 pub type BoxPair<'a> = (&'a [[f32; 4]], &'a [[f32; 4]]);
 
+/// One batch's part of [`Backend::update_many`]: its `(slot, detection)` matches, the
+/// detections' `tlwh` boxes and their confidences.
+pub type UpdateInput<'a> = (&'a [(usize, usize)], &'a [[f32; 4]], &'a [f32]);
+
 /// Batched tracker kernels; object-safe (`Box<dyn Backend>`).
 ///
 /// Shapes follow the CPU reference functions: trailing partial embedding rows are ignored
@@ -155,6 +159,34 @@ pub trait Backend {
         Ok(())
     }
 
+    /// [`Backend::update`] of several batches: `inputs[k]` is batch `k`'s matches,
+    /// detection boxes and confidences. The resident GPU state runs them in one submission.
+    fn update_many(
+        &mut self,
+        batches: &mut [TrackBatch],
+        inputs: &[UpdateInput<'_>],
+    ) -> Result<()> {
+        check_inputs(batches.len(), inputs.len())?;
+        for (b, &(matches, dets, conf)) in batches.iter_mut().zip(inputs) {
+            self.update(b, matches, dets, conf)?;
+        }
+        Ok(())
+    }
+
+    /// [`Backend::predict_slots`] of several batches (`slots[k]` in batch `k`); one
+    /// submission on the resident GPU state.
+    fn predict_slots_many(
+        &mut self,
+        batches: &mut [TrackBatch],
+        slots: &[Vec<usize>],
+    ) -> Result<()> {
+        check_inputs(batches.len(), slots.len())?;
+        for (b, s) in batches.iter_mut().zip(slots) {
+            self.predict_slots(b, s)?;
+        }
+        Ok(())
+    }
+
     /// [`Backend::iou_pairs`] of several independent `(a, b)` problems (the streams of a
     /// [`MultiStream`]): `out[k]` is problem `k`'s pairs in its own indices. The GPU searches
     /// them all in the same submissions, each on its own grid.
@@ -232,6 +264,16 @@ pub(crate) fn host_gates(
 ) {
     out.clear();
     out.extend(slots.iter().map(|&s| tracks.gate(s, only_position)));
+}
+
+/// Check that a batched call has one input per batch.
+pub(crate) fn check_inputs(batches: usize, inputs: usize) -> Result<()> {
+    match batches == inputs {
+        true => Ok(()),
+        false => Err(Error::Invalid(format!(
+            "{inputs} inputs for {batches} track batches"
+        ))),
+    }
 }
 
 /// Check that `idx` values are `< len` and pairwise distinct (`what` names them).

@@ -1,11 +1,11 @@
 //! The meeting point of lockstep streams (the cameras of a [`crate::trackers::StreamGroup`]):
 //! each stream runs its tracker's frame on its own thread, and its batchable backend calls
-//! (the Kalman predict of all its tracks, the sparse IoU pair search) wait here until every
-//! stream still in the frame is waiting too; then the last to arrive runs them all as one
-//! call of the backend ([`super::Backend::predict_many`],
-//! [`super::Backend::iou_pairs_many`]), so that 64
-//! cameras pay the submissions and round trips of one. Other calls go straight to the
-//! backend, one at a time.
+//! (the Kalman predict of all its tracks or of some, the sparse IoU pair search, the Kalman
+//! update) wait here until every stream still in the frame is waiting too; then the last to
+//! arrive runs them as one call of the backend per kind ([`Backend::predict_many`],
+//! [`Backend::predict_slots_many`], [`Backend::iou_pairs_many`],
+//! [`Backend::update_many`]), so that 64 cameras pay the submissions and round trips
+//! of one. Other calls go straight to the backend, one at a time.
 //!
 //! Inputs travel by value (a [`TrackBatch`] is moved in and back, boxes are copied), so no
 //! borrow crosses a thread. A stream that finishes its frame ([`Rendezvous::finish`]) no
@@ -15,22 +15,29 @@
 
 use std::sync::{Condvar, Mutex, MutexGuard, PoisonError};
 
-use super::{BoxPair, SharedBackend};
+use super::{Backend, BoxPair, SharedBackend, UpdateInput};
 use crate::motion::TrackBatch;
 use crate::{Error, Result};
 
 /// A call waiting for the others.
 pub(crate) enum Request {
-    /// [`super::Backend::predict`] of this batch.
+    /// [`Backend::predict`] of this batch.
     Predict(TrackBatch),
-    /// [`super::Backend::iou_pairs`] of `(a, b, plus_one)`.
+    /// [`Backend::predict_slots`] of these slots of this batch.
+    PredictSlots(TrackBatch, Vec<usize>),
+    /// [`Backend::iou_pairs`] of `(a, b, plus_one)`.
     Pairs(Vec<[f32; 4]>, Vec<[f32; 4]>, bool),
+    /// [`Backend::update`] of this batch with its matches, boxes and confidences.
+    Update(TrackBatch, Owned),
 }
+
+/// An update's matches, detection boxes and confidences, owned.
+pub(crate) type Owned = (Vec<(usize, usize)>, Vec<[f32; 4]>, Vec<f32>);
 
 /// A call's result.
 pub(crate) enum Reply {
-    /// The batch back, predicted unless the call failed.
-    Predict(TrackBatch, Result<()>),
+    /// The batch back from a predict or an update, changed unless the call failed.
+    Batch(TrackBatch, Result<()>),
     /// The pairs.
     Pairs(Result<Vec<(u32, u32, f32)>>),
 }
@@ -105,20 +112,33 @@ impl Rendezvous {
     fn run(&self, m: &mut Meet) {
         let mut waiting = std::mem::take(&mut m.waiting);
         waiting.sort_by_key(|w| w.0);
-        let (mut predict, mut pairs) = (Vec::new(), Vec::new());
+        let (mut predict, mut some, mut pairs, mut update) = (vec![], vec![], vec![], vec![]);
         for (s, r) in waiting {
             match r {
                 Request::Predict(b) => predict.push((s, b)),
+                Request::PredictSlots(b, slots) => some.push((s, b, slots)),
                 Request::Pairs(a, b, p) => pairs.push((s, a, b, p)),
+                Request::Update(b, owned) => update.push((s, b, owned)),
             }
         }
         if !predict.is_empty() {
-            let (streams, mut batches): (Vec<usize>, Vec<TrackBatch>) = predict.into_iter().unzip();
-            let n = streams.len();
-            let r = self.backend.call(|b| b.predict_many(&mut batches));
-            for ((s, batch), r) in streams.into_iter().zip(batches).zip(share(r, n)) {
-                m.replies[s] = Some(Reply::Predict(batch, r));
-            }
+            let (streams, batches): (Vec<usize>, Vec<TrackBatch>) = predict.into_iter().unzip();
+            let back = self.batches(batches, |b, all| b.predict_many(all));
+            reply(m, streams, back);
+        }
+        if !some.is_empty() {
+            let (streams, batches, slots) = unzip3(some);
+            let back = self.batches(batches, |b, all| b.predict_slots_many(all, &slots));
+            reply(m, streams, back);
+        }
+        if !update.is_empty() {
+            let (streams, batches, owned) = unzip3(update);
+            let inputs: Vec<UpdateInput<'_>> = owned
+                .iter()
+                .map(|o| (&o.0[..], &o.1[..], &o.2[..]))
+                .collect();
+            let back = self.batches(batches, |b, all| b.update_many(all, &inputs));
+            reply(m, streams, back);
         }
         for plus_one in [false, true] {
             let group: Vec<_> = pairs.iter().filter(|p| p.3 == plus_one).collect();
@@ -138,6 +158,34 @@ impl Rendezvous {
         }
         self.woken.notify_all();
     }
+
+    /// Runs `f` on all `batches` at once; each batch back with its share of the result.
+    fn batches(
+        &self,
+        mut batches: Vec<TrackBatch>,
+        mut f: impl FnMut(&mut dyn Backend, &mut [TrackBatch]) -> Result<()>,
+    ) -> Vec<(TrackBatch, Result<()>)> {
+        let r = self.backend.call(|b| f(b, &mut batches));
+        let n = batches.len();
+        batches.into_iter().zip(share(r, n)).collect()
+    }
+}
+
+/// Stores each stream's batch and result as its reply.
+fn reply(m: &mut Meet, streams: Vec<usize>, back: Vec<(TrackBatch, Result<()>)>) {
+    for (s, (batch, r)) in streams.into_iter().zip(back) {
+        m.replies[s] = Some(Reply::Batch(batch, r));
+    }
+}
+
+fn unzip3<A, B, C>(v: Vec<(A, B, C)>) -> (Vec<A>, Vec<B>, Vec<C>) {
+    let (mut a, mut b, mut c) = (Vec::new(), Vec::new(), Vec::new());
+    for (x, y, z) in v {
+        a.push(x);
+        b.push(y);
+        c.push(z);
+    }
+    (a, b, c)
 }
 
 /// `n` results of one batched call, one per stream: the error as it is for the first, a copy

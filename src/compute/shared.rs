@@ -102,14 +102,18 @@ impl SharedBackend {
         let Some((meet, stream)) = &self.group else {
             return self.call(|b| b.predict(batch));
         };
-        let owned = std::mem::replace(batch, TrackBatch::new(*batch.model()));
-        match meet.call(*stream, Request::Predict(owned)) {
-            Reply::Predict(back, r) => {
-                *batch = back;
-                r
-            }
-            Reply::Pairs(_) => Err(Error::Invalid("stream group: reply mismatch".into())),
-        }
+        meet_batch(meet, *stream, batch, Request::Predict)
+    }
+
+    /// Kalman predict of the tracks `slots` of `batch` ([`Backend::predict_slots`]); in a
+    /// stream group, together with the other streams' calls.
+    pub fn predict_slots(&self, batch: &mut TrackBatch, slots: &[usize]) -> Result<()> {
+        let Some((meet, stream)) = &self.group else {
+            return self.call(|b| b.predict_slots(batch, slots));
+        };
+        meet_batch(meet, *stream, batch, |b| {
+            Request::PredictSlots(b, slots.to_vec())
+        })
     }
 
     /// Sparse IoU pairs of `a` against `b` ([`Backend::iou_pairs`]); in a stream group,
@@ -127,7 +131,7 @@ impl SharedBackend {
         };
         match meet.call(*stream, Request::Pairs(a.to_vec(), b.to_vec(), plus_one)) {
             Reply::Pairs(r) => r,
-            Reply::Predict(..) => Err(Error::Invalid("stream group: reply mismatch".into())),
+            Reply::Batch(..) => Err(mismatch()),
         }
     }
 
@@ -160,7 +164,14 @@ impl SharedBackend {
         dets_tlwh: &[[f32; 4]],
         det_conf: &[f32],
     ) -> Result<()> {
-        self.call(|b| b.update(batch, matches, dets_tlwh, det_conf))?;
+        match &self.group {
+            None => self.call(|b| b.update(batch, matches, dets_tlwh, det_conf))?,
+            Some((meet, stream)) => {
+                let owned = (matches.to_vec(), dets_tlwh.to_vec(), det_conf.to_vec());
+                let request = |b| Request::Update(b, owned);
+                meet_batch(meet, *stream, batch, request)?;
+            }
+        }
         let reset = batch.reset_non_finite(matches, dets_tlwh);
         if reset > 0 {
             eprintln!(
@@ -190,6 +201,28 @@ impl SharedBackend {
             r => r,
         }
     }
+}
+
+/// Moves `batch` into the request `make` builds, waits at the rendezvous and puts the batch
+/// that comes back in its place.
+fn meet_batch(
+    meet: &Rendezvous,
+    stream: usize,
+    batch: &mut TrackBatch,
+    make: impl FnOnce(TrackBatch) -> Request,
+) -> Result<()> {
+    let owned = std::mem::replace(batch, TrackBatch::new(*batch.model()));
+    match meet.call(stream, make(owned)) {
+        Reply::Batch(back, r) => {
+            *batch = back;
+            r
+        }
+        Reply::Pairs(_) => Err(mismatch()),
+    }
+}
+
+fn mismatch() -> Error {
+    Error::Invalid("stream group: a reply of another kind".into())
 }
 
 /// Which backend the command line asks for.

@@ -35,7 +35,8 @@ impl StreamGroup {
         streams: usize,
         mut build: impl FnMut(&SharedBackend) -> Result<Box<dyn Tracker>>,
     ) -> Result<Self> {
-        let (meet, handles) = match backend.is_cpu() {
+        // One stream, or the CPU: nothing to batch.
+        let (meet, handles) = match backend.is_cpu() || streams < 2 {
             true => (None, vec![backend.clone(); streams]),
             false => {
                 let (m, h) = backend.grouped(streams);
@@ -76,6 +77,9 @@ impl StreamGroup {
                 inputs.len(),
                 self.trackers.len()
             )));
+        }
+        if let [tracker] = &mut self.trackers[..] {
+            return Ok(vec![tracker.update(&inputs[0])?]);
         }
         let record = phases::enabled();
         let results = match &self.meet {

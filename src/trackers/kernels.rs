@@ -78,5 +78,5 @@ pub(crate) fn predict_slots(
     batch: &mut TrackBatch,
     slots: &[usize],
 ) -> Result<()> {
-    backend.call(|b| b.predict_slots(batch, slots))
+    backend.predict_slots(batch, slots)
 }

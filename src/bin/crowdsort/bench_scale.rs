@@ -15,7 +15,7 @@ use clap::Args;
 use crowdsort::compute::{BackendChoice, GpuBackend, GpuOptions, SharedBackend, open_backend};
 use crowdsort::synth::{CameraMotion, Simulator, SynthConfig};
 use crowdsort::trackers::phases::{self, Phase};
-use crowdsort::trackers::{FrameInput, TrackerKind, build};
+use crowdsort::trackers::{FrameInput, StreamGroup, TrackerKind, build};
 use serde_json::{Value, json};
 
 use crate::bench_scale_plot::YAxis;
@@ -39,8 +39,10 @@ pub struct BenchScaleArgs {
     /// the first 3 are a warm-up and not timed).
     #[arg(long)]
     pub frames: Option<u32>,
-    /// Independent streams (cameras) per configuration, each with its own tracker and crowd;
-    /// times are per frame of all streams together.
+    /// Independent streams (cameras) per configuration, each with its own tracker and crowd of
+    /// `--objects` people, tracked together as a `StreamGroup` (on the GPU their predicts and
+    /// pair searches run as one batched call); times are per frame of all streams together,
+    /// phases summed over the streams' threads.
     #[arg(long, default_value_t = 1)]
     pub streams: usize,
     /// Embedding length given to DeepSORT and StrongSORT (simulated identity embeddings).
@@ -161,7 +163,7 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
     let frames = frames_for(args, objects);
     let appearance = matches!(kind, TrackerKind::DeepSort | TrackerKind::StrongSort);
     let dim = if appearance { args.embedding_dim } else { 0 };
-    let mut streams = Vec::new();
+    let mut sims = Vec::new();
     for s in 0..args.streams {
         let cfg = SynthConfig {
             objects,
@@ -171,10 +173,10 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
             embedding_dim: dim,
             ..SynthConfig::default()
         };
-        let sim = Simulator::new(&cfg)?;
-        let tracker = build(kind, None, cfg.fps, &backend)?;
-        streams.push((sim, tracker));
+        sims.push((Simulator::new(&cfg)?, cfg.fps));
     }
+    let fps = sims.first().map_or(30.0, |s| s.1);
+    let mut group = StreamGroup::new(&backend, args.streams, |b| build(kind, None, fps, b))?;
     phases::enable(true);
     let (mut spent, mut timed_frames, mut rows) = (Duration::ZERO, 0u32, 0usize);
     for f in 1..=frames {
@@ -182,19 +184,21 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
             phases::take();
             backend.take_transfer_counts();
         }
-        let mut frame_time = Duration::ZERO;
-        for (sim, tracker) in &mut streams {
-            let frame = sim
-                .next_frame()
-                .ok_or_else(|| anyhow!("the simulator ended before frame {f}"))?;
-            let input = FrameInput {
+        let frames: Vec<_> = sims
+            .iter_mut()
+            .map(|(sim, _)| sim.next_frame())
+            .collect::<Option<_>>()
+            .ok_or_else(|| anyhow!("the simulator ended before frame {f}"))?;
+        let inputs: Vec<FrameInput<'_>> = frames
+            .iter()
+            .map(|frame| FrameInput {
                 frame: f,
                 ..frame.tracker_input(dim, false)
-            };
-            let start = Instant::now();
-            rows += tracker.update(&input)?.len();
-            frame_time += start.elapsed();
-        }
+            })
+            .collect();
+        let start = Instant::now();
+        rows += group.update(&inputs)?.iter().map(Vec::len).sum::<usize>();
+        let frame_time = start.elapsed();
         if f > WARMUP {
             spent += frame_time;
             timed_frames += 1;

@@ -4,10 +4,30 @@
 
 use super::blocks::blocked;
 use super::exec::{Params, bind, run};
+use super::state::MatchInput;
 use super::{GpuBackend, idx, model_code};
 use crate::Result;
-use crate::compute::{Backend, BoxPair, check_distinct, check_ema, check_matches, host_gates};
-use crate::motion::{Gate, TrackBatch};
+use crate::compute::{
+    Backend, BoxPair, UpdateInput, check_distinct, check_ema, check_inputs, check_matches,
+    host_gates,
+};
+use crate::motion::{Gate, MotionModel, TrackBatch};
+
+/// The measurements and confidences of an update's matches, in match order.
+fn measurements(
+    model: &MotionModel,
+    (matches, dets_tlwh, det_conf): UpdateInput<'_>,
+) -> (Vec<[f32; 4]>, Vec<f32>) {
+    let meas = matches
+        .iter()
+        .map(|m| model.measurement(dets_tlwh[m.1]))
+        .collect();
+    let conf = matches
+        .iter()
+        .map(|m| det_conf.get(m.1).copied().unwrap_or(0.0))
+        .collect();
+    (meas, conf)
+}
 
 impl Backend for GpuBackend {
     fn name(&self) -> String {
@@ -32,7 +52,8 @@ impl Backend for GpuBackend {
     fn predict_slots(&mut self, tracks: &mut TrackBatch, slots: &[usize]) -> Result<()> {
         check_distinct(slots.iter().copied(), tracks.len(), "track")?;
         if let Some((ctx, k, states)) = self.resident(tracks.len()) {
-            return Ok(states.predict_slots(ctx, &k, tracks, slots)?);
+            let one = std::slice::from_mut(tracks);
+            return Ok(states.predict_slots(ctx, &k, one, &[slots.to_vec()])?);
         }
         self.fetch_all(tracks)?;
         let mut sub = TrackBatch::new(*tracks.model());
@@ -101,18 +122,11 @@ impl Backend for GpuBackend {
         if matches.is_empty() {
             return Ok(());
         }
-        let model = *tracks.model();
-        let meas: Vec<[f32; 4]> = matches
-            .iter()
-            .map(|m| model.measurement(dets_tlwh[m.1]))
-            .collect();
-        let conf: Vec<f32> = matches
-            .iter()
-            .map(|m| det_conf.get(m.1).copied().unwrap_or(0.0))
-            .collect();
-        if let Some((ctx, k, states)) = self.resident(tracks.len()) {
-            return Ok(states.update(ctx, &k, tracks, (matches, &meas, &conf))?);
+        if self.resident(tracks.len()).is_some() {
+            let one = [(matches, dets_tlwh, det_conf)];
+            return self.update_many(std::slice::from_mut(tracks), &one);
         }
+        let (meas, conf) = measurements(tracks.model(), (matches, dets_tlwh, det_conf));
         self.fetch_all(tracks)?;
         let mut means: Vec<[f32; 8]> = matches.iter().map(|m| *tracks.mean(m.0)).collect();
         let mut covs: Vec<[f32; 64]> = matches.iter().map(|m| *tracks.cov(m.0)).collect();
@@ -145,6 +159,57 @@ impl Backend for GpuBackend {
         self.down(3, &mut covs)?;
         for ((&(t, _), m), c) in matches.iter().zip(&means).zip(&covs) {
             tracks.set_state(t, *m, *c);
+        }
+        Ok(())
+    }
+
+    fn update_many(
+        &mut self,
+        batches: &mut [TrackBatch],
+        inputs: &[UpdateInput<'_>],
+    ) -> Result<()> {
+        check_inputs(batches.len(), inputs.len())?;
+        for (b, &(matches, dets, _)) in batches.iter().zip(inputs) {
+            check_matches(b.len(), dets.len(), matches)?;
+        }
+        let largest = batches.iter().map(TrackBatch::len).max().unwrap_or(0);
+        if self.resident(largest).is_none() {
+            for (b, &(m, d, c)) in batches.iter_mut().zip(inputs) {
+                self.update(b, m, d, c)?;
+            }
+            return Ok(());
+        }
+        let owned: Vec<_> = batches
+            .iter()
+            .zip(inputs)
+            .map(|(b, &i)| measurements(b.model(), i))
+            .collect();
+        let work: Vec<MatchInput<'_>> = inputs
+            .iter()
+            .zip(&owned)
+            .map(|(i, (meas, conf))| (i.0, &meas[..], &conf[..]))
+            .collect();
+        match self.resident(largest) {
+            Some((ctx, k, states)) => Ok(states.update(ctx, &k, batches, &work)?),
+            None => Ok(()),
+        }
+    }
+
+    fn predict_slots_many(
+        &mut self,
+        batches: &mut [TrackBatch],
+        slots: &[Vec<usize>],
+    ) -> Result<()> {
+        check_inputs(batches.len(), slots.len())?;
+        for (b, s) in batches.iter().zip(slots) {
+            check_distinct(s.iter().copied(), b.len(), "track")?;
+        }
+        let largest = batches.iter().map(TrackBatch::len).max().unwrap_or(0);
+        if let Some((ctx, k, states)) = self.resident(largest) {
+            return Ok(states.predict_slots(ctx, &k, batches, slots)?);
+        }
+        for (b, s) in batches.iter_mut().zip(slots) {
+            self.predict_slots(b, s)?;
         }
         Ok(())
     }

@@ -21,15 +21,13 @@ use std::sync::{Arc, Weak};
 use super::context::GpuContext;
 use super::devbuf::{DevBuf, bind_group, check_binding, dispatch, submit_read, write};
 use super::exec::Params;
-use super::{PredictSeg, le_words, model_code};
+use super::{PredictSeg, model_code};
 use crate::GpuError;
 use crate::motion::{HOST, MotionModel, TrackBatch};
 
-/// Means and covariances read back for some slots.
-type Fetched = (Vec<[f32; 8]>, Vec<[f32; 64]>);
+mod slots;
 
-/// An update's `(slot, detection)` matches with one measurement and confidence per match.
-pub(crate) type MatchInput<'a> = (&'a [(usize, usize)], &'a [[f32; 4]], &'a [f32]);
+pub(crate) use slots::MatchInput;
 
 /// One batch's device buffers and per-dispatch uniforms.
 struct DeviceState {
@@ -44,6 +42,10 @@ struct DeviceState {
     /// Host-edited means (and their slots) scattered in after a sync's gather.
     patch: (DevBuf, DevBuf),
     u_patch: wgpu::Buffer,
+    /// Work buffers of the slot calls (`slots.rs`): index list, gathered means and
+    /// covariances, measurements, confidences; and their copy uniform.
+    work: [DevBuf; 5],
+    u_copy: wgpu::Buffer,
 }
 
 /// The kernels a call runs (pipelines of the backend).
@@ -56,25 +58,14 @@ pub(crate) struct Kernels<'a> {
     pub gate: &'a wgpu::ComputePipeline,
 }
 
-/// Every resident batch of one device, and the scratch buffers of the calls.
+/// Every resident batch of one device, and the copy kernels.
 pub(crate) struct States {
     gather: wgpu::ComputePipeline,
     scatter: wgpu::ComputePipeline,
     scatter_means: wgpu::ComputePipeline,
     list: Vec<DeviceState>,
-    /// Scratch: index list, gathered means and covariances, measurements, confidences.
-    scratch: [DevBuf; 5],
-    u_copy: wgpu::Buffer,
-    u_kernel: wgpu::Buffer,
-    segs: DevBuf,
     staging: DevBuf,
 }
-
-const IDX: usize = 0;
-const MEANS: usize = 1;
-const COVS: usize = 2;
-const MEAS: usize = 3;
-const CONF: usize = 4;
 
 fn uniform(ctx: &GpuContext, bytes: u64) -> wgpu::Buffer {
     ctx.device.create_buffer(&wgpu::BufferDescriptor {
@@ -115,16 +106,6 @@ impl States {
             scatter,
             scatter_means,
             list: Vec::new(),
-            scratch: [
-                DevBuf::storage("resident index"),
-                DevBuf::storage("gathered means"),
-                DevBuf::storage("gathered covariances"),
-                DevBuf::storage("measurements"),
-                DevBuf::storage("confidences"),
-            ],
-            u_copy: uniform(ctx, 16),
-            u_kernel: uniform(ctx, std::mem::size_of::<Params>() as u64),
-            segs: DevBuf::storage("resident segments"),
             staging: DevBuf::readback("resident read-back"),
         })
     }
@@ -169,6 +150,14 @@ impl States {
                 DevBuf::storage("patched means"),
             ),
             u_patch: uniform(ctx, 16),
+            work: [
+                DevBuf::storage("resident index"),
+                DevBuf::storage("gathered means"),
+                DevBuf::storage("gathered covariances"),
+                DevBuf::storage("measurements"),
+                DevBuf::storage("confidences"),
+            ],
+            u_copy: uniform(ctx, 16),
         });
         Ok(self.list.len() - 1)
     }
@@ -341,269 +330,5 @@ impl States {
             res.stale.fill(true);
         }
         Ok(())
-    }
-
-    /// Gathers the tracks `slots` (distinct) into the scratch buffers, runs `kernel` on them
-    /// (when given) and scatters them back, in one submission; returns their means, and their
-    /// covariances when `with_covs` (no kernel: a fetch).
-    fn on_slots(
-        &mut self,
-        ctx: &GpuContext,
-        batch: &mut TrackBatch,
-        slots: &[usize],
-        kernel: Option<(&wgpu::ComputePipeline, Params, bool)>,
-        with_covs: bool,
-    ) -> Result<Fetched, GpuError> {
-        let m = slots.len() as u64;
-        let k = self.state(ctx, batch)?;
-        let mut enc = ctx.device.create_command_encoder(&Default::default());
-        self.sync(ctx, k, batch, &mut enc)?;
-        let idx: Vec<u32> = slots.iter().map(|&s| s as u32).collect();
-        let [bi, bm, bc, _, _] = &mut self.scratch;
-        bi.fit(ctx, m * 4, None)?;
-        bm.fit(ctx, m * 32, None)?;
-        bc.fit(ctx, m * 256, None)?;
-        write(ctx, bi.get()?, 0, bytemuck::cast_slice(&idx));
-        write(
-            ctx,
-            &self.u_copy,
-            0,
-            bytemuck::cast_slice(&[u32s(slots.len())?, 0, 0, 0]),
-        );
-        let st = &self.list[k];
-        let sc = &self.scratch;
-        let (idx_b, sm, scv) = (sc[IDX].get()?, sc[MEANS].get()?, sc[COVS].get()?);
-        let (dm, dc) = (st.means.get()?, st.covs.get()?);
-        let gather = bind_group(
-            ctx,
-            &self.gather,
-            &[
-                (0, &self.u_copy),
-                (1, idx_b),
-                (2, dm),
-                (3, dc),
-                (4, sm),
-                (5, scv),
-            ],
-        );
-        dispatch(ctx, &mut enc, &self.gather, &gather, m)?;
-        if let Some((pipe, params, predict)) = kernel {
-            write(ctx, &self.u_kernel, 0, bytemuck::bytes_of(&params));
-            let group = if predict {
-                bind_group(
-                    ctx,
-                    pipe,
-                    &[
-                        (0, &self.u_kernel),
-                        (1, self.segs.get()?),
-                        (2, sm),
-                        (3, scv),
-                    ],
-                )
-            } else {
-                bind_group(
-                    ctx,
-                    pipe,
-                    &[
-                        (0, &self.u_kernel),
-                        (1, sc[MEAS].get()?),
-                        (2, sc[CONF].get()?),
-                        (3, sm),
-                        (4, scv),
-                    ],
-                )
-            };
-            dispatch(ctx, &mut enc, pipe, &group, m)?;
-            let scatter = bind_group(
-                ctx,
-                &self.scatter,
-                &[
-                    (0, &self.u_copy),
-                    (1, idx_b),
-                    (2, sm),
-                    (3, scv),
-                    (4, dm),
-                    (5, dc),
-                ],
-            );
-            dispatch(ctx, &mut enc, &self.scatter, &scatter, m)?;
-        }
-        let mut copies = vec![(sm, 0, m * 32)];
-        if with_covs {
-            copies.push((scv, 0, m * 256));
-        }
-        let got = submit_read(ctx, enc, &mut self.staging, &copies)?;
-        let floats = |b: &[u8]| le_words(b).map(f32::from_bits).collect::<Vec<f32>>();
-        let means = floats(&got[0])
-            .chunks_exact(8)
-            .map(|c| c.try_into().unwrap_or([0.0; 8]))
-            .collect();
-        let covs = got
-            .get(1)
-            .map(|b| {
-                floats(b)
-                    .chunks_exact(64)
-                    .map(|c| c.try_into().unwrap_or([0.0; 64]))
-                    .collect()
-            })
-            .unwrap_or_default();
-        Ok((means, covs))
-    }
-
-    /// Kalman update of the matched `(slot, detection)` pairs on the device.
-    pub fn update(
-        &mut self,
-        ctx: &GpuContext,
-        kernels: &Kernels<'_>,
-        batch: &mut TrackBatch,
-        (matches, meas, conf): MatchInput<'_>,
-    ) -> Result<(), GpuError> {
-        if matches.is_empty() {
-            return Ok(());
-        }
-        let m = matches.len() as u64;
-        self.scratch[MEAS].fit(ctx, m * 16, None)?;
-        self.scratch[CONF].fit(ctx, m * 4, None)?;
-        write(
-            ctx,
-            self.scratch[MEAS].get()?,
-            0,
-            bytemuck::cast_slice(meas),
-        );
-        write(
-            ctx,
-            self.scratch[CONF].get()?,
-            0,
-            bytemuck::cast_slice(conf),
-        );
-        let (flag, wp, _, nsa) = model_code(batch.model());
-        let params = Params {
-            n: u32s(matches.len())?,
-            flag,
-            cols: u32::from(nsa),
-            f0: wp,
-            ..Default::default()
-        };
-        let slots: Vec<usize> = matches.iter().map(|p| p.0).collect();
-        self.kernel_on_slots(ctx, batch, &slots, (kernels.update, params, false))
-    }
-
-    /// Kalman predict of the tracks `slots` (distinct, in range) on the device.
-    pub fn predict_slots(
-        &mut self,
-        ctx: &GpuContext,
-        kernels: &Kernels<'_>,
-        batch: &mut TrackBatch,
-        slots: &[usize],
-    ) -> Result<(), GpuError> {
-        if slots.is_empty() {
-            return Ok(());
-        }
-        let seg = predict_seg(batch.model(), slots.len())?;
-        self.segs.fit(ctx, 32, None)?;
-        write(ctx, self.segs.get()?, 0, bytemuck::bytes_of(&seg));
-        let params = Params {
-            n: seg.end,
-            nseg: 1,
-            ..Default::default()
-        };
-        self.kernel_on_slots(ctx, batch, slots, (kernels.predict, params, true))
-    }
-
-    /// Runs `kernel` on the tracks `slots` (see [`States::on_slots`]) and takes their new
-    /// means; their covariances are now newer on the device.
-    fn kernel_on_slots(
-        &mut self,
-        ctx: &GpuContext,
-        batch: &mut TrackBatch,
-        slots: &[usize],
-        kernel: (&wgpu::ComputePipeline, Params, bool),
-    ) -> Result<(), GpuError> {
-        let (means, _) = self.on_slots(ctx, batch, slots, Some(kernel), false)?;
-        let (res, host, _) = batch.resident_parts();
-        for (&s, m) in slots.iter().zip(means) {
-            host[s] = m;
-            res.stale[s] = true;
-        }
-        Ok(())
-    }
-
-    /// Brings the covariances of `slots` back to the host where the device's are newer.
-    pub fn fetch(
-        &mut self,
-        ctx: &GpuContext,
-        batch: &mut TrackBatch,
-        slots: &[usize],
-    ) -> Result<(), GpuError> {
-        let mut want: Vec<usize> = slots
-            .iter()
-            .copied()
-            .filter(|&s| !batch.cov_on_host(s))
-            .collect();
-        want.sort_unstable();
-        want.dedup();
-        if want.is_empty() {
-            return Ok(());
-        }
-        let (means, covs) = self.on_slots(ctx, batch, &want, None, true)?;
-        let (res, host_m, host_c) = batch.resident_parts();
-        for ((&s, m), c) in want.iter().zip(means).zip(covs) {
-            host_m[s] = m;
-            host_c[s] = c;
-            res.stale[s] = false;
-        }
-        Ok(())
-    }
-
-    /// The gates' Cholesky factors (10 lower entries each, `gate_factor.wgsl`) of the tracks
-    /// `slots` (in range), computed from the device's state in one submission that reads back
-    /// only the factors; the host keeps its means and (stale) covariances as they are.
-    pub fn gate_factors(
-        &mut self,
-        ctx: &GpuContext,
-        kernels: &Kernels<'_>,
-        batch: &mut TrackBatch,
-        (slots, only_position): (&[usize], bool),
-    ) -> Result<Vec<[f32; 10]>, GpuError> {
-        if slots.is_empty() {
-            return Ok(Vec::new());
-        }
-        let m = slots.len() as u64;
-        let k = self.state(ctx, batch)?;
-        let mut enc = ctx.device.create_command_encoder(&Default::default());
-        self.sync(ctx, k, batch, &mut enc)?;
-        let idx: Vec<u32> = slots.iter().map(|&s| s as u32).collect();
-        self.scratch[IDX].fit(ctx, m * 4, None)?;
-        self.scratch[MEAS].fit(ctx, m * 40, None)?;
-        write(ctx, self.scratch[IDX].get()?, 0, bytemuck::cast_slice(&idx));
-        let (flag, wp, _, _) = model_code(batch.model());
-        let params: [u32; 4] = [
-            u32s(slots.len())?,
-            flag | (u32::from(only_position) << 1),
-            wp.to_bits(),
-            0,
-        ];
-        write(ctx, &self.u_copy, 0, bytemuck::cast_slice(&params));
-        let st = &self.list[k];
-        let out = self.scratch[MEAS].get()?;
-        let group = bind_group(
-            ctx,
-            kernels.gate,
-            &[
-                (0, &self.u_copy),
-                (1, self.scratch[IDX].get()?),
-                (2, st.means.get()?),
-                (3, st.covs.get()?),
-                (4, out),
-            ],
-        );
-        dispatch(ctx, &mut enc, kernels.gate, &group, m)?;
-        let got = submit_read(ctx, enc, &mut self.staging, &[(out, 0, m * 40)])?;
-        Ok(le_words(&got[0])
-            .map(f32::from_bits)
-            .collect::<Vec<f32>>()
-            .chunks_exact(10)
-            .map(|c| c.try_into().unwrap_or([f32::NAN; 10]))
-            .collect())
     }
 }

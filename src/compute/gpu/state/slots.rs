@@ -1,0 +1,292 @@
+//! Calls on chosen slots of resident batches: the Kalman update of the matched tracks, the
+//! predict of a subset (ByteTrack's pool), the fetch of covariances and the gate factors.
+//! Each gathers the slots into its batch's own work buffers (`shaders/state_copy.wgsl`), runs
+//! a kernel on them and scatters them back, or only reads them. Work buffers and uniforms
+//! belong to each batch, so the calls of several batches (the streams of a
+//! `trackers::StreamGroup`) are recorded into one submission with one read-back.
+
+use super::super::devbuf::{bind_group, dispatch, submit_read, write};
+use super::super::exec::Params;
+use super::super::{le_words, model_code};
+use super::{GpuContext, GpuError, Kernels, States, predict_seg, u32s};
+use crate::motion::TrackBatch;
+
+/// An update's `(slot, detection)` matches with one measurement and confidence per match.
+pub(crate) type MatchInput<'a> = (&'a [(usize, usize)], &'a [[f32; 4]], &'a [f32]);
+
+/// Means and covariances read back for some slots.
+type Fetched = (Vec<[f32; 8]>, Vec<[f32; 64]>);
+
+/// A kernel run on gathered slots: its pipeline, its parameters per batch, and whether it is
+/// the predict (bindings of `kalman_predict.wgsl`) or the update.
+type SlotKernel<'a> = (&'a wgpu::ComputePipeline, &'a [Params], bool);
+
+const IDX: usize = 0;
+const MEANS: usize = 1;
+const COVS: usize = 2;
+const MEAS: usize = 3;
+const CONF: usize = 4;
+
+impl States {
+    /// Gathers the tracks `slots[b]` (distinct) of each batch `b` into its work buffers,
+    /// runs `kernel` on them (when given) and scatters them back, all in one submission;
+    /// returns each batch's gathered means, and covariances when `with_covs` (no kernel: a
+    /// fetch). Batches without a slot are left alone.
+    fn on_slots(
+        &mut self,
+        ctx: &GpuContext,
+        batches: &mut [TrackBatch],
+        slots: &[Vec<usize>],
+        kernel: Option<SlotKernel<'_>>,
+        with_covs: bool,
+    ) -> Result<Vec<Fetched>, GpuError> {
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        let mut ks = Vec::new();
+        for (b, (batch, slots)) in batches.iter_mut().zip(slots).enumerate() {
+            if slots.is_empty() {
+                continue;
+            }
+            let m = slots.len() as u64;
+            let k = self.state(ctx, batch)?;
+            self.sync(ctx, k, batch, &mut enc)?;
+            let idx: Vec<u32> = slots.iter().map(|&s| s as u32).collect();
+            let st = &mut self.list[k];
+            let [bi, bm, bc, _, _] = &mut st.work;
+            bi.fit(ctx, m * 4, None)?;
+            bm.fit(ctx, m * 32, None)?;
+            bc.fit(ctx, m * 256, None)?;
+            write(ctx, bi.get()?, 0, bytemuck::cast_slice(&idx));
+            let count = [u32s(slots.len())?, 0, 0, 0];
+            write(ctx, &st.u_copy, 0, bytemuck::cast_slice(&count));
+            let w = &st.work;
+            let (idx_b, sm, scv) = (w[IDX].get()?, w[MEANS].get()?, w[COVS].get()?);
+            let (dm, dc) = (st.means.get()?, st.covs.get()?);
+            let copy = [(0, &st.u_copy), (1, idx_b)];
+            let gather = bind_group(
+                ctx,
+                &self.gather,
+                &[copy[0], copy[1], (2, dm), (3, dc), (4, sm), (5, scv)],
+            );
+            dispatch(ctx, &mut enc, &self.gather, &gather, m)?;
+            if let Some((pipe, params, predict)) = kernel {
+                write(ctx, &st.u_kernel, 0, bytemuck::bytes_of(&params[b]));
+                let group = if predict {
+                    let segs = st.segs.get()?;
+                    bind_group(
+                        ctx,
+                        pipe,
+                        &[(0, &st.u_kernel), (1, segs), (2, sm), (3, scv)],
+                    )
+                } else {
+                    let (meas, conf) = (w[MEAS].get()?, w[CONF].get()?);
+                    bind_group(
+                        ctx,
+                        pipe,
+                        &[(0, &st.u_kernel), (1, meas), (2, conf), (3, sm), (4, scv)],
+                    )
+                };
+                dispatch(ctx, &mut enc, pipe, &group, m)?;
+                let scatter = bind_group(
+                    ctx,
+                    &self.scatter,
+                    &[copy[0], copy[1], (2, sm), (3, scv), (4, dm), (5, dc)],
+                );
+                dispatch(ctx, &mut enc, &self.scatter, &scatter, m)?;
+            }
+            ks.push((b, k, m));
+        }
+        if ks.is_empty() {
+            return Ok(vec![Fetched::default(); batches.len()]);
+        }
+        let mut copies = Vec::new();
+        for &(_, k, m) in &ks {
+            let w = &self.list[k].work;
+            copies.push((w[MEANS].get()?, 0, m * 32));
+            if with_covs {
+                copies.push((w[COVS].get()?, 0, m * 256));
+            }
+        }
+        let got = submit_read(ctx, enc, &mut self.staging, &copies)?;
+        let floats = |b: &[u8]| le_words(b).map(f32::from_bits).collect::<Vec<f32>>();
+        let mut out = vec![Fetched::default(); batches.len()];
+        let mut got = got.iter();
+        for &(b, _, _) in &ks {
+            let means = got.next().map(|g| floats(g)).unwrap_or_default();
+            out[b].0 = means
+                .chunks_exact(8)
+                .map(|c| c.try_into().unwrap_or([0.0; 8]))
+                .collect();
+            if with_covs {
+                let covs = got.next().map(|g| floats(g)).unwrap_or_default();
+                out[b].1 = covs
+                    .chunks_exact(64)
+                    .map(|c| c.try_into().unwrap_or([0.0; 64]))
+                    .collect();
+            }
+        }
+        Ok(out)
+    }
+
+    /// Kalman update of each batch's matched `(slot, detection)` pairs on the device, all
+    /// batches in one submission.
+    pub fn update(
+        &mut self,
+        ctx: &GpuContext,
+        kernels: &Kernels<'_>,
+        batches: &mut [TrackBatch],
+        inputs: &[MatchInput<'_>],
+    ) -> Result<(), GpuError> {
+        let (mut slots, mut params) = (Vec::new(), Vec::new());
+        for (batch, &(matches, meas, conf)) in batches.iter_mut().zip(inputs) {
+            let (flag, wp, _, nsa) = model_code(batch.model());
+            params.push(Params {
+                n: u32s(matches.len())?,
+                flag,
+                cols: u32::from(nsa),
+                f0: wp,
+                ..Default::default()
+            });
+            slots.push(matches.iter().map(|p| p.0).collect::<Vec<usize>>());
+            if matches.is_empty() {
+                continue;
+            }
+            let m = matches.len() as u64;
+            let k = self.state(ctx, batch)?;
+            let w = &mut self.list[k].work;
+            w[MEAS].fit(ctx, m * 16, None)?;
+            w[CONF].fit(ctx, m * 4, None)?;
+            write(ctx, w[MEAS].get()?, 0, bytemuck::cast_slice(meas));
+            write(ctx, w[CONF].get()?, 0, bytemuck::cast_slice(conf));
+        }
+        self.kernel_on_slots(ctx, batches, &slots, (kernels.update, &params, false))
+    }
+
+    /// Kalman predict of the tracks `slots[b]` (distinct, in range) of each batch `b` on the
+    /// device, all batches in one submission.
+    pub fn predict_slots(
+        &mut self,
+        ctx: &GpuContext,
+        kernels: &Kernels<'_>,
+        batches: &mut [TrackBatch],
+        slots: &[Vec<usize>],
+    ) -> Result<(), GpuError> {
+        let mut params = Vec::new();
+        for (batch, slots) in batches.iter_mut().zip(slots) {
+            let seg = predict_seg(batch.model(), slots.len())?;
+            params.push(Params {
+                n: seg.end,
+                nseg: 1,
+                ..Default::default()
+            });
+            if slots.is_empty() {
+                continue;
+            }
+            let k = self.state(ctx, batch)?;
+            let st = &mut self.list[k];
+            st.segs.fit(ctx, 32, None)?;
+            write(ctx, st.segs.get()?, 0, bytemuck::bytes_of(&seg));
+        }
+        self.kernel_on_slots(ctx, batches, slots, (kernels.predict, &params, true))
+    }
+
+    /// Runs `kernel` on the tracks `slots` (see [`States::on_slots`]) and takes their new
+    /// means; their covariances are now newer on the device.
+    fn kernel_on_slots(
+        &mut self,
+        ctx: &GpuContext,
+        batches: &mut [TrackBatch],
+        slots: &[Vec<usize>],
+        kernel: SlotKernel<'_>,
+    ) -> Result<(), GpuError> {
+        let got = self.on_slots(ctx, batches, slots, Some(kernel), false)?;
+        for ((batch, slots), (means, _)) in batches.iter_mut().zip(slots).zip(got) {
+            let (res, host, _) = batch.resident_parts();
+            for (&s, m) in slots.iter().zip(means) {
+                host[s] = m;
+                res.stale[s] = true;
+            }
+        }
+        Ok(())
+    }
+
+    /// Brings the covariances of `slots` back to the host where the device's are newer.
+    pub fn fetch(
+        &mut self,
+        ctx: &GpuContext,
+        batch: &mut TrackBatch,
+        slots: &[usize],
+    ) -> Result<(), GpuError> {
+        let mut want: Vec<usize> = slots
+            .iter()
+            .copied()
+            .filter(|&s| !batch.cov_on_host(s))
+            .collect();
+        want.sort_unstable();
+        want.dedup();
+        if want.is_empty() {
+            return Ok(());
+        }
+        let one = std::slice::from_mut(batch);
+        let want = [want];
+        let got = self.on_slots(ctx, one, &want, None, true)?;
+        let (res, host_m, host_c) = one[0].resident_parts();
+        for (&s, (m, c)) in want[0].iter().zip(got[0].0.iter().zip(&got[0].1)) {
+            host_m[s] = *m;
+            host_c[s] = *c;
+            res.stale[s] = false;
+        }
+        Ok(())
+    }
+
+    /// The gates' Cholesky factors (10 lower entries each, `gate_factor.wgsl`) of the tracks
+    /// `slots` (in range), computed from the device's state in one submission that reads back
+    /// only the factors; the host keeps its means and (stale) covariances as they are.
+    pub fn gate_factors(
+        &mut self,
+        ctx: &GpuContext,
+        kernels: &Kernels<'_>,
+        batch: &mut TrackBatch,
+        (slots, only_position): (&[usize], bool),
+    ) -> Result<Vec<[f32; 10]>, GpuError> {
+        if slots.is_empty() {
+            return Ok(Vec::new());
+        }
+        let m = slots.len() as u64;
+        let k = self.state(ctx, batch)?;
+        let mut enc = ctx.device.create_command_encoder(&Default::default());
+        self.sync(ctx, k, batch, &mut enc)?;
+        let idx: Vec<u32> = slots.iter().map(|&s| s as u32).collect();
+        let (flag, wp, _, _) = model_code(batch.model());
+        let params: [u32; 4] = [
+            u32s(slots.len())?,
+            flag | (u32::from(only_position) << 1),
+            wp.to_bits(),
+            0,
+        ];
+        let st = &mut self.list[k];
+        st.work[IDX].fit(ctx, m * 4, None)?;
+        st.work[MEAS].fit(ctx, m * 40, None)?;
+        write(ctx, st.work[IDX].get()?, 0, bytemuck::cast_slice(&idx));
+        write(ctx, &st.u_copy, 0, bytemuck::cast_slice(&params));
+        let out = st.work[MEAS].get()?;
+        let group = bind_group(
+            ctx,
+            kernels.gate,
+            &[
+                (0, &st.u_copy),
+                (1, st.work[IDX].get()?),
+                (2, st.means.get()?),
+                (3, st.covs.get()?),
+                (4, out),
+            ],
+        );
+        dispatch(ctx, &mut enc, kernels.gate, &group, m)?;
+        let got = submit_read(ctx, enc, &mut self.staging, &[(out, 0, m * 40)])?;
+        Ok(le_words(&got[0])
+            .map(f32::from_bits)
+            .collect::<Vec<f32>>()
+            .chunks_exact(10)
+            .map(|c| c.try_into().unwrap_or([f32::NAN; 10]))
+            .collect())
+    }
+}
