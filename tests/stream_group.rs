@@ -2,8 +2,8 @@
 //! what its tracker gives alone (same rows, ids and bit-equal boxes on the same backend; boxes
 //! within 1e-3 px between the CPU and the GPU, the tolerance of `gpu_crowd.rs`), for every
 //! tracker, with streams of different sizes (an empty one among them). On the GPU the group's
-//! predicts and pair searches meet: the group makes fewer round trips than its streams alone
-//! (counted by the backend).
+//! predicts, IoU searches and updates meet: the group makes fewer round trips than its
+//! streams alone (counted by the backend; at most half for the IoU trackers).
 
 mod common;
 
@@ -186,8 +186,14 @@ fn a_group_on_the_gpu_equals_the_cpu_in_fewer_round_trips() {
             t_alone.readbacks,
             t_group.readbacks
         );
+        // The IoU trackers' frame is predict, pair search or matrix, update: all batched.
+        // The appearance trackers' gating and cosine calls still go one stream at a time.
+        let factor = match kind {
+            TrackerKind::DeepSort | TrackerKind::StrongSort => 1.1,
+            _ => 2.0,
+        };
         assert!(
-            t_group.readbacks < t_alone.readbacks,
+            t_group.readbacks as f64 * factor <= t_alone.readbacks as f64,
             "{}: {} round trips grouped, {} alone",
             kind.name(),
             t_group.readbacks,

@@ -1,9 +1,9 @@
 //! The meeting point of lockstep streams (the cameras of a [`crate::trackers::StreamGroup`]):
 //! each stream runs its tracker's frame on its own thread, and its batchable backend calls
-//! (the Kalman predict of all its tracks or of some, the sparse IoU pair search, the Kalman
-//! update) wait here until every stream still in the frame is waiting too; then the last to
+//! (the Kalman predict of all its tracks or of some, the IoU matrix and the sparse IoU pair
+//! search, the Kalman update) wait here until every stream still in the frame is waiting too; then the last to
 //! arrive runs them as one call of the backend per kind ([`Backend::predict_many`],
-//! [`Backend::predict_slots_many`], [`Backend::iou_pairs_many`],
+//! [`Backend::predict_slots_many`], [`Backend::iou_many`], [`Backend::iou_pairs_many`],
 //! [`Backend::update_many`]), so that 64 cameras pay the submissions and round trips
 //! of one. Other calls go straight to the backend, one at a time.
 //!
@@ -27,9 +27,14 @@ pub(crate) enum Request {
     PredictSlots(TrackBatch, Vec<usize>),
     /// [`Backend::iou_pairs`] of `(a, b, plus_one)`.
     Pairs(Vec<[f32; 4]>, Vec<[f32; 4]>, bool),
+    /// [`Backend::iou_matrix`] of `(a, b, plus_one)`.
+    Matrix(Vec<[f32; 4]>, Vec<[f32; 4]>, bool),
     /// [`Backend::update`] of this batch with its matches, boxes and confidences.
     Update(TrackBatch, Owned),
 }
+
+/// A waiting box-set call: its stream, `a`, `b` and the IoU convention.
+type BoxRequest = (usize, Vec<[f32; 4]>, Vec<[f32; 4]>, bool);
 
 /// An update's matches, detection boxes and confidences, owned.
 pub(crate) type Owned = (Vec<(usize, usize)>, Vec<[f32; 4]>, Vec<f32>);
@@ -40,6 +45,8 @@ pub(crate) enum Reply {
     Batch(TrackBatch, Result<()>),
     /// The pairs.
     Pairs(Result<Vec<(u32, u32, f32)>>),
+    /// The matrix, row-major.
+    Matrix(Result<Vec<f32>>),
 }
 
 #[derive(Default)]
@@ -112,12 +119,14 @@ impl Rendezvous {
     fn run(&self, m: &mut Meet) {
         let mut waiting = std::mem::take(&mut m.waiting);
         waiting.sort_by_key(|w| w.0);
-        let (mut predict, mut some, mut pairs, mut update) = (vec![], vec![], vec![], vec![]);
+        let (mut predict, mut some, mut update) = (vec![], vec![], vec![]);
+        let (mut pairs, mut matrices) = (vec![], vec![]);
         for (s, r) in waiting {
             match r {
                 Request::Predict(b) => predict.push((s, b)),
                 Request::PredictSlots(b, slots) => some.push((s, b, slots)),
                 Request::Pairs(a, b, p) => pairs.push((s, a, b, p)),
+                Request::Matrix(a, b, p) => matrices.push((s, a, b, p)),
                 Request::Update(b, owned) => update.push((s, b, owned)),
             }
         }
@@ -140,23 +149,43 @@ impl Rendezvous {
             let back = self.batches(batches, |b, all| b.update_many(all, &inputs));
             reply(m, streams, back);
         }
+        self.boxes(
+            m,
+            &pairs,
+            |b, sets, p, out| b.iou_pairs_many(sets, p, out),
+            Reply::Pairs,
+        );
+        self.boxes(
+            m,
+            &matrices,
+            |b, sets, p, out| b.iou_many(sets, p, out),
+            Reply::Matrix,
+        );
+        self.woken.notify_all();
+    }
+
+    /// Runs `f` on the box-set requests `waiting`, once per IoU convention, and stores each
+    /// stream's output as its reply (`wrap`).
+    fn boxes<T: Default>(
+        &self,
+        m: &mut Meet,
+        waiting: &[BoxRequest],
+        f: impl Fn(&mut dyn Backend, &[BoxPair<'_>], bool, &mut Vec<T>) -> Result<()>,
+        wrap: impl Fn(Result<T>) -> Reply,
+    ) {
         for plus_one in [false, true] {
-            let group: Vec<_> = pairs.iter().filter(|p| p.3 == plus_one).collect();
+            let group: Vec<_> = waiting.iter().filter(|p| p.3 == plus_one).collect();
             if group.is_empty() {
                 continue;
             }
             let sets: Vec<BoxPair<'_>> = group.iter().map(|p| (&p.1[..], &p.2[..])).collect();
             let mut out = Vec::new();
-            let r = self
-                .backend
-                .call(|b| b.iou_pairs_many(&sets, plus_one, &mut out));
+            let r = self.backend.call(|b| f(b, &sets, plus_one, &mut out));
             let mut out = out.into_iter();
             for (p, r) in group.iter().zip(share(r, sets.len())) {
-                let got = r.map(|()| out.next().unwrap_or_default());
-                m.replies[p.0] = Some(Reply::Pairs(got));
+                m.replies[p.0] = Some(wrap(r.map(|()| out.next().unwrap_or_default())));
             }
         }
-        self.woken.notify_all();
     }
 
     /// Runs `f` on all `batches` at once; each batch back with its share of the result.

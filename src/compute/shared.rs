@@ -131,7 +131,21 @@ impl SharedBackend {
         };
         match meet.call(*stream, Request::Pairs(a.to_vec(), b.to_vec(), plus_one)) {
             Reply::Pairs(r) => r,
-            Reply::Batch(..) => Err(mismatch()),
+            _ => Err(mismatch()),
+        }
+    }
+
+    /// IoU matrix of `a` against `b`, row-major ([`Backend::iou_matrix`]); in a stream group,
+    /// computed together with the other streams' (one dispatch).
+    pub fn iou_matrix(&self, a: &[[f32; 4]], b: &[[f32; 4]], plus_one: bool) -> Result<Vec<f32>> {
+        let Some((meet, stream)) = &self.group else {
+            let mut out = Vec::new();
+            self.call(|k| k.iou_matrix(a, b, plus_one, &mut out))?;
+            return Ok(out);
+        };
+        match meet.call(*stream, Request::Matrix(a.to_vec(), b.to_vec(), plus_one)) {
+            Reply::Matrix(r) => r,
+            _ => Err(mismatch()),
         }
     }
 
@@ -217,7 +231,7 @@ fn meet_batch(
             *batch = back;
             r
         }
-        Reply::Pairs(_) => Err(mismatch()),
+        _ => Err(mismatch()),
     }
 }
 

@@ -14,9 +14,7 @@ pub(crate) fn iou(
     b: &[[f32; 4]],
     plus_one: bool,
 ) -> Result<Vec<f32>> {
-    let mut out = Vec::new();
-    backend.call(|k| k.iou_matrix(a, b, plus_one, &mut out))?;
-    Ok(out)
+    backend.iou_matrix(a, b, plus_one)
 }
 
 /// `1 - IoU` for every pair, as [`crate::association::cost::iou_cost`] computes it.

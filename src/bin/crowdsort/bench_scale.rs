@@ -41,8 +41,8 @@ pub struct BenchScaleArgs {
     pub frames: Option<u32>,
     /// Independent streams (cameras) per configuration, each with its own tracker and crowd of
     /// `--objects` people, tracked together as a `StreamGroup` (on the GPU their predicts and
-    /// pair searches run as one batched call); times are per frame of all streams together,
-    /// phases summed over the streams' threads.
+    /// pair searches run as one batched call); times are per frame of all streams together
+    /// (with several streams the phases overlap and are not split).
     #[arg(long, default_value_t = 1)]
     pub streams: usize,
     /// Embedding length given to DeepSORT and StrongSORT (simulated identity embeddings).
@@ -177,7 +177,10 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
     }
     let fps = sims.first().map_or(30.0, |s| s.1);
     let mut group = StreamGroup::new(&backend, args.streams, |b| build(kind, None, fps, b))?;
-    phases::enable(true);
+    // With several streams the phases run on the streams' threads and overlap (and include
+    // the waits at the rendezvous): only the wall time per frame is reported then.
+    let split = args.streams == 1;
+    phases::enable(split);
     let (mut spent, mut timed_frames, mut rows) = (Duration::ZERO, 0u32, 0usize);
     for f in 1..=frames {
         if f == WARMUP + 1 {
@@ -226,13 +229,13 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
         "frames": timed_frames,
         "fps": f64::from(timed_frames) / spent.as_secs_f64(),
         "ms_per_frame": total_ms,
-        "phases_ms": {
+        "phases_ms": split.then(|| json!({
             "predict": ms(p.get(Phase::Predict)),
             "costs": ms(p.get(Phase::Costs)),
             "assign": ms(p.get(Phase::Assign)),
             "update": ms(p.get(Phase::Update)),
             "other": (total_ms - ms(known)).max(0.0),
-        },
+        })),
         "rows": rows,
         "peak_rss_mb": peak_rss_mb(),
         "transfers_per_frame": transfers,
@@ -328,6 +331,10 @@ fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
         .map(|r| {
             let ph = &r["phases_ms"];
             let c = |x: f64| format!("{x:.2}");
+            let phase = |k: &str| match ph.is_null() {
+                true => "-".to_string(),
+                false => c(f(ph, k)),
+            };
             (
                 r["tracker"].as_str().unwrap_or("?").to_string(),
                 vec![
@@ -335,11 +342,11 @@ fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
                     format!("{}", r["objects"]),
                     format!("{:.1}", f(r, "fps")),
                     c(f(r, "ms_per_frame")),
-                    c(f(ph, "predict")),
-                    c(f(ph, "costs")),
-                    c(f(ph, "assign")),
-                    c(f(ph, "update")),
-                    c(f(ph, "other")),
+                    phase("predict"),
+                    phase("costs"),
+                    phase("assign"),
+                    phase("update"),
+                    phase("other"),
                     format!("{:.0}", f(r, "peak_rss_mb")),
                 ],
             )

@@ -325,8 +325,7 @@ impl Engine {
                         .collect();
                     let d: Vec<[f32; 4]> =
                         cols.iter().map(|&j| tlwh_to_xyxy(dets.tlwh[j])).collect();
-                    let mut cost = Vec::new();
-                    backend.call(|b| b.iou_matrix(&t, &d, false, &mut cost))?;
+                    let mut cost = backend.iou_matrix(&t, &d, false)?;
                     for v in &mut cost {
                         *v = 1.0 - *v;
                     }
