@@ -2,32 +2,15 @@
 //! around the kernels of `shaders/` (math of Wojke 2017 DeepSORT, Bewley 2016 SORT and
 //! Du 2023 StrongSORT, mirrored from the CPU reference).
 
+use super::batched::measurements;
 use super::blocks::blocked;
 use super::exec::{Params, bind, run};
-use super::state::MatchInput;
 use super::{GpuBackend, idx, model_code};
 use crate::Result;
 use crate::compute::{
-    Backend, BoxPair, UpdateInput, check_distinct, check_ema, check_inputs, check_matches,
-    host_gates,
+    Backend, BoxPair, UpdateInput, check_distinct, check_ema, check_matches, host_gates,
 };
-use crate::motion::{Gate, MotionModel, TrackBatch};
-
-/// The measurements and confidences of an update's matches, in match order.
-fn measurements(
-    model: &MotionModel,
-    (matches, dets_tlwh, det_conf): UpdateInput<'_>,
-) -> (Vec<[f32; 4]>, Vec<f32>) {
-    let meas = matches
-        .iter()
-        .map(|m| model.measurement(dets_tlwh[m.1]))
-        .collect();
-    let conf = matches
-        .iter()
-        .map(|m| det_conf.get(m.1).copied().unwrap_or(0.0))
-        .collect();
-    (meas, conf)
-}
+use crate::motion::{Gate, TrackBatch};
 
 impl Backend for GpuBackend {
     fn name(&self) -> String {
@@ -168,31 +151,7 @@ impl Backend for GpuBackend {
         batches: &mut [TrackBatch],
         inputs: &[UpdateInput<'_>],
     ) -> Result<()> {
-        check_inputs(batches.len(), inputs.len())?;
-        for (b, &(matches, dets, _)) in batches.iter().zip(inputs) {
-            check_matches(b.len(), dets.len(), matches)?;
-        }
-        let largest = batches.iter().map(TrackBatch::len).max().unwrap_or(0);
-        if self.resident(largest).is_none() {
-            for (b, &(m, d, c)) in batches.iter_mut().zip(inputs) {
-                self.update(b, m, d, c)?;
-            }
-            return Ok(());
-        }
-        let owned: Vec<_> = batches
-            .iter()
-            .zip(inputs)
-            .map(|(b, &i)| measurements(b.model(), i))
-            .collect();
-        let work: Vec<MatchInput<'_>> = inputs
-            .iter()
-            .zip(&owned)
-            .map(|(i, (meas, conf))| (i.0, &meas[..], &conf[..]))
-            .collect();
-        match self.resident(largest) {
-            Some((ctx, k, states)) => Ok(states.update(ctx, &k, batches, &work)?),
-            None => Ok(()),
-        }
+        self.update_batches(batches, inputs)
     }
 
     fn predict_slots_many(
@@ -200,18 +159,7 @@ impl Backend for GpuBackend {
         batches: &mut [TrackBatch],
         slots: &[Vec<usize>],
     ) -> Result<()> {
-        check_inputs(batches.len(), slots.len())?;
-        for (b, s) in batches.iter().zip(slots) {
-            check_distinct(s.iter().copied(), b.len(), "track")?;
-        }
-        let largest = batches.iter().map(TrackBatch::len).max().unwrap_or(0);
-        if let Some((ctx, k, states)) = self.resident(largest) {
-            return Ok(states.predict_slots(ctx, &k, batches, slots)?);
-        }
-        for (b, s) in batches.iter_mut().zip(slots) {
-            self.predict_slots(b, s)?;
-        }
-        Ok(())
+        self.predict_slot_batches(batches, slots)
     }
 
     fn iou_matrix(

@@ -30,6 +30,7 @@
 //! (Vulkan allows a few ULP on `/` and `sqrt` and may contract to FMA).
 
 mod backend;
+mod batched;
 mod blocks;
 mod buffers;
 mod context;
