@@ -60,6 +60,16 @@ fn bench_density_scores_each_density_as_the_library_does() {
         (got - want_hota).abs() <= 1e-12 * want_hota,
         "{got} vs {want_hota}"
     );
+    // IDSW is a count, written as an integer (as `eval --json` writes it).
+    let r400 = results
+        .iter()
+        .find(|r| r["tracker"] == "bytetrack" && r["objects"] == 400)
+        .unwrap();
+    assert_eq!(
+        r400["idsw"].as_u64(),
+        Some(want.field("IDSW").unwrap() as u64),
+        "{r400}"
+    );
     let people = results.iter().find(|r| r["objects"] == 400).unwrap()["people"]
         .as_f64()
         .unwrap();

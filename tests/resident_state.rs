@@ -333,3 +333,50 @@ fn gates_come_from_the_device_without_the_covariances() {
         }
     }
 }
+
+#[test]
+fn gates_of_several_batches_come_back_in_one_round_trip() {
+    // The stream group's gate call: the factors of every batch in one submission, each gate
+    // exactly what that batch's own call gives (the same kernel on the same state).
+    let Some(mut g) = gpu() else { return };
+    let models = [MotionModel::Xysr, MotionModel::Xyah(XyahParams::default())];
+    let mut batches: Vec<TrackBatch> = [300, 0, 120]
+        .iter()
+        .enumerate()
+        .map(|(k, &n)| start(models[k % 2], n))
+        .collect();
+    for b in &mut batches {
+        g.predict(b).expect("predict");
+    }
+    let slots: Vec<Vec<usize>> = batches
+        .iter()
+        .map(|b| (0..b.len()).rev().step_by(2).chain([b.len() + 1]).collect())
+        .collect();
+    let mut single = Vec::new();
+    for (b, s) in batches.iter_mut().zip(&slots) {
+        let mut out = Vec::new();
+        g.gates(b, s, false, &mut out).expect("gates");
+        single.push(out);
+    }
+    counts(&mut g);
+    let mut many = Vec::new();
+    g.gates_many(&mut batches, &slots, false, &mut many)
+        .expect("gates_many");
+    let c = counts(&mut g);
+    assert_eq!(c.readbacks, 1, "one round trip for three batches");
+    let tracks: u64 = slots.iter().map(|s| s.len() as u64 - 1).sum();
+    assert_eq!(c.down_bytes, tracks * 40, "the factors only");
+    assert_eq!(many.len(), 3);
+    let dets = boxes(40, 5);
+    for (k, (m, s)) in many.iter().zip(&single).enumerate() {
+        assert_eq!(m.len(), s.len(), "batch {k}");
+        assert!(m.last().is_some_and(|g| g.is_none()), "out-of-range slot");
+        for (a, b) in m.iter().zip(s).filter_map(|(a, b)| (*a).zip(*b)) {
+            assert_eq!(a.bounds(9.4877), b.bounds(9.4877), "batch {k}");
+            for d in &dets {
+                let model = batches[k].model();
+                assert_eq!(a.distance(model, *d), b.distance(model, *d), "batch {k}");
+            }
+        }
+    }
+}

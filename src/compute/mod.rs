@@ -109,6 +109,24 @@ pub trait Backend {
         Ok(())
     }
 
+    /// [`Backend::gates`] of several batches (`slots[k]` of batch `k`): `out[k]` holds batch
+    /// `k`'s gates. The resident GPU state computes them all in one submission.
+    fn gates_many(
+        &mut self,
+        batches: &mut [TrackBatch],
+        slots: &[Vec<usize>],
+        only_position: bool,
+        out: &mut Vec<Vec<Option<Gate>>>,
+    ) -> Result<()> {
+        check_inputs(batches.len(), slots.len())?;
+        out.resize_with(batches.len(), Vec::new);
+        out.truncate(batches.len());
+        for ((b, s), o) in batches.iter_mut().zip(slots).zip(out.iter_mut()) {
+            self.gates(b, s, only_position, o)?;
+        }
+        Ok(())
+    }
+
     /// Kalman update of the matched `(track, detection)` pairs with `tlwh` detections.
     /// `det_conf[d]` is the detection confidence used by NSA (StrongSORT); a missing
     /// entry (e.g. an empty slice) counts as `0`. Track indices must be distinct.

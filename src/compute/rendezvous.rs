@@ -1,10 +1,10 @@
 //! The meeting point of lockstep streams (the cameras of a [`crate::trackers::StreamGroup`]):
 //! each stream runs its tracker's frame on its own thread, and its batchable backend calls
 //! (the Kalman predict of all its tracks or of some, the IoU matrix and the sparse IoU pair
-//! search, the Kalman update) wait here until every stream still in the frame is waiting too; then the last to
+//! search, the Kalman update, the Mahalanobis gates) wait here until every stream still in the frame is waiting too; then the last to
 //! arrive runs them as one call of the backend per kind ([`Backend::predict_many`],
 //! [`Backend::predict_slots_many`], [`Backend::iou_many`], [`Backend::iou_pairs_many`],
-//! [`Backend::update_many`]), so that 64 cameras pay the submissions and round trips
+//! [`Backend::update_many`], [`Backend::gates_many`]), so that 64 cameras pay the submissions and round trips
 //! of one. Other calls go straight to the backend, one at a time.
 //!
 //! Inputs travel by value (a [`TrackBatch`] is moved in and back, boxes are copied), so no
@@ -16,7 +16,7 @@
 use std::sync::{Condvar, Mutex, MutexGuard, PoisonError};
 
 use super::{Backend, BoxPair, SharedBackend, UpdateInput};
-use crate::motion::TrackBatch;
+use crate::motion::{Gate, TrackBatch};
 use crate::{Error, Result};
 
 /// A call waiting for the others.
@@ -31,7 +31,12 @@ pub(crate) enum Request {
     Matrix(Vec<[f32; 4]>, Vec<[f32; 4]>, bool),
     /// [`Backend::update`] of this batch with its matches, boxes and confidences.
     Update(TrackBatch, Owned),
+    /// [`Backend::gates`] of these slots of this batch (`true`: position only).
+    Gates(TrackBatch, Vec<usize>, bool),
 }
+
+/// A waiting gate call: its stream, batch, slots and `only_position`.
+type GateRequest = (usize, TrackBatch, Vec<usize>, bool);
 
 /// A waiting box-set call: its stream, `a`, `b` and the IoU convention.
 type BoxRequest = (usize, Vec<[f32; 4]>, Vec<[f32; 4]>, bool);
@@ -47,6 +52,8 @@ pub(crate) enum Reply {
     Pairs(Result<Vec<(u32, u32, f32)>>),
     /// The matrix, row-major.
     Matrix(Result<Vec<f32>>),
+    /// The batch back with its gates.
+    Gates(TrackBatch, Result<Vec<Option<Gate>>>),
 }
 
 #[derive(Default)]
@@ -120,7 +127,7 @@ impl Rendezvous {
         let mut waiting = std::mem::take(&mut m.waiting);
         waiting.sort_by_key(|w| w.0);
         let (mut predict, mut some, mut update) = (vec![], vec![], vec![]);
-        let (mut pairs, mut matrices) = (vec![], vec![]);
+        let (mut pairs, mut matrices, mut gates) = (vec![], vec![], vec![]);
         for (s, r) in waiting {
             match r {
                 Request::Predict(b) => predict.push((s, b)),
@@ -128,7 +135,13 @@ impl Rendezvous {
                 Request::Pairs(a, b, p) => pairs.push((s, a, b, p)),
                 Request::Matrix(a, b, p) => matrices.push((s, a, b, p)),
                 Request::Update(b, owned) => update.push((s, b, owned)),
+                Request::Gates(b, slots, p) => gates.push((s, b, slots, p)),
             }
+        }
+        for only_position in [false, true] {
+            let (group, rest) = gates.into_iter().partition(|g| g.3 == only_position);
+            gates = rest;
+            self.gates(m, group, only_position);
         }
         if !predict.is_empty() {
             let (streams, batches): (Vec<usize>, Vec<TrackBatch>) = predict.into_iter().unzip();
@@ -185,6 +198,29 @@ impl Rendezvous {
             for (p, r) in group.iter().zip(share(r, sets.len())) {
                 m.replies[p.0] = Some(wrap(r.map(|()| out.next().unwrap_or_default())));
             }
+        }
+    }
+
+    /// Runs the gate requests `waiting` (all with `only_position`) as one call.
+    fn gates(&self, m: &mut Meet, waiting: Vec<GateRequest>, only_position: bool) {
+        if waiting.is_empty() {
+            return;
+        }
+        let (mut streams, mut batches, mut slots) = (vec![], vec![], vec![]);
+        for (s, b, sl, _) in waiting {
+            streams.push(s);
+            batches.push(b);
+            slots.push(sl);
+        }
+        let mut out = Vec::new();
+        let r = self
+            .backend
+            .call(|b| b.gates_many(&mut batches, &slots, only_position, &mut out));
+        let n = batches.len();
+        let mut out = out.into_iter();
+        for ((s, batch), r) in streams.into_iter().zip(batches).zip(share(r, n)) {
+            let got = r.map(|()| out.next().unwrap_or_default());
+            m.replies[s] = Some(Reply::Gates(batch, got));
         }
     }
 

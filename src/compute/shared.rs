@@ -22,7 +22,7 @@ use std::sync::{Arc, Mutex};
 
 use super::rendezvous::{Rendezvous, Reply, Request};
 use super::{Backend, CpuBackend, GpuBackend, GpuOptions};
-use crate::motion::TrackBatch;
+use crate::motion::{Gate, TrackBatch};
 use crate::{Error, Result};
 
 /// The backend and what happens when it fails.
@@ -131,6 +131,32 @@ impl SharedBackend {
         };
         match meet.call(*stream, Request::Pairs(a.to_vec(), b.to_vec(), plus_one)) {
             Reply::Pairs(r) => r,
+            _ => Err(mismatch()),
+        }
+    }
+
+    /// The gates of the tracks `slots` of `batch` ([`Backend::gates`]); in a stream group,
+    /// computed together with the other streams' (one submission on the device).
+    pub fn gates(
+        &self,
+        batch: &mut TrackBatch,
+        slots: &[usize],
+        only_position: bool,
+    ) -> Result<Vec<Option<Gate>>> {
+        let Some((meet, stream)) = &self.group else {
+            let mut out = Vec::new();
+            self.call(|b| b.gates(batch, slots, only_position, &mut out))?;
+            return Ok(out);
+        };
+        let owned = std::mem::replace(batch, TrackBatch::new(*batch.model()));
+        match meet.call(
+            *stream,
+            Request::Gates(owned, slots.to_vec(), only_position),
+        ) {
+            Reply::Gates(back, r) => {
+                *batch = back;
+                r
+            }
             _ => Err(mismatch()),
         }
     }

@@ -122,7 +122,9 @@ pub fn run(args: &BenchDensityArgs) -> Result<()> {
                 json!({
                     "tracker": r.tracker.name(), "objects": r.objects, "people": r.people,
                     "hota": f("HOTA"), "deta": f("DetA"), "assa": f("AssA"), "mota": f("MOTA"),
-                    "idf1": f("IDF1"), "idsw": f("IDSW"), "fps": r.fps,
+                    "idf1": f("IDF1"), "fps": r.fps,
+                    // A count, written as an integer as `eval --json` writes it.
+                    "idsw": r.metrics.field("IDSW").map(|v| v as u64),
                 })
             })
             .collect();

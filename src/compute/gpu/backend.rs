@@ -7,9 +7,7 @@ use super::blocks::blocked;
 use super::exec::{Params, bind, run};
 use super::{GpuBackend, idx, model_code};
 use crate::Result;
-use crate::compute::{
-    Backend, BoxPair, UpdateInput, check_distinct, check_ema, check_matches, host_gates,
-};
+use crate::compute::{Backend, BoxPair, UpdateInput, check_distinct, check_ema, check_matches};
 use crate::motion::{Gate, TrackBatch};
 
 impl Backend for GpuBackend {
@@ -70,28 +68,21 @@ impl Backend for GpuBackend {
         only_position: bool,
         out: &mut Vec<Option<Gate>>,
     ) -> Result<()> {
-        let Some((ctx, k, states)) = self.resident(tracks.len()) else {
-            self.fetch_all(tracks)?;
-            host_gates(tracks, slots, only_position, out);
-            return Ok(());
-        };
-        let valid: Vec<usize> = slots
-            .iter()
-            .copied()
-            .filter(|&s| s < tracks.len())
-            .collect();
-        let factors = states.gate_factors(ctx, &k, tracks, (&valid, only_position))?;
-        let n = if only_position { 2 } else { 4 };
-        let mut factors = factors.iter();
-        out.clear();
-        for &s in slots {
-            let gate = (s < tracks.len())
-                .then(|| factors.next())
-                .flatten()
-                .map(|f| Gate::from_factor(*tracks.mean(s), f, n));
-            out.push(gate);
-        }
+        let mut all = Vec::with_capacity(1);
+        let one = std::slice::from_mut(tracks);
+        self.gate_batches(one, &[slots.to_vec()], only_position, &mut all)?;
+        *out = all.pop().unwrap_or_default();
         Ok(())
+    }
+
+    fn gates_many(
+        &mut self,
+        batches: &mut [TrackBatch],
+        slots: &[Vec<usize>],
+        only_position: bool,
+        out: &mut Vec<Vec<Option<Gate>>>,
+    ) -> Result<()> {
+        self.gate_batches(batches, slots, only_position, out)
     }
 
     fn update(

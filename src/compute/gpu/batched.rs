@@ -1,12 +1,14 @@
 //! The batched calls of [`GpuBackend`] (several track batches, e.g. the streams of a
 //! `trackers::StreamGroup`, in one submission on the device-resident state): the Kalman update
-//! and the predict of chosen slots. Each gives every batch what its own call would.
+//! the predict of chosen slots and the gates. Each gives every batch what its own call would.
 
 use super::GpuBackend;
 use super::state::MatchInput;
 use crate::Result;
-use crate::compute::{Backend, UpdateInput, check_distinct, check_inputs, check_matches};
-use crate::motion::{MotionModel, TrackBatch};
+use crate::compute::{
+    Backend, UpdateInput, check_distinct, check_inputs, check_matches, host_gates,
+};
+use crate::motion::{Gate, MotionModel, TrackBatch};
 
 /// The measurements and confidences of an update's matches, in match order.
 pub(super) fn measurements(
@@ -75,6 +77,47 @@ impl GpuBackend {
         }
         for (b, s) in batches.iter_mut().zip(slots) {
             self.predict_slots(b, s)?;
+        }
+        Ok(())
+    }
+
+    /// [`Backend::gates_many`]: the gate factors of all batches from the device in one
+    /// submission (40 bytes a track), else each batch's gates from its fetched state.
+    pub(super) fn gate_batches(
+        &mut self,
+        batches: &mut [TrackBatch],
+        slots: &[Vec<usize>],
+        only_position: bool,
+        out: &mut Vec<Vec<Option<Gate>>>,
+    ) -> Result<()> {
+        check_inputs(batches.len(), slots.len())?;
+        out.clear();
+        let largest = batches.iter().map(TrackBatch::len).max().unwrap_or(0);
+        let Some((ctx, k, states)) = self.resident(largest) else {
+            for (b, s) in batches.iter_mut().zip(slots) {
+                self.fetch_all(b)?;
+                let mut gates = Vec::new();
+                host_gates(b, s, only_position, &mut gates);
+                out.push(gates);
+            }
+            return Ok(());
+        };
+        let valid: Vec<Vec<usize>> = batches
+            .iter()
+            .zip(slots)
+            .map(|(b, s)| s.iter().copied().filter(|&x| x < b.len()).collect())
+            .collect();
+        let factors = states.gate_factors(ctx, &k, batches, (&valid, only_position))?;
+        let n = if only_position { 2 } else { 4 };
+        for ((b, s), f) in batches.iter().zip(slots).zip(factors) {
+            let mut f = f.iter();
+            let gates = s.iter().map(|&x| {
+                (x < b.len())
+                    .then(|| f.next())
+                    .flatten()
+                    .map(|f| Gate::from_factor(*b.mean(x), f, n))
+            });
+            out.push(gates.collect());
         }
         Ok(())
     }

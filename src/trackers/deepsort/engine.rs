@@ -264,9 +264,7 @@ impl Engine {
         let mut gates = Vec::new();
         if sparse {
             let slots: Vec<usize> = tracks.iter().map(|t| t.slot).collect();
-            timed(Phase::Costs, || {
-                backend.call(|b| b.gates(batch, &slots, false, &mut gates))
-            })?;
+            gates = timed(Phase::Costs, || backend.gates(batch, &slots, false))?;
         }
         let gated = |rows: &[usize], cols: &[usize]| -> Result<Vec<f32>> {
             let feats: Vec<f32> = cols

@@ -239,54 +239,69 @@ impl States {
     }
 
     /// The gates' Cholesky factors (10 lower entries each, `gate_factor.wgsl`) of the tracks
-    /// `slots` (in range), computed from the device's state in one submission that reads back
-    /// only the factors; the host keeps its means and (stale) covariances as they are.
+    /// `slots[b]` (in range) of each batch `b`, computed from the device's state in one
+    /// submission that reads back only the factors; the host keeps its means and (stale)
+    /// covariances as they are.
     pub fn gate_factors(
         &mut self,
         ctx: &GpuContext,
         kernels: &Kernels<'_>,
-        batch: &mut TrackBatch,
-        (slots, only_position): (&[usize], bool),
-    ) -> Result<Vec<[f32; 10]>, GpuError> {
-        if slots.is_empty() {
-            return Ok(Vec::new());
-        }
-        let m = slots.len() as u64;
-        let k = self.state(ctx, batch)?;
+        batches: &mut [TrackBatch],
+        (slots, only_position): (&[Vec<usize>], bool),
+    ) -> Result<Vec<Vec<[f32; 10]>>, GpuError> {
         let mut enc = ctx.device.create_command_encoder(&Default::default());
-        self.sync(ctx, k, batch, &mut enc)?;
-        let idx: Vec<u32> = slots.iter().map(|&s| s as u32).collect();
-        let (flag, wp, _, _) = model_code(batch.model());
-        let params: [u32; 4] = [
-            u32s(slots.len())?,
-            flag | (u32::from(only_position) << 1),
-            wp.to_bits(),
-            0,
-        ];
-        let st = &mut self.list[k];
-        st.work[IDX].fit(ctx, m * 4, None)?;
-        st.work[MEAS].fit(ctx, m * 40, None)?;
-        write(ctx, st.work[IDX].get()?, 0, bytemuck::cast_slice(&idx));
-        write(ctx, &st.u_copy, 0, bytemuck::cast_slice(&params));
-        let out = st.work[MEAS].get()?;
-        let group = bind_group(
-            ctx,
-            kernels.gate,
-            &[
-                (0, &st.u_copy),
-                (1, st.work[IDX].get()?),
-                (2, st.means.get()?),
-                (3, st.covs.get()?),
-                (4, out),
-            ],
-        );
-        dispatch(ctx, &mut enc, kernels.gate, &group, m)?;
-        let got = submit_read(ctx, enc, &mut self.staging, &[(out, 0, m * 40)])?;
-        Ok(le_words(&got[0])
-            .map(f32::from_bits)
-            .collect::<Vec<f32>>()
-            .chunks_exact(10)
-            .map(|c| c.try_into().unwrap_or([f32::NAN; 10]))
-            .collect())
+        let mut ks = Vec::new();
+        for (b, (batch, slots)) in batches.iter_mut().zip(slots).enumerate() {
+            if slots.is_empty() {
+                continue;
+            }
+            let m = slots.len() as u64;
+            let k = self.state(ctx, batch)?;
+            self.sync(ctx, k, batch, &mut enc)?;
+            let idx: Vec<u32> = slots.iter().map(|&s| s as u32).collect();
+            let (flag, wp, _, _) = model_code(batch.model());
+            let params: [u32; 4] = [
+                u32s(slots.len())?,
+                flag | (u32::from(only_position) << 1),
+                wp.to_bits(),
+                0,
+            ];
+            let st = &mut self.list[k];
+            st.work[IDX].fit(ctx, m * 4, None)?;
+            st.work[MEAS].fit(ctx, m * 40, None)?;
+            write(ctx, st.work[IDX].get()?, 0, bytemuck::cast_slice(&idx));
+            write(ctx, &st.u_copy, 0, bytemuck::cast_slice(&params));
+            let group = bind_group(
+                ctx,
+                kernels.gate,
+                &[
+                    (0, &st.u_copy),
+                    (1, st.work[IDX].get()?),
+                    (2, st.means.get()?),
+                    (3, st.covs.get()?),
+                    (4, st.work[MEAS].get()?),
+                ],
+            );
+            dispatch(ctx, &mut enc, kernels.gate, &group, m)?;
+            ks.push((b, k, m));
+        }
+        let mut out = vec![Vec::new(); batches.len()];
+        if ks.is_empty() {
+            return Ok(out);
+        }
+        let copies = ks
+            .iter()
+            .map(|&(_, k, m)| Ok((self.list[k].work[MEAS].get()?, 0, m * 40)))
+            .collect::<Result<Vec<_>, GpuError>>()?;
+        let got = submit_read(ctx, enc, &mut self.staging, &copies)?;
+        for (&(b, _, _), bytes) in ks.iter().zip(&got) {
+            out[b] = le_words(bytes)
+                .map(f32::from_bits)
+                .collect::<Vec<f32>>()
+                .chunks_exact(10)
+                .map(|c| c.try_into().unwrap_or([f32::NAN; 10]))
+                .collect();
+        }
+        Ok(out)
     }
 }
