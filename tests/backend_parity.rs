@@ -301,6 +301,49 @@ fn multistream_matches_single_streams() {
         for (g, w) in ms.streams.iter().zip(&want) {
             assert_state(&be.name(), g, w);
         }
+        // Updates and gates of all streams at once equal each stream's own.
+        let boxes: Vec<Vec<[f32; 4]>> = ms
+            .streams
+            .iter()
+            .map(|b| (0..b.len()).map(|_| rng.tlwh(3)).collect())
+            .collect();
+        let matches: Vec<Vec<(usize, usize)>> = ms
+            .streams
+            .iter()
+            .map(|b| {
+                (0..b.len())
+                    .step_by(2)
+                    .map(|t| (t, b.len() - 1 - t))
+                    .collect()
+            })
+            .collect();
+        let inputs: Vec<_> = (0..3)
+            .map(|s| (&matches[s][..], &boxes[s][..], &[][..]))
+            .collect();
+        ms.update(be.as_mut(), &inputs).expect("update_many");
+        let slots: Vec<Vec<usize>> = ms.streams.iter().map(|b| (0..b.len()).collect()).collect();
+        let mut gates = Vec::new();
+        ms.gates(be.as_mut(), &slots, false, &mut gates)
+            .expect("gates_many");
+        for (s, w) in want.iter_mut().enumerate() {
+            for &(t, d) in &matches[s] {
+                w.update(t, boxes[s][d], 0.0);
+            }
+        }
+        for (s, (g, w)) in ms.streams.iter_mut().zip(&want).enumerate() {
+            fetch_all(be.as_mut(), g);
+            assert_state(&format!("{} stream {s} update", be.name()), g, w);
+            assert_eq!(gates[s].len(), w.len());
+            for (t, gate) in gates[s].iter().enumerate() {
+                let (a, b) = (gate.expect("gate"), w.gate(t, false).expect("gate"));
+                let d = boxes[s][0];
+                let (x, y) = (a.distance(w.model(), d), b.distance(w.model(), d));
+                assert!(
+                    (x - y).abs() <= 1e-4 * y.abs().max(1.0),
+                    "stream {s}: {x} vs {y}"
+                );
+            }
+        }
         let dets = vec![xyxy(&mut rng, 7), xyxy(&mut rng, 3), Vec::new()];
         let mut got = Vec::new();
         ms.iou(be.as_mut(), &dets, false, &mut got)

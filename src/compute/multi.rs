@@ -1,12 +1,13 @@
 //! Several independent tracking streams (cameras, sequences) advanced together: the track
 //! batches are concatenated with offsets so that the GPU runs one predict dispatch, one dense
-//! IoU dispatch, or one sparse pair search (each stream on its own grid) for all streams (the
-//! same batching idea as the per-track SoA layout).
+//! IoU dispatch, or one sparse pair search (each stream on its own grid) for all streams, and
+//! one submission for all streams' updates or gates (the same batching idea as the per-track
+//! SoA layout). [`crate::trackers::StreamGroup`] is the same at the level of whole trackers.
 
-use super::{Backend, BoxPair};
+use super::{Backend, BoxPair, UpdateInput};
 use crate::Result;
 use crate::geometry::tlwh_to_xyxy;
-use crate::motion::TrackBatch;
+use crate::motion::{Gate, TrackBatch};
 
 /// `S` independent track batches advanced with one kernel launch per step.
 ///
@@ -38,6 +39,24 @@ impl MultiStream {
     /// Kalman predict of every track of every stream (one dispatch on the GPU).
     pub fn predict(&mut self, backend: &mut dyn Backend) -> Result<()> {
         backend.predict_many(&mut self.streams)
+    }
+
+    /// Kalman update of every stream's matches (`inputs[s]` for stream `s`: matches,
+    /// detection boxes, confidences; see [`Backend::update_many`]): one submission on the GPU.
+    pub fn update(&mut self, backend: &mut dyn Backend, inputs: &[UpdateInput<'_>]) -> Result<()> {
+        backend.update_many(&mut self.streams, inputs)
+    }
+
+    /// The Mahalanobis gates of the tracks `slots[s]` of every stream `s` (see
+    /// [`Backend::gates_many`]): `out[s]` is stream `s`'s; one submission on the GPU.
+    pub fn gates(
+        &mut self,
+        backend: &mut dyn Backend,
+        slots: &[Vec<usize>],
+        only_position: bool,
+        out: &mut Vec<Vec<Option<Gate>>>,
+    ) -> Result<()> {
+        backend.gates_many(&mut self.streams, slots, only_position, out)
     }
 
     /// Per-stream IoU of the tracks' current boxes against that stream's detections:
