@@ -3,11 +3,18 @@
 //! within 1e-3 px between the CPU and the GPU, the tolerance of `gpu_crowd.rs`), for every
 //! tracker, with streams of different sizes (an empty one among them). On the GPU the group's
 //! predicts, IoU searches and updates meet: the group makes fewer round trips than its
-//! streams alone (counted by the backend; at most half for the IoU trackers).
+//! streams alone (counted by the backend; at most half for the IoU trackers). A CPU backend
+//! under a device's name makes the group meet on any machine: one batched predict a frame,
+//! and a batched call that panics fails the frame with an error instead of hanging.
 
 mod common;
 
-use crowdsort::compute::{GpuBackend, GpuOptions, SharedBackend};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use crowdsort::Result;
+use crowdsort::compute::{Backend, CpuBackend, GpuBackend, GpuOptions, SharedBackend};
+use crowdsort::motion::TrackBatch;
 use crowdsort::synth::{CameraMotion, Simulator, SynthConfig, SynthFrame};
 use crowdsort::trackers::{
     Detections, FrameInput, StreamGroup, TrackOutput, TrackerKind, build, phases,
@@ -200,4 +207,135 @@ fn a_group_on_the_gpu_equals_the_cpu_in_fewer_round_trips() {
             t_alone.readbacks
         );
     }
+}
+
+/// The CPU reference under a device's name, so that a group meets at its rendezvous on any
+/// machine; counts its batched predicts and panics in the one numbered `panic_at`.
+struct Meeting {
+    predicts: Arc<AtomicUsize>,
+    panic_at: Option<usize>,
+}
+
+impl Backend for Meeting {
+    fn name(&self) -> String {
+        "meeting test device".into()
+    }
+    fn predict(&mut self, t: &mut TrackBatch) -> Result<()> {
+        CpuBackend.predict(t)
+    }
+    fn predict_many(&mut self, batches: &mut [TrackBatch]) -> Result<()> {
+        let k = self.predicts.fetch_add(1, Ordering::SeqCst) + 1;
+        assert!(self.panic_at != Some(k), "injected backend panic");
+        CpuBackend.predict_many(batches)
+    }
+    fn update(
+        &mut self,
+        t: &mut TrackBatch,
+        m: &[(usize, usize)],
+        d: &[[f32; 4]],
+        c: &[f32],
+    ) -> Result<()> {
+        CpuBackend.update(t, m, d, c)
+    }
+    fn iou_matrix(
+        &mut self,
+        a: &[[f32; 4]],
+        b: &[[f32; 4]],
+        p: bool,
+        o: &mut Vec<f32>,
+    ) -> Result<()> {
+        CpuBackend.iou_matrix(a, b, p, o)
+    }
+    fn gating_matrix(
+        &mut self,
+        t: &TrackBatch,
+        i: &[usize],
+        d: &[[f32; 4]],
+        p: bool,
+        o: &mut Vec<f32>,
+    ) -> Result<()> {
+        CpuBackend.gating_matrix(t, i, d, p, o)
+    }
+    fn cosine_matrix(&mut self, a: &[f32], b: &[f32], d: usize, o: &mut Vec<f32>) -> Result<()> {
+        CpuBackend.cosine_matrix(a, b, d, o)
+    }
+    fn cosine_min_bank(
+        &mut self,
+        d: &[f32],
+        b: &[f32],
+        w: &[u32],
+        n: usize,
+        dim: usize,
+        o: &mut Vec<f32>,
+    ) -> Result<()> {
+        CpuBackend.cosine_min_bank(d, b, w, n, dim, o)
+    }
+    fn l2_normalize(&mut self, r: &mut [f32], d: usize) -> Result<()> {
+        CpuBackend.l2_normalize(r, d)
+    }
+    fn ema_update(
+        &mut self,
+        g: &mut [f32],
+        r: &[usize],
+        f: &[f32],
+        d: usize,
+        a: f32,
+    ) -> Result<()> {
+        CpuBackend.ema_update(g, r, f, d, a)
+    }
+}
+
+fn meeting(panic_at: Option<usize>) -> (SharedBackend, Arc<AtomicUsize>) {
+    let predicts = Arc::new(AtomicUsize::new(0));
+    let b = Meeting {
+        predicts: predicts.clone(),
+        panic_at,
+    };
+    (SharedBackend::new(Box::new(b)), predicts)
+}
+
+#[test]
+fn streams_meet_once_per_call_and_keep_their_tracks_on_any_machine() {
+    // Without a GPU too: a device-named backend makes the group meet; each frame's predicts
+    // of all five streams are one batched call, and every stream's rows are its own, exactly.
+    let scenes = scenes();
+    let cpu = SharedBackend::cpu();
+    for kind in [
+        TrackerKind::Sort,
+        TrackerKind::OcSort,
+        TrackerKind::DeepSort,
+    ] {
+        let want = alone(kind, &cpu, &scenes);
+        let (device, predicts) = meeting(None);
+        let got = grouped(kind, &device, &scenes);
+        compare(kind.name(), &want, &got, 0.0);
+        assert_eq!(
+            predicts.load(Ordering::SeqCst),
+            FRAMES as usize,
+            "{}: one batched predict a frame for {} streams",
+            kind.name(),
+            scenes.len()
+        );
+    }
+}
+
+#[test]
+fn a_panicking_batched_call_fails_the_frame_instead_of_hanging() {
+    let scenes = scenes();
+    let (device, _) = meeting(Some(3));
+    let mut group = StreamGroup::new(&device, scenes.len(), |b| {
+        build(TrackerKind::Sort, None, 30.0, b)
+    })
+    .expect("group");
+    let frame = |f: usize| -> Vec<FrameInput<'_>> {
+        scenes.iter().map(|s| input(&s[f], f as u32 + 1)).collect()
+    };
+    group.update(&frame(0)).expect("frame 1");
+    group.update(&frame(1)).expect("frame 2");
+    // The third batched predict panics: every stream's frame fails with an error, and the
+    // group returns (this test would hang otherwise).
+    let err = group.update(&frame(2)).expect_err("frame 3 fails");
+    assert!(err.to_string().contains("stream group"), "{err}");
+    // The backend is gone (its lock poisoned): later frames fail too, still without hanging.
+    assert!(group.update(&frame(3)).is_err());
 }

@@ -54,6 +54,8 @@ pub(crate) enum Reply {
     Matrix(Result<Vec<f32>>),
     /// The batch back with its gates.
     Gates(TrackBatch, Result<Vec<Option<Gate>>>),
+    /// The batched call panicked; the request (and a batch in it) is lost.
+    Failed,
 }
 
 #[derive(Default)]
@@ -64,6 +66,8 @@ struct Meet {
     waiting: Vec<(usize, Request)>,
     /// Replies not yet taken, by stream.
     replies: Vec<Option<Reply>>,
+    /// A batched call panicked this frame: every stream without a reply gets an error.
+    failed: bool,
 }
 
 /// Where the streams of one group meet; holds the (ungrouped) backend handle that runs the
@@ -95,7 +99,10 @@ impl Rendezvous {
 
     /// A frame starts: `running` streams take part.
     pub fn begin(&self, running: usize) {
-        self.lock().running = running;
+        let mut m = self.lock();
+        m.running = running;
+        m.failed = false;
+        m.replies.iter_mut().for_each(|r| *r = None);
     }
 
     /// Stream `stream` waits with `request` until the batch it joins has run.
@@ -108,6 +115,9 @@ impl Rendezvous {
         loop {
             if let Some(r) = m.replies.get_mut(stream).and_then(Option::take) {
                 return r;
+            }
+            if m.failed {
+                return Reply::Failed;
             }
             m = self.woken.wait(m).unwrap_or_else(PoisonError::into_inner);
         }
@@ -122,9 +132,19 @@ impl Rendezvous {
         }
     }
 
-    /// Runs every waiting call, batched by kind, and wakes the streams.
+    /// Runs every waiting call, batched by kind, and wakes the streams. A panic in a batched
+    /// call (a backend bug) fails the frame of every waiting stream instead of leaving them
+    /// waiting for replies that never come.
     fn run(&self, m: &mut Meet) {
-        let mut waiting = std::mem::take(&mut m.waiting);
+        let waiting = std::mem::take(&mut m.waiting);
+        let run = std::panic::AssertUnwindSafe(|| self.run_all(m, waiting));
+        if std::panic::catch_unwind(run).is_err() {
+            m.failed = true;
+        }
+        self.woken.notify_all();
+    }
+
+    fn run_all(&self, m: &mut Meet, mut waiting: Vec<(usize, Request)>) {
         waiting.sort_by_key(|w| w.0);
         let (mut predict, mut some, mut update) = (vec![], vec![], vec![]);
         let (mut pairs, mut matrices, mut gates) = (vec![], vec![], vec![]);
@@ -174,7 +194,6 @@ impl Rendezvous {
             |b, sets, p, out| b.iou_many(sets, p, out),
             Reply::Matrix,
         );
-        self.woken.notify_all();
     }
 
     /// Runs `f` on the box-set requests `waiting`, once per IoU convention, and stores each

@@ -261,8 +261,12 @@ fn meet_batch(
     }
 }
 
+/// The error for a reply that is not the one asked for: the batched call panicked
+/// (`Reply::Failed`), or (a bug) a reply of another kind.
 fn mismatch() -> Error {
-    Error::Invalid("stream group: a reply of another kind".into())
+    Error::Invalid(
+        "stream group: a batched backend call failed (panicked); this frame is lost".into(),
+    )
 }
 
 /// Which backend the command line asks for.
