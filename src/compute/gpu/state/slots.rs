@@ -28,6 +28,25 @@ const MEAS: usize = 3;
 const CONF: usize = 4;
 
 impl States {
+    /// Records what makes `batch`'s device copy current into `enc` and writes the index list
+    /// `slots` (non-empty) into its work buffer; returns the batch's state and the slot count.
+    fn stage(
+        &mut self,
+        ctx: &GpuContext,
+        batch: &mut TrackBatch,
+        slots: &[usize],
+        enc: &mut wgpu::CommandEncoder,
+    ) -> Result<(usize, u64), GpuError> {
+        let m = slots.len() as u64;
+        let k = self.state(ctx, batch)?;
+        self.sync(ctx, k, batch, enc)?;
+        let idx: Vec<u32> = slots.iter().map(|&s| s as u32).collect();
+        let w = &mut self.list[k].work[IDX];
+        w.fit(ctx, m * 4, None)?;
+        write(ctx, w.get()?, 0, bytemuck::cast_slice(&idx));
+        Ok((k, m))
+    }
+
     /// Gathers the tracks `slots[b]` (distinct) of each batch `b` into its work buffers,
     /// runs `kernel` on them (when given) and scatters them back, all in one submission;
     /// returns each batch's gathered means, and covariances when `with_covs` (no kernel: a
@@ -46,16 +65,11 @@ impl States {
             if slots.is_empty() {
                 continue;
             }
-            let m = slots.len() as u64;
-            let k = self.state(ctx, batch)?;
-            self.sync(ctx, k, batch, &mut enc)?;
-            let idx: Vec<u32> = slots.iter().map(|&s| s as u32).collect();
+            let (k, m) = self.stage(ctx, batch, slots, &mut enc)?;
             let st = &mut self.list[k];
-            let [bi, bm, bc, _, _] = &mut st.work;
-            bi.fit(ctx, m * 4, None)?;
+            let [_, bm, bc, _, _] = &mut st.work;
             bm.fit(ctx, m * 32, None)?;
             bc.fit(ctx, m * 256, None)?;
-            write(ctx, bi.get()?, 0, bytemuck::cast_slice(&idx));
             let count = [u32s(slots.len())?, 0, 0, 0];
             write(ctx, &st.u_copy, 0, bytemuck::cast_slice(&count));
             let w = &st.work;
@@ -255,10 +269,7 @@ impl States {
             if slots.is_empty() {
                 continue;
             }
-            let m = slots.len() as u64;
-            let k = self.state(ctx, batch)?;
-            self.sync(ctx, k, batch, &mut enc)?;
-            let idx: Vec<u32> = slots.iter().map(|&s| s as u32).collect();
+            let (k, m) = self.stage(ctx, batch, slots, &mut enc)?;
             let (flag, wp, _, _) = model_code(batch.model());
             let params: [u32; 4] = [
                 u32s(slots.len())?,
@@ -267,9 +278,7 @@ impl States {
                 0,
             ];
             let st = &mut self.list[k];
-            st.work[IDX].fit(ctx, m * 4, None)?;
             st.work[MEAS].fit(ctx, m * 40, None)?;
-            write(ctx, st.work[IDX].get()?, 0, bytemuck::cast_slice(&idx));
             write(ctx, &st.u_copy, 0, bytemuck::cast_slice(&params));
             let group = bind_group(
                 ctx,
