@@ -1,11 +1,12 @@
 //! The meeting point of lockstep streams (the cameras of a [`crate::trackers::StreamGroup`]):
 //! each stream runs its tracker's frame on its own thread, and its batchable backend calls
 //! (the Kalman predict of all its tracks or of some, the IoU matrix and the sparse IoU pair
-//! search, the Kalman update, the Mahalanobis gates) wait here until every stream still in the frame is waiting too; then the last to
-//! arrive runs them as one call of the backend per kind ([`Backend::predict_many`],
-//! [`Backend::predict_slots_many`], [`Backend::iou_many`], [`Backend::iou_pairs_many`],
-//! [`Backend::update_many`], [`Backend::gates_many`]), so that 64 cameras pay the submissions and round trips
-//! of one. Other calls go straight to the backend, one at a time.
+//! search, the Kalman update, the Mahalanobis gates) wait here until every stream still in
+//! the frame is waiting too; then the last to arrive runs them as one call of the backend per
+//! kind ([`Backend::predict_many`], [`Backend::predict_slots_many`], [`Backend::iou_many`],
+//! [`Backend::iou_pairs_many`], [`Backend::update_many`], [`Backend::gates_many`]), so that
+//! 64 cameras pay the submissions and round trips of one. Other calls go straight to the
+//! backend, one at a time.
 //!
 //! Inputs travel by value (a [`TrackBatch`] is moved in and back, boxes are copied), so no
 //! borrow crosses a thread. A stream that finishes its frame ([`Rendezvous::finish`]) no
@@ -102,12 +103,16 @@ impl Rendezvous {
         let mut m = self.lock();
         m.running = running;
         m.failed = false;
+        m.waiting.clear();
         m.replies.iter_mut().for_each(|r| *r = None);
     }
 
     /// Stream `stream` waits with `request` until the batch it joins has run.
     pub fn call(&self, stream: usize, request: Request) -> Reply {
         let mut m = self.lock();
+        if m.failed {
+            return Reply::Failed;
+        }
         m.waiting.push((stream, request));
         if m.waiting.len() >= m.running {
             self.run(&mut m);
