@@ -1,8 +1,9 @@
 //! Many streams (cameras) tracked together: one tracker per stream, all advanced a frame at a
 //! time by [`StreamGroup::update`], each on its own thread. On a device backend the streams'
-//! trackers hold handles that meet at one rendezvous (`compute::rendezvous`): every stream's
-//! Kalman predict and every stream's sparse IoU pair search run as one batched backend call
-//! each, so that a frame of 64 cameras pays the submissions and round trips of one camera.
+//! trackers hold handles that meet at one rendezvous (`compute::rendezvous`): the streams'
+//! Kalman predicts, IoU matrices and pair searches, Kalman updates and Mahalanobis gates run
+//! as one batched backend call per kind, so that a frame of 64 cameras pays about the
+//! submissions and round trips of one camera.
 //! On the CPU there is nothing to batch and the streams simply run side by side over the
 //! cores. Either way each stream's tracks are exactly those of its tracker run alone (tested).
 
