@@ -554,15 +554,22 @@ fn batched_updates_and_subset_predicts_equal_one_batch_at_a_time() {
         be.predict_slots_many(&mut got, &slots)
             .expect("predict_slots_many");
         let predicted = be.take_transfer_counts();
+        let all: Vec<Vec<usize>> = got.iter().map(|b| (0..b.len()).collect()).collect();
+        be.fetch_many(&mut got, &all).expect("fetch_many");
+        let fetched = be.take_transfer_counts();
         if be.name() != "cpu" {
             // One submission and one read-back for all batches, each.
-            for (what, t) in [("update", updated), ("predict", predicted)] {
+            let calls = [
+                ("update", updated),
+                ("predict", predicted),
+                ("fetch", fetched),
+            ];
+            for (what, t) in calls {
                 let t = t.expect("GPU counts");
                 assert_eq!(t.readbacks, 1, "{what}: round trips for 4 batches");
             }
         }
-        for (k, (g, w)) in got.iter_mut().zip(&want).enumerate() {
-            fetch_all(be.as_mut(), g);
+        for (k, (g, w)) in got.iter().zip(&want).enumerate() {
             assert_state(&format!("{} batch {k}", be.name()), g, w);
         }
         let err = be

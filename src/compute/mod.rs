@@ -86,6 +86,16 @@ pub trait Backend {
         Ok(())
     }
 
+    /// [`Backend::fetch`] of several batches (`slots[k]` of batch `k`); one submission on the
+    /// resident GPU state.
+    fn fetch_many(&mut self, batches: &mut [TrackBatch], slots: &[Vec<usize>]) -> Result<()> {
+        check_inputs(batches.len(), slots.len())?;
+        for (b, s) in batches.iter_mut().zip(slots) {
+            self.fetch(b, s)?;
+        }
+        Ok(())
+    }
+
     /// The Mahalanobis gates ([`TrackBatch::gate`]) of the tracks `slots` into `out`, `None`
     /// for a slot out of range. The default makes the host's covariances current
     /// ([`Backend::fetch`]) and builds the gates there; a GPU backend that keeps the state on

@@ -1,10 +1,11 @@
 //! The meeting point of lockstep streams (the cameras of a [`crate::trackers::StreamGroup`]):
 //! each stream runs its tracker's frame on its own thread, and its batchable backend calls
 //! (the Kalman predict of all its tracks or of some, the IoU matrix and the sparse IoU pair
-//! search, the Kalman update, the Mahalanobis gates) wait here until every stream still in
+//! search, the Kalman update, the Mahalanobis gates, covariance fetches) wait here until every stream still in
 //! the frame is waiting too; then the last to arrive runs them as one call of the backend per
 //! kind ([`Backend::predict_many`], [`Backend::predict_slots_many`], [`Backend::iou_many`],
-//! [`Backend::iou_pairs_many`], [`Backend::update_many`], [`Backend::gates_many`]), so that
+//! [`Backend::iou_pairs_many`], [`Backend::update_many`], [`Backend::gates_many`],
+//! [`Backend::fetch_many`]), so that
 //! 64 cameras pay the submissions and round trips of one. Other calls go straight to the
 //! backend, one at a time.
 //!
@@ -34,6 +35,8 @@ pub(crate) enum Request {
     Update(TrackBatch, Owned),
     /// [`Backend::gates`] of these slots of this batch (`true`: position only).
     Gates(TrackBatch, Vec<usize>, bool),
+    /// [`Backend::fetch`] of these slots of this batch.
+    Fetch(TrackBatch, Vec<usize>),
 }
 
 /// A waiting gate call: its stream, batch, slots and `only_position`.
@@ -151,7 +154,7 @@ impl Rendezvous {
 
     fn run_all(&self, m: &mut Meet, mut waiting: Vec<(usize, Request)>) {
         waiting.sort_by_key(|w| w.0);
-        let (mut predict, mut some, mut update) = (vec![], vec![], vec![]);
+        let (mut predict, mut some, mut update, mut fetch) = (vec![], vec![], vec![], vec![]);
         let (mut pairs, mut matrices, mut gates) = (vec![], vec![], vec![]);
         for (s, r) in waiting {
             match r {
@@ -161,6 +164,7 @@ impl Rendezvous {
                 Request::Matrix(a, b, p) => matrices.push((s, a, b, p)),
                 Request::Update(b, owned) => update.push((s, b, owned)),
                 Request::Gates(b, slots, p) => gates.push((s, b, slots, p)),
+                Request::Fetch(b, slots) => fetch.push((s, b, slots)),
             }
         }
         for only_position in [false, true] {
@@ -176,6 +180,11 @@ impl Rendezvous {
         if !some.is_empty() {
             let (streams, batches, slots) = unzip3(some);
             let back = self.batches(batches, |b, all| b.predict_slots_many(all, &slots));
+            reply(m, streams, back);
+        }
+        if !fetch.is_empty() {
+            let (streams, batches, slots) = unzip3(fetch);
+            let back = self.batches(batches, |b, all| b.fetch_many(all, &slots));
             reply(m, streams, back);
         }
         if !update.is_empty() {

@@ -135,6 +135,15 @@ impl SharedBackend {
         }
     }
 
+    /// Brings the covariances of the tracks `slots` of `batch` to the host
+    /// ([`Backend::fetch`]); in a stream group, together with the other streams' fetches.
+    pub fn fetch(&self, batch: &mut TrackBatch, slots: &[usize]) -> Result<()> {
+        let Some((meet, stream)) = &self.group else {
+            return self.call(|b| b.fetch(batch, slots));
+        };
+        meet_batch(meet, *stream, batch, |b| Request::Fetch(b, slots.to_vec()))
+    }
+
     /// The gates of the tracks `slots` of `batch` ([`Backend::gates`]); in a stream group,
     /// computed together with the other streams' (one submission on the device).
     pub fn gates(

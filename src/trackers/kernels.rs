@@ -67,7 +67,7 @@ pub(crate) fn fetch(
     if slots.is_empty() {
         return Ok(());
     }
-    backend.call(|b| b.fetch(batch, slots))
+    backend.fetch(batch, slots)
 }
 
 /// Kalman predict of the tracks in `slots` only (distinct, in range) on the backend.

@@ -50,13 +50,18 @@ impl Backend for GpuBackend {
     }
 
     fn fetch(&mut self, tracks: &mut TrackBatch, slots: &[usize]) -> Result<()> {
-        let slots: Vec<usize> = slots
+        self.fetch_many(std::slice::from_mut(tracks), &[slots.to_vec()])
+    }
+
+    fn fetch_many(&mut self, batches: &mut [TrackBatch], slots: &[Vec<usize>]) -> Result<()> {
+        crate::compute::check_inputs(batches.len(), slots.len())?;
+        let slots: Vec<Vec<usize>> = batches
             .iter()
-            .copied()
-            .filter(|&s| s < tracks.len())
+            .zip(slots)
+            .map(|(b, s)| s.iter().copied().filter(|&x| x < b.len()).collect())
             .collect();
         if let Some(states) = self.states.as_mut() {
-            states.fetch(&self.ctx, tracks, &slots)?;
+            states.fetch(&self.ctx, batches, &slots)?;
         }
         Ok(())
     }

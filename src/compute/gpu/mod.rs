@@ -210,7 +210,7 @@ impl GpuBackend {
     fn fetch_all(&mut self, batch: &mut TrackBatch) -> Result<(), GpuError> {
         if let Some(states) = self.states.as_mut() {
             let all: Vec<usize> = (0..batch.len()).collect();
-            states.fetch(&self.ctx, batch, &all)?;
+            states.fetch(&self.ctx, std::slice::from_mut(batch), &[all])?;
         }
         Ok(())
     }

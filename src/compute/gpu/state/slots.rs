@@ -223,31 +223,35 @@ impl States {
         Ok(())
     }
 
-    /// Brings the covariances of `slots` back to the host where the device's are newer.
+    /// Brings the covariances of the tracks `slots[b]` of each batch `b` back to the host
+    /// where the device's are newer, all batches in one submission.
     pub fn fetch(
         &mut self,
         ctx: &GpuContext,
-        batch: &mut TrackBatch,
-        slots: &[usize],
+        batches: &mut [TrackBatch],
+        slots: &[Vec<usize>],
     ) -> Result<(), GpuError> {
-        let mut want: Vec<usize> = slots
+        let want: Vec<Vec<usize>> = batches
             .iter()
-            .copied()
-            .filter(|&s| !batch.cov_on_host(s))
+            .zip(slots)
+            .map(|(b, s)| {
+                let mut w: Vec<usize> = s.iter().copied().filter(|&x| !b.cov_on_host(x)).collect();
+                w.sort_unstable();
+                w.dedup();
+                w
+            })
             .collect();
-        want.sort_unstable();
-        want.dedup();
-        if want.is_empty() {
+        if want.iter().all(Vec::is_empty) {
             return Ok(());
         }
-        let one = std::slice::from_mut(batch);
-        let want = [want];
-        let got = self.on_slots(ctx, one, &want, None, true)?;
-        let (res, host_m, host_c) = one[0].resident_parts();
-        for (&s, (m, c)) in want[0].iter().zip(got[0].0.iter().zip(&got[0].1)) {
-            host_m[s] = *m;
-            host_c[s] = *c;
-            res.stale[s] = false;
+        let got = self.on_slots(ctx, batches, &want, None, true)?;
+        for ((batch, want), (means, covs)) in batches.iter_mut().zip(&want).zip(got) {
+            let (res, host_m, host_c) = batch.resident_parts();
+            for (&s, (m, c)) in want.iter().zip(means.into_iter().zip(covs)) {
+                host_m[s] = m;
+                host_c[s] = c;
+                res.stale[s] = false;
+            }
         }
         Ok(())
     }
