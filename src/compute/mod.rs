@@ -130,7 +130,6 @@ pub trait Backend {
     ) -> Result<()> {
         check_inputs(batches.len(), slots.len())?;
         out.resize_with(batches.len(), Vec::new);
-        out.truncate(batches.len());
         for ((b, s), o) in batches.iter_mut().zip(slots).zip(out.iter_mut()) {
             self.gates(b, s, only_position, o)?;
         }
@@ -225,7 +224,6 @@ pub trait Backend {
         out: &mut Vec<Vec<(u32, u32, f32)>>,
     ) -> Result<()> {
         out.resize_with(pairs.len(), Vec::new);
-        out.truncate(pairs.len());
         for (&(a, b), o) in pairs.iter().zip(out.iter_mut()) {
             self.iou_pairs(a, b, plus_one, o)?;
         }

@@ -2,12 +2,11 @@
 //! around the kernels of `shaders/` (math of Wojke 2017 DeepSORT, Bewley 2016 SORT and
 //! Du 2023 StrongSORT, mirrored from the CPU reference).
 
-use super::batched::measurements;
 use super::blocks::blocked;
 use super::exec::{Params, bind, run};
-use super::{GpuBackend, idx, model_code};
+use super::{GpuBackend, idx};
 use crate::Result;
-use crate::compute::{Backend, BoxPair, UpdateInput, check_distinct, check_ema, check_matches};
+use crate::compute::{Backend, BoxPair, UpdateInput, check_ema};
 use crate::motion::{Gate, TrackBatch};
 
 impl Backend for GpuBackend {
@@ -31,22 +30,7 @@ impl Backend for GpuBackend {
     }
 
     fn predict_slots(&mut self, tracks: &mut TrackBatch, slots: &[usize]) -> Result<()> {
-        check_distinct(slots.iter().copied(), tracks.len(), "track")?;
-        if let Some((ctx, k, states)) = self.resident(tracks.len()) {
-            let one = std::slice::from_mut(tracks);
-            return Ok(states.predict_slots(ctx, &k, one, &[slots.to_vec()])?);
-        }
-        self.fetch_all(tracks)?;
-        let mut sub = TrackBatch::new(*tracks.model());
-        for &s in slots {
-            let k = sub.push([0.0, 0.0, 1.0, 1.0]);
-            sub.set_state(k, *tracks.mean(s), *tracks.cov(s));
-        }
-        self.predict_batches(std::slice::from_mut(&mut sub))?;
-        for (k, &s) in slots.iter().enumerate() {
-            tracks.set_state(s, *sub.mean(k), *sub.cov(k));
-        }
-        Ok(())
+        self.predict_slot_batches(std::slice::from_mut(tracks), &[slots.to_vec()])
     }
 
     fn fetch(&mut self, tracks: &mut TrackBatch, slots: &[usize]) -> Result<()> {
@@ -97,49 +81,8 @@ impl Backend for GpuBackend {
         dets_tlwh: &[[f32; 4]],
         det_conf: &[f32],
     ) -> Result<()> {
-        check_matches(tracks.len(), dets_tlwh.len(), matches)?;
-        if matches.is_empty() {
-            return Ok(());
-        }
-        if self.resident(tracks.len()).is_some() {
-            let one = [(matches, dets_tlwh, det_conf)];
-            return self.update_many(std::slice::from_mut(tracks), &one);
-        }
-        let (meas, conf) = measurements(tracks.model(), (matches, dets_tlwh, det_conf));
-        self.fetch_all(tracks)?;
-        let mut means: Vec<[f32; 8]> = matches.iter().map(|m| *tracks.mean(m.0)).collect();
-        let mut covs: Vec<[f32; 64]> = matches.iter().map(|m| *tracks.cov(m.0)).collect();
-        let (flag, wp, _, nsa) = model_code(tracks.model());
-        self.up(0, &meas)?;
-        self.up(1, &conf)?;
-        self.up(2, &means)?;
-        self.up(3, &covs)?;
-        let params = Params {
-            flag,
-            cols: u32::from(nsa),
-            f0: wp,
-            ..Default::default()
-        };
-        let binds = [
-            bind(1, 0, 16),
-            bind(2, 1, 4),
-            bind(3, 2, 32),
-            bind(4, 3, 256),
-        ];
-        run(
-            &self.ctx,
-            &self.pipes.update,
-            &self.bufs,
-            params,
-            &binds,
-            matches.len() as u64,
-        )?;
-        self.down(2, &mut means)?;
-        self.down(3, &mut covs)?;
-        for ((&(t, _), m), c) in matches.iter().zip(&means).zip(&covs) {
-            tracks.set_state(t, *m, *c);
-        }
-        Ok(())
+        let one = [(matches, dets_tlwh, det_conf)];
+        self.update_batches(std::slice::from_mut(tracks), &one)
     }
 
     fn update_many(

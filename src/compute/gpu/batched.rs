@@ -1,17 +1,18 @@
 //! The batched calls of [`GpuBackend`] (several track batches, e.g. the streams of a
-//! `trackers::StreamGroup`, in one submission on the device-resident state): the Kalman update
-//! the predict of chosen slots and the gates. Each gives every batch what its own call would.
+//! `trackers::StreamGroup`, in one submission on the device-resident state): the Kalman
+//! update, the predict of chosen slots and the gates, and the host-state paths the first two
+//! take without a resident state. A single call is the batched one with one batch; each gives
+//! every batch what its own call would.
 
-use super::GpuBackend;
+use super::exec::{Params, bind, run};
 use super::state::MatchInput;
+use super::{GpuBackend, model_code};
 use crate::Result;
-use crate::compute::{
-    Backend, UpdateInput, check_distinct, check_inputs, check_matches, host_gates,
-};
+use crate::compute::{UpdateInput, check_distinct, check_inputs, check_matches, host_gates};
 use crate::motion::{Gate, MotionModel, TrackBatch};
 
 /// The measurements and confidences of an update's matches, in match order.
-pub(super) fn measurements(
+fn measurements(
     model: &MotionModel,
     (matches, dets_tlwh, det_conf): UpdateInput<'_>,
 ) -> (Vec<[f32; 4]>, Vec<f32>) {
@@ -27,7 +28,8 @@ pub(super) fn measurements(
 }
 
 impl GpuBackend {
-    /// [`Backend::update_many`]: one submission on the resident state, else batch by batch.
+    /// [`crate::compute::Backend::update_many`]: one submission on the resident state, else
+    /// batch by batch on the host-state path.
     pub(super) fn update_batches(
         &mut self,
         batches: &mut [TrackBatch],
@@ -38,12 +40,12 @@ impl GpuBackend {
             check_matches(b.len(), dets.len(), matches)?;
         }
         let largest = batches.iter().map(TrackBatch::len).max().unwrap_or(0);
-        if self.resident(largest).is_none() {
-            for (b, &(m, d, c)) in batches.iter_mut().zip(inputs) {
-                self.update(b, m, d, c)?;
+        let Some((ctx, k, states)) = self.resident(largest) else {
+            for (b, &input) in batches.iter_mut().zip(inputs) {
+                self.update_on_host(b, input)?;
             }
             return Ok(());
-        }
+        };
         let owned: Vec<_> = batches
             .iter()
             .zip(inputs)
@@ -54,14 +56,74 @@ impl GpuBackend {
             .zip(&owned)
             .map(|(i, (meas, conf))| (i.0, &meas[..], &conf[..]))
             .collect();
-        match self.resident(largest) {
-            Some((ctx, k, states)) => Ok(states.update(ctx, &k, batches, &work)?),
-            None => Ok(()),
-        }
+        Ok(states.update(ctx, &k, batches, &work)?)
     }
 
-    /// [`Backend::predict_slots_many`]: one submission on the resident state, else batch by
-    /// batch.
+    /// The update of one batch whose state the host keeps (matches already checked): the
+    /// matched tracks go up, through `kalman_update.wgsl`, and back.
+    fn update_on_host(
+        &mut self,
+        tracks: &mut TrackBatch,
+        (matches, dets_tlwh, det_conf): UpdateInput<'_>,
+    ) -> Result<()> {
+        if matches.is_empty() {
+            return Ok(());
+        }
+        let (meas, conf) = measurements(tracks.model(), (matches, dets_tlwh, det_conf));
+        self.fetch_all(tracks)?;
+        let mut means: Vec<[f32; 8]> = matches.iter().map(|m| *tracks.mean(m.0)).collect();
+        let mut covs: Vec<[f32; 64]> = matches.iter().map(|m| *tracks.cov(m.0)).collect();
+        let (flag, wp, _, nsa) = model_code(tracks.model());
+        self.up(0, &meas)?;
+        self.up(1, &conf)?;
+        self.up(2, &means)?;
+        self.up(3, &covs)?;
+        let params = Params {
+            flag,
+            cols: u32::from(nsa),
+            f0: wp,
+            ..Default::default()
+        };
+        let binds = [
+            bind(1, 0, 16),
+            bind(2, 1, 4),
+            bind(3, 2, 32),
+            bind(4, 3, 256),
+        ];
+        run(
+            &self.ctx,
+            &self.pipes.update,
+            &self.bufs,
+            params,
+            &binds,
+            matches.len() as u64,
+        )?;
+        self.down(2, &mut means)?;
+        self.down(3, &mut covs)?;
+        for ((&(t, _), m), c) in matches.iter().zip(&means).zip(&covs) {
+            tracks.set_state(t, *m, *c);
+        }
+        Ok(())
+    }
+
+    /// The predict of some slots of one batch whose state the host keeps (slots already
+    /// checked): they are predicted as a batch of their own.
+    fn predict_slots_on_host(&mut self, tracks: &mut TrackBatch, slots: &[usize]) -> Result<()> {
+        self.fetch_all(tracks)?;
+        let mut sub = TrackBatch::new(*tracks.model());
+        for &s in slots {
+            let k = sub.push([0.0, 0.0, 1.0, 1.0]);
+            sub.set_state(k, *tracks.mean(s), *tracks.cov(s));
+        }
+        self.predict_batches(std::slice::from_mut(&mut sub))?;
+        for (k, &s) in slots.iter().enumerate() {
+            tracks.set_state(s, *sub.mean(k), *sub.cov(k));
+        }
+        Ok(())
+    }
+
+    /// [`crate::compute::Backend::predict_slots_many`]: one submission on the resident state,
+    /// else batch by batch on the host-state path.
     pub(super) fn predict_slot_batches(
         &mut self,
         batches: &mut [TrackBatch],
@@ -76,13 +138,14 @@ impl GpuBackend {
             return Ok(states.predict_slots(ctx, &k, batches, slots)?);
         }
         for (b, s) in batches.iter_mut().zip(slots) {
-            self.predict_slots(b, s)?;
+            self.predict_slots_on_host(b, s)?;
         }
         Ok(())
     }
 
-    /// [`Backend::gates_many`]: the gate factors of all batches from the device in one
-    /// submission (40 bytes a track), else each batch's gates from its fetched state.
+    /// [`crate::compute::Backend::gates_many`]: the gate factors of all batches from the
+    /// device in one submission (40 bytes a track), else each batch's gates from its fetched
+    /// state.
     pub(super) fn gate_batches(
         &mut self,
         batches: &mut [TrackBatch],

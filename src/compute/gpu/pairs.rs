@@ -184,7 +184,6 @@ impl PairSearch {
         out: &mut Vec<Vec<(u32, u32, f32)>>,
     ) -> Result<(), GpuError> {
         out.resize_with(sets.len(), Vec::new);
-        out.truncate(sets.len());
         out.iter_mut().for_each(Vec::clear);
         let pad = if plus_one { 1.0 } else { 0.0 };
         let limit = |what: &str, n: u64| {
@@ -194,7 +193,7 @@ impl PairSearch {
         let (mut cells, mut items) = (0u64, 0u64);
         for &(a, b) in sets {
             let mut seg = SegGrid::default();
-            if let Some((g, n)) = grid_params(b, pad).filter(|_| !a.is_empty()) {
+            if let Some((g, n)) = (!a.is_empty()).then(|| grid_params(b, pad)).flatten() {
                 items += items_bound(b, &g, pad, n);
                 seg = g;
                 seg.cell_base = limit("grid cells", cells)?;
