@@ -1,13 +1,12 @@
 //! The meeting point of lockstep streams (the cameras of a [`crate::trackers::StreamGroup`]):
 //! each stream runs its tracker's frame on its own thread, and its batchable backend calls
 //! (the Kalman predict of all its tracks or of some, the IoU matrix and the sparse IoU pair
-//! search, the Kalman update, the Mahalanobis gates, covariance fetches) wait here until every stream still in
-//! the frame is waiting too; then the last to arrive runs them as one call of the backend per
-//! kind ([`Backend::predict_many`], [`Backend::predict_slots_many`], [`Backend::iou_many`],
-//! [`Backend::iou_pairs_many`], [`Backend::update_many`], [`Backend::gates_many`],
-//! [`Backend::fetch_many`]), so that
-//! 64 cameras pay the submissions and round trips of one. Other calls go straight to the
-//! backend, one at a time.
+//! search, the Kalman update, the Mahalanobis gates, covariance fetches) wait here until every
+//! stream still in the frame is waiting too; then the last to arrive runs them as one call of
+//! the backend per kind ([`Backend::predict_many`], [`Backend::predict_slots_many`],
+//! [`Backend::iou_many`], [`Backend::iou_pairs_many`], [`Backend::update_many`],
+//! [`Backend::gates_many`], [`Backend::fetch_many`]), so that 64 cameras pay the submissions
+//! and round trips of one. Other calls go straight to the backend, one at a time.
 //!
 //! Inputs travel by value (a [`TrackBatch`] is moved in and back, boxes are copied), so no
 //! borrow crosses a thread. A stream that finishes its frame ([`Rendezvous::finish`]) no
@@ -39,8 +38,8 @@ pub(crate) enum Request {
     Fetch(TrackBatch, Vec<usize>),
 }
 
-/// A waiting gate call: its stream, batch, slots and `only_position`.
-type GateRequest = (usize, TrackBatch, Vec<usize>, bool);
+/// A waiting gate call: its stream, batch and slots.
+type GateRequest = (usize, TrackBatch, Vec<usize>);
 
 /// A waiting box-set call: its stream, `a`, `b` and the IoU convention.
 type BoxRequest = (usize, Vec<[f32; 4]>, Vec<[f32; 4]>, bool);
@@ -50,7 +49,7 @@ pub(crate) type Owned = (Vec<(usize, usize)>, Vec<[f32; 4]>, Vec<f32>);
 
 /// A call's result.
 pub(crate) enum Reply {
-    /// The batch back from a predict or an update, changed unless the call failed.
+    /// The batch back from a predict, an update or a fetch, changed unless the call failed.
     Batch(TrackBatch, Result<()>),
     /// The pairs.
     Pairs(Result<Vec<(u32, u32, f32)>>),
@@ -155,7 +154,9 @@ impl Rendezvous {
     fn run_all(&self, m: &mut Meet, mut waiting: Vec<(usize, Request)>) {
         waiting.sort_by_key(|w| w.0);
         let (mut predict, mut some, mut update, mut fetch) = (vec![], vec![], vec![], vec![]);
-        let (mut pairs, mut matrices, mut gates) = (vec![], vec![], vec![]);
+        let (mut pairs, mut matrices) = (vec![], vec![]);
+        // By `only_position`: full gates first, then position-only ones.
+        let mut gates: [Vec<GateRequest>; 2] = [vec![], vec![]];
         for (s, r) in waiting {
             match r {
                 Request::Predict(b) => predict.push((s, b)),
@@ -163,15 +164,13 @@ impl Rendezvous {
                 Request::Pairs(a, b, p) => pairs.push((s, a, b, p)),
                 Request::Matrix(a, b, p) => matrices.push((s, a, b, p)),
                 Request::Update(b, owned) => update.push((s, b, owned)),
-                Request::Gates(b, slots, p) => gates.push((s, b, slots, p)),
+                Request::Gates(b, slots, p) => gates[usize::from(p)].push((s, b, slots)),
                 Request::Fetch(b, slots) => fetch.push((s, b, slots)),
             }
         }
-        for only_position in [false, true] {
-            let (group, rest) = gates.into_iter().partition(|g| g.3 == only_position);
-            gates = rest;
-            self.gates(m, group, only_position);
-        }
+        let [full, position] = gates;
+        self.gates(m, full, false);
+        self.gates(m, position, true);
         if !predict.is_empty() {
             let (streams, batches): (Vec<usize>, Vec<TrackBatch>) = predict.into_iter().unzip();
             let back = self.batches(batches, |b, all| b.predict_many(all));
@@ -239,19 +238,13 @@ impl Rendezvous {
         if waiting.is_empty() {
             return;
         }
-        let (mut streams, mut batches, mut slots) = (vec![], vec![], vec![]);
-        for (s, b, sl, _) in waiting {
-            streams.push(s);
-            batches.push(b);
-            slots.push(sl);
-        }
+        let (streams, batches, slots) = unzip3(waiting);
         let mut out = Vec::new();
-        let r = self
-            .backend
-            .call(|b| b.gates_many(&mut batches, &slots, only_position, &mut out));
-        let n = batches.len();
+        let back = self.batches(batches, |b, all| {
+            b.gates_many(all, &slots, only_position, &mut out)
+        });
         let mut out = out.into_iter();
-        for ((s, batch), r) in streams.into_iter().zip(batches).zip(share(r, n)) {
+        for (s, (batch, r)) in streams.into_iter().zip(back) {
             let got = r.map(|()| out.next().unwrap_or_default());
             m.replies[s] = Some(Reply::Gates(batch, got));
         }

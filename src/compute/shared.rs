@@ -79,8 +79,8 @@ impl SharedBackend {
         }
     }
 
-    /// `n` handles to this backend whose predicts and pair searches meet at one
-    /// [`Rendezvous`] (stream `k` holds handle `k`), and that rendezvous.
+    /// `n` handles to this backend whose batchable calls meet at one [`Rendezvous`] (stream
+    /// `k` holds handle `k`), and that rendezvous.
     pub(crate) fn grouped(&self, n: usize) -> (Arc<Rendezvous>, Vec<SharedBackend>) {
         let plain = Self {
             slot: self.slot.clone(),
@@ -102,7 +102,7 @@ impl SharedBackend {
         let Some((meet, stream)) = &self.group else {
             return self.call(|b| b.predict(batch));
         };
-        meet_batch(meet, *stream, batch, Request::Predict)
+        meet_batch(meet, *stream, batch, Request::Predict, batch_reply)
     }
 
     /// Kalman predict of the tracks `slots` of `batch` ([`Backend::predict_slots`]); in a
@@ -111,9 +111,8 @@ impl SharedBackend {
         let Some((meet, stream)) = &self.group else {
             return self.call(|b| b.predict_slots(batch, slots));
         };
-        meet_batch(meet, *stream, batch, |b| {
-            Request::PredictSlots(b, slots.to_vec())
-        })
+        let request = |b| Request::PredictSlots(b, slots.to_vec());
+        meet_batch(meet, *stream, batch, request, batch_reply)
     }
 
     /// Sparse IoU pairs of `a` against `b` ([`Backend::iou_pairs`]); in a stream group,
@@ -136,12 +135,22 @@ impl SharedBackend {
     }
 
     /// Brings the covariances of the tracks `slots` of `batch` to the host
-    /// ([`Backend::fetch`]); in a stream group, together with the other streams' fetches.
+    /// ([`Backend::fetch`]; nothing to do without a slot); in a stream group, together with
+    /// the other streams' fetches.
     pub fn fetch(&self, batch: &mut TrackBatch, slots: &[usize]) -> Result<()> {
+        if slots.is_empty() {
+            return Ok(());
+        }
         let Some((meet, stream)) = &self.group else {
             return self.call(|b| b.fetch(batch, slots));
         };
-        meet_batch(meet, *stream, batch, |b| Request::Fetch(b, slots.to_vec()))
+        meet_batch(
+            meet,
+            *stream,
+            batch,
+            |b| Request::Fetch(b, slots.to_vec()),
+            batch_reply,
+        )
     }
 
     /// The gates of the tracks `slots` of `batch` ([`Backend::gates`]); in a stream group,
@@ -157,17 +166,11 @@ impl SharedBackend {
             self.call(|b| b.gates(batch, slots, only_position, &mut out))?;
             return Ok(out);
         };
-        let owned = std::mem::replace(batch, TrackBatch::new(*batch.model()));
-        match meet.call(
-            *stream,
-            Request::Gates(owned, slots.to_vec(), only_position),
-        ) {
-            Reply::Gates(back, r) => {
-                *batch = back;
-                r
-            }
-            _ => Err(mismatch()),
-        }
+        let request = |b| Request::Gates(b, slots.to_vec(), only_position);
+        meet_batch(meet, *stream, batch, request, |r| match r {
+            Reply::Gates(back, r) => Some((back, r)),
+            _ => None,
+        })
     }
 
     /// IoU matrix of `a` against `b`, row-major ([`Backend::iou_matrix`]); in a stream group,
@@ -218,7 +221,7 @@ impl SharedBackend {
             Some((meet, stream)) => {
                 let owned = (matches.to_vec(), dets_tlwh.to_vec(), det_conf.to_vec());
                 let request = |b| Request::Update(b, owned);
-                meet_batch(meet, *stream, batch, request)?;
+                meet_batch(meet, *stream, batch, request, batch_reply)?;
             }
         }
         let reset = batch.reset_non_finite(matches, dets_tlwh);
@@ -253,20 +256,26 @@ impl SharedBackend {
 }
 
 /// Moves `batch` into the request `make` builds, waits at the rendezvous and puts the batch
-/// that comes back in its place.
-fn meet_batch(
+/// that comes back in its place; `open` takes the batch and the result out of the reply
+/// (`None`: not the reply asked for).
+fn meet_batch<T>(
     meet: &Rendezvous,
     stream: usize,
     batch: &mut TrackBatch,
     make: impl FnOnce(TrackBatch) -> Request,
-) -> Result<()> {
+    open: impl FnOnce(Reply) -> Option<(TrackBatch, Result<T>)>,
+) -> Result<T> {
     let owned = std::mem::replace(batch, TrackBatch::new(*batch.model()));
-    match meet.call(stream, make(owned)) {
-        Reply::Batch(back, r) => {
-            *batch = back;
-            r
-        }
-        _ => Err(mismatch()),
+    let (back, r) = open(meet.call(stream, make(owned))).ok_or_else(mismatch)?;
+    *batch = back;
+    r
+}
+
+/// [`meet_batch`]'s `open` for the calls that give back only their batch.
+fn batch_reply(r: Reply) -> Option<(TrackBatch, Result<()>)> {
+    match r {
+        Reply::Batch(back, r) => Some((back, r)),
+        _ => None,
     }
 }
 
