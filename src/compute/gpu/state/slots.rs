@@ -121,21 +121,12 @@ impl States {
             }
         }
         let got = submit_read(ctx, enc, &mut self.staging, &copies)?;
-        let floats = |b: &[u8]| le_words(b).map(f32::from_bits).collect::<Vec<f32>>();
         let mut out = vec![Fetched::default(); batches.len()];
         let mut got = got.iter();
         for &(b, _, _) in &ks {
-            let means = got.next().map(|g| floats(g)).unwrap_or_default();
-            out[b].0 = means
-                .chunks_exact(8)
-                .map(|c| c.try_into().unwrap_or([0.0; 8]))
-                .collect();
+            out[b].0 = got.next().map(|g| float_rows(g)).unwrap_or_default();
             if with_covs {
-                let covs = got.next().map(|g| floats(g)).unwrap_or_default();
-                out[b].1 = covs
-                    .chunks_exact(64)
-                    .map(|c| c.try_into().unwrap_or([0.0; 64]))
-                    .collect();
+                out[b].1 = got.next().map(|g| float_rows(g)).unwrap_or_default();
             }
         }
         Ok(out)
@@ -308,13 +299,17 @@ impl States {
             .collect::<Result<Vec<_>, GpuError>>()?;
         let got = submit_read(ctx, enc, &mut self.staging, &copies)?;
         for (&(b, _, _), bytes) in ks.iter().zip(&got) {
-            out[b] = le_words(bytes)
-                .map(f32::from_bits)
-                .collect::<Vec<f32>>()
-                .chunks_exact(10)
-                .map(|c| c.try_into().unwrap_or([f32::NAN; 10]))
-                .collect();
+            out[b] = float_rows(bytes);
         }
         Ok(out)
     }
+}
+
+/// Read-back bytes as rows of `N` floats (a means row, a covariance, a gate factor).
+fn float_rows<const N: usize>(bytes: &[u8]) -> Vec<[f32; N]> {
+    let floats: Vec<f32> = le_words(bytes).map(f32::from_bits).collect();
+    floats
+        .chunks_exact(N)
+        .map(|c| std::array::from_fn(|i| c[i]))
+        .collect()
 }
