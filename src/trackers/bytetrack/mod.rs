@@ -258,9 +258,7 @@ impl Tracker for ByteTrack {
             }
         }
         let batch = &mut self.store.batch;
-        timed(Phase::Predict, || {
-            kernels::predict_slots(&self.backend, batch, &pool)
-        })?;
+        timed(Phase::Predict, || self.backend.predict_slots(batch, &pool))?;
         if let (true, Some(warp)) = (self.config.cmc, input.warp) {
             for &s in pool.iter().chain(&unconfirmed) {
                 apply_warp(batch, s, &warp);

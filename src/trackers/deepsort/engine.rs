@@ -34,7 +34,6 @@ use crate::compute::SharedBackend;
 use crate::geometry::tlwh_to_xyxy;
 use crate::motion::cmc::warp_or_identity;
 use crate::motion::{CHI2INV95, MotionModel, TrackBatch, XyahParams, apply_warp};
-use crate::trackers::kernels;
 use crate::trackers::lifecycle::{Lifecycle, TrackState};
 use crate::trackers::phases::{Phase, timed};
 use crate::trackers::{AssociationMode, FrameInput, TrackOutput};
@@ -184,7 +183,7 @@ impl Engine {
             // The dense gating kernel reads the host's covariances (the sparse path asks the
             // backend for the gates alone).
             let slots: Vec<usize> = self.tracks.iter().map(|t| t.slot).collect();
-            kernels::fetch(&self.backend, &mut self.batch, &slots)
+            self.backend.fetch(&mut self.batch, &slots)
         })?;
         self.frame += 1;
         let assoc = timed(Phase::Assign, || self.associate(&dets))?;

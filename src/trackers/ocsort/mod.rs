@@ -39,7 +39,7 @@ use super::phases::{Phase, timed};
 use super::sort::{
     associate, associate_sparse, predicted_xyxy, rematch_sparse, retain_slots, state_is_valid,
 };
-use super::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker, kernels};
+use super::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker};
 use crate::association::assignment::{Solver, linear_sum_assignment};
 use crate::association::sparse::StageCost;
 use crate::compute::SharedBackend;
@@ -160,7 +160,7 @@ impl OcSort {
     /// `asso_func` similarity `dets x boxes`: IoU on the backend, the others on the host.
     fn similarity(&self, dets: &[[f32; 4]], boxes: &[[f32; 4]]) -> Result<Vec<f32>> {
         match self.cfg.asso_func {
-            AssoFunc::Iou => kernels::iou(&self.backend, dets, boxes, false),
+            AssoFunc::Iou => self.backend.iou_matrix(dets, boxes, false),
             f => Ok(f.matrix(dets, boxes)),
         }
     }
@@ -307,7 +307,7 @@ impl Tracker for OcSort {
             )?
         } else {
             let iou = timed(Phase::Costs, || {
-                kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)
+                self.backend.iou_matrix(&det_xyxy, &trk_xyxy, false)
             })?;
             let n = trk_xyxy.len();
             let cost = || {
@@ -368,7 +368,7 @@ impl Tracker for OcSort {
             .copied()
             .filter(|&t| self.tracks[t].freezes_on_miss())
             .collect();
-        kernels::fetch(&self.backend, &mut self.batch, &freezing)?;
+        self.backend.fetch(&mut self.batch, &freezing)?;
         for &t in &u_trks {
             self.tracks[t].miss(&self.batch, t);
         }

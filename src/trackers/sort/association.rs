@@ -19,7 +19,6 @@ use crate::Result;
 use crate::association::assignment::{Solver, linear_sum_assignment};
 use crate::association::sparse::{Entry, SparseCosts, unmatched};
 use crate::compute::SharedBackend;
-use crate::trackers::kernels;
 use crate::trackers::phases::{Phase, timed};
 
 /// Outcome of one SORT-style association between detections (rows) and tracks (columns).
@@ -129,7 +128,7 @@ fn overlap_costs(
     trk_xyxy: &[[f32; 4]],
     extra: impl Fn(usize, usize) -> f64,
 ) -> Result<(SparseCosts, Vec<f32>)> {
-    let pairs = kernels::iou_pairs(backend, det_xyxy, trk_xyxy, false)?;
+    let pairs = backend.iou_pairs(det_xyxy, trk_xyxy, false)?;
     let mut costs = SparseCosts::new(det_xyxy.len(), trk_xyxy.len());
     costs.entries = pairs
         .iter()

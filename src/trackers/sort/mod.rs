@@ -11,7 +11,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::phases::{Phase, timed};
-use super::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker, kernels};
+use super::{AssociationMode, FrameInput, StageSpec, TrackOutput, Tracker};
 use crate::association::assignment::Solver;
 use crate::association::sparse::StageCost;
 use crate::compute::SharedBackend;
@@ -158,7 +158,7 @@ impl Tracker for Sort {
             )?
         } else {
             let iou = timed(Phase::Costs, || {
-                kernels::iou(&self.backend, &det_xyxy, &trk_xyxy, false)
+                self.backend.iou_matrix(&det_xyxy, &trk_xyxy, false)
             })?;
             let cost = || iou.iter().map(|&v| -f64::from(v)).collect();
             associate(&iou, det_xyxy.len(), trk_xyxy.len(), thr, cost)?
