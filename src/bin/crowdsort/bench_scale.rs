@@ -40,8 +40,8 @@ pub struct BenchScaleArgs {
     #[arg(long)]
     pub frames: Option<u32>,
     /// Independent streams (cameras) per configuration, each with its own tracker and crowd of
-    /// `--objects` people, tracked together as a `StreamGroup` (on the GPU their predicts and
-    /// pair searches run as one batched call); times are per frame of all streams together
+    /// `--objects` people, tracked together as a `StreamGroup` (on the GPU each kind of their
+    /// backend calls runs as one batched call); times are per frame of all streams together
     /// (with several streams the phases overlap and are not split).
     #[arg(long, default_value_t = 1)]
     pub streams: usize,
@@ -163,19 +163,23 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
     let frames = frames_for(args, objects);
     let appearance = matches!(kind, TrackerKind::DeepSort | TrackerKind::StrongSort);
     let dim = if appearance { args.embedding_dim } else { 0 };
-    let mut sims = Vec::new();
-    for s in 0..args.streams {
-        let cfg = SynthConfig {
-            objects,
-            frames,
-            seed: args.seed.wrapping_add(s as u64),
-            camera: CameraMotion::None,
-            embedding_dim: dim,
-            ..SynthConfig::default()
-        };
-        sims.push((Simulator::new(&cfg)?, cfg.fps));
-    }
-    let fps = sims.first().map_or(30.0, |s| s.1);
+    // The streams' scenes differ only by their seed.
+    let scene = SynthConfig {
+        objects,
+        frames,
+        camera: CameraMotion::None,
+        embedding_dim: dim,
+        ..SynthConfig::default()
+    };
+    let mut sims = (0..args.streams)
+        .map(|s| {
+            Simulator::new(&SynthConfig {
+                seed: args.seed.wrapping_add(s as u64),
+                ..scene.clone()
+            })
+        })
+        .collect::<crowdsort::Result<Vec<_>>>()?;
+    let fps = scene.fps;
     let mut group = StreamGroup::new(&backend, args.streams, |b| build(kind, None, fps, b))?;
     // With several streams the phases run on the streams' threads and overlap (and include
     // the waits at the rendezvous): only the wall time per frame is reported then.
@@ -189,7 +193,7 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
         }
         let frames: Vec<_> = sims
             .iter_mut()
-            .map(|(sim, _)| sim.next_frame())
+            .map(Simulator::next_frame)
             .collect::<Option<_>>()
             .ok_or_else(|| anyhow!("the simulator ended before frame {f}"))?;
         let inputs: Vec<FrameInput<'_>> = frames
