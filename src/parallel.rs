@@ -54,8 +54,12 @@ pub fn threads() -> usize {
     })
 }
 
-/// Chunk length for `len` items: `len` itself when one thread should do it all.
+/// Chunk length for `len` items: `len` itself when one thread should do it all (one thread
+/// configured, or this thread a worker of an outer parallel loop).
 fn chunk_len(len: usize, min_chunk: usize) -> usize {
+    if WORKER.with(Cell::get) {
+        return len.max(1);
+    }
     let parts = threads().min(len / min_chunk.max(1)).max(1);
     len.div_ceil(parts).max(1)
 }

@@ -12,7 +12,7 @@
 //! candidate pairs alone (see [`super::sparse`]), so a dense crowd never builds the matrix.
 
 use super::assignment::{Pairs, Solver, linear_sum_assignment};
-use super::sparse::{Component, SparseCosts, unmatched};
+use super::sparse::{Component, Components, SparseCosts, unmatched};
 use crate::{Error, Result};
 
 /// Matched pairs, unmatched rows and unmatched columns of a cost-limited assignment.
@@ -62,9 +62,6 @@ pub fn assign_with_limit_sparse(
         )));
     }
     costs.check()?;
-    let mut sub = Vec::new();
-    let mut pairs = Vec::new();
-    let mut col_pos = vec![0usize; costs.cols];
     let below = SparseCosts {
         entries: costs
             .entries
@@ -74,22 +71,31 @@ pub fn assign_with_limit_sparse(
             .collect(),
         ..SparseCosts::new(costs.rows, costs.cols)
     };
-    let (alone, rest) = below.split_isolated();
-    let mut out: Vec<(usize, usize)> = alone
-        .iter()
-        .map(|e| (e.row as usize, e.col as usize))
-        .collect();
-    for comp in rest.components() {
-        extended(&comp, limit, &mut col_pos, &mut sub);
-        let n = comp.rows.len() + comp.cols.len();
-        solver.solve(&sub, n, n, &mut pairs)?;
-        out.extend(
-            pairs
-                .iter()
-                .filter(|&&(i, j)| i < comp.rows.len() && j < comp.cols.len())
-                .map(|&(i, j)| (comp.rows[i], comp.cols[j])),
-        );
+    let comps = Components::of(&below);
+    let mut out: Vec<(usize, usize)> = Vec::with_capacity(costs.rows.min(costs.cols));
+    let mut hard = Vec::new();
+    for (k, comp) in comps.iter().enumerate() {
+        if comp.is_isolated() {
+            out.push((comp.rows[0] as usize, comp.cols[0] as usize));
+        } else {
+            hard.push(k as u32);
+        }
     }
+    out.extend(
+        comps.solve_each(&hard, solver, |comp, solver, scratch, out| {
+            extended(comp, limit, &mut scratch.sub);
+            let (k, m) = (comp.rows.len(), comp.cols.len());
+            solver.solve(&scratch.sub, k + m, k + m, &mut scratch.pairs)?;
+            out.extend(
+                scratch
+                    .pairs
+                    .iter()
+                    .filter(|&&(i, j)| i < k && j < m)
+                    .map(|&(i, j)| (comp.rows[i] as usize, comp.cols[j] as usize)),
+            );
+            Ok(())
+        })?,
+    );
     out.sort_unstable();
     let (r, c) = unmatched(&out, costs.rows, costs.cols);
     Ok((out, r, c))
@@ -98,23 +104,18 @@ pub fn assign_with_limit_sparse(
 /// Writes into `out` lapjv's padded square matrix for one component: its candidate costs in
 /// the top-left block (`+inf`, never matched, where a pair is not a candidate), `limit / 2`
 /// in the off-diagonal blocks and `0` in the bottom-right one.
-fn extended(comp: &Component, limit: f64, col_pos: &mut [usize], out: &mut Vec<f64>) {
+fn extended(comp: Component<'_>, limit: f64, out: &mut Vec<f64>) {
     let (k, m) = (comp.rows.len(), comp.cols.len());
     let n = k + m;
-    for (j, &c) in comp.cols.iter().enumerate() {
-        col_pos[c] = j;
-    }
     out.clear();
     out.resize(n * n, limit / 2.0);
     for line in out.chunks_exact_mut(n).take(k) {
         line[..m].fill(f64::INFINITY);
     }
-    let mut r = 0;
-    for e in &comp.entries {
-        while comp.rows[r] != e.row as usize {
-            r += 1;
+    for i in 0..k {
+        for e in comp.row_entries(i) {
+            out[i * n + comp.col_pos(e.col)] = e.cost;
         }
-        out[r * n + col_pos[e.col as usize]] = e.cost;
     }
     for line in out.chunks_exact_mut(n).skip(k) {
         line[m..].fill(0.0);

@@ -15,9 +15,12 @@
 //! occur), and memory and time follow the number of candidate pairs and the size of the
 //! largest component instead of `rows x cols`.
 
-use super::assignment::{Pairs, Solver};
+use super::assignment::Solver;
 use crate::compute::SharedBackend;
 use crate::{Error, Result};
+
+mod components;
+pub use components::{Component, Components, Scratch};
 
 /// In [`AssociationMode::Auto`], stages of more pairs than this take the sparse path on every
 /// backend, and a stage whose sparse form deviates from the official code (OC-SORT's first
@@ -154,116 +157,51 @@ impl SparseCosts {
         Ok(())
     }
 
-    /// The entries that are the only candidate of both their row and their column (isolated
-    /// pairs, matched directly by every solver), and the others.
-    pub fn split_isolated(&self) -> (Vec<Entry>, SparseCosts) {
-        let (mut row_deg, mut col_deg) = (vec![0u32; self.rows], vec![0u32; self.cols]);
-        for e in &self.entries {
-            row_deg[e.row as usize] += 1;
-            col_deg[e.col as usize] += 1;
-        }
-        let (alone, rest): (Vec<Entry>, Vec<Entry>) = self
-            .entries
-            .iter()
-            .partition(|e| row_deg[e.row as usize] == 1 && col_deg[e.col as usize] == 1);
-        let rest = SparseCosts {
-            entries: rest,
-            ..Self::new(self.rows, self.cols)
-        };
-        (alone, rest)
-    }
-
-    /// The connected components of the candidate graph: for each, its rows and columns
-    /// (ascending) and its entries (in `(row, col)` order), components ordered by their
-    /// smallest node (rows before columns).
-    pub fn components(&self) -> Vec<Component> {
-        let n = self.rows + self.cols;
-        let mut parent: Vec<u32> = (0..n as u32).collect();
-        let mut used = vec![false; n];
-        for e in &self.entries {
-            let (r, c) = (e.row as usize, self.rows + e.col as usize);
-            used[r] = true;
-            used[c] = true;
-            let (a, b) = (find(&mut parent, r), find(&mut parent, c));
-            parent[a.max(b)] = a.min(b) as u32;
-        }
-        // Roots are the smallest node of each component (unions keep the smaller root).
-        let mut slot = vec![u32::MAX; n];
-        let mut out: Vec<Component> = Vec::new();
-        for node in (0..n).filter(|&v| used[v]) {
-            let root = find(&mut parent, node);
-            if slot[root] == u32::MAX {
-                slot[root] = out.len() as u32;
-                out.push(Component::default());
-            }
-            let comp = &mut out[slot[root] as usize];
-            if node < self.rows {
-                comp.rows.push(node);
-            } else {
-                comp.cols.push(node - self.rows);
-            }
-        }
-        for e in &self.entries {
-            let root = find(&mut parent, e.row as usize);
-            out[slot[root] as usize].entries.push(*e);
-        }
-        out
-    }
-
-    /// Min-cost assignment of every component on its dense sub-matrix, the pairs that are not
-    /// candidates costing `fill`; returns the assigned candidate pairs (sorted by row) with
-    /// their costs. Components of one pair are matched directly.
+    /// Min-cost assignment of every connected component of the candidate graph on its dense
+    /// sub-matrix, the pairs that are not candidates costing `fill`; returns the assigned
+    /// candidate pairs (sorted by row) with their costs. Components of one row or one column
+    /// (an isolated pair included) are matched directly; the others are solved over the
+    /// cores (see [`Components::solve_each`]).
     pub fn solve_components(&self, fill: f64, solver: &mut Solver) -> Result<Vec<Entry>> {
         self.check()?;
-        let (mut out, rest) = self.split_isolated();
-        let (mut sub, mut present, mut pairs) = (Vec::new(), Vec::new(), Pairs::new());
-        let mut col_pos = vec![0usize; self.cols];
-        for comp in rest.components() {
-            let (k, m) = (comp.rows.len(), comp.cols.len());
-            if k == 1 || m == 1 {
-                // One row or one column: the solver assigns it its cheapest pair (the lowest
-                // index among equal costs, as SciPy's scan does); every pair of such a
-                // component is a candidate, so the fill value never competes.
-                let best = comp.entries.iter().fold(None::<Entry>, |b, e| match b {
-                    Some(b) if b.cost <= e.cost => Some(b),
-                    _ => Some(*e),
-                });
-                out.extend(best);
-                continue;
-            }
-            for (j, &c) in comp.cols.iter().enumerate() {
-                col_pos[c] = j;
-            }
-            sub.clear();
-            sub.resize(k * m, fill);
-            present.clear();
-            present.resize(k * m, None);
-            let mut r = 0;
-            for e in &comp.entries {
-                while comp.rows[r] != e.row as usize {
-                    r += 1;
+        let comps = Components::of(self);
+        // Each row is assigned at most once: placing pairs by row sorts them in linear time.
+        let mut by_row: Vec<Option<Entry>> = vec![None; self.rows];
+        let mut hard = Vec::new();
+        for (k, comp) in comps.iter().enumerate() {
+            if comp.is_trivial() {
+                // The solver assigns such a component its cheapest pair; every pair of it is
+                // a candidate, so the fill value never competes.
+                if let Some(e) = comp.cheapest() {
+                    by_row[e.row as usize] = Some(e);
                 }
-                let at = r * m + col_pos[e.col as usize];
-                sub[at] = e.cost;
-                present[at] = Some(*e);
+            } else {
+                hard.push(k as u32);
             }
-            solver.solve(&sub, k, m, &mut pairs)?;
-            out.extend(pairs.iter().filter_map(|&(i, j)| present[i * m + j]));
         }
-        out.sort_unstable_by_key(|e| (e.row, e.col));
-        Ok(out)
+        let solved = comps.solve_each(&hard, solver, |comp, solver, scratch, out| {
+            let (k, m) = (comp.rows.len(), comp.cols.len());
+            scratch.sub.clear();
+            scratch.sub.resize(k * m, fill);
+            for i in 0..k {
+                for e in comp.row_entries(i) {
+                    scratch.sub[i * m + comp.col_pos(e.col)] = e.cost;
+                }
+            }
+            solver.solve(&scratch.sub, k, m, &mut scratch.pairs)?;
+            out.extend(
+                scratch
+                    .pairs
+                    .iter()
+                    .filter_map(|&(i, j)| comp.entry_at(i, j)),
+            );
+            Ok(())
+        })?;
+        for e in solved {
+            by_row[e.row as usize] = Some(e);
+        }
+        Ok(by_row.into_iter().flatten().collect())
     }
-}
-
-/// One connected component of a [`SparseCosts`] graph.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Component {
-    /// Rows of the component, ascending.
-    pub rows: Vec<usize>,
-    /// Columns of the component, ascending.
-    pub cols: Vec<usize>,
-    /// Its candidate pairs, in `(row, col)` order.
-    pub entries: Vec<Entry>,
 }
 
 /// Root of `x` in the union-find forest `parent`, halving paths on the way.

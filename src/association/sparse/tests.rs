@@ -1,5 +1,6 @@
 use super::*;
 use crate::association::assignment::linear_sum_assignment;
+use crate::association::limited::assign_with_limit_sparse;
 
 /// Deterministic splitmix64 values in `[0, 1)`.
 fn rng(state: &mut u64) -> f64 {
@@ -37,14 +38,17 @@ fn components_split_the_graph() {
             cost: 0.5,
         });
     }
-    let c = s.components();
+    let c = Components::of(&s);
     assert_eq!(c.len(), 2);
-    assert_eq!(
-        (c[0].rows.clone(), c[0].cols.clone()),
-        (vec![0, 2], vec![1])
-    );
-    assert_eq!((c[1].rows.clone(), c[1].cols.clone()), (vec![1], vec![0]));
-    assert_eq!(c[0].entries.len(), 2);
+    assert_eq!((c.get(0).rows, c.get(0).cols), (&[0, 2][..], &[1][..]));
+    assert_eq!((c.get(1).rows, c.get(1).cols), (&[1][..], &[0][..]));
+    let entries = |k: usize| c.get(k).entries().copied().collect::<Vec<_>>();
+    assert_eq!(entries(0), vec![s.entries[0], s.entries[2]]);
+    assert_eq!(entries(1), vec![s.entries[1]]);
+    assert_eq!(c.get(0).entry_at(1, 0), Some(s.entries[2]));
+    assert!(c.get(0).is_trivial() && !c.get(0).is_isolated() && c.get(1).is_isolated());
+    assert_eq!(c.iter().count(), 2);
+    assert!(Components::of(&SparseCosts::new(3, 3)).is_empty());
     assert_eq!(unmatched(&[(1, 0)], 4, 3), (vec![0, 2, 3], vec![1, 2]));
 }
 
@@ -192,4 +196,48 @@ fn auto_chooses_the_path_by_stage_cost_and_backend() {
     assert!(auto.sparse(&cpu, 2, 2, StageCost::Gated));
     assert!(!auto.sparse(&gpu, 500, 500, StageCost::Gated));
     assert!(auto.sparse(&gpu, 501, 500, StageCost::Gated));
+}
+
+#[test]
+fn many_components_solve_over_the_cores_as_one_at_a_time() {
+    // 3,000 dense blocks of 2-4 rows by 2-4 columns on the diagonal: every block is a
+    // component with a choice to make, enough of them for the solves to run over the cores.
+    // Each block solved alone (on the calling thread) must give the same pairs.
+    let (mut state, mut solver) = (5u64, Solver::new());
+    let mut whole = SparseCosts::new(0, 0);
+    let (mut want, mut want_limited) = (Vec::new(), Vec::new());
+    for _ in 0..3000 {
+        let k = 2 + (rng(&mut state) * 3.0) as usize;
+        let m = 2 + (rng(&mut state) * 3.0) as usize;
+        let block = random(&mut state, k, m, 1.0);
+        let (r0, c0) = (whole.rows as u32, whole.cols as u32);
+        let shift = |e: &Entry| Entry {
+            row: e.row + r0,
+            col: e.col + c0,
+            cost: e.cost,
+        };
+        want.extend(
+            block
+                .solve_components(0.0, &mut solver)
+                .unwrap()
+                .iter()
+                .map(shift),
+        );
+        let (pairs, _, _) = assign_with_limit_sparse(&block, -0.3, &mut solver).unwrap();
+        want_limited.extend(
+            pairs
+                .iter()
+                .map(|&(r, c)| (r + r0 as usize, c + c0 as usize)),
+        );
+        whole.entries.extend(block.entries.iter().map(shift));
+        whole.rows += k;
+        whole.cols += m;
+    }
+    assert_eq!(Components::of(&whole).len(), 3000);
+    assert!(Components::of(&whole).iter().all(|c| !c.is_trivial()));
+    assert_eq!(whole.solve_components(0.0, &mut solver).unwrap(), want);
+    let (pairs, rows, cols) = assign_with_limit_sparse(&whole, -0.3, &mut solver).unwrap();
+    assert_eq!(pairs, want_limited);
+    assert_eq!(rows.len() + pairs.len(), whole.rows);
+    assert_eq!(cols.len() + pairs.len(), whole.cols);
 }

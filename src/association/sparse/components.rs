@@ -1,0 +1,232 @@
+//! The connected components of a sparse candidate graph, in flat arrays (one allocation per
+//! field for the whole frame, not three per component), and the solves over them, spread
+//! over the cores.
+//!
+//! Components are found by union-find over the candidate pairs and numbered by their
+//! smallest node (rows before columns); a counting sort then lays out each component's
+//! rows and columns contiguously, ascending, and its pairs are read in place, row by row.
+//! Components are independent problems, so solving them on several threads in contiguous
+//! chunks and concatenating the results in component order gives the same pairs whatever
+//! the thread count (each component is solved by the same code on any thread).
+
+use super::{Entry, SparseCosts, find};
+use crate::Result;
+use crate::association::assignment::{Pairs, Solver};
+
+/// Components with a choice to make (more than one row and more than one column) below
+/// which a frame's solves stay on the calling thread: a thread costs about as much as a few
+/// hundred of the small solves a crowd's components need.
+const PARALLEL_MIN: usize = 512;
+
+/// The connected components of a [`SparseCosts`] graph (rows and columns without a
+/// candidate belong to none). A component's pairs are read in place from the graph's
+/// entries, row by row (every pair of a row is in its row's component), so they are never
+/// copied.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Components<'a> {
+    entries: &'a [Entry],
+    row_ptr: Vec<u32>,
+    rows: Vec<u32>,
+    row_start: Vec<u32>,
+    cols: Vec<u32>,
+    col_start: Vec<u32>,
+}
+
+/// One component of [`Components`]: its rows and columns (ascending) and its candidate
+/// pairs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Component<'a> {
+    /// Rows, ascending.
+    pub rows: &'a [u32],
+    /// Columns, ascending.
+    pub cols: &'a [u32],
+    entries: &'a [Entry],
+    row_ptr: &'a [u32],
+}
+
+impl<'a> Component<'a> {
+    /// The candidate pairs of row `rows[i]`, by column.
+    pub fn row_entries(&self, i: usize) -> &'a [Entry] {
+        let r = self.rows[i] as usize;
+        &self.entries[self.row_ptr[r] as usize..self.row_ptr[r + 1] as usize]
+    }
+
+    /// The candidate pairs, in `(row, col)` order.
+    pub fn entries(&self) -> impl Iterator<Item = &'a Entry> + '_ {
+        (0..self.rows.len()).flat_map(|i| self.row_entries(i))
+    }
+
+    /// The candidate pair at row position `i` and column position `j`, if there is one.
+    pub fn entry_at(&self, i: usize, j: usize) -> Option<Entry> {
+        let (row, col) = (self.row_entries(i), self.cols[j]);
+        row.get(row.partition_point(|e| e.col < col))
+            .filter(|e| e.col == col)
+            .copied()
+    }
+
+    /// Whether the component is one pair alone in its row and its column.
+    pub fn is_isolated(&self) -> bool {
+        self.rows.len() == 1 && self.cols.len() == 1
+    }
+
+    /// Position of column `col` within [`Component::cols`] (which must hold it).
+    pub fn col_pos(&self, col: u32) -> usize {
+        self.cols.partition_point(|&c| c < col)
+    }
+
+    /// Whether the component has no choice to make beyond its cheapest pair: one row or one
+    /// column (an isolated pair included).
+    pub fn is_trivial(&self) -> bool {
+        self.rows.len() == 1 || self.cols.len() == 1
+    }
+
+    /// Its cheapest pair, the first in `(row, col)` order among equal costs (as SciPy's scan
+    /// assigns a one-row or one-column matrix).
+    pub fn cheapest(&self) -> Option<Entry> {
+        self.entries().fold(None, |b, e| match b {
+            Some(b) if b.cost <= e.cost => Some(b),
+            _ => Some(*e),
+        })
+    }
+}
+
+impl<'a> Components<'a> {
+    /// The components of `costs`, whose entries must be sorted by `(row, col)` and in range
+    /// (see [`SparseCosts::check`]).
+    pub fn of(costs: &'a SparseCosts) -> Self {
+        let n = costs.rows + costs.cols;
+        let col_node = |c: u32| costs.rows + c as usize;
+        let mut parent: Vec<u32> = (0..n as u32).collect();
+        let mut used = vec![false; n];
+        for e in &costs.entries {
+            let (r, c) = (e.row as usize, col_node(e.col));
+            used[r] = true;
+            used[c] = true;
+            let (a, b) = (find(&mut parent, r), find(&mut parent, c));
+            parent[a.max(b)] = a.min(b) as u32;
+        }
+        // Numbering on first sight, in ascending node order, orders components by their
+        // smallest node whichever node is the root.
+        let mut id = vec![u32::MAX; n];
+        let mut count = 0u32;
+        for node in (0..n).filter(|&v| used[v]) {
+            let root = find(&mut parent, node);
+            if id[root] == u32::MAX {
+                id[root] = count;
+                count += 1;
+            }
+            id[node] = id[root];
+        }
+        let count = count as usize;
+        let row_ids = (0..costs.rows)
+            .filter(|&r| used[r])
+            .map(|r| (id[r], r as u32));
+        let (rows, row_start) = bucket(count, row_ids);
+        let col_ids = (0..costs.cols as u32)
+            .filter(|&c| used[col_node(c)])
+            .map(|c| (id[col_node(c)], c));
+        let (cols, col_start) = bucket(count, col_ids);
+        let mut row_ptr = vec![0u32; costs.rows + 1];
+        for e in &costs.entries {
+            row_ptr[e.row as usize + 1] += 1;
+        }
+        for r in 0..costs.rows {
+            row_ptr[r + 1] += row_ptr[r];
+        }
+        Self {
+            entries: &costs.entries,
+            row_ptr,
+            rows,
+            row_start,
+            cols,
+            col_start,
+        }
+    }
+
+    /// Number of components.
+    pub fn len(&self) -> usize {
+        self.row_start.len().saturating_sub(1)
+    }
+
+    /// Whether there is none (no candidate pair).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Component `k` (`k < len()`).
+    pub fn get(&self, k: usize) -> Component<'_> {
+        let range = |start: &[u32]| start[k] as usize..start[k + 1] as usize;
+        Component {
+            rows: &self.rows[range(&self.row_start)],
+            cols: &self.cols[range(&self.col_start)],
+            entries: self.entries,
+            row_ptr: &self.row_ptr,
+        }
+    }
+
+    /// The components in order.
+    pub fn iter(&self) -> impl Iterator<Item = Component<'_>> {
+        (0..self.len()).map(|k| self.get(k))
+    }
+
+    /// `solve(component, solver, scratch, out)` for each component of `ids`, the outputs
+    /// concatenated in the order of `ids`: on the calling thread with `solver` for fewer than
+    /// [`PARALLEL_MIN`] components, else over the cores in contiguous chunks (each with a
+    /// solver of its own). The first error, in `ids` order, is returned.
+    pub fn solve_each<T: Send>(
+        &self,
+        ids: &[u32],
+        solver: &mut Solver,
+        solve: impl Fn(Component<'_>, &mut Solver, &mut Scratch, &mut Vec<T>) -> Result<()> + Sync,
+    ) -> Result<Vec<T>> {
+        let run = |ids: &[u32], solver: &mut Solver| -> Result<Vec<T>> {
+            let (mut scratch, mut out) = (Scratch::default(), Vec::new());
+            for &k in ids {
+                solve(self.get(k as usize), solver, &mut scratch, &mut out)?;
+            }
+            Ok(out)
+        };
+        if ids.len() < PARALLEL_MIN {
+            return run(ids, solver);
+        }
+        let parts = crate::parallel::map_chunks(ids, PARALLEL_MIN / 2, |_, chunk| {
+            run(chunk, &mut Solver::new())
+        });
+        let mut out = Vec::new();
+        for part in parts {
+            out.extend(part?);
+        }
+        Ok(out)
+    }
+}
+
+/// Reusable buffers of one thread's component solves.
+#[derive(Debug, Default)]
+pub struct Scratch {
+    /// A component's dense sub-matrix.
+    pub sub: Vec<f64>,
+    /// The solver's assigned positions in it.
+    pub pairs: Pairs,
+}
+
+/// Counting sort of `(bucket, item)` into `buckets` contiguous runs (items keep their input
+/// order within a run): the items and the runs' starts (`buckets + 1` offsets).
+fn bucket<T: Copy + Default>(
+    buckets: usize,
+    items: impl Iterator<Item = (u32, T)> + Clone,
+) -> (Vec<T>, Vec<u32>) {
+    let mut start = vec![0u32; buckets + 1];
+    for (b, _) in items.clone() {
+        start[b as usize + 1] += 1;
+    }
+    for k in 0..buckets {
+        start[k + 1] += start[k];
+    }
+    let mut at = start.clone();
+    let mut out = vec![T::default(); start[buckets] as usize];
+    for (b, item) in items {
+        out[at[b as usize] as usize] = item;
+        at[b as usize] += 1;
+    }
+    (out, start)
+}
