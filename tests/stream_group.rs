@@ -193,14 +193,11 @@ fn a_group_on_the_gpu_equals_the_cpu_in_fewer_round_trips() {
             t_alone.readbacks,
             t_group.readbacks
         );
-        // The IoU trackers' frame is predict, pair search or matrix, update: all batched.
-        // The appearance trackers' gating and cosine calls still go one stream at a time.
-        let factor = match kind {
-            TrackerKind::DeepSort | TrackerKind::StrongSort => 1.1,
-            _ => 2.0,
-        };
+        // A frame is predict, pair search or matrix (the IoU trackers) or gates (the
+        // appearance trackers, which take the sparse path in a group), and update: all
+        // batched, so five streams cost at most half the round trips of five alone.
         assert!(
-            t_group.readbacks as f64 * factor <= t_alone.readbacks as f64,
+            t_group.readbacks as f64 * 2.0 <= t_alone.readbacks as f64,
             "{}: {} round trips grouped, {} alone",
             kind.name(),
             t_group.readbacks,

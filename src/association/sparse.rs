@@ -40,8 +40,10 @@ pub const CPU_IOU_DENSE_MAX_PAIRS: usize = 4096;
 pub enum StageCost {
     /// IoU or score-fused IoU: sparse above [`CPU_IOU_DENSE_MAX_PAIRS`] pairs on every backend.
     Iou,
-    /// Mahalanobis-gated motion and appearance costs: always sparse on the CPU; on a GPU dense
-    /// (the gating and cosine kernels) up to [`DENSE_MAX_PAIRS`].
+    /// Mahalanobis-gated motion and appearance costs: always sparse on the CPU and in a
+    /// stream group (whose gates are one batched call for all streams, where the dense
+    /// kernels would be a round trip per stream); on a lone GPU tracker dense (the gating and
+    /// cosine kernels) up to [`DENSE_MAX_PAIRS`].
     Gated,
     /// A stage whose sparse form deviates from the official code: dense up to
     /// [`DENSE_MAX_PAIRS`] on every backend.
@@ -53,8 +55,8 @@ pub enum StageCost {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum AssociationMode {
     /// By [`StageCost`]: IoU stages sparse above [`CPU_IOU_DENSE_MAX_PAIRS`] pairs on every
-    /// backend, gated appearance stages always on the CPU and above [`DENSE_MAX_PAIRS`] on a
-    /// GPU (where the dense matrices are kernels).
+    /// backend, gated appearance stages always on the CPU and in a stream group, and above
+    /// [`DENSE_MAX_PAIRS`] on a lone GPU tracker (where the dense matrices are kernels).
     #[default]
     Auto,
     /// Always the dense `tracks x detections` matrices.
@@ -78,7 +80,9 @@ impl AssociationMode {
             Self::Sparse => true,
             Self::Auto => match cost {
                 StageCost::Iou => pairs > CPU_IOU_DENSE_MAX_PAIRS,
-                StageCost::Gated => backend.is_cpu() || pairs > DENSE_MAX_PAIRS,
+                StageCost::Gated => {
+                    backend.is_cpu() || backend.is_grouped() || pairs > DENSE_MAX_PAIRS
+                }
                 StageCost::Official => pairs > DENSE_MAX_PAIRS,
             },
         }

@@ -196,6 +196,14 @@ fn auto_chooses_the_path_by_stage_cost_and_backend() {
     assert!(auto.sparse(&cpu, 2, 2, StageCost::Gated));
     assert!(!auto.sparse(&gpu, 500, 500, StageCost::Gated));
     assert!(auto.sparse(&gpu, 501, 500, StageCost::Gated));
+    // In a stream group the gated stages are sparse at any size (their gates are batched);
+    // the other stages choose as alone.
+    let (_meet, handles) = gpu.grouped(2);
+    let grouped = &handles[0];
+    assert!(auto.sparse(grouped, 1, 1, StageCost::Gated));
+    assert!(!auto.sparse(grouped, 64, 64, StageCost::Iou));
+    assert!(auto.sparse(grouped, 65, 64, StageCost::Iou));
+    assert!(!auto.sparse(grouped, 500, 500, StageCost::Official));
 }
 
 #[test]
