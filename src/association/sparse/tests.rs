@@ -40,6 +40,7 @@ fn components_split_the_graph() {
     }
     let c = Components::of(&s);
     assert_eq!(c.len(), 2);
+    assert!(!c.is_empty());
     assert_eq!((c.get(0).rows, c.get(0).cols), (&[0, 2][..], &[1][..]));
     assert_eq!((c.get(1).rows, c.get(1).cols), (&[1][..], &[0][..]));
     let entries = |k: usize| c.get(k).entries().copied().collect::<Vec<_>>();

@@ -273,13 +273,18 @@ impl Tracker for OcSort {
         }
         retain_slots(&mut self.batch, &mut self.tracks, &keep);
         let trk_xyxy = predicted_xyxy(&self.batch);
-        let last_xyxy: Vec<[f32; 4]> = self.tracks.iter().map(|t| t.last_xyxy()).collect();
-        let velocities: Vec<[f32; 2]> = self.tracks.iter().map(|t| t.velocity()).collect();
-        let previous: Vec<_> = self
-            .tracks
-            .iter()
-            .map(|t| t.previous_observation())
-            .collect();
+        // One pass over the tracks for what the rounds read of each.
+        let n = self.tracks.len();
+        let (mut last_xyxy, mut velocities, mut previous) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for t in &self.tracks {
+            last_xyxy.push(t.last_xyxy());
+            velocities.push(t.velocity());
+            previous.push(t.previous_observation());
+        }
 
         // First round: IoU + OCM against the Kalman predictions.
         let det_xyxy: Vec<[f32; 4]> = high.iter().map(|&i| tlwh_to_xyxy(dets.tlwh[i])).collect();

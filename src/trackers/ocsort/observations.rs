@@ -69,7 +69,9 @@ struct ReUpdate {
     history_len: usize,
     /// Last non-missing measurement (xysr) and its index in the history.
     last: Option<([f32; 4], usize)>,
-    frozen: Option<Frozen>,
+    /// Boxed: only a lost track holds one, and inline it would be three quarters of every
+    /// track's size (the per-frame passes over a crowd's tracks read them all).
+    frozen: Option<Box<Frozen>>,
 }
 
 impl ReUpdate {
@@ -77,11 +79,11 @@ impl ReUpdate {
     fn miss(&mut self, batch: &TrackBatch, slot: usize) {
         self.history_len += 1;
         if self.observed {
-            self.frozen = Some(Frozen {
+            self.frozen = Some(Box::new(Frozen {
                 mean: *batch.mean(slot),
                 cov: *batch.cov(slot),
                 history_len: self.history_len,
-            });
+            }));
         }
         self.observed = false;
     }
