@@ -56,6 +56,19 @@ fn examples_and_errors() {
         assign_with_limit(&cost, 2, 3, f64::INFINITY).unwrap().0,
         vec![(0, 1), (1, 0)]
     );
+    // An empty side, with an infinite limit too, leaves the other side unmatched.
+    for limit in [f64::INFINITY, f64::NEG_INFINITY] {
+        let none = (vec![], vec![], vec![0, 1]);
+        assert_eq!(assign_with_limit(&[], 0, 2, limit).unwrap(), none);
+        let none = (vec![], vec![0, 1, 2], vec![]);
+        assert_eq!(assign_with_limit(&[], 3, 0, limit).unwrap(), none);
+    }
+    // The sparse form refuses an infinite limit only on a problem with both sides.
+    let mut solver = Solver::new();
+    let inf = f64::INFINITY;
+    assert!(assign_with_limit_sparse(&SparseCosts::new(0, 2), inf, &mut solver).is_ok());
+    assert!(assign_with_limit_sparse(&SparseCosts::new(2, 0), inf, &mut solver).is_ok());
+    assert!(assign_with_limit_sparse(&SparseCosts::new(2, 2), inf, &mut solver).is_err());
 }
 
 #[test]
