@@ -1,4 +1,5 @@
 use super::*;
+use crate::association::sparse::Entry;
 
 /// Deterministic splitmix64 values in `[0, 1)`.
 fn rng(state: &mut u64) -> f64 {
@@ -69,6 +70,19 @@ fn examples_and_errors() {
     assert!(assign_with_limit_sparse(&SparseCosts::new(0, 2), inf, &mut solver).is_ok());
     assert!(assign_with_limit_sparse(&SparseCosts::new(2, 0), inf, &mut solver).is_ok());
     assert!(assign_with_limit_sparse(&SparseCosts::new(2, 2), inf, &mut solver).is_err());
+    // A pair costing exactly the limit is never matched (lapjv's `cost < limit`).
+    let mut at = SparseCosts::new(1, 1);
+    at.entries.push(Entry {
+        row: 0,
+        col: 0,
+        cost: 0.5,
+    });
+    let none = (vec![], vec![0], vec![0]);
+    assert_eq!(
+        assign_with_limit_sparse(&at, 0.5, &mut solver).unwrap(),
+        none
+    );
+    assert_eq!(assign_with_limit(&[0.5], 1, 1, 0.5).unwrap(), none);
 }
 
 #[test]
