@@ -112,11 +112,7 @@ fn extended(comp: Component<'_>, limit: f64, out: &mut Vec<f64>) {
     for line in out.chunks_exact_mut(n).take(k) {
         line[..m].fill(f64::INFINITY);
     }
-    for i in 0..k {
-        for e in comp.row_entries(i) {
-            out[i * n + comp.col_pos(e.col)] = e.cost;
-        }
-    }
+    comp.scatter_costs(out, n);
     for line in out.chunks_exact_mut(n).skip(k) {
         line[m..].fill(0.0);
     }

@@ -187,11 +187,7 @@ impl SparseCosts {
             let (k, m) = (comp.rows.len(), comp.cols.len());
             scratch.sub.clear();
             scratch.sub.resize(k * m, fill);
-            for i in 0..k {
-                for e in comp.row_entries(i) {
-                    scratch.sub[i * m + comp.col_pos(e.col)] = e.cost;
-                }
-            }
+            comp.scatter_costs(&mut scratch.sub, m);
             solver.solve(&scratch.sub, k, m, &mut scratch.pairs)?;
             out.extend(
                 scratch

@@ -69,9 +69,14 @@ impl<'a> Component<'a> {
         self.rows.len() == 1 && self.cols.len() == 1
     }
 
-    /// Position of column `col` within [`Component::cols`] (which must hold it).
-    pub fn col_pos(&self, col: u32) -> usize {
-        self.cols.partition_point(|&c| c < col)
+    /// Writes each candidate's cost into the row-major sub-matrix `out` (rows `stride` long)
+    /// at its row and column positions within [`Component::rows`] and [`Component::cols`].
+    pub fn scatter_costs(&self, out: &mut [f64], stride: usize) {
+        for i in 0..self.rows.len() {
+            for e in self.row_entries(i) {
+                out[i * stride + self.cols.partition_point(|&c| c < e.col)] = e.cost;
+            }
+        }
     }
 
     /// Whether the component has no choice to make beyond its cheapest pair: one row or one
