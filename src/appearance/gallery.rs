@@ -40,6 +40,17 @@ fn normalized(feature: &[f32]) -> Vec<f32> {
     v
 }
 
+/// StrongSORT's EMA step on `e`: `alpha * e + (1 - alpha) * new`, then L2-normalised (the
+/// arithmetic of [`crate::compute::Backend::ema_update`], so both give the same bits).
+fn blend(e: &mut [f32], new: &[f32], alpha: f32) {
+    let beta = 1.0 - alpha;
+    for (x, n) in e.iter_mut().zip(new) {
+        *x = alpha * *x + beta * n;
+    }
+    let dim = e.len();
+    l2_normalize(e, dim);
+}
+
 impl Gallery {
     /// A gallery holding the (normalised) embedding of the detection that started the track.
     pub fn new(kind: GalleryKind, feature: &[f32]) -> Self {
@@ -72,15 +83,35 @@ impl Gallery {
                 }
             }
             GalleryKind::Ema { alpha } => match self.samples.back_mut() {
-                Some(e) if e.len() == new.len() => {
-                    for (x, n) in e.iter_mut().zip(&new) {
-                        *x = alpha * *x + (1.0 - alpha) * n;
-                    }
-                    let dim = e.len();
-                    l2_normalize(e, dim);
-                }
+                Some(e) if e.len() == new.len() => blend(e, &new, alpha),
                 _ => self.samples = VecDeque::from([new]),
             },
+        }
+    }
+
+    /// As [`Gallery::push_normalized`] for a borrowed row, allocating nothing once the
+    /// gallery is full: a full bank reuses the buffer of the embedding it drops, and an EMA
+    /// embedding of the row's length is blended in place. An EMA embedding of another length
+    /// restarts from zeros, as the backend's EMA update treats it (so the sparse and dense
+    /// paths keep the same bits).
+    pub fn push_normalized_row(&mut self, new: &[f32]) {
+        match self.kind {
+            GalleryKind::Bank { budget: Some(b) } if self.samples.len() >= b.max(1) => {
+                if let Some(mut oldest) = self.samples.pop_front() {
+                    oldest.clear();
+                    oldest.extend_from_slice(new);
+                    self.push_normalized(oldest);
+                }
+            }
+            GalleryKind::Ema { alpha } => match self.samples.back_mut() {
+                Some(e) if e.len() == new.len() => blend(e, new, alpha),
+                _ => {
+                    let mut e = vec![0.0; new.len()];
+                    blend(&mut e, new, alpha);
+                    self.samples = VecDeque::from([e]);
+                }
+            },
+            GalleryKind::Bank { .. } => self.push_normalized(new.to_vec()),
         }
     }
 
@@ -153,6 +184,45 @@ mod tests {
         assert!((e[0] - 0.9 / n).abs() < 1e-6 && (e[1] - 0.1 / n).abs() < 1e-6);
         assert!((e.iter().map(|v| v * v).sum::<f32>() - 1.0).abs() < 1e-6);
         assert!((g.distance(&[1.0, 0.0]) - (1.0 - 0.9 / n)).abs() < 1e-6);
+    }
+
+    #[test]
+    fn pushing_a_borrowed_row_equals_pushing_an_owned_one() {
+        let rows: Vec<Vec<f32>> = (0..7)
+            .map(|k| normalized(&[k as f32 - 3.0, 1.5, (k * k) as f32 * 0.1]))
+            .collect();
+        let kinds = [
+            GalleryKind::Bank { budget: Some(3) },
+            GalleryKind::Bank { budget: Some(0) },
+            GalleryKind::Bank { budget: None },
+            GalleryKind::Ema { alpha: 0.9 },
+        ];
+        for kind in kinds {
+            let mut owned = Gallery::from_normalized(kind, rows[0].clone());
+            let mut borrowed = owned.clone();
+            for (k, r) in rows.iter().enumerate().skip(1) {
+                owned.push_normalized(r.clone());
+                borrowed.push_normalized_row(r);
+                assert_eq!(borrowed, owned, "{kind:?} after {k} rows");
+            }
+        }
+        assert_eq!(
+            Gallery::from_normalized(kinds[0], rows[0].clone()).len(),
+            1,
+            "a new bank holds its first row"
+        );
+        // An EMA embedding of another length restarts from zeros, as the backend's EMA does
+        // (for some rows that differs in the last bits from taking the row as it is).
+        let mut copies = 0;
+        for r in &rows {
+            let mut g = Gallery::from_normalized(GalleryKind::Ema { alpha: 0.9 }, vec![1.0, 0.0]);
+            g.push_normalized_row(r);
+            let mut want = vec![0.0; 3];
+            crate::compute::cpu::ema_update(&mut want, &[0], r, 3, 0.9);
+            assert_eq!(g.samples().collect::<Vec<_>>(), [want.as_slice()]);
+            copies += usize::from(want == *r);
+        }
+        assert!(copies < rows.len(), "a restart is not a copy of the row");
     }
 
     #[test]

@@ -2,12 +2,14 @@
 //! its tracker (score and height filters, in its non-maximum suppression order) with their
 //! embeddings L2-normalised, and the galleries' update with the matched embeddings (appended
 //! to DeepSORT's bank, or blended into StrongSORT's EMA embedding). On the sparse path the
-//! appearance costs are computed on the host, so the normalisation and the EMA run there too.
+//! appearance costs are computed on the host, so the normalisation and the EMA run there too,
+//! row by row into each gallery.
 
 use super::super::appearance::{ema_row, rows};
 use super::super::nms::nms_order;
 use super::{Engine, FrameDets};
 use crate::appearance::GalleryKind;
+use crate::association::cost::l2_normalize;
 use crate::association::sparse::StageCost;
 use crate::compute::{Backend, CpuBackend};
 use crate::trackers::FrameInput;
@@ -109,8 +111,20 @@ impl Engine {
         feats: &mut Vec<f32>,
         g: &mut Vec<f32>,
     ) -> Result<()> {
-        self.gathered(dets, matches.iter().map(|m| m.1), feats)?;
         let dim = dets.dim;
+        if dets.sparse {
+            // On the host each matched row is normalised again and goes into its gallery in
+            // place (the same arithmetic as the batched calls below, without their copies).
+            g.clear();
+            g.resize(dim, 0.0);
+            for &(k, d) in matches {
+                g.copy_from_slice(&dets.features[d * dim..(d + 1) * dim]);
+                l2_normalize(g, dim);
+                self.tracks[k].gallery.push_normalized_row(g);
+            }
+            return Ok(());
+        }
+        self.gathered(dets, matches.iter().map(|m| m.1), feats)?;
         match self.params.gallery {
             GalleryKind::Bank { .. } => {
                 for (&(k, _), f) in matches.iter().zip(rows(feats, dim)) {
