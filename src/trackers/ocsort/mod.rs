@@ -30,6 +30,7 @@
 
 mod association;
 mod observations;
+mod recent;
 
 pub use association::AssoFunc;
 

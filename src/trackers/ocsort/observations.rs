@@ -8,10 +8,9 @@
 //!   its filter goes back to the state saved at the first missed frame and is re-updated along
 //!   a linear virtual trajectory between the two real observations.
 
-use std::collections::VecDeque;
-
 use glam::Mat3;
 
+use super::recent::Recent;
 use crate::geometry::{tlwh_to_xysr, tlwh_to_xyxy, xysr_to_tlwh};
 use crate::motion::cmc::warp_tlwh;
 use crate::motion::kalman::{CovUpdate, correct};
@@ -161,7 +160,7 @@ pub(crate) struct OcTrack {
     age: u32,
     last: Option<Observation>,
     /// Recent observations by age, ascending; the most recent one is never dropped.
-    recent: VecDeque<(u32, Observation)>,
+    recent: Recent,
     velocity: Option<[f32; 2]>,
     delta_t: u32,
     oru: ReUpdate,
@@ -183,7 +182,7 @@ impl OcTrack {
             score: det.score,
             age: 0,
             last: None,
-            recent: VecDeque::new(),
+            recent: Recent::default(),
             velocity: None,
             delta_t,
             oru: ReUpdate::default(),
@@ -207,11 +206,7 @@ impl OcTrack {
             let w = tlwh_to_xysr(warp_tlwh(warp, xysr_to_tlwh(z))?);
             w.iter().all(|v| v.is_finite()).then_some(w)
         };
-        for o in self
-            .last
-            .iter_mut()
-            .chain(self.recent.iter_mut().map(|(_, o)| o))
-        {
+        for o in self.last.iter_mut().chain(self.recent.observations_mut()) {
             if let Some(b) = warp_tlwh(warp, o.tlwh) {
                 o.tlwh = b;
             }
@@ -238,14 +233,17 @@ impl OcTrack {
         self.last.map_or(PLACEHOLDER_XYXY, |o| o.xyxy())
     }
 
-    /// `k_previous_obs`: the oldest observation among the last `delta_t` ages, else the most
-    /// recent one; `None` without observations.
+    /// `k_previous_obs`: the oldest observation among the last `delta_t` ages (`age - delta_t`
+    /// to `age - 1`), else the most recent one; `None` without observations. The official code
+    /// looks the ages up one by one from the oldest; the keys ascend, so the first key in that
+    /// range, in one pass, is the same observation.
     pub fn previous_observation(&self) -> Option<Observation> {
-        (1..=self.delta_t)
-            .rev()
-            .filter_map(|dt| self.age.checked_sub(dt))
-            .find_map(|a| self.recent.iter().find(|(k, _)| *k == a).map(|(_, o)| *o))
-            .or_else(|| self.recent.back().map(|(_, o)| *o))
+        let age = u64::from(self.age);
+        self.recent
+            .iter()
+            .find(|(k, _)| u64::from(*k) < age && u64::from(*k) + u64::from(self.delta_t) >= age)
+            .or_else(|| self.recent.back())
+            .map(|(_, o)| *o)
     }
 
     /// Associates `det` with the track this frame; the caller runs the Kalman update with it
@@ -256,15 +254,10 @@ impl OcTrack {
             self.velocity = Some(speed_direction(from.xyxy(), det.xyxy()));
         }
         self.last = Some(det);
-        self.recent.push_back((self.age, det));
-        while self.recent.len() > 1
-            && self
-                .recent
-                .front()
-                .is_some_and(|(k, _)| k + self.delta_t < self.age)
-        {
-            self.recent.pop_front();
-        }
+        // Only the ages `k_previous_obs` can still read are kept (`k + delta_t >= age`); the
+        // newest observation always is.
+        let oldest = self.age.saturating_sub(self.delta_t);
+        self.recent.push((self.age, det), oldest);
         self.time_since_update = 0;
         self.hit_streak += 1;
         self.score = det.score;
@@ -288,5 +281,79 @@ impl OcTrack {
             Some(o) => o.tlwh,
             None => batch.tlwh(slot),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::collections::BTreeMap;
+
+    use super::*;
+    use crate::motion::MotionModel;
+
+    /// The official `k_previous_obs` over every observation the track ever made, by age.
+    fn official(all: &BTreeMap<u32, Observation>, age: u32, delta_t: u32) -> Option<Observation> {
+        (1..=delta_t)
+            .rev()
+            .filter_map(|dt| age.checked_sub(dt))
+            .find_map(|a| all.get(&a).copied())
+            .or_else(|| all.values().next_back().copied())
+    }
+
+    #[test]
+    fn previous_observation_is_the_official_lookup() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 33) as f32 / (1u64 << 31) as f32
+        };
+        let mut checked = [0usize; 2];
+        for delta_t in [1, 2, 3, 5, 8] {
+            for run in 0..30 {
+                let first = [100.0, 50.0, 20.0, 40.0];
+                let mut batch = TrackBatch::new(MotionModel::Xysr);
+                batch.push(first);
+                let mut t = OcTrack::new(
+                    1,
+                    Observation {
+                        tlwh: first,
+                        score: 0.9,
+                    },
+                    delta_t,
+                );
+                let mut all = BTreeMap::new();
+                // Runs differ in how often the track is seen (10% to 97% of its frames).
+                let seen = 0.1 + 0.03 * run as f32;
+                for f in 0..60 {
+                    t.predict();
+                    batch.predict(0);
+                    let want = official(&all, t.age, delta_t);
+                    assert_eq!(
+                        t.previous_observation(),
+                        want,
+                        "delta_t {delta_t} run {run} frame {f}"
+                    );
+                    checked[usize::from(want.is_some())] += 1;
+                    if next() < seen {
+                        let tlwh = [100.0 + f as f32 + next(), 50.0, 20.0, 40.0 + next()];
+                        let o = Observation {
+                            tlwh,
+                            score: next(),
+                        };
+                        t.observe(&mut batch, 0, o);
+                        all.insert(t.age, o);
+                    } else {
+                        t.miss(&batch, 0);
+                    }
+                    assert!(
+                        t.observations() <= delta_t as usize + 1,
+                        "only the recent are kept"
+                    );
+                }
+            }
+        }
+        assert!(checked[0] > 0 && checked[1] > 1000, "{checked:?}");
     }
 }
