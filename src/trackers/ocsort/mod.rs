@@ -323,10 +323,13 @@ impl Tracker for OcSort {
             associate(&iou, det_xyxy.len(), n, thr, cost)?
         };
         // `(track, detection)` pairs whose Kalman update runs on the backend after the rounds.
-        let mut updates = Vec::new();
-        for &(d, t) in &first.matches {
-            self.tracks[t].observe(&mut self.batch, t, obs(high[d]));
-            updates.push((t, high[d]));
+        let mut updates: Vec<(usize, usize)> =
+            first.matches.iter().map(|&(d, t)| (t, high[d])).collect();
+        // Observed in track order (each touches its own track alone), so that a crowd's
+        // tracks are walked through memory in order.
+        updates.sort_unstable();
+        for &(t, d) in &updates {
+            self.tracks[t].observe(&mut self.batch, t, obs(d));
         }
         let mut u_dets = first.unmatched_dets;
         let mut u_trks = first.unmatched_tracks;
