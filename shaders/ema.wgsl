@@ -1,6 +1,8 @@
 // StrongSORT (Du 2023) appearance EMA: `g = alpha * g + (1 - alpha) * f`, then the row is
-// L2-normalised as in `crowdsort::association::cost::l2_normalize` (same summation order).
-// One thread per gallery row.
+// L2-normalised by `normalize_row` of `norm_common.wgsl` (prepended when built), as
+// `crowdsort::association::cost::l2_normalize` does. One thread per gallery row; the gallery
+// is the `rows` binding.
+// requires: norm_common.wgsl
 
 struct Params {
     n: u32,
@@ -14,29 +16,8 @@ struct Params {
 }
 
 @group(0) @binding(0) var<uniform> params: Params;
-@group(0) @binding(1) var<storage, read_write> gallery: array<f32>;
+@group(0) @binding(1) var<storage, read_write> rows: array<f32>;
 @group(0) @binding(2) var<storage, read> feats: array<f32>;
-
-// The squared norm of the row at `o`, summed in the order of `association::cost::dot` (as
-// `cosine.wgsl`'s `dot_rows`): lanes k mod 8 over the whole blocks of 8, combined as
-// ((l0+l4)+(l2+l6))+((l1+l5)+(l3+l7)), then the leftover squares in index order.
-fn norm2(o: u32) -> f32 {
-    let whole = params.dim / 8u * 8u;
-    var lo = vec4<f32>(0.0);
-    var hi = vec4<f32>(0.0);
-    for (var k = 0u; k < whole; k += 8u) {
-        let x0 = vec4<f32>(gallery[o + k], gallery[o + k + 1u], gallery[o + k + 2u], gallery[o + k + 3u]);
-        let x1 = vec4<f32>(gallery[o + k + 4u], gallery[o + k + 5u], gallery[o + k + 6u], gallery[o + k + 7u]);
-        lo += x0 * x0;
-        hi += x1 * x1;
-    }
-    let s = lo + hi;
-    var d = (s.x + s.z) + (s.y + s.w);
-    for (var k = whole; k < params.dim; k++) {
-        d += gallery[o + k] * gallery[o + k];
-    }
-    return d;
-}
 
 @compute @workgroup_size(64)
 fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -48,12 +29,7 @@ fn main(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) 
     let alpha = params.f0;
     let beta = 1.0 - alpha;
     for (var k = 0u; k < params.dim; k++) {
-        gallery[o + k] = alpha * gallery[o + k] + beta * feats[o + k];
+        rows[o + k] = alpha * rows[o + k] + beta * feats[o + k];
     }
-    let n = sqrt(norm2(o));
-    if (n > 0.0 && n <= 3.40282347e38) {
-        for (var k = 0u; k < params.dim; k++) {
-            gallery[o + k] = gallery[o + k] / n;
-        }
-    }
+    normalize_row(o);
 }

@@ -1,8 +1,8 @@
 //! Every `shaders/*.wgsl` is parsed and validated by naga (no device needed), composed as the
 //! library builds it (the sources its `// requires:` lines name first). A shared source that
-//! reads the bindings of the shaders including it (`gate_common.wgsl`) is validated inside
-//! those compositions. The folder is listed at run time, so new shaders are covered
-//! automatically.
+//! reads the bindings of the shaders including it (`gate_common.wgsl`, `norm_common.wgsl`) is
+//! validated inside those compositions. The folder is listed at run time, so new shaders are
+//! covered automatically.
 
 use std::path::Path;
 
@@ -60,6 +60,8 @@ fn every_shader_parses_and_validates() {
             "gate_factor.wgsl",
             crowdsort::compute::gpu::GATE_FACTOR_WGSL,
         ),
+        ("l2norm.wgsl", crowdsort::compute::gpu::L2NORM_WGSL),
+        ("ema.wgsl", crowdsort::compute::gpu::EMA_WGSL),
     ] {
         let (_, src) = composed
             .iter()
@@ -79,6 +81,7 @@ fn every_shader_parses_and_validates() {
         "kalman_predict.wgsl",
         "kalman_update.wgsl",
         "l2norm.wgsl",
+        "norm_common.wgsl",
         "state_copy.wgsl",
     ] {
         assert!(names.iter().any(|n| n == want), "missing {want}: {names:?}");

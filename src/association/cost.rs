@@ -70,8 +70,8 @@ pub fn fused(cost: f32, score: f32) -> f32 {
 }
 
 /// Scale every `dim`-long row to unit L2 norm in place, the squared norm summed as [`dot`]
-/// sums (so `shaders/l2norm.wgsl` and `shaders/ema.wgsl` repeat it exactly). All-zero (or
-/// non-finite norm) rows are left unchanged. A trailing partial row is ignored.
+/// sums (`shaders/norm_common.wgsl`, shared by the L2 and EMA kernels, repeats it exactly).
+/// All-zero (or non-finite norm) rows are left unchanged. A trailing partial row is ignored.
 pub fn l2_normalize(rows: &mut [f32], dim: usize) {
     if dim == 0 {
         return;
@@ -106,9 +106,8 @@ pub fn cosine_distance(a: &[f32], b: &[f32], dim: usize) -> Vec<f32> {
 pub const DOT_LANES: usize = 8;
 
 /// The dot product of `a` and `b` (the shorter length) in a fixed order that the compiler can
-/// vectorise and `shaders/cosine.wgsl` (and the norms of `l2norm.wgsl`, `ema.wgsl`) repeat
-/// exactly: lane `l` sums the products at
-/// `k = l mod 8` over the whole blocks of 8, the lanes are combined as
+/// vectorise and `shaders/cosine.wgsl` (and the norms of `norm_common.wgsl`) repeat
+/// exactly: lane `l` sums the products at `k = l mod 8` over the whole blocks of 8, the lanes are combined as
 /// `((l0 + l4) + (l2 + l6)) + ((l1 + l5) + (l3 + l7))`, then the leftover products are added
 /// in index order.
 pub fn dot(a: &[f32], b: &[f32]) -> f32 {

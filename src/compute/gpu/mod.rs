@@ -49,7 +49,9 @@ pub use devbuf::TransferCounts;
 pub use frames::DeviceFrame;
 pub(crate) use frames::FrameRing;
 pub(crate) use pipelines::pipeline;
-pub use pipelines::{GATE_FACTOR_WGSL, GATING_WGSL, IOU_PAIRS_WGSL, IOU_WGSL};
+pub use pipelines::{
+    EMA_WGSL, GATE_FACTOR_WGSL, GATING_WGSL, IOU_PAIRS_WGSL, IOU_WGSL, L2NORM_WGSL,
+};
 pub(crate) use resident::{Resident, le_words, padded};
 
 use std::time::Instant;

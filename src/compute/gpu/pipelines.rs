@@ -31,6 +31,19 @@ pub const GATE_FACTOR_WGSL: &str = concat!(
     include_str!("../../../shaders/gate_factor.wgsl")
 );
 
+/// `shaders/l2norm.wgsl` as built, after `norm_common.wgsl` (the row normalisation it shares
+/// with `ema.wgsl`).
+pub const L2NORM_WGSL: &str = concat!(
+    include_str!("../../../shaders/norm_common.wgsl"),
+    include_str!("../../../shaders/l2norm.wgsl")
+);
+
+/// `shaders/ema.wgsl` as built, after `norm_common.wgsl`.
+pub const EMA_WGSL: &str = concat!(
+    include_str!("../../../shaders/norm_common.wgsl"),
+    include_str!("../../../shaders/ema.wgsl")
+);
+
 /// One cached pipeline per kernel entry point.
 pub(crate) struct Pipelines {
     /// `kalman_predict.wgsl`: xyah / xysr predict over all (concatenated) tracks.
@@ -108,18 +121,8 @@ impl Pipelines {
             iou: pipeline(device, "iou", IOU_WGSL, "main"),
             cosine: pipeline(device, "cosine", cosine, "matrix"),
             min_bank: pipeline(device, "min_bank", cosine, "min_bank"),
-            l2norm: pipeline(
-                device,
-                "l2norm",
-                include_str!("../../../shaders/l2norm.wgsl"),
-                "main",
-            ),
-            ema: pipeline(
-                device,
-                "ema",
-                include_str!("../../../shaders/ema.wgsl"),
-                "main",
-            ),
+            l2norm: pipeline(device, "l2norm", L2NORM_WGSL, "main"),
+            ema: pipeline(device, "ema", EMA_WGSL, "main"),
         };
         match pollster::block_on(scope.pop()) {
             Some(e) => Err(GpuError::Shader(e.to_string())),
