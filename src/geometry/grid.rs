@@ -260,6 +260,56 @@ mod tests {
     }
 
     #[test]
+    fn queries_visit_only_the_cells_they_cover() {
+        // A 20 x 20 lattice of 10 x 10 boxes, 20 apart: cells of 10 (the mean extent; 40 x 40
+        // cells is within the budget of 4 a box), so box (i, j) is binned in cells 2i and 2i + 1
+        // of each axis (its far edge lies on a cell boundary). Candidates beyond the queried
+        // cells would not change a result (costs are exact) but would undo the grid, so the
+        // sets are asserted exactly.
+        // Its origin is (1000, 500); the queries below are given relative to it.
+        let (ox, oy) = (1000.0, 500.0);
+        let lattice: Vec<[f32; 4]> = (0..400)
+            .map(|k| {
+                let (x, y) = (ox + (k % 20) as f32 * 20.0, oy + (k / 20) as f32 * 20.0);
+                [x, y, x + 10.0, y + 10.0]
+            })
+            .collect();
+        let g = BoxGrid::new(&lattice);
+        let found = |r: [f32; 4], margin: f32| {
+            let mut out = Vec::new();
+            g.query(
+                &[r[0] + ox, r[1] + oy, r[2] + ox, r[3] + oy],
+                margin,
+                &mut out,
+            );
+            out
+        };
+        let at = |i: u32, j: u32| j * 20 + i;
+        assert_eq!(found([202.0, 202.0, 205.0, 205.0], 0.0), vec![at(10, 10)]);
+        assert_eq!(found([212.0, 212.0, 215.0, 215.0], 0.0), vec![at(10, 10)]);
+        assert_eq!(
+            found([202.0, 202.0, 225.0, 205.0], 0.0),
+            vec![at(10, 10), at(11, 10)]
+        );
+        assert_eq!(
+            found([212.0, 212.0, 215.0, 215.0], 5.0),
+            vec![at(10, 10), at(11, 10), at(10, 11), at(11, 11)]
+        );
+        assert_eq!(found([385.0, 385.0, 900.0, 900.0], 0.0), vec![at(19, 19)]);
+        // Wholly before the grid's origin, or past its far end, on either axis: nothing.
+        for r in [
+            [-50.0, 100.0, -20.0, 120.0],
+            [100.0, -50.0, 120.0, -20.0],
+            [400.0, 100.0, 420.0, 120.0],
+            [100.0, 400.0, 120.0, 420.0],
+            [900.0, 100.0, 920.0, 120.0],
+            [100.0, 900.0, 120.0, 920.0],
+        ] {
+            assert_eq!(found(r, 0.0), Vec::<u32>::new(), "{r:?}");
+        }
+    }
+
+    #[test]
     fn queries_deduplicate_and_skip_non_finite() {
         let b = [[0.0, 0.0, 100.0, 100.0], [5.0, 5.0, 6.0, 6.0]];
         let g = BoxGrid::new(&b);
