@@ -296,6 +296,7 @@ mod tests {
             vec![at(10, 10), at(11, 10), at(10, 11), at(11, 11)]
         );
         assert_eq!(found([385.0, 385.0, 900.0, 900.0], 0.0), vec![at(19, 19)]);
+        assert_eq!(found([395.0, 395.0, 900.0, 900.0], 0.0), vec![at(19, 19)]);
         // Wholly before the grid's origin, or past its far end, on either axis: nothing.
         for r in [
             [-50.0, 100.0, -20.0, 120.0],
