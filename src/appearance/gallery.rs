@@ -10,7 +10,7 @@
 
 use std::collections::VecDeque;
 
-use crate::association::cost::l2_normalize;
+use crate::association::cost::{ema_blend, l2_normalize};
 
 /// How a track's gallery accumulates embeddings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -38,17 +38,6 @@ fn normalized(feature: &[f32]) -> Vec<f32> {
     let mut v = feature.to_vec();
     l2_normalize(&mut v, feature.len());
     v
-}
-
-/// StrongSORT's EMA step on `e`: `alpha * e + (1 - alpha) * new`, then L2-normalised (the
-/// arithmetic of [`crate::compute::Backend::ema_update`], so both give the same bits).
-fn blend(e: &mut [f32], new: &[f32], alpha: f32) {
-    let beta = 1.0 - alpha;
-    for (x, n) in e.iter_mut().zip(new) {
-        *x = alpha * *x + beta * n;
-    }
-    let dim = e.len();
-    l2_normalize(e, dim);
 }
 
 impl Gallery {
@@ -83,7 +72,7 @@ impl Gallery {
                 }
             }
             GalleryKind::Ema { alpha } => match self.samples.back_mut() {
-                Some(e) if e.len() == new.len() => blend(e, &new, alpha),
+                Some(e) if e.len() == new.len() => ema_blend(e, &new, alpha),
                 _ => self.samples = VecDeque::from([new]),
             },
         }
@@ -104,10 +93,10 @@ impl Gallery {
                 }
             }
             GalleryKind::Ema { alpha } => match self.samples.back_mut() {
-                Some(e) if e.len() == new.len() => blend(e, new, alpha),
+                Some(e) if e.len() == new.len() => ema_blend(e, new, alpha),
                 _ => {
                     let mut e = vec![0.0; new.len()];
-                    blend(&mut e, new, alpha);
+                    ema_blend(&mut e, new, alpha);
                     self.samples = VecDeque::from([e]);
                 }
             },

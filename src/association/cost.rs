@@ -86,6 +86,18 @@ pub fn l2_normalize(rows: &mut [f32], dim: usize) {
     }
 }
 
+/// StrongSORT's EMA step on one embedding row (Du et al. 2023): `e = alpha * e + (1 - alpha) *
+/// new`, then [`l2_normalize`]d. The CPU backend's `ema_update` and the galleries' in-place
+/// update both use it, so they give the same bits.
+pub fn ema_blend(e: &mut [f32], new: &[f32], alpha: f32) {
+    let beta = 1.0 - alpha;
+    for (x, y) in e.iter_mut().zip(new) {
+        *x = alpha * *x + beta * y;
+    }
+    let dim = e.len();
+    l2_normalize(e, dim);
+}
+
 /// Cosine distance `1 - a_i . b_j` between the `dim`-long rows of `a` and `b` (DeepSORT
 /// `_cosine_distance` with normalised data; normalise with [`l2_normalize`] first).
 /// Row-major `rows(a) x rows(b)`; empty when `dim == 0`.

@@ -6,7 +6,7 @@
 
 use super::{Backend, check_distinct, check_ema, check_matches};
 use crate::Result;
-use crate::association::cost::{cosine_distance, dot, l2_normalize};
+use crate::association::cost::{cosine_distance, dot, ema_blend, l2_normalize};
 use crate::geometry::iou_matrix;
 use crate::motion::TrackBatch;
 
@@ -52,13 +52,9 @@ pub fn ema_update(gallery: &mut [f32], rows: &[usize], feats: &[f32], dim: usize
     if dim == 0 {
         return;
     }
-    let beta = 1.0 - alpha;
     for (&r, f) in rows.iter().zip(feats.chunks_exact(dim)) {
         if let Some(g) = gallery.get_mut(r * dim..(r + 1) * dim) {
-            for (x, y) in g.iter_mut().zip(f) {
-                *x = alpha * *x + beta * y;
-            }
-            l2_normalize(g, dim);
+            ema_blend(g, f, alpha);
         }
     }
 }
