@@ -215,6 +215,52 @@ mod tests {
     }
 
     #[test]
+    fn an_ema_of_another_length_restarts_from_the_new_embedding() {
+        let mut g = Gallery::new(GalleryKind::Ema { alpha: 0.9 }, &[1.0, 0.0]);
+        g.add(&[0.0, 3.0, 4.0]);
+        let want = normalized(&[0.0, 3.0, 4.0]);
+        assert_eq!(g.samples().collect::<Vec<_>>(), [want.as_slice()]);
+    }
+
+    #[test]
+    fn full_galleries_reuse_their_buffers() {
+        // A full bank takes a borrowed row into the buffer of the sample it drops.
+        let bank = GalleryKind::Bank { budget: Some(2) };
+        let mut g = Gallery::from_normalized(bank, vec![1.0, 0.0]);
+        g.push_normalized(vec![0.0, 1.0]);
+        let oldest = g.samples().next().unwrap().as_ptr();
+        g.push_normalized_row(&[0.6, 0.8]);
+        let now: Vec<&[f32]> = g.samples().collect();
+        assert_eq!(now, [[0.0, 1.0].as_slice(), &[0.6, 0.8]]);
+        assert_eq!(
+            now[1].as_ptr(),
+            oldest,
+            "the dropped sample's buffer is reused"
+        );
+
+        // `set_single` writes into a lone embedding of the same length, takes the new kind,
+        // and replaces an embedding of another length or several embeddings.
+        let mut g = Gallery::from_normalized(GalleryKind::Ema { alpha: 0.9 }, vec![1.0, 0.0]);
+        let buffer = g.samples().next().unwrap().as_ptr();
+        let half = GalleryKind::Ema { alpha: 0.5 };
+        g.set_single(half, &[0.6, 0.8]);
+        assert_eq!(g.samples().collect::<Vec<_>>(), [[0.6, 0.8].as_slice()]);
+        assert_eq!(g.samples().next().unwrap().as_ptr(), buffer);
+        assert_eq!(g.kind, half);
+        g.set_single(half, &[0.0, 0.6, 0.8]);
+        assert_eq!(
+            g.samples().collect::<Vec<_>>(),
+            [[0.0, 0.6, 0.8].as_slice()]
+        );
+        let all = GalleryKind::Bank { budget: None };
+        let mut g = Gallery::from_normalized(all, vec![1.0, 0.0]);
+        g.push_normalized(vec![0.0, 1.0]);
+        g.push_normalized(vec![0.6, 0.8]);
+        g.set_single(all, &[0.8, 0.6]);
+        assert_eq!(g.samples().collect::<Vec<_>>(), [[0.8, 0.6].as_slice()]);
+    }
+
+    #[test]
     fn mismatched_lengths_are_never_close() {
         let g = Gallery::new(GalleryKind::Ema { alpha: 0.9 }, &[1.0, 0.0]);
         assert_eq!(g.distance(&[1.0, 0.0, 0.0]), f32::INFINITY);

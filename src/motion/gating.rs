@@ -209,6 +209,46 @@ mod tests {
     }
 
     #[test]
+    fn packed_factors_bounds_and_distances_by_hand() {
+        // A factor with x and y correlated, packed row by row: S00 = 4, S11 = 1 + 9 = 10.
+        let mean = [10.0, 20.0, 0.5, 80.0, 0.0, 0.0, 0.0, 0.0];
+        let packed = [2.0, 1.0, 3.0, 0.5, -0.5, 1.5, 0.25, 0.75, -0.25, 2.0];
+        let g = Gate::from_factor(mean, &packed, 4);
+        let l = [
+            2.0, 0.0, 0.0, 0.0, 1.0, 3.0, 0.0, 0.0, 0.5, -0.5, 1.5, 0.0, 0.25, 0.75, -0.25, 2.0,
+        ];
+        assert_eq!((g.l, g.n, g.centre()), (l, 4, [10.0, 20.0]));
+        assert_eq!(Gate::from_factor(mean, &packed, 9).n, 4);
+        // The gate's ellipse reaches t sqrt(S00) in x and t sqrt(S11) in y (t the root of the
+        // threshold); the bounds add 1% and 5% and a thousandth of a pixel.
+        let threshold = CHI2INV95[3];
+        let t = threshold.sqrt();
+        let want = [t * 2.0 * 1.01 + 1e-3, t * 10f32.sqrt() * 1.05 + 1e-3];
+        assert_eq!(g.bounds(threshold), Some(want));
+        assert_eq!(Gate::from_factor(mean, &packed, 1).bounds(threshold), None);
+        // A pivot at the floor's threshold (the floored pivot is 1e-6) gives no bounds.
+        let mut floored = packed;
+        floored[0] = 1.001e-6;
+        assert_eq!(Gate::from_factor(mean, &floored, 4).bounds(threshold), None);
+        floored[0] = 1.002e-6;
+        assert!(
+            Gate::from_factor(mean, &floored, 4)
+                .bounds(threshold)
+                .is_some()
+        );
+        // A measurement at `mean + L y` lies at distance |y|^2: y = (1, 1, 1, 1) gives
+        // z - mean = (2, 4, 1.5, 2.75), i.e. centre (12, 24), aspect 2, height 82.75.
+        let model = MotionModel::Xyah(Default::default());
+        let (h, a) = (82.75f32, 2.0f32);
+        let det = [12.0 - a * h / 2.0, 24.0 - h / 2.0, a * h, h];
+        let d = g.distance(&model, det);
+        assert!((d - 4.0).abs() < 1e-4, "distance {d}");
+        // On the position alone: L2 y = (2, 4) gives y = (1, 1).
+        let d2 = Gate::from_factor(mean, &packed, 2).distance(&model, det);
+        assert!((d2 - 2.0).abs() < 1e-4, "distance {d2}");
+    }
+
+    #[test]
     fn table_lookup() {
         assert_eq!(chi2inv95(4), Some(9.4877));
         assert_eq!(chi2inv95(2), Some(5.9915));
