@@ -110,6 +110,13 @@ impl ByteTrack {
         self.max_lost
     }
 
+    /// Whether a `rows x cols` stage with cost limit `limit` takes the sparse path: as the
+    /// association mode chooses, when the limit is at most 1 (a pair without overlap costs 1,
+    /// fused or not, so it can never be below such a limit and needs no candidate).
+    fn sparse_path(&self, rows: usize, cols: usize, limit: f64) -> bool {
+        self.mode.sparse(&self.backend, rows, cols, StageCost::Iou) && limit <= 1.0
+    }
+
     /// Assignment of the tracks in `slots` to the detections `dets` (indices into the frame).
     fn associate(
         &mut self,
@@ -123,11 +130,7 @@ impl ByteTrack {
         let trk_xyxy = self.store.xyxy(slots);
         let fuse = fuse && !self.config.mot20;
         let plus_one = self.config.iou_plus_one;
-        let sparse = self
-            .mode
-            .sparse(&self.backend, slots.len(), dets.len(), StageCost::Iou);
-        if sparse && limit <= 1.0 {
-            // A pair without overlap costs 1 (fused or not): never below a limit of at most 1.
+        if self.sparse_path(slots.len(), dets.len(), limit) {
             let costs = timed(Phase::Costs, || -> Result<SparseCosts> {
                 let mut costs = SparseCosts::new(slots.len(), dets.len());
                 let pairs = kernels::iou_cost_pairs(&self.backend, &trk_xyxy, &det_xyxy, plus_one)?;

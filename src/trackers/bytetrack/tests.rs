@@ -122,6 +122,32 @@ fn later_tracks_wait_one_frame_and_lost_tracks_come_back() {
 }
 
 #[test]
+fn the_configuration_is_the_one_given_and_its_frame_rate_wins() {
+    let cfg = ByteTrackConfig {
+        track_thresh: 0.55,
+        track_buffer: 20,
+        frame_rate: Some(15.0),
+        ..Default::default()
+    };
+    let t = ByteTrack::new(cfg.clone(), 30.0).unwrap();
+    assert_eq!(t.config(), &cfg);
+    // int(15 / 30 * 20) = 10: the configured rate, not the video's 30.
+    assert_eq!(t.max_frames_lost(), 10);
+}
+
+#[test]
+fn the_sparse_path_needs_a_limit_of_at_most_one() {
+    let mut t = tracker();
+    t.set_association(AssociationMode::Sparse);
+    assert!(t.sparse_path(3, 4, 0.8) && t.sparse_path(3, 4, 1.0));
+    assert!(!t.sparse_path(3, 4, 1.01), "a pair without overlap would be a candidate");
+    t.set_association(AssociationMode::Dense);
+    assert!(!t.sparse_path(3, 4, 0.8));
+    t.set_association(AssociationMode::Auto);
+    assert!(!t.sparse_path(3, 4, 0.8) && t.sparse_path(100, 100, 0.8));
+}
+
+#[test]
 fn lost_tracks_expire_after_the_buffer() {
     // 10 fps: int(10 / 30 * 30) = 10 frames.
     let mut t = ByteTrack::new(ByteTrackConfig::default(), 10.0).unwrap();
