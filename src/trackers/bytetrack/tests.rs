@@ -140,7 +140,10 @@ fn the_sparse_path_needs_a_limit_of_at_most_one() {
     let mut t = tracker();
     t.set_association(AssociationMode::Sparse);
     assert!(t.sparse_path(3, 4, 0.8) && t.sparse_path(3, 4, 1.0));
-    assert!(!t.sparse_path(3, 4, 1.01), "a pair without overlap would be a candidate");
+    assert!(
+        !t.sparse_path(3, 4, 1.01),
+        "a pair without overlap would be a candidate"
+    );
     t.set_association(AssociationMode::Dense);
     assert!(!t.sparse_path(3, 4, 0.8));
     t.set_association(AssociationMode::Auto);
