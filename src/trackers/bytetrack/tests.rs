@@ -95,6 +95,37 @@ fn low_score_detections_never_start_tracks() {
 }
 
 #[test]
+fn a_score_at_the_new_track_threshold_starts_a_track() {
+    let mut t = tracker();
+    let at = t.thresholds.new_track;
+    let b = [[10.0, 20.0, 30.0, 80.0]];
+    // Official: `if track.score < self.det_thresh: continue`.
+    assert_eq!(t.update(&frame(1, &b, &[at])).unwrap().len(), 1);
+    t.reset();
+    let below = f32::from_bits(at.to_bits() - 1);
+    assert!(t.update(&frame(1, &b, &[below])).unwrap().is_empty());
+    assert_eq!(t.state_size().tracks, 0);
+}
+
+#[test]
+fn state_size_counts_tracks_and_lost_ones() {
+    // 3 fps: lost tracks are kept int(3 / 30 * 30) = 3 frames.
+    let mut t = ByteTrack::new(ByteTrackConfig::default(), 3.0).unwrap();
+    let size = |t: &ByteTrack| {
+        let s = t.state_size();
+        (s.tracks, s.lost, s.samples)
+    };
+    run(&mut t, &two_walkers()[..1]);
+    assert_eq!(size(&t), (2, 0, 0));
+    t.update(&frame(2, &[], &[])).unwrap();
+    assert_eq!(size(&t), (2, 2, 0));
+    for n in 3..7 {
+        t.update(&frame(n, &[], &[])).unwrap();
+    }
+    assert_eq!(size(&t), (0, 0, 0));
+}
+
+#[test]
 fn low_score_detections_extend_tracks() {
     let mut t = tracker();
     let mut frames: Vec<_> = (0..10)
