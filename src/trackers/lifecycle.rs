@@ -160,14 +160,19 @@ mod tests {
         assert_eq!(max_frames_lost(14, 14.0), 6);
         assert_eq!(max_frames_lost(30, f64::NAN), 0);
         assert_eq!(max_frames_lost(30, -5.0), 0);
+        // An infinite rate keeps nothing rather than saturating at u32::MAX.
+        assert_eq!(max_frames_lost(30, f64::INFINITY), 0);
+        assert_eq!(max_frames_lost(u32::MAX, 1e300), u32::MAX);
     }
 
     #[test]
     fn bytetrack_cycle() {
         let mut l = Lifecycle::new(5, false);
         assert_eq!(l.state(), TrackState::Tentative);
+        assert_eq!((l.start_frame(), l.last_update()), (5, 5));
         l.hit(6, 2);
         assert_eq!(l.state(), TrackState::Confirmed);
+        assert_eq!((l.start_frame(), l.last_update()), (5, 6));
         l.miss(7);
         assert_eq!(l.state(), TrackState::Lost);
         assert!(!l.expire(36, 30));
@@ -178,6 +183,7 @@ mod tests {
         assert_eq!(l.state(), TrackState::Confirmed);
         assert_eq!(l.first_removed(), Some(37));
         assert_eq!(l.tracked_span(), 33);
+        assert_eq!((l.start_frame(), l.last_update()), (5, 38));
     }
 
     #[test]
