@@ -104,6 +104,7 @@ fn low_scores_need_byte() {
             ..cfg.clone()
         })
         .unwrap();
+        assert_eq!(t.config().use_byte, use_byte);
         for k in 0..10 {
             step(&mut t, &[at(k)]);
         }

@@ -134,6 +134,7 @@ fn stages_and_config() {
     assert!((s[0].threshold - 0.7).abs() < 1e-6);
     let cfg: SortConfig = toml::from_str("max_age = 2").unwrap();
     assert_eq!((cfg.max_age, cfg.min_hits), (2, 3));
+    assert_eq!(Sort::new(cfg.clone()).unwrap().config(), &cfg);
     assert!(toml::from_str::<SortConfig>("maxage = 2").is_err());
     assert!(
         Sort::new(SortConfig {
