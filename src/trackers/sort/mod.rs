@@ -102,6 +102,16 @@ impl Sort {
     pub fn config(&self) -> &SortConfig {
         &self.cfg
     }
+
+    /// Whether a `dets x tracks` association takes the sparse path: as the association mode
+    /// chooses, for a positive IoU threshold (with a threshold of 0 a pair without overlap
+    /// may be kept, so every pair is a candidate).
+    fn sparse_path(&self, dets: usize, tracks: usize) -> bool {
+        self.cfg.iou_threshold > 0.0
+            && self
+                .mode
+                .sparse(&self.backend, dets, tracks, StageCost::Iou)
+    }
 }
 
 impl Tracker for Sort {
@@ -141,13 +151,7 @@ impl Tracker for Sort {
         let det_xyxy: Vec<[f32; 4]> = dets.tlwh.iter().map(|&b| tlwh_to_xyxy(b)).collect();
         let trk_xyxy = predicted_xyxy(&self.batch);
         let thr = self.cfg.iou_threshold;
-        let a = if thr > 0.0
-            && self.mode.sparse(
-                &self.backend,
-                det_xyxy.len(),
-                trk_xyxy.len(),
-                StageCost::Iou,
-            ) {
+        let a = if self.sparse_path(det_xyxy.len(), trk_xyxy.len()) {
             associate_sparse(
                 &self.backend,
                 &det_xyxy,

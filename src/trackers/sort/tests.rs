@@ -127,6 +127,27 @@ fn association_shortcut_and_rejection() {
 }
 
 #[test]
+fn the_sparse_path_needs_a_positive_threshold() {
+    let mut t = Sort::new(SortConfig::default()).unwrap();
+    t.set_association(AssociationMode::Sparse);
+    assert!(t.sparse_path(3, 4));
+    t.set_association(AssociationMode::Dense);
+    assert!(!t.sparse_path(3, 4));
+    t.set_association(AssociationMode::Auto);
+    assert!(!t.sparse_path(3, 4) && t.sparse_path(100, 100));
+    let mut zero = Sort::new(SortConfig {
+        iou_threshold: 0.0,
+        ..SortConfig::default()
+    })
+    .unwrap();
+    zero.set_association(AssociationMode::Sparse);
+    assert!(
+        !zero.sparse_path(100, 100),
+        "a pair without overlap may be kept"
+    );
+}
+
+#[test]
 fn stages_and_config() {
     let t = Sort::new(SortConfig::default()).unwrap();
     let s = t.stages();
