@@ -86,9 +86,6 @@ impl Solver {
                 "assignment: {n} costs for a {rows} x {cols} matrix"
             )));
         }
-        if rows == 0 || cols == 0 {
-            return Ok(());
-        }
         // Like SciPy, solve a tall matrix on its transpose, in a (possibly negated) copy.
         let transpose = cols < rows;
         let mut work = std::mem::take(&mut self.work);
@@ -236,7 +233,8 @@ mod tests {
     use super::*;
 
     /// SciPy 1.17 `linear_sum_assignment` on integer matrices with many ties (`i` = +inf):
-    /// `rows cols | row-major costs | row,col pairs`.
+    /// `rows cols | row-major costs | row,col pairs`. `scripts/scipy_assignment_cases.py`
+    /// prints SciPy's pairs for each matrix again.
     const SCIPY_CASES: &[&str] = &[
         "3 5 | 0 4 1 4 9 5 0 5 1 7 9 9 6 8 3 | 0,0 1,1 2,4",
         "6 3 | 2 1 2 0 1 2 2 2 2 0 2 1 2 0 0 0 2 2 | 1,0 3,2 4,1",
@@ -246,6 +244,12 @@ mod tests {
         "5 6 | i 2 1 2 2 0 2 2 2 2 1 0 2 1 2 0 1 2 i 2 1 i i 2 1 0 0 2 1 0 | 0,5 1,4 2,3 3,2 4,1",
         "6 4 | 0 0 0 1 2 2 0 2 1 2 1 1 1 2 1 0 1 2 2 1 2 0 2 1 | 0,0 1,2 3,3 5,1",
         "5 3 | 1 1 1 2 1 2 2 0 2 0 0 1 2 1 2 | 0,2 2,1 3,0",
+        // Square: SciPy solves it as it is; its transpose has another optimum (0,0 1,3 2,2 3,1).
+        "4 4 | 2 1 2 2 1 2 2 0 0 0 0 2 2 0 1 2 | 0,1 1,3 2,0 3,2",
+        // Equal path lengths keep the first predecessor (`<`, not `<=`): else 0,1 1,2 2,0.
+        "4 3 | 0 0 2 2 0 0 1 1 2 1 1 1 | 0,0 1,2 2,1",
+        // Equal shortest columns: the first scanned wins unless a later one is free; else 0,1 1,0.
+        "5 2 | 0 0 0 2 2 1 0 0 0 1 | 0,0 3,1",
     ];
 
     fn nums<T: std::str::FromStr>(s: &str) -> Vec<T> {
