@@ -230,6 +230,44 @@ mod tests {
     }
 
     #[test]
+    fn iou_pairs_keep_the_overlapping_pairs_with_the_matrix_values() {
+        let t = [[0.0, 0.0, 10.0, 10.0], [100.0, 100.0, 110.0, 110.0]];
+        // The last detection touches the first track's right edge: IoU 0 with continuous
+        // extents, 11 / 231 with cython_bbox's extra pixel.
+        let d = [
+            [100.0, 100.0, 110.0, 110.0],
+            [0.0, 0.0, 10.0, 10.0],
+            [0.0, 0.0, 5.0, 10.0],
+            [10.0, 0.0, 20.0, 10.0],
+        ];
+        assert_eq!(
+            iou_pairs(&t, &d, false),
+            vec![(0, 1, 1.0), (0, 2, 0.5), (1, 0, 1.0)]
+        );
+        assert_eq!(
+            iou_cost_pairs(&t, &d, false),
+            vec![(0, 1, 0.0), (0, 2, 0.5), (1, 0, 0.0)]
+        );
+        let plus = iou_pairs(&t, &d, true);
+        let ij: Vec<(u32, u32)> = plus.iter().map(|p| (p.0, p.1)).collect();
+        assert_eq!(ij, vec![(0, 1), (0, 2), (0, 3), (1, 0)]);
+        // The same bits as the dense matrix, pair for pair (66 / 121 and 11 / 231 here).
+        let dense = iou_matrix(&t, &d, true);
+        for &(i, j, v) in &plus {
+            assert_eq!(v.to_bits(), dense[i as usize * 4 + j as usize].to_bits());
+        }
+        assert!((plus[1].2 - 66.0 / 121.0).abs() < 1e-7);
+        assert!((plus[2].2 - 11.0 / 231.0).abs() < 1e-7);
+        let cost = iou_cost_pairs(&t, &d, true);
+        assert_eq!(cost[2], (0, 3, 1.0 - plus[2].2));
+        // A track so wide that its area overflows overlaps the first detection, but its IoU
+        // rounds to 0: no pair.
+        assert!(iou_pairs(&[[0.0, 0.0, 3e38, 10.0]], &d[1..2], false).is_empty());
+        assert!(iou_pairs(&[], &d, true).is_empty());
+        assert!(iou_cost_pairs(&t, &[], false).is_empty());
+    }
+
+    #[test]
     fn cosine_of_normalised_rows() {
         let mut a = vec![3.0, 4.0, 0.0, 0.0];
         l2_normalize(&mut a, 2);
