@@ -346,3 +346,6 @@ impl TrackBatch {
         self.means.get(i).map_or([0.0; 4], |m| self.model.tlwh(m))
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -175,3 +175,6 @@ fn clear_pad(mean: &mut [f32; 8], cov: &mut [f32; 64]) {
         cov[k * 8 + 7] = 0.0;
     }
 }
+
+#[cfg(test)]
+mod tests;
