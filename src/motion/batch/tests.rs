@@ -136,7 +136,7 @@ fn cov_mut_and_whole_batch_writes_take_every_slot_to_the_host() {
     assert_eq!(marks(&mut b).0, vec![HOST; 3]);
     type Write = fn(&mut TrackBatch);
     let writes: [Write; 4] = [
-        |b| drop(b.state_mut()),
+        |b| b.state_mut().0[0][0] += 0.0,
         |b| b.predict_all(),
         |b| b.predict_slots(&[1]),
         |b| b.update_many(&[(1, 0)], &[[1.0, 2.0, 30.0, 60.0]], &[]),
