@@ -141,6 +141,22 @@ mod tests {
     }
 
     #[test]
+    fn a_cost_equal_to_the_limit_still_matches() {
+        let mut solver = Solver::new();
+        let r = min_cost_matching(&mut solver, &[2], &[5], 0.5, |_, _| Ok(vec![0.5])).unwrap();
+        assert_eq!(r.matches, vec![(2, 5)]);
+        let mut costs = SparseCosts::new(1, 1);
+        let e = crate::association::sparse::Entry {
+            row: 0,
+            col: 0,
+            cost: 0.5,
+        };
+        costs.entries.push(e);
+        let s = min_cost_matching_sparse(&mut solver, &[2], &[5], 0.5, costs).unwrap();
+        assert_eq!(s, r);
+    }
+
+    #[test]
     fn empty_sides_skip_the_cost() {
         let mut solver = Solver::new();
         let r = min_cost_matching(&mut solver, &[], &[4, 5], 0.5, |_, _| unreachable!()).unwrap();
