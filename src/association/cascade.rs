@@ -106,6 +106,27 @@ mod tests {
     }
 
     #[test]
+    fn cascade_runs_a_stage_only_for_levels_with_tracks_and_detections_left() {
+        // Ages 1, 3 and 4: level 2 has no track; once level 3 takes the last detection, level
+        // 4's track never sees a stage (as in the official loop).
+        let ages = [1, 3, 4];
+        let table = [[0.1, 0.9], [0.9, 0.2], [0.3, 0.3]];
+        let mut calls = Vec::new();
+        let mut stage = |t: &[usize], d: &[usize]| {
+            calls.push((t.to_vec(), d.to_vec()));
+            let cost = t
+                .iter()
+                .flat_map(|&i| d.iter().map(move |&j| table[i][j]))
+                .collect();
+            min_cost_matching(&mut Solver::new(), t, d, 0.5, |_, _| Ok(cost))
+        };
+        let r = matching_cascade(30, &[0, 1, 2], |k| ages[k], &[0, 1], &mut stage).unwrap();
+        assert_eq!(r.matches, vec![(0, 0), (1, 1)]);
+        assert_eq!(r.unmatched_tracks, vec![2]);
+        assert_eq!(calls, vec![(vec![0], vec![0, 1]), (vec![1], vec![1])]);
+    }
+
+    #[test]
     fn cascade_and_global_differ_when_priority_matters() {
         // Track 1 (age 2) is a near-perfect fit for detection 0, track 0 (age 1) a weak one.
         let table = [[0.40, 0.60], [0.05, 0.45]];
