@@ -175,3 +175,96 @@ fn joseph_form_is_bitwise_the_dense_product() {
         );
     }
 }
+
+/// Inverse of a 4x4 matrix by Gauss-Jordan elimination with partial pivoting, float64.
+fn inverse4(s: &[f64; 16]) -> [f64; 16] {
+    let mut a = *s;
+    let mut inv: [f64; 16] = std::array::from_fn(|n| if n % 5 == 0 { 1.0 } else { 0.0 });
+    for c in 0..4 {
+        let p = (c..4).max_by(|&x, &y| a[x * 4 + c].abs().total_cmp(&a[y * 4 + c].abs()));
+        let p = p.unwrap();
+        for k in 0..4 {
+            a.swap(c * 4 + k, p * 4 + k);
+            inv.swap(c * 4 + k, p * 4 + k);
+        }
+        let d = a[c * 4 + c];
+        for k in 0..4 {
+            a[c * 4 + k] /= d;
+            inv[c * 4 + k] /= d;
+        }
+        for r in (0..4).filter(|&r| r != c) {
+            let f = a[r * 4 + c];
+            for k in 0..4 {
+                a[r * 4 + k] -= f * a[c * 4 + k];
+                inv[r * 4 + k] -= f * inv[c * 4 + k];
+            }
+        }
+    }
+    inv
+}
+
+/// The textbook update in float64 with an explicit inverse: `S = H P H^T + R`,
+/// `K = P H^T S^-1`, `x += K (z - H x)`, `P -= K S K^T` (which the Joseph form equals for
+/// this optimal gain).
+fn textbook_update(mean: &[f32; 8], cov: &[f32; 64], z: [f32; 4], r: [f32; 4]) -> Vec<f64> {
+    let p = |i: usize, j: usize| cov[i * 8 + j] as f64;
+    let s: [f64; 16] =
+        std::array::from_fn(|n| p(n / 4, n % 4) + if n % 5 == 0 { r[n / 4] as f64 } else { 0.0 });
+    let si = inverse4(&s);
+    let k: [f64; 32] =
+        std::array::from_fn(|n| (0..4).map(|m| p(n / 4, m) * si[m * 4 + n % 4]).sum());
+    let y: [f64; 4] = std::array::from_fn(|j| z[j] as f64 - mean[j] as f64);
+    let mut out: Vec<f64> = (0..8)
+        .map(|i| mean[i] as f64 + (0..4).map(|j| k[i * 4 + j] * y[j]).sum::<f64>())
+        .collect();
+    for i in 0..8 {
+        for j in 0..8 {
+            let ksk: f64 = (0..4)
+                .flat_map(|a| (0..4).map(move |b| (a, b)))
+                .map(|(a, b)| k[i * 4 + a] * s[a * 4 + b] * k[j * 4 + b])
+                .sum();
+            out.push(p(i, j) - ksk);
+        }
+    }
+    out
+}
+
+/// Both covariance forms of [`correct`] agree with the float64 textbook update on seeded
+/// dense covariances (`P = A A^T + I`): each entry of the mean to `1e-4` of the mean's largest
+/// entry, of the covariance to `1e-4` of the covariance's largest (measured worst: `5.1e-7`).
+#[test]
+fn correct_matches_a_float64_textbook_update() {
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f32 / (1u64 << 53) as f32 * 2.0 - 1.0
+    };
+    for case in 0..20 {
+        let a: [f32; 64] = std::array::from_fn(|_| next() * 3.0);
+        let cov: [f32; 64] = std::array::from_fn(|n| {
+            let (i, j) = (n / 8, n % 8);
+            (0..8).map(|k| a[i * 8 + k] * a[j * 8 + k]).sum::<f32>()
+                + if i == j { 1.0 } else { 0.0 }
+        });
+        let mean: [f32; 8] = std::array::from_fn(|_| next() * 50.0);
+        let z: [f32; 4] = std::array::from_fn(|j| mean[j] + next() * 5.0);
+        let r: [f32; 4] = std::array::from_fn(|_| 0.5 + next().abs() * 4.0);
+        let want = textbook_update(&mean, &cov, z, r);
+        let max = |v: &[f64]| v.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let (mean_scale, cov_scale) = (max(&want[..8]), max(&want[8..]));
+        for form in [CovUpdate::Simple, CovUpdate::Joseph] {
+            let (mut m, mut c) = (mean, cov);
+            assert!(correct(&mut m, &mut c, z, r, form));
+            let got = m.iter().chain(c.iter()).map(|&v| v as f64);
+            for (n, (g, w)) in got.zip(&want).enumerate() {
+                let scale = if n < 8 { mean_scale } else { cov_scale };
+                assert!(
+                    (g - w).abs() <= 1e-4 * scale,
+                    "case {case} {form:?} entry {n}: {g} vs {w}"
+                );
+            }
+        }
+    }
+}
