@@ -41,6 +41,10 @@ fn push_starts_on_the_host_and_len_counts_slots() {
     );
     assert_eq!(marks(&mut b), (vec![], vec![], vec![]));
     assert_eq!(b3.model(), &MotionModel::Xyah(XyahParams::default()));
+    // The whole-batch views are the slots in order.
+    let (m, c): (Vec<_>, Vec<_>) = (0..3).map(|i| (*b3.mean(i), *b3.cov(i))).unzip();
+    assert_eq!((b3.means(), b3.covs()), (&m[..], &c[..]));
+    assert_ne!(c[0], c[1]);
 }
 
 #[test]
