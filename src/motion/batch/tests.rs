@@ -165,9 +165,15 @@ fn single_slot_calls_out_of_range_change_nothing() {
     let mut b = batch(2);
     let before = (b.means.clone(), b.covs.clone());
     b.predict(2);
+    b.update(2, [1.0, 2.0, 3.0, 4.0], 0.9);
     b.update(7, [1.0, 2.0, 3.0, 4.0], 0.9);
     b.predict_slots(&[2, 99]);
-    b.update_many(&[(5, 0), (0, 3)], &[[1.0, 2.0, 3.0, 4.0]], &[0.9]);
+    // A slot or detection one past the end is out of range too.
+    b.update_many(
+        &[(5, 0), (2, 0), (0, 3), (0, 1)],
+        &[[1.0, 2.0, 3.0, 4.0]],
+        &[0.9],
+    );
     assert_eq!((b.means.clone(), b.covs.clone()), before);
     assert_eq!(b.tlwh(2), [0.0; 4]);
     assert_eq!(b.tlwh(0), [0.0, 0.0, 20.0, 40.0]);
@@ -230,4 +236,23 @@ fn a_whole_batch_write_over_device_covariances_is_caught() {
     let mut b = batch(2);
     place(&mut b, 1, 0, true, false);
     b.predict_all();
+}
+
+#[test]
+fn predict_slots_and_update_many_touch_only_their_slots() {
+    let mut a = batch(5);
+    for i in 0..5 {
+        a.mean_mut(i)[4] = 1.0 + i as f32;
+    }
+    let mut b = a.clone();
+    a.predict_slots(&[1, 3]);
+    b.predict(1);
+    b.predict(3);
+    assert_eq!((a.means(), a.covs()), (b.means(), b.covs()));
+    assert_ne!(a.mean(1)[0], batch(5).mean(1)[0], "slot 1 moved");
+    let dets = [[5.0, 6.0, 30.0, 50.0], [40.0, 20.0, 25.0, 45.0]];
+    a.update_many(&[(4, 0), (2, 1)], &dets, &[0.9, 0.4]);
+    b.update(4, dets[0], 0.9);
+    b.update(2, dets[1], 0.4);
+    assert_eq!((a.means(), a.covs()), (b.means(), b.covs()));
 }
