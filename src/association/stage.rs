@@ -157,6 +157,41 @@ mod tests {
     }
 
     #[test]
+    fn gated_pairs_cost_more_than_the_gate_in_the_sparse_stage_too() {
+        // Pairing the two cross pairs (0.4) beats the best pair with a gated one (0.1 plus
+        // the gated cost above 0.5): both stages must charge the gated pair that much.
+        let mut solver = Solver::new();
+        let r = min_cost_matching(&mut solver, &[0, 1], &[0, 1], 0.5, |_, _| {
+            Ok(vec![0.1, 0.2, 0.2, 0.9])
+        })
+        .unwrap();
+        assert_eq!(r.matches, vec![(0, 1), (1, 0)]);
+        let mut costs = SparseCosts::new(2, 2);
+        for (row, col, cost) in [(0, 0, 0.1), (0, 1, 0.2), (1, 0, 0.2)] {
+            costs
+                .entries
+                .push(crate::association::sparse::Entry { row, col, cost });
+        }
+        let s = min_cost_matching_sparse(&mut solver, &[0, 1], &[0, 1], 0.5, costs).unwrap();
+        assert_eq!(s, r);
+        // Three pairs at the gate: the diagonal (1.0) beats a cross pair plus the gated one
+        // only because the gated one costs more than the gate (`max_distance + 1e-5`).
+        let r = min_cost_matching(&mut solver, &[0, 1], &[0, 1], 0.5, |_, _| {
+            Ok(vec![0.5, 0.9, 0.5, 0.5])
+        })
+        .unwrap();
+        assert_eq!(r.matches, vec![(0, 0), (1, 1)]);
+        let mut costs = SparseCosts::new(2, 2);
+        for (row, col, cost) in [(0, 0, 0.5), (1, 0, 0.5), (1, 1, 0.5)] {
+            costs
+                .entries
+                .push(crate::association::sparse::Entry { row, col, cost });
+        }
+        let s = min_cost_matching_sparse(&mut solver, &[0, 1], &[0, 1], 0.5, costs).unwrap();
+        assert_eq!(s, r);
+    }
+
+    #[test]
     fn empty_sides_skip_the_cost() {
         let mut solver = Solver::new();
         let r = min_cost_matching(&mut solver, &[], &[4, 5], 0.5, |_, _| unreachable!()).unwrap();
