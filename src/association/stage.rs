@@ -104,6 +104,17 @@ fn finish(tracks: &[usize], detections: &[usize], pairs: &[(usize, usize)]) -> S
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::association::sparse::Entry;
+
+    /// A `rows x cols` sparse problem of the `(row, col, cost)` candidates, in order.
+    fn candidates(rows: usize, cols: usize, pairs: &[(u32, u32, f64)]) -> SparseCosts {
+        let mut costs = SparseCosts::new(rows, cols);
+        let entries = pairs
+            .iter()
+            .map(|&(row, col, cost)| Entry { row, col, cost });
+        costs.entries.extend(entries);
+        costs
+    }
 
     #[test]
     fn gates_and_orders_like_the_official_code() {
@@ -121,12 +132,7 @@ mod tests {
             (r.unmatched_tracks.clone(), r.unmatched_detections.clone()),
             (vec![11], vec![7])
         );
-        let mut costs = SparseCosts::new(2, 2);
-        for (row, col, cost) in [(0, 0, 0.1), (1, 0, 0.2)] {
-            costs
-                .entries
-                .push(crate::association::sparse::Entry { row, col, cost });
-        }
+        let costs = candidates(2, 2, &[(0, 0, 0.1), (1, 0, 0.2)]);
         let s = min_cost_matching_sparse(&mut solver, &[10, 11], &[6, 7], 0.5, costs).unwrap();
         assert_eq!(s, r);
         let bad = SparseCosts::new(1, 2);
@@ -145,13 +151,7 @@ mod tests {
         let mut solver = Solver::new();
         let r = min_cost_matching(&mut solver, &[2], &[5], 0.5, |_, _| Ok(vec![0.5])).unwrap();
         assert_eq!(r.matches, vec![(2, 5)]);
-        let mut costs = SparseCosts::new(1, 1);
-        let e = crate::association::sparse::Entry {
-            row: 0,
-            col: 0,
-            cost: 0.5,
-        };
-        costs.entries.push(e);
+        let costs = candidates(1, 1, &[(0, 0, 0.5)]);
         let s = min_cost_matching_sparse(&mut solver, &[2], &[5], 0.5, costs).unwrap();
         assert_eq!(s, r);
     }
@@ -166,12 +166,7 @@ mod tests {
         })
         .unwrap();
         assert_eq!(r.matches, vec![(0, 1), (1, 0)]);
-        let mut costs = SparseCosts::new(2, 2);
-        for (row, col, cost) in [(0, 0, 0.1), (0, 1, 0.2), (1, 0, 0.2)] {
-            costs
-                .entries
-                .push(crate::association::sparse::Entry { row, col, cost });
-        }
+        let costs = candidates(2, 2, &[(0, 0, 0.1), (0, 1, 0.2), (1, 0, 0.2)]);
         let s = min_cost_matching_sparse(&mut solver, &[0, 1], &[0, 1], 0.5, costs).unwrap();
         assert_eq!(s, r);
         // Three pairs at the gate: the diagonal (1.0) beats a cross pair plus the gated one
@@ -181,12 +176,7 @@ mod tests {
         })
         .unwrap();
         assert_eq!(r.matches, vec![(0, 0), (1, 1)]);
-        let mut costs = SparseCosts::new(2, 2);
-        for (row, col, cost) in [(0, 0, 0.5), (1, 0, 0.5), (1, 1, 0.5)] {
-            costs
-                .entries
-                .push(crate::association::sparse::Entry { row, col, cost });
-        }
+        let costs = candidates(2, 2, &[(0, 0, 0.5), (1, 0, 0.5), (1, 1, 0.5)]);
         let s = min_cost_matching_sparse(&mut solver, &[0, 1], &[0, 1], 0.5, costs).unwrap();
         assert_eq!(s, r);
     }
