@@ -20,6 +20,8 @@ mod results;
 mod tests;
 #[cfg(test)]
 mod tests_fast_paths;
+#[cfg(test)]
+mod tests_reference;
 
 use std::path::{Path, PathBuf};
 use std::str::FromStr;

@@ -218,7 +218,7 @@ fn empty_sides_follow_trackeval() {
 }
 
 /// TrackEval's dense `(G + T)^2` identity assignment, for comparison with the sparse one.
-fn dense_idtp(d: &SeqData) -> u64 {
+pub(super) fn dense_idtp(d: &SeqData) -> u64 {
     let (g, t) = (d.num_gt_ids, d.num_tracker_ids);
     let mut pm = vec![0.0; g * t];
     let (mut gc, mut tc) = (vec![0.0; g], vec![0.0; t]);
