@@ -22,6 +22,8 @@ mod tests;
 mod tests_fast_paths;
 #[cfg(test)]
 mod tests_reference;
+#[cfg(test)]
+mod tests_reference_hota;
 
 use std::path::{Path, PathBuf};
 use std::str::FromStr;

@@ -13,7 +13,7 @@ const EPS: f64 = f64::EPSILON;
 type DenseFrame = (Vec<u32>, Vec<u32>, Vec<f64>);
 
 /// A linear congruential generator (Knuth's MMIX constants): uniform values in `[0, 1)`.
-fn lcg(mut state: u64) -> impl FnMut() -> f64 {
+pub(super) fn lcg(mut state: u64) -> impl FnMut() -> f64 {
     move || {
         state = state
             .wrapping_mul(6364136223846793005)
@@ -35,8 +35,13 @@ fn relabel(frames: &mut [DenseFrame], side: fn(&mut DenseFrame) -> &mut Vec<u32>
 }
 
 /// A seeded sequence of up to `gts` gt and `trs` tracker ids per frame with random IoUs: zeros,
-/// values on both sides of 0.5, and the boundary values 0.5 and `0.5 - EPS` themselves.
-fn random_sequence(next: &mut impl FnMut() -> f64, gts: u32, trs: u32) -> SeqData {
+/// values in `[0.02, 1)`, and (one in ten) one of the `boundary` values.
+pub(super) fn random_sequence(
+    next: &mut impl FnMut() -> f64,
+    gts: u32,
+    trs: u32,
+    boundary: &[f64],
+) -> SeqData {
     let len = [1, 5, 10, 12][(next() * 4.0) as usize];
     let presence = 0.3 + 0.6 * next();
     let mut frames: Vec<DenseFrame> = (0..len)
@@ -46,8 +51,8 @@ fn random_sequence(next: &mut impl FnMut() -> f64, gts: u32, trs: u32) -> SeqDat
             let sim = (0..gt.len() * tr.len())
                 .map(|_| match (next() * 10.0) as u32 {
                     0..=3 => 0.0,
-                    4 => [0.5, 0.5 - EPS][(next() * 2.0) as usize],
-                    _ => 0.3 + 0.7 * next(),
+                    4 => boundary[(next() * boundary.len() as f64) as usize],
+                    _ => 0.02 + 0.98 * next(),
                 })
                 .collect();
             (gt, tr, sim)
@@ -155,7 +160,7 @@ fn clear_and_identity_equal_a_dense_transcription_of_trackeval() {
     let mut seen = ClearCounts::default();
     for case in 0..400 {
         let (gts, trs) = (1 + (next() * 6.0) as u32, 1 + (next() * 8.0) as u32);
-        let d = random_sequence(&mut next, gts, trs);
+        let d = random_sequence(&mut next, gts, trs, &[0.5, 0.5 - EPS]);
         let m = evaluate(&d).unwrap();
         let want = reference_clear(&d);
         let got = m.clear.counts;
