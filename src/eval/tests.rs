@@ -41,6 +41,7 @@ fn benchmark_names() {
     assert_eq!("mot17".parse::<Benchmark>().unwrap(), Benchmark::Mot17);
     assert_eq!("MOT20".parse::<Benchmark>().unwrap(), Benchmark::Mot20);
     assert_eq!("Mot15".parse::<Benchmark>().unwrap(), Benchmark::Mot15);
+    assert_eq!("mot16".parse::<Benchmark>().unwrap(), Benchmark::Mot16);
     assert!("MOT18".parse::<Benchmark>().is_err());
 }
 
