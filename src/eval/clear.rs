@@ -214,9 +214,8 @@ pub fn eval_clear(data: &SeqData, matcher: &mut Matcher) -> Result<Clear> {
         c.true_pos += m;
         c.false_neg += gt.len() as u64 - m;
         c.false_pos += nt as u64 - m;
-        if m > 0 {
-            c.motp_sum += frame_iou;
-        }
+        // TrackEval adds only when something matched; adding a frame's zero is the same.
+        c.motp_sum += frame_iou;
     }
     for (&count, &hit) in gt_count.iter().zip(&matched_count) {
         if count > 0 {

@@ -291,9 +291,8 @@ pub fn eval_hota(data: &SeqData, matcher: &mut Matcher) -> Result<Hota> {
             res.tp[a] += m;
             res.fn_[a] += ng as f64 - m;
             res.fp[a] += nt as f64 - m;
-            if frame_tp[a] > 0 {
-                res.loc_a[a] += frame_loc[a];
-            }
+            // TrackEval adds only when something matched; adding a frame's zero is the same.
+            res.loc_a[a] += frame_loc[a];
         }
     }
 
