@@ -178,8 +178,8 @@ pub(super) fn max_weight_matching(
             done[c] = false;
         }
     }
+    // A gt left on its own column (index `num_tr` or more) finds no edge to it and adds 0.
     (0..num_gt)
-        .filter(|&g| (col4row[g] as usize) < num_tr)
         .map(|g| {
             let cost = adj[starts[g]..starts[g + 1]]
                 .iter()

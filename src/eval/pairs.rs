@@ -57,3 +57,44 @@ impl PairTable {
         self.pairs.len()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::hash::BuildHasher;
+
+    /// A degenerate hash would keep every result right but make the table quadratic, which at
+    /// tens of thousands of ids is a hang: distinct keys must get distinct hashes.
+    #[test]
+    fn the_hasher_spreads_pair_keys_and_bytes() {
+        let build = BuildHasherDefault::<PairHasher>::default();
+        let mut hashes: Vec<u64> = (0..64u64)
+            .flat_map(|g| (0..64u64).map(move |t| (g << 32) | t))
+            .map(|key| build.hash_one(key))
+            .collect();
+        hashes.sort_unstable();
+        hashes.dedup();
+        assert_eq!(hashes.len(), 64 * 64);
+        let bytes = |b: &[u8]| {
+            let mut h = build.build_hasher();
+            h.write(b);
+            h.finish()
+        };
+        assert_ne!(bytes(&[1, 2]), bytes(&[2, 1]));
+    }
+
+    #[test]
+    fn pairs_get_dense_indices_in_first_seen_order() {
+        let mut table = PairTable::default();
+        assert_eq!(table.index_of(3, 1), 0);
+        assert_eq!(table.index_of(1, 3), 1);
+        assert_eq!(table.index_of(3, 1), 0);
+        assert_eq!(table.index_of(u32::MAX, 0), 2);
+        assert_eq!(table.index_of(0, u32::MAX), 3);
+        assert_eq!(
+            table.pairs(),
+            &[(3, 1), (1, 3), (u32::MAX, 0), (0, u32::MAX)]
+        );
+        assert_eq!(table.len(), 4);
+    }
+}
