@@ -182,17 +182,9 @@ pub(crate) fn pairwise_sum_sparse(lo: usize, n: usize, cols: &[u32], vals: &[f64
 
 /// Evaluates HOTA on one sequence.
 pub fn eval_hota(data: &SeqData, matcher: &mut Matcher) -> Result<Hota> {
+    // TrackEval returns early for an empty side (all FN or all FP, LocA 1, the rest 0); the
+    // general path below gives exactly that, so there is no special case.
     let mut res = Hota::zeros();
-    if data.num_tracker_dets() == 0 || data.num_gt_dets() == 0 {
-        let n = data.num_gt_dets().max(data.num_tracker_dets()) as f64;
-        if data.num_tracker_dets() == 0 {
-            res.fn_ = [n; NUM_ALPHAS];
-        } else {
-            res.fp = [n; NUM_ALPHAS];
-        }
-        res.loc_a = [1.0; NUM_ALPHAS];
-        return Ok(res);
-    }
     let alphas = alphas();
     let mut gt_count = vec![0.0f64; data.num_gt_ids];
     let mut tr_count = vec![0.0f64; data.num_tracker_ids];

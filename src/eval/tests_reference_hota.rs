@@ -169,8 +169,10 @@ fn assert_close(got: &Hota, want: &Hota, what: &str) {
 #[test]
 fn hota_equals_a_dense_transcription_of_trackeval() {
     let mut next = lcg(0xd1b5_4a32_d192_ed03);
-    // Each alpha and the values an epsilon below it, where TrackEval's `>= alpha - eps` decides.
-    let boundary: Vec<f64> = alphas().iter().flat_map(|&a| [a, a - EPS]).collect();
+    // Each alpha and the values an epsilon below it, where TrackEval's `>= alpha - eps` decides,
+    // and an IoU of eps itself (alone in its row and column, its soft match is skipped).
+    let mut boundary: Vec<f64> = alphas().iter().flat_map(|&a| [a, a - EPS]).collect();
+    boundary.extend([EPS; 8]);
     let mut parts = Vec::new();
     let mut reference_parts = Vec::new();
     let mut matched_below_half = 0.0;
@@ -180,6 +182,14 @@ fn hota_equals_a_dense_transcription_of_trackeval() {
         let got = evaluate(&d).unwrap().hota;
         let want = reference_hota(&d);
         assert_close(&got, &want, &format!("case {case}"));
+        let first = (got.hota0(), got.loc_a0(), got.hota_loc_a0());
+        let product = want.hota[0] * want.loc_a[0];
+        assert!((first.2 - product).abs() < 1e-9, "case {case}: {first:?}");
+        assert_eq!(
+            (first.0, first.1),
+            (got.hota[0], got.loc_a[0]),
+            "case {case}"
+        );
         matched_below_half += want.tp[0] - want.tp[9];
         parts.push(got);
         reference_parts.push(want);
