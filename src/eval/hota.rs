@@ -235,14 +235,9 @@ pub fn eval_hota(data: &SeqData, matcher: &mut Matcher) -> Result<Hota> {
     let mut entry = 0;
     for frame in data.frames() {
         let (gt, tr, sim) = (frame.gt_ids, frame.tracker_ids, frame.similarity);
+        // A frame with an empty side needs no case of its own: nothing matches, and every box
+        // counts as FN or FP below.
         let (ng, nt) = (gt.len(), tr.len());
-        if ng == 0 || nt == 0 {
-            for a in 0..NUM_ALPHAS {
-                res.fp[a] += nt as f64;
-                res.fn_[a] += ng as f64;
-            }
-            continue;
-        }
         let nnz = sim.values.len();
         let pair_ids = &pair_of[entry..entry + nnz];
         entry += nnz;
