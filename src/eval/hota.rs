@@ -53,7 +53,8 @@ pub struct Hota {
 }
 
 impl Hota {
-    fn zeros() -> Hota {
+    /// Every field zero.
+    pub(super) fn zeros() -> Hota {
         let z = [0.0; NUM_ALPHAS];
         Hota {
             tp: z,

@@ -22,27 +22,9 @@ fn final_fields(mut h: Hota) -> Hota {
     h
 }
 
-fn zeros() -> Hota {
-    let z = [0.0; NUM_ALPHAS];
-    Hota {
-        tp: z,
-        fn_: z,
-        fp: z,
-        ass_a: z,
-        ass_re: z,
-        ass_pr: z,
-        loc_a: z,
-        det_re: z,
-        det_pr: z,
-        det_a: z,
-        hota: z,
-        owta: z,
-    }
-}
-
 /// TrackEval's HOTA, line by line on dense matrices.
 fn reference_hota(d: &SeqData) -> Hota {
-    let mut res = zeros();
+    let mut res = Hota::zeros();
     if d.num_tracker_dets() == 0 || d.num_gt_dets() == 0 {
         res.fn_ = [d.num_gt_dets() as f64; NUM_ALPHAS];
         res.fp = [d.num_tracker_dets() as f64; NUM_ALPHAS];
@@ -125,7 +107,7 @@ fn reference_hota(d: &SeqData) -> Hota {
 
 /// TrackEval's `combine_sequences` for HOTA.
 fn reference_combine(parts: &[Hota]) -> Hota {
-    let mut res = zeros();
+    let mut res = Hota::zeros();
     for a in 0..NUM_ALPHAS {
         let sum = |f: &dyn Fn(&Hota) -> f64| parts.iter().map(f).sum::<f64>();
         res.tp[a] = sum(&|p| p.tp[a]);
