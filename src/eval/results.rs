@@ -276,3 +276,75 @@ impl Metrics {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::{NUM_ALPHAS, SeqData, evaluate};
+    use super::*;
+
+    /// Three frames of two gt and two tracker ids, one tracker box missing in the last.
+    fn metrics() -> Metrics {
+        let frames = [
+            (vec![0, 1], vec![0, 1], vec![0.9, 0.0, 0.0, 0.6]),
+            (vec![0, 1], vec![0, 1], vec![0.8, 0.0, 0.1, 0.4]),
+            (vec![0, 1], vec![0], vec![0.7, 0.2]),
+        ];
+        evaluate(&SeqData::from_frames("x", frames).unwrap()).unwrap()
+    }
+
+    #[test]
+    fn summary_lists_trackeval_fields_in_percent() {
+        let m = metrics();
+        let summary = m.summary();
+        let names: Vec<&str> = summary.iter().map(|(k, _)| *k).collect();
+        assert_eq!(names, SUMMARY_FIELDS);
+        let get = |name: &str| summary.iter().find(|(k, _)| *k == name).unwrap().1;
+        let close = |v: Value, want: f64| (v.as_f64() - want).abs() < 1e-12;
+        let hota_mean = m.hota.hota.iter().sum::<f64>() / NUM_ALPHAS as f64;
+        assert!(hota_mean > 0.1 && m.clear.mota > 0.1 && m.clear.smota != m.clear.mota);
+        assert!(close(get("HOTA"), 100.0 * hota_mean));
+        assert!(close(get("HOTA(0)"), 100.0 * m.hota.hota[0]));
+        assert!(close(
+            get("HOTALocA(0)"),
+            100.0 * m.hota.hota[0] * m.hota.loc_a[0]
+        ));
+        assert!(close(get("MOTA"), 100.0 * m.clear.mota));
+        assert!(close(get("MLR"), 100.0 * m.clear.ml_ratio));
+        assert!(close(get("sMOTA"), 100.0 * m.clear.smota));
+        assert!(close(get("IDF1"), 100.0 * m.identity.idf1));
+        assert_eq!(get("CLR_TP"), Value::Int(m.clear.counts.true_pos as i64));
+        assert_eq!(
+            get("Frag"),
+            Value::Int(m.clear.counts.fragmentations as i64)
+        );
+        assert_eq!(get("GT_Dets"), Value::Int(6));
+        assert_eq!(m.field("Dets"), Some(5.0));
+        assert_eq!(m.field("MOTA"), Some(get("MOTA").as_f64()));
+        assert_eq!(m.field("CLR_Frames"), None);
+    }
+
+    #[test]
+    fn detailed_lists_trackeval_columns_as_fractions() {
+        let m = metrics();
+        let rows = m.detailed();
+        // 3 scalars, 12 arrays of 19 alphas and their mean, 9 + 4 CLEAR floats, 9 counts,
+        // Identity and Count.
+        assert_eq!(rows.len(), 3 + 12 * 20 + 13 + 9 + 10);
+        let get = |name: &str| rows.iter().find(|(k, _)| k == name).unwrap().1;
+        assert_eq!(rows[3].0, "HOTA___5");
+        assert_eq!(rows[22].0, "HOTA___AUC");
+        assert_eq!(get("HOTA___5"), Value::Float(m.hota.hota[0]));
+        assert_eq!(get("HOTA___95"), Value::Float(m.hota.hota[18]));
+        let mean = m.hota.det_a.iter().sum::<f64>() / NUM_ALPHAS as f64;
+        assert!((get("DetA___AUC").as_f64() - mean).abs() < 1e-12);
+        assert_eq!(get("HOTA_FP___50"), Value::Float(m.hota.fp[9]));
+        assert_eq!(get("HOTALocA(0)"), Value::Float(m.hota.hota_loc_a0()));
+        assert_eq!(get("MOTA"), Value::Float(m.clear.mota));
+        assert_eq!(get("sMOTA"), Value::Float(m.clear.smota));
+        assert_eq!(get("MOTP_sum"), Value::Float(m.clear.counts.motp_sum));
+        assert_eq!(get("CLR_Frames"), Value::Int(3));
+        assert_eq!(get("IDTP"), Value::Int(m.identity.idtp as i64));
+        assert_eq!(Value::Float(2.5).as_f64(), 2.5);
+        assert_eq!(Value::Int(-3).as_f64(), -3.0);
+    }
+}

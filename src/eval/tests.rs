@@ -194,6 +194,17 @@ fn clear_counts_switches_and_fragments() {
 }
 
 #[test]
+fn dense_frames_keep_their_name_and_drop_zeros() {
+    let d = SeqData::from_frames("seq", [(vec![0, 1], vec![0], vec![0.0, 0.4])]).unwrap();
+    assert_eq!(d.name, "seq");
+    let sim = d.frame(0).unwrap().similarity;
+    assert_eq!(
+        (sim.values, sim.col_idx, sim.row_ends),
+        (&[0.4][..], &[0][..], &[0, 1][..])
+    );
+}
+
+#[test]
 fn empty_sides_follow_trackeval() {
     let d = SeqData::from_frames("x", [(vec![0], vec![], vec![])]).unwrap();
     let m = evaluate(&d).unwrap();
