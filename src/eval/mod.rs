@@ -24,6 +24,8 @@ mod tests_fast_paths;
 mod tests_reference;
 #[cfg(test)]
 mod tests_reference_hota;
+#[cfg(test)]
+mod tests_reference_prep;
 
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
