@@ -188,7 +188,7 @@ fn random_sequence(next: &mut impl FnMut() -> f64, len: u32) -> (Vec<MotRecord>,
 
 #[test]
 fn preprocessing_equals_a_dense_transcription_of_trackeval() {
-    let mut next = lcg(0x5eed_0f_9e_57);
+    let mut next = lcg(0x005e_ed0f_9e57);
     let benches = [
         Benchmark::Mot15,
         Benchmark::Mot16,
