@@ -158,27 +158,39 @@ mod tests {
 
     #[test]
     fn gated_pairs_cost_more_than_the_gate_in_the_sparse_stage_too() {
-        // Pairing the two cross pairs (0.4) beats the best pair with a gated one (0.1 plus
-        // the gated cost above 0.5): both stages must charge the gated pair that much.
+        // (dense costs, the same costs as candidates without the gated pair, expected matches):
+        // 1. pairing the two cross pairs (0.4) beats the best pair with a gated one (0.1 plus
+        //    the gated cost above 0.5);
+        // 2. three pairs at the gate: the diagonal (1.0) beats a cross pair plus the gated one
+        //    only because the gated one costs more than the gate (`max_distance + 1e-5`).
+        // Both stages must charge the gated pair that much.
+        let cases: [([f32; 4], [(u32, u32, f64); 3], [(usize, usize); 2]); 2] = [
+            (
+                [0.1, 0.2, 0.2, 0.9],
+                [(0, 0, 0.1), (0, 1, 0.2), (1, 0, 0.2)],
+                [(0, 1), (1, 0)],
+            ),
+            (
+                [0.5, 0.9, 0.5, 0.5],
+                [(0, 0, 0.5), (1, 0, 0.5), (1, 1, 0.5)],
+                [(0, 0), (1, 1)],
+            ),
+        ];
         let mut solver = Solver::new();
-        let r = min_cost_matching(&mut solver, &[0, 1], &[0, 1], 0.5, |_, _| {
-            Ok(vec![0.1, 0.2, 0.2, 0.9])
-        })
-        .unwrap();
-        assert_eq!(r.matches, vec![(0, 1), (1, 0)]);
-        let costs = candidates(2, 2, &[(0, 0, 0.1), (0, 1, 0.2), (1, 0, 0.2)]);
-        let s = min_cost_matching_sparse(&mut solver, &[0, 1], &[0, 1], 0.5, costs).unwrap();
-        assert_eq!(s, r);
-        // Three pairs at the gate: the diagonal (1.0) beats a cross pair plus the gated one
-        // only because the gated one costs more than the gate (`max_distance + 1e-5`).
-        let r = min_cost_matching(&mut solver, &[0, 1], &[0, 1], 0.5, |_, _| {
-            Ok(vec![0.5, 0.9, 0.5, 0.5])
-        })
-        .unwrap();
-        assert_eq!(r.matches, vec![(0, 0), (1, 1)]);
-        let costs = candidates(2, 2, &[(0, 0, 0.5), (1, 0, 0.5), (1, 1, 0.5)]);
-        let s = min_cost_matching_sparse(&mut solver, &[0, 1], &[0, 1], 0.5, costs).unwrap();
-        assert_eq!(s, r);
+        for (dense, sparse, want) in cases {
+            let r = min_cost_matching(
+                &mut solver,
+                &[0, 1],
+                &[0, 1],
+                0.5,
+                |_, _| Ok(dense.to_vec()),
+            )
+            .unwrap();
+            assert_eq!(r.matches, want);
+            let costs = candidates(2, 2, &sparse);
+            let s = min_cost_matching_sparse(&mut solver, &[0, 1], &[0, 1], 0.5, costs).unwrap();
+            assert_eq!(s, r);
+        }
     }
 
     #[test]

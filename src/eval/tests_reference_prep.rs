@@ -129,7 +129,10 @@ fn random_box(next: &mut impl FnMut() -> f64, frame: u32, id: i64, chain: bool) 
     } else {
         let cluster = 40.0 * (next() * 4.0).floor();
         let jitter = pick(next(), &[0.0, 0.0, 1.0, 2.5, 4.0, 7.0]);
-        let w = pick(next(), &[10.0, 10.0, 10.0, 12.0, 20.0, 30.0, 0.0, -4.0, 1e-9]);
+        let w = pick(
+            next(),
+            &[10.0, 10.0, 10.0, 12.0, 20.0, 30.0, 0.0, -4.0, 1e-9],
+        );
         (cluster + jitter, w)
     };
     let x = if next() < 0.02 { 1.0e6 + x } else { x };
