@@ -434,3 +434,5 @@ impl Tracker for OcSort {
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_oru;
