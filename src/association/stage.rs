@@ -164,7 +164,8 @@ mod tests {
         // 2. three pairs at the gate: the diagonal (1.0) beats a cross pair plus the gated one
         //    only because the gated one costs more than the gate (`max_distance + 1e-5`).
         // Both stages must charge the gated pair that much.
-        let cases: [([f32; 4], [(u32, u32, f64); 3], [(usize, usize); 2]); 2] = [
+        type Case = ([f32; 4], [(u32, u32, f64); 3], [(usize, usize); 2]);
+        let cases: [Case; 2] = [
             (
                 [0.1, 0.2, 0.2, 0.9],
                 [(0, 0, 0.1), (0, 1, 0.2), (1, 0, 0.2)],

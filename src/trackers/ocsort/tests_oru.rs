@@ -15,16 +15,18 @@ use crate::motion::cmc::warp_tlwh;
 use crate::motion::kalman::{CovUpdate, correct};
 use crate::motion::{MotionModel, TrackBatch, XYSR_R_VAR};
 
+/// `history_obs`: one entry per update call, `None` for a miss.
+type History = Vec<Option<[f32; 4]>>;
+
 /// The official per-track state, kept the long way.
 struct Official {
     batch: TrackBatch,
     delta_t: u32,
     age: u32,
-    /// `history_obs`: one entry per update call, `None` for a miss.
-    history: Vec<Option<[f32; 4]>>,
+    history: History,
     observed: bool,
     /// `attr_saved`: the state and the history at the first miss.
-    saved: Option<([f32; 8], [f32; 64], Vec<Option<[f32; 4]>>)>,
+    saved: Option<([f32; 8], [f32; 64], History)>,
     last: Option<Observation>,
     observations: BTreeMap<u32, Observation>,
     velocity: [f32; 2],
@@ -77,7 +79,7 @@ impl Official {
         self.batch.update(0, det.tlwh, det.score);
     }
 
-    fn unfreeze(&mut self, mean: [f32; 8], cov: [f32; 64], saved_history: Vec<Option<[f32; 4]>>) {
+    fn unfreeze(&mut self, mean: [f32; 8], cov: [f32; 64], saved_history: History) {
         let new_history = std::mem::replace(&mut self.history, saved_history);
         self.batch.set_state(0, mean, cov);
         self.history.pop();
