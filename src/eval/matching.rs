@@ -327,3 +327,6 @@ impl Matcher {
         out.iter().map(|&(r, k)| (r, col_idx[k] as usize)).collect()
     }
 }
+
+#[cfg(test)]
+mod tests;
