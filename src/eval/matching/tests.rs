@@ -129,14 +129,13 @@ fn the_shortcuts_decide_unique_optima_each_by_its_path() {
         );
         // Five rows (one or more components) are decided by the search alone.
         if rows == 5 {
-            let group: Vec<(usize, usize, usize)> = (0..csr.values.len())
-                .filter(|&k| csr.values[k] > 0.0)
-                .map(|k| (0, csr.row_ends.partition_point(|&e| e as usize <= k), k))
-                .collect();
+            let positive = Csr::new(&dense, cols, |v| v != 0.0);
+            let group = one_group(&positive);
             let mut alone = Vec::new();
             if !group.is_empty() {
-                assert!(search_component(&group, csr.view(), &mut alone), "case {case}");
-                assert_eq!(csr.cols_of(&alone), scipy_positive(&dense, rows, cols));
+                let decided = search_component(&group, positive.view(), &mut alone);
+                assert!(decided, "case {case}");
+                assert_eq!(positive.cols_of(&alone), scipy_positive(&dense, rows, cols));
                 searched += 1;
             }
         }
@@ -157,9 +156,8 @@ fn ties_go_to_the_solver_and_near_ties_do_not() {
     // One part in a million apart: well above the tie margin, decided by the search.
     let near = [1.0, 1.0, 1.0, 1.0 + 1e-6];
     let csr = Csr::new(&near, 2, |v| v != 0.0);
-    let group: Vec<(usize, usize, usize)> = [(0, 0, 0), (0, 0, 1), (0, 1, 2), (0, 1, 3)].into();
     let mut alone = Vec::new();
-    assert!(search_component(&group, csr.view(), &mut alone));
+    assert!(search_component(&one_group(&csr), csr.view(), &mut alone));
     assert_eq!(csr.cols_of(&alone), vec![(0, 0), (1, 1)]);
     assert!(matcher.by_components(csr.view(), &mut out).unwrap());
     // A single pair is its own component's matching.
@@ -167,4 +165,53 @@ fn ties_go_to_the_solver_and_near_ties_do_not() {
     let csr = Csr::new(&single, 2, |_| true);
     assert!(matcher.by_components(csr.view(), &mut out).unwrap());
     assert_eq!(csr.cols_of(&out), vec![(0, 1)]);
+}
+
+/// The positive pairs of a matrix that is one component, as `search_component` takes them.
+fn one_group(csr: &Csr) -> Vec<(usize, usize, usize)> {
+    (0..csr.values.len())
+        .map(|k| (0, csr.row_ends.partition_point(|&e| e as usize <= k), k))
+        .collect()
+}
+
+#[test]
+fn each_budget_hands_over_where_the_module_says() {
+    let mut next = lcg(7);
+    let mut matcher = Matcher::default();
+    let mut out = Vec::new();
+    // A cycle of 32 nodes (16 rows, 16 columns, row r meeting columns r and r + 1 mod 16), with
+    // continuous scores: its unique optimum takes the exhaustive search over its 2,000 steps,
+    // so the search gives up and the component solver decides.
+    let mut cycle = vec![0.0; 16 * 16];
+    for r in 0..16 {
+        cycle[r * 16 + r] = 0.5 + next();
+        cycle[r * 16 + (r + 1) % 16] = 0.5 + next();
+    }
+    let csr = Csr::new(&cycle, 16, |v| v != 0.0);
+    assert!(!search_component(&one_group(&csr), csr.view(), &mut out));
+    assert!(matcher.by_components(csr.view(), &mut out).unwrap());
+    out.sort_unstable();
+    assert_eq!(csr.cols_of(&out), scipy_positive(&cycle, 16, 16));
+    // One component of 100 rows: row r meets the columns from r * cols / 100 to the next row's
+    // first. `rows x cols x (matched + 1)` is 100 x 396 x 101 = 3,999,600, within the budget of
+    // 4,000,000, and 100 x 400 x 101 = 4,040,000, beyond it (the whole matrix is solved).
+    for (cols, decided) in [(396, true), (400, false)] {
+        let mut dense = vec![0.0; 100 * cols];
+        for r in 0..100 {
+            for c in r * cols / 100..=((r + 1) * cols / 100).min(cols - 1) {
+                dense[r * cols + c] = 0.5 + next();
+            }
+        }
+        let csr = Csr::new(&dense, cols, |v| v != 0.0);
+        assert_eq!(
+            matcher.by_components(csr.view(), &mut out).unwrap(),
+            decided
+        );
+        matcher.solve_max(csr.view(), &mut out).unwrap();
+        assert_eq!(
+            csr.cols_of(&out),
+            scipy_positive(&dense, 100, cols),
+            "{cols}"
+        );
+    }
 }
