@@ -172,9 +172,10 @@ impl<'a> Preprocessor<'a> {
         self.removed.clear();
         self.removed.resize(nt, false);
 
-        // Remove tracker boxes matched to distractor ground truth (not for MOT15).
+        // Remove tracker boxes matched to distractor ground truth (not for MOT15). TrackEval
+        // also asks for gt boxes here; without any, the checks and the matching find nothing.
         let mot15 = self.benchmark == Benchmark::Mot15;
-        if !mot15 && ng > 0 && nt > 0 {
+        if !mot15 && nt > 0 {
             if let Some(bad) = gt.iter().find(|r| !(1..=NUM_CLASSES).contains(&r.class)) {
                 return Err(Error::Invalid(format!(
                     "{}: frame {}: invalid ground-truth class {}",
@@ -266,8 +267,10 @@ impl<'a> Preprocessor<'a> {
         self.removed.iter_mut().for_each(|r| *r = false);
         let score = self.sim.sparse(nt, &self.scores);
         self.matcher.solve_max(score, &mut self.matches)?;
+        // The matcher returns only pairs of positive score (at least `0.5 - eps`): TrackEval's
+        // `> eps` filter on them keeps every one.
         for &(r, k) in &self.matches {
-            if self.scores[k] > EPS && self.is_distractor(gt[r].class) {
+            if self.is_distractor(gt[r].class) {
                 self.removed[self.sim.cols[k] as usize] = true;
             }
         }

@@ -136,7 +136,7 @@ fn random_box(next: &mut impl FnMut() -> f64, frame: u32, id: i64, chain: bool) 
         (cluster + jitter, w)
     };
     let x = if next() < 0.02 { 1.0e6 + x } else { x };
-    let h = pick(next(), &[10.0, 10.0, 10.0, 11.0, 0.0, -3.0]);
+    let h = pick(next(), &[10.0, 10.0, 10.0, 11.0, 0.0, -3.0, 1e-8]);
     let y = pick(next(), &[0.0, 0.0, 1.0, -2.0]);
     let conf = pick(next(), &[1.0, 1.0, 1.0, 0.0, 0.4, -0.7, 2.0, -1.0]);
     MotRecord {
@@ -153,7 +153,7 @@ fn random_box(next: &mut impl FnMut() -> f64, frame: u32, id: i64, chain: bool) 
 }
 
 /// A seeded sequence of `len` frames (records for frames `0..=len + 1`, shuffled).
-fn random_sequence(next: &mut impl FnMut() -> f64, len: u32) -> (Vec<MotRecord>, Vec<MotRecord>) {
+fn random_sequence<F: FnMut() -> f64>(next: &mut F, len: u32) -> (Vec<MotRecord>, Vec<MotRecord>) {
     let (mut gt, mut tr) = (Vec::new(), Vec::new());
     let gt_pool = [
         -3i64, 0, 1, 2, 3, 4, 5, 7, 9, 11, 12, 20, 30, 40, 55, 70, 90, 1000,
@@ -162,6 +162,28 @@ fn random_sequence(next: &mut impl FnMut() -> f64, len: u32) -> (Vec<MotRecord>,
     for frame in 0..=len + 1 {
         let chain = next() < 0.15;
         let presence = 0.2 + 0.7 * next();
+        // Some frames lie wholly left of 0, far out (where the sweep's relative margin
+        // counts), or shrunk below one pixel (where its absolute margin would not do).
+        let (offset, scale) = [
+            (0.0, 1.0),
+            (0.0, 1.0),
+            (0.0, 1.0),
+            (-500.0, 1.0),
+            (1e11, 1.0),
+        ]
+        .get((next() * 6.0) as usize)
+        .copied()
+        .unwrap_or((0.0, 0.02));
+        let random_box = |next: &mut F, frame, id, chain| {
+            let r = random_box(next, frame, id, chain);
+            MotRecord {
+                x: offset + scale * r.x,
+                y: scale * r.y,
+                w: scale * r.w,
+                h: scale * r.h,
+                ..r
+            }
+        };
         for &id in &gt_pool {
             if next() >= presence {
                 continue;
@@ -259,4 +281,31 @@ fn preprocessing_equals_a_dense_transcription_of_trackeval() {
         dropped_gt > 4000 && mot20_only > 20,
         "{dropped_gt} {mot20_only}"
     );
+}
+
+#[test]
+fn an_iou_of_exactly_half_minus_eps_still_matches_a_distractor() {
+    // gt [0, 1] x [0, 1] and a box of width 0.5 - eps inside it: inter 0.5 - eps, union
+    // (1 + (0.5 - eps)) - (0.5 - eps) = 1 exactly, so the IoU is 0.5 - eps, which TrackEval's
+    // cut (`< 0.5 - eps` to 0) keeps. Against a distractor the box is removed; the pedestrian
+    // keeps its box.
+    let unit = |id, w, class| MotRecord {
+        frame: 1,
+        id,
+        x: 0.0,
+        y: 0.0,
+        w,
+        h: 1.0,
+        conf: 1.0,
+        class,
+        visibility: -1.0,
+    };
+    let tr = [unit(1, 0.5 - EPS, 1)];
+    for (class, kept) in [(8, 0), (1, 1)] {
+        let gt = [unit(1, 1.0, class)];
+        assert_eq!(dense_ious(&gt, &tr), [0.5 - EPS]);
+        assert_eq!(reference_frame(&gt, &tr, Benchmark::Mot17).1.len(), kept);
+        let d = prepare_sequence(&info(1), &gt, &tr, Benchmark::Mot17, Split::Full).unwrap();
+        assert_eq!(d.frame(0).unwrap().tracker_ids.len(), kept, "class {class}");
+    }
 }
