@@ -248,6 +248,8 @@ fn preprocessing_equals_a_dense_transcription_of_trackeval() {
             assert_eq!(frame.similarity.rows(), raw.0.len(), "{at} frame {t}");
             // `==` on f64: bit-equal, except that 0 and -0 are both "no overlap".
             assert!(frame.similarity.to_dense() == raw.2, "{at} frame {t}");
+            // Only positive IoUs are stored (the sparse form's invariant).
+            assert!(frame.similarity.values.iter().all(|&v| v > 0.0), "{at}");
         }
         // Counts of what the cases reach, from the reference alone.
         let frames: Vec<u32> = match split {
