@@ -215,3 +215,40 @@ fn each_budget_hands_over_where_the_module_says() {
         );
     }
 }
+
+#[test]
+fn near_ties_follow_the_margin_and_the_bound_keeps_the_best() {
+    let mut matcher = Matcher::default();
+    let mut out = Vec::new();
+    // Totals 2 + 1e-9 and 2: within the margin `1e-9 x best` (2e-9), so a tie for the search.
+    let near = [1.0, 1.0, 1.0, 1.0 + 1e-9];
+    let csr = Csr::new(&near, 2, |v| v != 0.0);
+    assert!(!search_component(&one_group(&csr), csr.view(), &mut out));
+    // A path of 17 rows (beyond the search): row r meets column r (1) and r + 1 (1 + 1e-9).
+    // The best (all right) beats the next (row 0 left) by 1e-9, within the margin (1.7e-8),
+    // so the component solver hands the frame to the whole-matrix solver.
+    let mut path = vec![0.0; 17 * 18];
+    for r in 0..17 {
+        path[r * 18 + r] = 1.0;
+        path[r * 18 + r + 1] = 1.0 + 1e-9;
+    }
+    let csr = Csr::new(&path, 18, |v| v != 0.0);
+    assert!(!matcher.by_components(csr.view(), &mut out).unwrap());
+    matcher.solve_max(csr.view(), &mut out).unwrap();
+    assert_eq!(csr.cols_of(&out), scipy_positive(&path, 17, 18));
+    // Four rows whose best total leads by a few parts in a billion, where the search meets
+    // near-best matchings first: its bound (the rows' best scores, with a slack of 4e-9 up)
+    // must not prune the best, which a bound 4e-9 below the sums does.
+    let m = [
+        [0.0, 1.000000005, 0.0, 1.000000009],
+        [1.000000002, 1.0, 1.000000004, 1.000000012],
+        [1.00000001, 1.000000003, 1.00000001, 1.000000006],
+        [1.0, 1.0, 0.0, 1.0],
+    ]
+    .concat();
+    let csr = Csr::new(&m, 4, |v| v != 0.0);
+    out.clear();
+    assert!(search_component(&one_group(&csr), csr.view(), &mut out));
+    assert_eq!(csr.cols_of(&out), scipy_positive(&m, 4, 4));
+    assert_eq!(csr.cols_of(&out), vec![(0, 1), (1, 3), (2, 2), (3, 0)]);
+}
