@@ -81,6 +81,19 @@ fn reference_frame(gt: &[MotRecord], tr: &[MotRecord], bench: Benchmark) -> RawF
     (gt_ids, cols.iter().map(|&j| tr[j].id).collect(), ious)
 }
 
+/// The 1-based frames of a sequence of `len` frames that `split` evaluates.
+fn frame_numbers(len: u32, split: Split) -> Vec<u32> {
+    match split {
+        Split::Full => (1..=len).collect(),
+        Split::ValHalf => (len / 2 + 2..=len).collect(),
+    }
+}
+
+/// The records of frame `f`, in file order.
+fn rows_of(all: &[MotRecord], f: u32) -> Vec<MotRecord> {
+    all.iter().filter(|r| r.frame == f).copied().collect()
+}
+
 /// The raw frames of a sequence of `len` frames under `split`, each frame's rows in file order.
 fn reference(
     len: u32,
@@ -89,16 +102,9 @@ fn reference(
     bench: Benchmark,
     split: Split,
 ) -> Vec<RawFrame> {
-    let frames: Vec<u32> = match split {
-        Split::Full => (1..=len).collect(),
-        Split::ValHalf => (len / 2 + 2..=len).collect(),
-    };
-    let rows = |all: &[MotRecord], f: u32| -> Vec<MotRecord> {
-        all.iter().filter(|r| r.frame == f).copied().collect()
-    };
-    frames
-        .iter()
-        .map(|&f| reference_frame(&rows(gt, f), &rows(tr, f), bench))
+    frame_numbers(len, split)
+        .into_iter()
+        .map(|f| reference_frame(&rows_of(gt, f), &rows_of(tr, f), bench))
         .collect()
 }
 
@@ -252,16 +258,11 @@ fn preprocessing_equals_a_dense_transcription_of_trackeval() {
             assert!(frame.similarity.values.iter().all(|&v| v > 0.0), "{at}");
         }
         // Counts of what the cases reach, from the reference alone.
-        let frames: Vec<u32> = match split {
-            Split::Full => (1..=len).collect(),
-            Split::ValHalf => (len / 2 + 2..=len).collect(),
-        };
-        for f in frames {
-            let g: Vec<MotRecord> = gt.iter().filter(|r| r.frame == f).copied().collect();
-            let t: Vec<MotRecord> = tr.iter().filter(|r| r.frame == f).copied().collect();
-            let (_, kept, _) = reference_frame(&g, &t, bench);
+        for (f, raw) in frame_numbers(len, split).into_iter().zip(&want) {
+            let (g, t) = (rows_of(&gt, f), rows_of(&tr, f));
+            let kept = &raw.1;
             removed += t.len() - kept.len();
-            dropped_gt += g.len() - reference_frame(&g, &t, bench).0.len();
+            dropped_gt += g.len() - raw.0.len();
             let sim = dense_ious(&g, &t);
             let positive = |i: usize| {
                 (0..t.len())
