@@ -305,28 +305,16 @@ fn search_component(group: &[(usize, usize, usize)], score: Sparse<'_>, out: &mu
 
 #[cfg(test)]
 impl Matcher {
-    /// [`Matcher::solve_max`] on a dense row-major matrix: the matched `(row, col)` pairs.
+    /// [`Matcher::solve_max`] on a dense row-major matrix (zeros left out): the matched
+    /// `(row, col)` pairs.
     pub(crate) fn solve_dense(&mut self, score: &[f64], rows: usize, cols: usize) -> Pairs {
-        let (mut row_ends, mut col_idx, mut values) = (Vec::new(), Vec::new(), Vec::new());
-        for row in score.chunks_exact(cols) {
-            for (j, &v) in row.iter().enumerate().filter(|(_, v)| **v != 0.0) {
-                col_idx.push(j as u32);
-                values.push(v);
-            }
-            row_ends.push(values.len() as u32);
-        }
-        assert_eq!(row_ends.len(), rows);
-        let sparse = Sparse {
-            cols,
-            row_ends: &row_ends,
-            col_idx: &col_idx,
-            values: &values,
-        };
+        let csr = tests::Csr::new(score, cols, |v| v != 0.0);
+        assert_eq!(csr.row_ends.len(), rows);
         let mut out = Vec::new();
-        self.solve_max(sparse, &mut out).unwrap();
-        out.iter().map(|&(r, k)| (r, col_idx[k] as usize)).collect()
+        self.solve_max(csr.view(), &mut out).unwrap();
+        csr.cols_of(&out)
     }
 }
 
 #[cfg(test)]
-mod tests;
+pub(super) mod tests;

@@ -1,6 +1,7 @@
 //! Unit tests of the evaluation: MotChallenge2DBox preprocessing, splits, IoU, and each metric
 //! on hand-made sequences.
 
+use super::matching::tests::scipy_positive;
 use super::*;
 use crate::association::assignment::linear_sum_assignment;
 use crate::io::{MotRecord, SeqInfo};
@@ -335,15 +336,7 @@ fn matcher_shortcut_keeps_scipy_positive_pairs() {
         let score: Vec<f64> = (0..rows * cols)
             .map(|_| if next() < density { 0.5 + next() } else { 0.0 })
             .collect();
-        let positive = |pairs: &[(usize, usize)]| -> Vec<(usize, usize)> {
-            pairs
-                .iter()
-                .copied()
-                .filter(|&(r, c)| score[r * cols + c] > 0.0)
-                .collect()
-        };
         let out = matcher.solve_dense(&score, rows, cols);
-        let want = crate::association::assignment::linear_sum_assignment_max(&score, rows, cols);
-        assert_eq!(positive(&out), positive(&want.unwrap()), "case {case}");
+        assert_eq!(out, scipy_positive(&score, rows, cols), "case {case}");
     }
 }

@@ -2,6 +2,7 @@
 //! the same metrics whatever the thread count, and the distractor-removal shortcut (no solver
 //! when every distractor pair is isolated) equals the full Hungarian matching.
 
+use super::matching::tests::scipy_positive;
 use super::tests::{info, rec};
 use super::*;
 use crate::association::assignment::linear_sum_assignment;
@@ -121,20 +122,9 @@ fn component_matching_equals_the_solver_also_with_ties() {
                 (true, false) => 0.5 + next(),
             })
             .collect();
-        let positive = |pairs: &[(usize, usize)]| -> Vec<(usize, usize)> {
-            pairs
-                .iter()
-                .copied()
-                .filter(|&(r, c)| score[r * cols + c] > 0.0)
-                .collect()
-        };
         let out = matcher.solve_dense(&score, rows, cols);
-        let want = crate::association::assignment::linear_sum_assignment_max(&score, rows, cols);
-        assert_eq!(
-            positive(&out),
-            positive(&want.unwrap()),
-            "case {case}: {score:?}"
-        );
+        let want = scipy_positive(&score, rows, cols);
+        assert_eq!(out, want, "case {case}: {score:?}");
     }
 }
 
@@ -193,18 +183,8 @@ fn large_components_are_solved_alone_exactly() {
                 }
             }
         }
-        let positive = |pairs: &[(usize, usize)]| -> Vec<(usize, usize)> {
-            let mut p: Vec<_> = pairs
-                .iter()
-                .copied()
-                .filter(|&(r, c)| score[r * cols + c] > 0.0)
-                .collect();
-            p.sort_unstable();
-            p
-        };
         let got = matcher.solve_dense(&score, rows, cols);
-        let want = crate::association::assignment::linear_sum_assignment_max(&score, rows, cols);
-        assert_eq!(positive(&got), positive(&want.unwrap()), "case {case}");
+        assert_eq!(got, scipy_positive(&score, rows, cols), "case {case}");
     }
 }
 

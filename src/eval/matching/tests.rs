@@ -8,17 +8,17 @@ use super::*;
 use crate::association::assignment::linear_sum_assignment_max;
 use crate::eval::tests_reference::lcg;
 
-/// A dense row-major matrix in CSR form; entries equal to `drop` are left out, every other
-/// value (zeros included) is stored.
-struct Csr {
+/// A dense row-major matrix in CSR form, storing the values that `keep` accepts (zeros
+/// included, where it accepts them).
+pub(super) struct Csr {
     cols: usize,
-    row_ends: Vec<u32>,
+    pub(super) row_ends: Vec<u32>,
     col_idx: Vec<u32>,
     values: Vec<f64>,
 }
 
 impl Csr {
-    fn new(dense: &[f64], cols: usize, keep: impl Fn(f64) -> bool) -> Self {
+    pub(super) fn new(dense: &[f64], cols: usize, keep: impl Fn(f64) -> bool) -> Self {
         let (mut row_ends, mut col_idx, mut values) = (Vec::new(), Vec::new(), Vec::new());
         for row in dense.chunks_exact(cols) {
             for (j, &v) in row.iter().enumerate().filter(|&(_, &v)| keep(v)) {
@@ -35,7 +35,7 @@ impl Csr {
         }
     }
 
-    fn view(&self) -> Sparse<'_> {
+    pub(super) fn view(&self) -> Sparse<'_> {
         Sparse {
             cols: self.cols,
             row_ends: &self.row_ends,
@@ -45,7 +45,7 @@ impl Csr {
     }
 
     /// `(row, entry)` pairs as `(row, col)`.
-    fn cols_of(&self, pairs: &Pairs) -> Vec<(usize, usize)> {
+    pub(super) fn cols_of(&self, pairs: &Pairs) -> Vec<(usize, usize)> {
         pairs
             .iter()
             .map(|&(r, k)| (r, self.col_idx[k] as usize))
@@ -53,8 +53,12 @@ impl Csr {
     }
 }
 
-/// The pairs of positive score in SciPy's max assignment of `dense`.
-fn scipy_positive(dense: &[f64], rows: usize, cols: usize) -> Vec<(usize, usize)> {
+/// The pairs of positive score in SciPy's max assignment of `dense`, sorted.
+pub(in crate::eval) fn scipy_positive(
+    dense: &[f64],
+    rows: usize,
+    cols: usize,
+) -> Vec<(usize, usize)> {
     let mut p: Vec<(usize, usize)> = linear_sum_assignment_max(dense, rows, cols)
         .unwrap()
         .into_iter()
