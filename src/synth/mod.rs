@@ -38,7 +38,7 @@ mod detector;
 mod knobs;
 pub mod occlusion;
 pub mod render;
-mod rng;
+pub(crate) mod rng;
 mod simulator;
 pub mod write;
 

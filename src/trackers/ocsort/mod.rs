@@ -436,3 +436,5 @@ impl Tracker for OcSort {
 mod tests;
 #[cfg(test)]
 mod tests_oru;
+#[cfg(test)]
+mod tests_reference;

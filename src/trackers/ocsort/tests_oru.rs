@@ -18,28 +18,59 @@ use crate::motion::{MotionModel, TrackBatch, XYSR_R_VAR};
 /// `history_obs`: one entry per update call, `None` for a miss.
 type History = Vec<Option<[f32; 4]>>;
 
-/// The official per-track state, kept the long way.
-struct Official {
-    batch: TrackBatch,
+/// The official per-track state, kept the long way (also the tracks of the tracker reference,
+/// `tests_reference`).
+pub(super) struct Official {
+    /// The track's own one-slot Kalman filter.
+    pub batch: TrackBatch,
     delta_t: u32,
-    age: u32,
+    /// Predicts so far.
+    pub age: u32,
     history: History,
     observed: bool,
     /// `attr_saved`: the state and the history at the first miss.
     saved: Option<([f32; 8], [f32; 64], History)>,
-    last: Option<Observation>,
+    /// `last_observation`, `None` for the placeholder.
+    pub last: Option<Observation>,
     observations: BTreeMap<u32, Observation>,
-    velocity: [f32; 2],
+    /// The OCM direction `[dy, dx]`.
+    pub velocity: [f32; 2],
 }
 
 /// `x1 + y1 + x2 + y2 + score >= 0`, the official test of a real last observation.
-fn counts(o: &Observation) -> bool {
+pub(super) fn counts(o: &Observation) -> bool {
     let [x, y, w, h] = o.tlwh;
     x + y + (x + w) + (y + h) + o.score >= 0.0
 }
 
 impl Official {
-    fn previous(&self) -> Option<Observation> {
+    /// A track whose filter starts at `first`, before its first predict.
+    pub fn new(first: [f32; 4], delta_t: u32) -> Self {
+        let mut batch = TrackBatch::new(MotionModel::Xysr);
+        batch.push(first);
+        Self {
+            batch,
+            delta_t,
+            age: 0,
+            history: Vec::new(),
+            observed: false,
+            saved: None,
+            last: None,
+            observations: BTreeMap::new(),
+            velocity: [0.0, 0.0],
+        }
+    }
+
+    /// The reported box: the last observation if it counts, else the Kalman box.
+    pub fn output(&self) -> [f32; 4] {
+        match self.last.filter(counts) {
+            Some(o) => o.tlwh,
+            None => self.batch.tlwh(0),
+        }
+    }
+
+    /// `k_previous_obs`.
+    pub fn previous(&self) -> Option<Observation> {
         (0..self.delta_t)
             .map(|i| self.delta_t - i)
             .filter_map(|dt| self.age.checked_sub(dt))
@@ -47,7 +78,8 @@ impl Official {
             .or(self.last)
     }
 
-    fn miss(&mut self) {
+    /// `update(None)`.
+    pub fn miss(&mut self) {
         self.history.push(None);
         if self.observed {
             let (mean, cov) = (*self.batch.mean(0), *self.batch.cov(0));
@@ -56,7 +88,8 @@ impl Official {
         self.observed = false;
     }
 
-    fn observe(&mut self, det: Observation) {
+    /// `KalmanBoxTracker.update(det)`'s observation bookkeeping and filter update.
+    pub fn observe(&mut self, det: Observation) {
         if let Some(last) = self.last.filter(counts) {
             let from = self.previous().unwrap_or(last);
             let centre = |o: &Observation| {
@@ -118,7 +151,7 @@ impl Official {
     }
 
     /// Deep OC-SORT's camera correction of what the track keeps beside its filter.
-    fn warp(&mut self, m: &Mat3) {
+    pub fn warp(&mut self, m: &Mat3) {
         let tlwh = |b: [f32; 4]| warp_tlwh(m, b).unwrap_or(b);
         for o in self.last.iter_mut().chain(self.observations.values_mut()) {
             o.tlwh = tlwh(o.tlwh);
@@ -147,28 +180,13 @@ fn observation_state_equals_the_official_bookkeeping() {
     for run in 0..120 {
         let delta_t = [1, 2, 3, 5][run % 4];
         let first = [100.0, 50.0, 20.0, 40.0];
-        let fresh = || {
-            let mut batch = TrackBatch::new(MotionModel::Xysr);
-            batch.push(first);
-            batch
-        };
-        let mut batch = fresh();
+        let mut official = Official::new(first, delta_t);
+        let mut batch = official.batch.clone();
         let det0 = Observation {
             tlwh: first,
             score: 0.9,
         };
         let mut track = OcTrack::new(1, det0, delta_t);
-        let mut official = Official {
-            batch: fresh(),
-            delta_t,
-            age: 0,
-            history: Vec::new(),
-            observed: false,
-            saved: None,
-            last: None,
-            observations: BTreeMap::new(),
-            velocity: [0.0, 0.0],
-        };
         let seen = 0.15 + 0.007 * run as f32;
         let mut gap = 0;
         for f in 0..50 {
@@ -232,11 +250,7 @@ fn observation_state_equals_the_official_bookkeeping() {
             assert_eq!(batch.cov(0), official.batch.cov(0), "{at}");
             assert_eq!(track.velocity(), official.velocity, "{at}");
             assert_eq!(track.previous_observation(), official.previous(), "{at}");
-            let want = match official.last.filter(counts) {
-                Some(o) => o.tlwh,
-                None => official.batch.tlwh(0),
-            };
-            assert_eq!(track.output_tlwh(&batch, 0), want, "{at}");
+            assert_eq!(track.output_tlwh(&batch, 0), official.output(), "{at}");
         }
     }
     assert!(replays > 500 && long_gaps > 120, "{replays} {long_gaps}");
