@@ -22,6 +22,8 @@ pub mod registry;
 pub mod runner;
 pub mod sort;
 pub mod strongsort;
+#[cfg(test)]
+pub(crate) mod test_scene;
 
 pub use crate::io::TrackOutput;
 pub use group::StreamGroup;

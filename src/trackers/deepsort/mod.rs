@@ -175,3 +175,5 @@ impl Tracker for DeepSort {
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_reference;

@@ -1,9 +1,10 @@
 //! Reference test of the OC-SORT frame loop: the official `OCSort.update` (`noahcao/OC_SORT`,
 //! `ocsort.py`) and its first round `associate` (`association.py`: the `speed_direction_batch`
 //! cost, the one-to-one shortcut, `_filter_matches`) transcribed plainly, each track being the
-//! long-way state of [`Official`], run beside [`OcSort`] on seeded crowded scenes with every
-//! `asso_func`, with and without BYTE and camera warps. Every frame's output (ids, boxes,
-//! scores and their order) and the number of tracks kept must be equal.
+//! long-way state of [`Official`], run beside [`OcSort`] on seeded crowded scenes
+//! ([`crate::trackers::test_scene`]) with every `asso_func`, with and without BYTE and camera
+//! warps. Every frame's output (ids, boxes, scores and their order) and the number of tracks
+//! kept must be equal.
 //!
 //! Transcribed with crowdsort's documented deviations: the first round lists its unmatched
 //! detections and tracks in ascending order, the BYTE round's lower bound is `low_thresh` (the
@@ -19,7 +20,7 @@ use super::*;
 use crate::geometry::{iou_matrix, xysr_to_xyxy};
 use crate::motion::cmc::apply_warp;
 use crate::synth::rng::Rng;
-use crate::trackers::Detections;
+use crate::trackers::test_scene::scene;
 
 /// `KalmanBoxTracker`: the official state plus the counters `OCSort.update` reads.
 struct RefTrack {
@@ -261,70 +262,6 @@ impl Reference {
     }
 }
 
-/// One seeded scene: people walking (some stop or turn), crossing each other, missed now and
-/// then, with low-score boxes, false positives, empty frames and camera warps.
-type Frame = (Vec<[f32; 4]>, Vec<f32>, Option<Mat3>);
-
-fn scene(rng: &mut Rng, frames: usize) -> Vec<Frame> {
-    let people = 3 + rng.below(12);
-    let mut walkers: Vec<[f32; 8]> = (0..people)
-        .map(|_| {
-            let born = rng.below(frames / 2) as f64;
-            let dies = born + 10.0 + rng.below(frames) as f64;
-            let (w, h) = (rng.range(20.0, 50.0), rng.range(50.0, 110.0));
-            let (x, y) = (rng.range(0.0, 400.0), rng.range(0.0, 200.0));
-            let (vx, vy) = (rng.range(-6.0, 6.0), rng.range(-2.0, 2.0));
-            [x, y, w, h, vx, vy, born, dies].map(|v| v as f32)
-        })
-        .collect();
-    let mut out = Vec::with_capacity(frames);
-    for f in 0..frames {
-        let (mut boxes, mut scores) = (Vec::new(), Vec::new());
-        let seen = rng.chance(0.95);
-        for p in &mut walkers {
-            if rng.chance(0.04) {
-                p[4] = rng.range(-6.0, 6.0) as f32;
-            }
-            p[0] += p[4];
-            p[1] += p[5];
-            let alive = (p[6]..p[7]).contains(&(f as f32));
-            if seen && alive && rng.chance(0.85) {
-                let jitter = |rng: &mut Rng, s: f64| rng.range(-s, s) as f32;
-                boxes.push([
-                    p[0] + jitter(rng, 2.0),
-                    p[1] + jitter(rng, 2.0),
-                    p[2] * (1.0 + jitter(rng, 0.06)),
-                    p[3] * (1.0 + jitter(rng, 0.06)),
-                ]);
-                let s = if rng.chance(0.75) {
-                    rng.range(0.5, 1.0)
-                } else {
-                    rng.range(0.0, 0.7)
-                };
-                scores.push(s as f32);
-            }
-        }
-        while seen && rng.chance(0.3) {
-            let (x, y) = (rng.range(0.0, 450.0), rng.range(0.0, 250.0));
-            boxes.push([x as f32, y as f32, rng.range(15.0, 60.0) as f32, 70.0]);
-            scores.push(rng.range(0.0, 1.0) as f32);
-        }
-        // Detector order is arbitrary.
-        for i in (1..boxes.len()).rev() {
-            let j = rng.below(i + 1);
-            boxes.swap(i, j);
-            scores.swap(i, j);
-        }
-        let warp = rng.chance(0.3).then(|| {
-            let s = rng.range(0.98, 1.02) as f32;
-            let (tx, ty) = (rng.range(-5.0, 5.0) as f32, rng.range(-3.0, 3.0) as f32);
-            Mat3::from_cols_array(&[s, 0.0, 0.0, 0.0, s, 0.0, tx, ty, 1.0])
-        });
-        out.push((boxes, scores, warp));
-    }
-    out
-}
-
 #[test]
 fn the_frame_loop_equals_the_official_update() {
     let funcs = [
@@ -358,19 +295,10 @@ fn the_frame_loop_equals_the_official_update() {
             next_id: 1,
             reached: Reached::default(),
         };
-        for (f, (boxes, scores, warp)) in scene(&mut rng, 60).iter().enumerate() {
-            let input = FrameInput {
-                frame: f as u32 + 1,
-                detections: Detections {
-                    tlwh: boxes,
-                    scores,
-                    embeddings: None,
-                    embedding_dim: 0,
-                },
-                warp: *warp,
-            };
+        for (f, frame) in scene(&mut rng, 60).iter().enumerate() {
+            let input = frame.input(f as u32 + 1);
             let got = tracker.update(&input).unwrap();
-            let want = reference.update(boxes, scores, *warp);
+            let want = reference.update(&frame.boxes, &frame.scores, frame.warp);
             assert_eq!(got, want, "run {run} frame {f}");
             assert_eq!(tracker.tracks.len(), reference.tracks.len(), "run {run}");
             reported += got.len();
