@@ -332,23 +332,30 @@ fn the_frame_loop_equals_the_official_tracker() {
         let mut rng = Rng::new(0xdee9, 0, run);
         let deepsort = run % 3 == 0;
         let cfg = settings(&mut rng, deepsort);
-        let mut tracker: Box<dyn Tracker> = if deepsort {
-            Box::new(
-                DeepSort::new(&DeepSortConfig {
-                    min_confidence: cfg.min_confidence,
-                    min_detection_height: cfg.min_detection_height,
-                    nms_max_overlap: cfg.nms_max_overlap,
-                    max_cosine_distance: cfg.max_cosine_distance,
-                    nn_budget: cfg.nn_budget,
-                    max_iou_distance: cfg.max_iou_distance,
-                    max_age: cfg.max_age,
-                    n_init: cfg.n_init,
-                })
-                .unwrap(),
-            )
-        } else {
-            Box::new(StrongSort::new(&cfg).unwrap())
+        let make = |mode: AssociationMode| -> Box<dyn Tracker> {
+            let mut t: Box<dyn Tracker> = if deepsort {
+                Box::new(
+                    DeepSort::new(&DeepSortConfig {
+                        min_confidence: cfg.min_confidence,
+                        min_detection_height: cfg.min_detection_height,
+                        nms_max_overlap: cfg.nms_max_overlap,
+                        max_cosine_distance: cfg.max_cosine_distance,
+                        nn_budget: cfg.nn_budget,
+                        max_iou_distance: cfg.max_iou_distance,
+                        max_age: cfg.max_age,
+                        n_init: cfg.n_init,
+                    })
+                    .unwrap(),
+                )
+            } else {
+                Box::new(StrongSort::new(&cfg).unwrap())
+            };
+            t.set_association(mode);
+            t
         };
+        // On the CPU `Auto` takes the sparse path (host gates and costs); `Dense` runs the
+        // backend's matrices.
+        let mut trackers = [make(AssociationMode::Auto), make(AssociationMode::Dense)];
         let mut reference = Reference {
             cfg,
             tracks: Vec::new(),
@@ -356,13 +363,19 @@ fn the_frame_loop_equals_the_official_tracker() {
             reached: Reached::default(),
         };
         for (f, frame) in scene(&mut rng, 60).iter().enumerate() {
-            let got = tracker.update(&frame.input(f as u32 + 1)).unwrap();
             let want = reference.update(frame);
-            assert_eq!(got, want, "run {run} frame {f}");
-            let held = tracker.state_size().tracks;
-            assert_eq!(held, reference.tracks.len(), "run {run} frame {f}");
-            reported += got.len();
-            tracks += held;
+            for (path, tracker) in trackers.iter_mut().enumerate() {
+                let got = tracker.update(&frame.input(f as u32 + 1)).unwrap();
+                assert_eq!(got, want, "path {path}, run {run} frame {f}");
+                let held = tracker.state_size().tracks;
+                assert_eq!(
+                    held,
+                    reference.tracks.len(),
+                    "path {path}, run {run} frame {f}"
+                );
+            }
+            reported += want.len();
+            tracks += reference.tracks.len();
         }
         ids += reference.next_id as usize - 1;
         let (r, all) = (&reference.reached, &mut reached);

@@ -172,3 +172,37 @@ fn config_from_toml_and_similarities() {
         assert!(m[1] < 0.5 && m[1].is_finite(), "{f:?}");
     }
 }
+
+#[test]
+fn bad_settings_are_errors() {
+    let ok = OcSortConfig::default();
+    let bad = [
+        OcSortConfig {
+            det_thresh: f32::NAN,
+            ..ok.clone()
+        },
+        OcSortConfig {
+            inertia: f32::INFINITY,
+            ..ok.clone()
+        },
+        OcSortConfig {
+            iou_threshold: 1.5,
+            ..ok.clone()
+        },
+        OcSortConfig {
+            iou_threshold: -0.1,
+            ..ok.clone()
+        },
+    ];
+    for cfg in bad {
+        let e = OcSort::new(cfg.clone()).unwrap_err().to_string();
+        assert!(e.contains("ocsort"), "{cfg:?}: {e}");
+    }
+    let edges = [0.0, 1.0].map(|iou_threshold| OcSortConfig {
+        iou_threshold,
+        ..ok.clone()
+    });
+    for cfg in edges {
+        assert!(OcSort::new(cfg).is_ok());
+    }
+}

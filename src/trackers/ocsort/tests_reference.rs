@@ -280,14 +280,30 @@ fn the_frame_loop_equals_the_official_update() {
             low_thresh: rng.range(0.05, 0.2) as f32,
             max_age: [1, 3, 10, 30][rng.below(4)],
             min_hits: rng.below(4) as u32,
-            iou_threshold: rng.range(0.1, 0.5) as f32,
+            // A zero threshold accepts pairs that do not overlap: the sparse path may not.
+            iou_threshold: if run % 7 == 0 {
+                0.0
+            } else {
+                rng.range(0.1, 0.5) as f32
+            },
             delta_t: 1 + rng.below(4) as u32,
-            inertia: rng.range(0.0, 0.4) as f32,
+            inertia: if run % 3 == 0 {
+                0.0
+            } else {
+                rng.range(0.0, 0.4) as f32
+            },
             asso_func: funcs[run as usize % funcs.len()],
             use_byte: run % 2 == 0,
             cmc: run % 4 < 2,
         };
         let mut tracker = OcSort::new(cfg.clone()).unwrap();
+        // Without the direction term, the sparse path is exact wherever it is taken (IoU
+        // rounds with a positive threshold): forced everywhere, it must still give the same.
+        let mut sparse = (cfg.inertia == 0.0).then(|| {
+            let mut t = OcSort::new(cfg.clone()).unwrap();
+            t.set_association(AssociationMode::Sparse);
+            t
+        });
         let mut reference = Reference {
             cfg,
             tracks: Vec::new(),
@@ -301,6 +317,13 @@ fn the_frame_loop_equals_the_official_update() {
             let want = reference.update(&frame.boxes, &frame.scores, frame.warp);
             assert_eq!(got, want, "run {run} frame {f}");
             assert_eq!(tracker.tracks.len(), reference.tracks.len(), "run {run}");
+            if let Some(t) = sparse.as_mut() {
+                assert_eq!(
+                    t.update(&input).unwrap(),
+                    want,
+                    "sparse, run {run} frame {f}"
+                );
+            }
             reported += got.len();
             hidden += tracker.tracks.len() - got.len();
         }
