@@ -395,3 +395,5 @@ impl Tracker for ByteTrack {
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_reference;
