@@ -1,6 +1,7 @@
 //! Reference test of the OC-SORT frame loop: the official `OCSort.update` (`noahcao/OC_SORT`,
 //! `ocsort.py`) and its first round `associate` (`association.py`: the `speed_direction_batch`
-//! cost, the one-to-one shortcut, `_filter_matches`) transcribed plainly, each track being the
+//! cost; the one-to-one shortcut and `_filter_matches` are SORT's,
+//! `sort::tests_reference::official_association`) transcribed plainly, each track being the
 //! long-way state of [`Official`], run beside [`OcSort`] on seeded crowded scenes
 //! ([`crate::trackers::test_scene`]) with every `asso_func`, with and without BYTE and camera
 //! warps. Every frame's output (ids, boxes, scores and their order) and the number of tracks
@@ -20,6 +21,7 @@ use super::*;
 use crate::geometry::{iou_matrix, xysr_to_xyxy};
 use crate::motion::cmc::apply_warp;
 use crate::synth::rng::Rng;
+use crate::trackers::sort::tests_reference::official_association;
 use crate::trackers::test_scene::scene;
 
 /// `KalmanBoxTracker`: the official state plus the counters `OCSort.update` reads.
@@ -89,9 +91,6 @@ impl Reference {
         trks: &[[f32; 4]],
     ) -> (Vec<(usize, usize)>, Vec<usize>, Vec<usize>) {
         let (nd, nt) = (dets.len(), trks.len());
-        if nt == 0 {
-            return (Vec::new(), (0..nd).collect(), Vec::new());
-        }
         let iou = iou_matrix(dets, trks, false);
         let mut angle = vec![0.0f32; nd * nt];
         for (t, trk) in self.tracks.iter().enumerate() {
@@ -112,30 +111,11 @@ impl Reference {
                 angle[d * nt + t] = valid * diff * self.cfg.inertia * scores[d];
             }
         }
-        let thr = self.cfg.iou_threshold;
-        let above = |k: usize| iou[k] > thr;
-        let row_max = (0..nd).map(|d| (0..nt).filter(|&t| above(d * nt + t)).count());
-        let col_max = (0..nt).map(|t| (0..nd).filter(|&d| above(d * nt + t)).count());
-        let matched: Vec<(usize, usize)> = if nd == 0 {
-            Vec::new()
-        } else if row_max.max() == Some(1) && col_max.max() == Some(1) {
-            self.reached.shortcut += 1;
-            let pairs = (0..nd).flat_map(|d| (0..nt).map(move |t| (d, t)));
-            pairs.filter(|&(d, t)| above(d * nt + t)).collect()
-        } else {
-            self.reached.solved += 1;
-            let cost: Vec<f64> = (0..nd * nt)
-                .map(|k| -(f64::from(iou[k]) + f64::from(angle[k])))
-                .collect();
-            assign(&cost, nd, nt)
-        };
-        let (kept, low): (Vec<_>, Vec<_>) = matched
-            .into_iter()
-            .partition(|&(d, t)| iou[d * nt + t] >= thr);
-        self.reached.rejected += low.len();
-        let u_dets = (0..nd).filter(|d| kept.iter().all(|m| m.0 != *d)).collect();
-        let u_trks = (0..nt).filter(|t| kept.iter().all(|m| m.1 != *t)).collect();
-        (kept, u_dets, u_trks)
+        let a = official_association(&iou, Some(&angle), nd, nt, self.cfg.iou_threshold);
+        self.reached.shortcut += usize::from(a.shortcut);
+        self.reached.solved += usize::from(a.solved);
+        self.reached.rejected += a.rejected;
+        (a.matches, a.unmatched_dets, a.unmatched_tracks)
     }
 
     fn update(

@@ -272,3 +272,5 @@ pub(crate) use association::{associate, associate_sparse, rematch_sparse};
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+pub(crate) mod tests_reference;
