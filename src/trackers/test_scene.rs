@@ -7,7 +7,7 @@
 use glam::Mat3;
 
 use crate::synth::rng::Rng;
-use crate::trackers::{Detections, FrameInput};
+use crate::trackers::{Detections, FrameInput, TrackOutput, Tracker};
 
 /// Length of the scenes' embeddings (one whole block of the dot product's 8 lanes and a
 /// remainder).
@@ -133,4 +133,26 @@ pub(crate) fn scene(rng: &mut Rng, frames: usize) -> Vec<SceneFrame> {
         });
     }
     out
+}
+
+/// Runs frame `f` (numbered `f + 1`) of a scene through each of `trackers` (the association
+/// paths under test) and asserts that each reports `want` and holds `held` tracks, `lost` of
+/// them lost when given.
+pub(crate) fn same_on_every_path<'a>(
+    trackers: impl IntoIterator<Item = &'a mut (dyn Tracker + 'static)>,
+    (run, f, frame): (u64, usize, &SceneFrame),
+    want: &[TrackOutput],
+    held: usize,
+    lost: Option<usize>,
+) {
+    for (path, tracker) in trackers.into_iter().enumerate() {
+        let got = tracker.update(&frame.input(f as u32 + 1)).unwrap();
+        let at = format!("path {path}, run {run} frame {f}");
+        assert_eq!(got, want, "{at}");
+        let size = tracker.state_size();
+        assert_eq!(size.tracks, held, "{at}");
+        if let Some(lost) = lost {
+            assert_eq!(size.lost, lost, "{at}");
+        }
+    }
 }

@@ -16,7 +16,7 @@ use super::*;
 use crate::geometry::iou_matrix;
 use crate::motion::TrackBatch;
 use crate::synth::rng::Rng;
-use crate::trackers::test_scene::{SceneFrame, scene};
+use crate::trackers::test_scene::{SceneFrame, same_on_every_path, scene};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum State {
@@ -323,18 +323,10 @@ fn the_frame_loop_equals_the_official_update() {
         };
         for (f, frame) in scene(&mut rng, 60).iter().enumerate() {
             let want = reference.step(frame);
-            for (path, tracker) in trackers.iter_mut().enumerate() {
-                let got = tracker.update(&frame.input(f as u32 + 1)).unwrap();
-                assert_eq!(got, want, "path {path}, run {run} frame {f}");
-                let held = tracker.state_size();
-                let kept = reference.tracked.len() + reference.lost.len();
-                assert_eq!(held.tracks, kept, "path {path}, run {run} frame {f}");
-                assert_eq!(
-                    held.lost,
-                    reference.lost.len(),
-                    "path {path}, run {run} frame {f}"
-                );
-            }
+            let paths = trackers.iter_mut().map(|t| t as &mut dyn Tracker);
+            let held = reference.tracked.len() + reference.lost.len();
+            let lost_now = Some(reference.lost.len());
+            same_on_every_path(paths, (run, f, frame), &want, held, lost_now);
             reported += want.len();
             lost += reference.lost.len();
         }

@@ -24,7 +24,7 @@ use crate::motion::cmc::{apply_warp, warp_or_identity};
 use crate::motion::{MotionModel, TrackBatch, XyahParams};
 use crate::synth::rng::Rng;
 use crate::trackers::strongsort::{StrongSort, StrongSortConfig};
-use crate::trackers::test_scene::{DIM, SceneFrame, scene};
+use crate::trackers::test_scene::{DIM, SceneFrame, same_on_every_path, scene};
 
 /// `kalman_filter.chi2inv95[4]`.
 const GATE: f32 = 9.4877;
@@ -364,16 +364,9 @@ fn the_frame_loop_equals_the_official_tracker() {
         };
         for (f, frame) in scene(&mut rng, 60).iter().enumerate() {
             let want = reference.update(frame);
-            for (path, tracker) in trackers.iter_mut().enumerate() {
-                let got = tracker.update(&frame.input(f as u32 + 1)).unwrap();
-                assert_eq!(got, want, "path {path}, run {run} frame {f}");
-                let held = tracker.state_size().tracks;
-                assert_eq!(
-                    held,
-                    reference.tracks.len(),
-                    "path {path}, run {run} frame {f}"
-                );
-            }
+            let paths = trackers.iter_mut().map(|t| t.as_mut());
+            let held = reference.tracks.len();
+            same_on_every_path(paths, (run, f, frame), &want, held, None);
             reported += want.len();
             tracks += reference.tracks.len();
         }

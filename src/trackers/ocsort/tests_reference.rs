@@ -21,7 +21,7 @@ use super::*;
 use crate::geometry::{iou_matrix, xysr_to_xyxy};
 use crate::motion::cmc::apply_warp;
 use crate::synth::rng::Rng;
-use crate::trackers::sort::tests_reference::official_association;
+use crate::trackers::sort::tests_reference::{official_association, reported};
 use crate::trackers::test_scene::scene;
 
 /// `KalmanBoxTracker`: the official state plus the counters `OCSort.update` reads.
@@ -224,17 +224,14 @@ impl Reference {
             self.next_id += 1;
             self.reached.started += 1;
         }
-        let mut out = Vec::new();
-        for t in self.tracks.iter().rev() {
-            let shown = t.hit_streak >= cfg.min_hits || self.frame_count <= cfg.min_hits;
-            if t.time_since_update < 1 && shown {
-                out.push(TrackOutput {
-                    id: t.id,
-                    tlwh: t.state.output(),
-                    score: t.score,
-                });
-            }
-        }
+        let out = reported(&self.tracks, self.frame_count, cfg.min_hits, |t| {
+            let o = TrackOutput {
+                id: t.id,
+                tlwh: t.state.output(),
+                score: t.score,
+            };
+            (t.time_since_update, t.hit_streak, o)
+        });
         let before = self.tracks.len();
         self.tracks.retain(|t| t.time_since_update <= cfg.max_age);
         self.reached.deleted += before - self.tracks.len();

@@ -15,7 +15,7 @@ use crate::association::assignment::linear_sum_assignment;
 use crate::geometry::iou_matrix;
 use crate::motion::cmc::apply_warp;
 use crate::synth::rng::Rng;
-use crate::trackers::test_scene::{SceneFrame, scene};
+use crate::trackers::test_scene::{SceneFrame, same_on_every_path, scene};
 
 /// What the official association returns, and which way it went.
 #[derive(Debug, Default)]
@@ -71,6 +71,27 @@ pub(crate) fn official_association(
     out.unmatched_tracks = (0..nt).filter(|t| kept.iter().all(|m| m.1 != *t)).collect();
     out.matches = kept;
     out
+}
+
+/// The official report loop (SORT's, which OC-SORT keeps): walking the tracks backwards, those
+/// matched this frame with a long enough hit streak, or any in the first `min_hits` frames.
+/// `track` gives a track's `(time_since_update, hit_streak, output)`.
+pub(crate) fn reported<T>(
+    tracks: &[T],
+    frame_count: u32,
+    min_hits: u32,
+    track: impl Fn(&T) -> (u32, u32, TrackOutput),
+) -> Vec<TrackOutput> {
+    let shown = |&(since, streak, _): &(u32, u32, TrackOutput)| {
+        since < 1 && (streak >= min_hits || frame_count <= min_hits)
+    };
+    tracks
+        .iter()
+        .rev()
+        .map(track)
+        .filter(shown)
+        .map(|t| t.2)
+        .collect()
 }
 
 /// The official `KalmanBoxTracker`.
@@ -140,17 +161,14 @@ impl Reference {
             });
             self.next_id += 1;
         }
-        let mut out = Vec::new();
-        for t in self.tracks.iter().rev() {
-            let shown = t.hit_streak >= cfg.min_hits || self.frame_count <= cfg.min_hits;
-            if t.time_since_update < 1 && shown {
-                out.push(TrackOutput {
-                    id: t.id,
-                    tlwh: t.kf.tlwh(0),
-                    score: t.score,
-                });
-            }
-        }
+        let out = reported(&self.tracks, self.frame_count, cfg.min_hits, |t| {
+            let o = TrackOutput {
+                id: t.id,
+                tlwh: t.kf.tlwh(0),
+                score: t.score,
+            };
+            (t.time_since_update, t.hit_streak, o)
+        });
         self.tracks.retain(|t| t.time_since_update <= cfg.max_age);
         out
     }
@@ -187,18 +205,11 @@ fn the_frame_loop_equals_the_official_update() {
         };
         for (f, frame) in scene(&mut rng, 60).iter().enumerate() {
             let want = reference.step(frame);
-            for (path, tracker) in trackers.iter_mut().enumerate() {
-                let got = tracker.update(&frame.input(f as u32 + 1)).unwrap();
-                assert_eq!(got, want, "path {path}, run {run} frame {f}");
-                let kept = tracker.state_size().tracks;
-                assert_eq!(
-                    kept,
-                    reference.tracks.len(),
-                    "path {path}, run {run} frame {f}"
-                );
-            }
+            let paths = trackers.iter_mut().map(|t| t as &mut dyn Tracker);
+            let kept = reference.tracks.len();
+            same_on_every_path(paths, (run, f, frame), &want, kept, None);
             reported += want.len();
-            held += reference.tracks.len();
+            held += kept;
         }
         for (all, r) in reached.iter_mut().zip(reference.reached) {
             *all += r;
