@@ -50,6 +50,18 @@ fn normals(rng: &mut Rng) -> Vec<f32> {
     (0..DIM).map(|_| rng.normal() as f32).collect()
 }
 
+/// Uniform in `[lo, hi)`, or, one time in three, a multiple of 1/16 in `[lo, hi]` (exact in
+/// `f32` and `f64`): scores and thresholds drawn this way meet exactly, so that the tests see
+/// which side of a threshold an equal score falls on.
+pub(crate) fn value(rng: &mut Rng, lo: f64, hi: f64) -> f64 {
+    if rng.chance(1.0 / 3.0) {
+        let (a, b) = ((lo * 16.0).ceil() as usize, (hi * 16.0).floor() as usize);
+        (a + rng.below(b - a + 1)) as f64 / 16.0
+    } else {
+        rng.range(lo, hi)
+    }
+}
+
 /// A scene of `frames` frames.
 pub(crate) fn scene(rng: &mut Rng, frames: usize) -> Vec<SceneFrame> {
     let people = 3 + rng.below(12);
@@ -91,9 +103,9 @@ pub(crate) fn scene(rng: &mut Rng, frames: usize) -> Vec<SceneFrame> {
                     h * (1.0 + jitter(0.06)),
                 ]);
                 let s = if rng.chance(0.75) {
-                    rng.range(0.5, 1.0)
+                    value(rng, 0.5, 1.0)
                 } else {
-                    rng.range(0.0, 0.7)
+                    value(rng, 0.0, 0.7)
                 };
                 scores.push(s as f32);
                 let scale = rng.range(0.5, 3.0) as f32;

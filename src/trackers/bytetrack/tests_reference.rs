@@ -16,7 +16,7 @@ use super::*;
 use crate::geometry::iou_matrix;
 use crate::motion::TrackBatch;
 use crate::synth::rng::Rng;
-use crate::trackers::test_scene::{SceneFrame, same_on_every_path, scene};
+use crate::trackers::test_scene::{SceneFrame, same_on_every_path, scene, value};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum State {
@@ -274,9 +274,9 @@ impl Reference {
 fn settings(rng: &mut Rng) -> ByteTrackConfig {
     let above_one = rng.chance(0.2);
     ByteTrackConfig {
-        track_thresh: rng.range(0.4, 0.7),
-        low_thresh: rng.range(0.05, 0.2),
-        new_track_margin: [0.0, 0.1, 0.2][rng.below(3)],
+        track_thresh: value(rng, 0.4, 0.7),
+        low_thresh: value(rng, 0.05, 0.2),
+        new_track_margin: value(rng, 0.0, 0.2),
         match_thresh: if above_one { 1.2 } else { rng.range(0.6, 0.95) },
         second_match_thresh: rng.range(0.3, 0.7),
         unconfirmed_match_thresh: rng.range(0.5, 0.9),

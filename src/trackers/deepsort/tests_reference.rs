@@ -24,7 +24,7 @@ use crate::motion::cmc::{apply_warp, warp_or_identity};
 use crate::motion::{MotionModel, TrackBatch, XyahParams};
 use crate::synth::rng::Rng;
 use crate::trackers::strongsort::{StrongSort, StrongSortConfig};
-use crate::trackers::test_scene::{DIM, SceneFrame, same_on_every_path, scene};
+use crate::trackers::test_scene::{DIM, SceneFrame, same_on_every_path, scene, value};
 
 /// `kalman_filter.chi2inv95[4]`.
 const GATE: f32 = 9.4877;
@@ -301,7 +301,7 @@ impl Reference {
 /// Random settings; DeepSORT's runs keep only the switches it has.
 fn settings(rng: &mut Rng, deepsort: bool) -> StrongSortConfig {
     let mut cfg = StrongSortConfig {
-        min_confidence: rng.range(0.2, 0.6) as f32,
+        min_confidence: value(rng, 0.2, 0.6) as f32,
         min_detection_height: [0.0, 60.0][rng.below(2)],
         nms_max_overlap: [1.0, 0.7, 0.4][rng.below(3)],
         max_cosine_distance: rng.range(0.1, 0.6) as f32,

@@ -22,7 +22,7 @@ use crate::geometry::{iou_matrix, xysr_to_xyxy};
 use crate::motion::cmc::apply_warp;
 use crate::synth::rng::Rng;
 use crate::trackers::sort::tests_reference::{official_association, reported};
-use crate::trackers::test_scene::scene;
+use crate::trackers::test_scene::{scene, value};
 
 /// `KalmanBoxTracker`: the official state plus the counters `OCSort.update` reads.
 struct RefTrack {
@@ -253,8 +253,8 @@ fn the_frame_loop_equals_the_official_update() {
     for run in 0..200u64 {
         let mut rng = Rng::new(0x0c50, 0, run);
         let cfg = OcSortConfig {
-            det_thresh: rng.range(0.4, 0.7) as f32,
-            low_thresh: rng.range(0.05, 0.2) as f32,
+            det_thresh: value(&mut rng, 0.4, 0.7) as f32,
+            low_thresh: value(&mut rng, 0.05, 0.2) as f32,
             max_age: [1, 3, 10, 30][rng.below(4)],
             min_hits: rng.below(4) as u32,
             // A zero threshold accepts pairs that do not overlap: the sparse path may not.
