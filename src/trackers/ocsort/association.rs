@@ -272,7 +272,7 @@ mod tests {
                 }
                 for (k, (&g, &w)) in got.iter().zip(&want).enumerate() {
                     assert!(
-                        (f64::from(g) - w).abs() <= 1e-5,
+                        (f64::from(g) - w).abs() <= 1e-6,
                         "{f:?} run {run} [{k}]: {g} vs {w}"
                     );
                     overlapping += usize::from(f == AssoFunc::Iou && w > 0.0);

@@ -5,7 +5,8 @@
 //! long-way state of [`Official`], run beside [`OcSort`] on seeded crowded scenes
 //! ([`crate::trackers::test_scene`]) with every `asso_func`, with and without BYTE and camera
 //! warps. Every frame's output (ids, boxes, scores and their order) and the number of tracks
-//! kept must be equal.
+//! kept and lost must be equal, on the sparse path too where it is exact; where it is not (the
+//! direction term), forced sparse must deviate in some frames, and in few.
 //!
 //! Transcribed with crowdsort's documented deviations: the first round lists its unmatched
 //! detections and tracks in ascending order, the BYTE round's lower bound is `low_thresh` (the
@@ -22,7 +23,7 @@ use crate::geometry::{iou_matrix, xysr_to_xyxy};
 use crate::motion::cmc::apply_warp;
 use crate::synth::rng::Rng;
 use crate::trackers::sort::tests_reference::{official_association, reported};
-use crate::trackers::test_scene::{scene, value};
+use crate::trackers::test_scene::{same_on_every_path, scene, value};
 
 /// `KalmanBoxTracker`: the official state plus the counters `OCSort.update` reads.
 struct RefTrack {
@@ -249,7 +250,7 @@ fn the_frame_loop_equals_the_official_update() {
         AssoFunc::CtDist,
     ];
     let mut reached = Reached::default();
-    let (mut reported, mut hidden) = (0, 0);
+    let (mut reported, mut hidden, mut deviations, mut frames) = (0, 0, 0, 0);
     for run in 0..200u64 {
         let mut rng = Rng::new(0x0c50, 0, run);
         let cfg = OcSortConfig {
@@ -273,14 +274,20 @@ fn the_frame_loop_equals_the_official_update() {
             use_byte: run % 2 == 0,
             cmc: run % 4 < 2,
         };
-        let mut tracker = OcSort::new(cfg.clone()).unwrap();
+        let make = |mode: AssociationMode| {
+            let mut t = OcSort::new(cfg.clone()).unwrap();
+            t.set_association(mode);
+            t
+        };
         // Without the direction term, the sparse path is exact wherever it is taken (IoU
         // rounds with a positive threshold): forced everywhere, it must still give the same.
-        let mut sparse = (cfg.inertia == 0.0).then(|| {
-            let mut t = OcSort::new(cfg.clone()).unwrap();
-            t.set_association(AssociationMode::Sparse);
-            t
-        });
+        // With the term, it counts on overlapping pairs only (the documented deviation).
+        let mut trackers = vec![make(AssociationMode::Auto)];
+        let mut deviating = make(AssociationMode::Sparse);
+        let exact = cfg.inertia == 0.0;
+        if exact {
+            trackers.push(make(AssociationMode::Sparse));
+        }
         let mut reference = Reference {
             cfg,
             tracks: Vec::new(),
@@ -289,20 +296,18 @@ fn the_frame_loop_equals_the_official_update() {
             reached: Reached::default(),
         };
         for (f, frame) in scene(&mut rng, 60).iter().enumerate() {
-            let input = frame.input(f as u32 + 1);
-            let got = tracker.update(&input).unwrap();
             let want = reference.update(&frame.boxes, &frame.scores, frame.warp);
-            assert_eq!(got, want, "run {run} frame {f}");
-            assert_eq!(tracker.tracks.len(), reference.tracks.len(), "run {run}");
-            if let Some(t) = sparse.as_mut() {
-                assert_eq!(
-                    t.update(&input).unwrap(),
-                    want,
-                    "sparse, run {run} frame {f}"
-                );
+            let paths = trackers.iter_mut().map(|t| t as &mut dyn Tracker);
+            let held = reference.tracks.len();
+            let lost = reference.tracks.iter().filter(|t| t.time_since_update > 0);
+            same_on_every_path(paths, (run, f, frame), &want, held, Some(lost.count()));
+            let sparse = deviating.update(&frame.input(f as u32 + 1)).unwrap();
+            if !exact {
+                deviations += usize::from(sparse != want);
+                frames += 1;
             }
-            reported += got.len();
-            hidden += tracker.tracks.len() - got.len();
+            reported += want.len();
+            hidden += held - want.len();
         }
         let r = &reference.reached;
         reached.shortcut += r.shortcut;
@@ -319,4 +324,9 @@ fn the_frame_loop_equals_the_official_update() {
     assert!(r.rejected > 100 && r.byte > 300 && r.ocr > 300, "{r:?}");
     assert!(r.deleted > 1000 && r.warped > 1000, "{r:?}");
     assert!(reported > 10_000 && hidden > 10_000, "{reported} {hidden}");
+    // The deviation is real and rare: 34 of 7,980 frames.
+    assert!(
+        deviations > 0 && deviations * 50 < frames,
+        "{deviations} of {frames}"
+    );
 }
