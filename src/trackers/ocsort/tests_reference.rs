@@ -324,7 +324,8 @@ fn the_frame_loop_equals_the_official_update() {
     assert!(r.rejected > 100 && r.byte > 300 && r.ocr > 300, "{r:?}");
     assert!(r.deleted > 1000 && r.warped > 1000, "{r:?}");
     assert!(reported > 10_000 && hidden > 10_000, "{reported} {hidden}");
-    // The deviation is real and rare: 34 of 7,980 frames.
+    // The deviation is real and rare: 34 of 7,980 frames (all in runs whose later rounds use
+    // another similarity than IoU).
     assert!(
         deviations > 0 && deviations * 50 < frames,
         "{deviations} of {frames}"
