@@ -356,4 +356,31 @@ mod tests {
         }
         assert!(checked[0] > 0 && checked[1] > 1000, "{checked:?}");
     }
+
+    /// The observations kept, as the tracker's `state_size` counts them: none before the
+    /// first, then every one within `delta_t` frames, the newest always.
+    #[test]
+    fn observations_kept_are_those_the_lookup_can_read() {
+        let first = [100.0, 50.0, 20.0, 40.0];
+        let mut batch = TrackBatch::new(MotionModel::Xysr);
+        batch.push(first);
+        let det = Observation {
+            tlwh: first,
+            score: 0.9,
+        };
+        let mut t = OcTrack::new(1, det, 3);
+        let mut kept = Vec::new();
+        for f in 0..8 {
+            t.predict();
+            batch.predict(0);
+            if f < 3 || f == 7 {
+                t.observe(&mut batch, 0, det);
+            } else {
+                t.miss(&batch, 0);
+            }
+            kept.push(t.observations());
+        }
+        // Ages 1, 2, 3 observed; at age 8 only the new one is within 3 frames.
+        assert_eq!(kept, [1, 2, 3, 3, 3, 3, 3, 1]);
+    }
 }
