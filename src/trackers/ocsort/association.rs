@@ -59,6 +59,12 @@ impl AssoFunc {
     }
 }
 
+#[cfg(test)]
+impl AssoFunc {
+    /// Every similarity, for the tests.
+    pub(crate) const ALL: [Self; 5] = [Self::Iou, Self::Giou, Self::Diou, Self::Ciou, Self::CtDist];
+}
+
 /// Complete IoU of two `xyxy` boxes; the aspect term pads heights by one pixel as the official
 /// code does. Degenerate pairs give a finite value.
 fn ciou(a: [f32; 4], b: [f32; 4]) -> f32 {
@@ -249,13 +255,7 @@ mod tests {
                 })
                 .collect()
         };
-        let funcs = [
-            AssoFunc::Iou,
-            AssoFunc::Giou,
-            AssoFunc::Diou,
-            AssoFunc::Ciou,
-            AssoFunc::CtDist,
-        ];
+        let funcs = AssoFunc::ALL;
         let mut overlapping = 0;
         for run in 0..300 {
             let (dets, trks) = (boxes(1 + run % 7), boxes(1 + run % 5));

@@ -160,13 +160,7 @@ fn config_from_toml_and_similarities() {
     assert!(toml::from_str::<OcSortConfig>("thresh = 0.5").is_err());
     let a = [[0.0, 0.0, 10.0, 10.0]];
     let b = [[0.0, 0.0, 10.0, 10.0], [20.0, 0.0, 30.0, 10.0]];
-    for f in [
-        AssoFunc::Iou,
-        AssoFunc::Giou,
-        AssoFunc::Diou,
-        AssoFunc::Ciou,
-        AssoFunc::CtDist,
-    ] {
+    for f in AssoFunc::ALL {
         let m = f.matrix(&a, &b);
         assert!((m[0] - 1.0).abs() < 1e-6, "{f:?}");
         assert!(m[1] < 0.5 && m[1].is_finite(), "{f:?}");

@@ -242,13 +242,7 @@ impl Reference {
 
 #[test]
 fn the_frame_loop_equals_the_official_update() {
-    let funcs = [
-        AssoFunc::Iou,
-        AssoFunc::Giou,
-        AssoFunc::Diou,
-        AssoFunc::Ciou,
-        AssoFunc::CtDist,
-    ];
+    let funcs = AssoFunc::ALL;
     let mut reached = Reached::default();
     let (mut reported, mut hidden, mut deviations, mut frames) = (0, 0, 0, 0);
     for run in 0..200u64 {
