@@ -2,7 +2,7 @@
 
 use super::{DeepSort, DeepSortConfig};
 use crate::trackers::strongsort::{StrongSort, StrongSortConfig};
-use crate::trackers::{Detections, FrameInput, TrackOutput, Tracker};
+use crate::trackers::{AssociationMode, Detections, EmbedFilter, FrameInput, TrackOutput, Tracker};
 
 /// Two people walking right, 40x100 boxes, with orthogonal embeddings.
 fn scene(frame: u32, shift: f32) -> (Vec<[f32; 4]>, Vec<f32>, Vec<f32>) {
@@ -213,4 +213,82 @@ fn deleting_a_track_keeps_the_others_boxes() {
             assert!(near, "frame {f}: {o:?}");
         }
     }
+}
+
+#[test]
+fn names_embed_filters_and_association_modes() {
+    let cfg = DeepSortConfig {
+        min_confidence: 0.3,
+        min_detection_height: 20.0,
+        ..Default::default()
+    };
+    let mut t = DeepSort::new(&cfg).unwrap();
+    assert_eq!(t.name(), "deepsort");
+    let filter = EmbedFilter {
+        min_score: 0.3,
+        min_height: 20.0,
+    };
+    assert_eq!(t.appearance(), Some(filter));
+    // Both paths give the same tracks, so the mode is read where it is kept.
+    for mode in [AssociationMode::Sparse, AssociationMode::Dense] {
+        t.set_association(mode);
+        assert_eq!(t.engine.mode, mode);
+    }
+}
+
+/// The embeddings of `scene` padded to four dimensions.
+fn scene4(frame: u32) -> (Vec<[f32; 4]>, Vec<f32>, Vec<f32>) {
+    let (boxes, scores, _) = scene(frame, 0.0);
+    (boxes, scores, vec![0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+}
+
+#[test]
+fn a_new_embedding_dimension_starts_the_galleries_afresh() {
+    // A track's stored embeddings of another length count as none (cost 1, or no bank
+    // entry): the appearance stage cannot match it, the IoU stage does, and the gallery
+    // starts again from the new embedding. Both paths agree.
+    let mut runs = Vec::new();
+    for mode in [AssociationMode::Dense, AssociationMode::Sparse] {
+        let mut by_tracker = Vec::new();
+        for mut t in trackers() {
+            t.set_association(mode);
+            let mut frames = Vec::new();
+            for f in 1..=12 {
+                let out = if f <= 5 {
+                    step(t.as_mut(), f, &scene(f, 0.0), None)
+                } else {
+                    step4(t.as_mut(), f, &scene4(f))
+                };
+                if f >= 3 {
+                    assert_eq!(ids(&out), [1, 2], "{} {mode:?} frame {f}", t.name());
+                }
+                frames.push(out);
+            }
+            // StrongSORT's EMA keeps one embedding per track; DeepSORT's bank keeps both
+            // lengths (5 + 7 hits each).
+            let want = if t.name() == "strongsort" { 2 } else { 24 };
+            assert_eq!(t.state_size().samples, want, "{} {mode:?}", t.name());
+            by_tracker.push(frames);
+        }
+        runs.push(by_tracker);
+    }
+    assert_eq!(runs[0], runs[1]);
+}
+
+fn step4(
+    t: &mut dyn Tracker,
+    frame: u32,
+    dets: &(Vec<[f32; 4]>, Vec<f32>, Vec<f32>),
+) -> Vec<TrackOutput> {
+    let input = FrameInput {
+        frame,
+        detections: Detections {
+            tlwh: &dets.0,
+            scores: &dets.1,
+            embeddings: Some(&dets.2),
+            embedding_dim: 4,
+        },
+        warp: None,
+    };
+    t.update(&input).unwrap()
 }

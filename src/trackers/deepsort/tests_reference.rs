@@ -366,7 +366,9 @@ fn the_frame_loop_equals_the_official_tracker() {
             let want = reference.update(frame);
             let paths = trackers.iter_mut().map(|t| t.as_mut());
             let held = reference.tracks.len();
-            same_on_every_path(paths, (run, f, frame), &want, held, None);
+            let lost = reference.tracks.iter().filter(|t| t.time_since_update > 0);
+            let lost = Some(lost.count());
+            same_on_every_path(paths, (run, f, frame), &want, held, lost);
             reported += want.len();
             tracks += reference.tracks.len();
         }
