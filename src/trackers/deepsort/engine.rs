@@ -305,12 +305,14 @@ impl Engine {
         let (recent, old): (Vec<usize>, Vec<usize>) =
             a.unmatched_tracks.iter().partition(|&&k| age(k) == 1);
         let candidates: Vec<usize> = unconfirmed.into_iter().chain(recent).collect();
+        // The official IoU cost gives tracks missed for more than a frame `INFTY_COST`; no
+        // candidate is one (a tentative track is removed at its first miss), so none is masked.
+        debug_assert!(candidates.iter().all(|&k| age(k) == 1));
         let b = match grid.as_mut().filter(|_| p.max_iou_distance < 1.0) {
             Some(g) => {
-                let eligible = |k: usize| age(k) <= 1;
                 let cols = &a.unmatched_detections;
                 let costs = timed(Phase::Costs, || {
-                    g.iou(state, &candidates, cols, eligible, p.max_iou_distance)
+                    g.iou(state, &candidates, cols, p.max_iou_distance)
                 });
                 min_cost_matching_sparse(solver, &candidates, cols, p.max_iou_distance, costs)?
             }
@@ -325,11 +327,6 @@ impl Engine {
                     let mut cost = backend.iou_matrix(&t, &d, false)?;
                     for v in &mut cost {
                         *v = 1.0 - *v;
-                    }
-                    for (r, &k) in rows.iter().enumerate() {
-                        if age(k) > 1 {
-                            cost[r * cols.len()..(r + 1) * cols.len()].fill(INFTY_COST);
-                        }
                     }
                     Ok(cost)
                 };

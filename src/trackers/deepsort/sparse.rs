@@ -130,20 +130,18 @@ impl SparseFrame {
         out
     }
 
-    /// The IoU stage's costs `1 - IoU` of the tracks `rows` (with `eligible(k)` false a track
-    /// takes no part: the official code gives it `INFTY_COST`) against the detections `cols`,
+    /// The IoU stage's costs `1 - IoU` of the tracks `rows` against the detections `cols`,
     /// the pairs at most `max_distance` (below 1) only.
     pub fn iou(
         &mut self,
         (tracks, batch): (&[Track], &TrackBatch),
         rows: &[usize],
         cols: &[usize],
-        eligible: impl Fn(usize) -> bool,
         max_distance: f32,
     ) -> SparseCosts {
         self.set_cols(cols);
         let mut out = SparseCosts::new(rows.len(), cols.len());
-        for (r, &k) in rows.iter().enumerate().filter(|&(_, &k)| eligible(k)) {
+        for (r, &k) in rows.iter().enumerate() {
             let t = tlwh_to_xyxy(batch.tlwh(tracks[k].slot));
             self.candidates(Some(t), cols);
             for &j in &self.found {

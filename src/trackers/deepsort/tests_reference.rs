@@ -314,7 +314,8 @@ fn settings(rng: &mut Rng, deepsort: bool) -> StrongSortConfig {
         cascade: rng.chance(0.5),
         ecc: rng.chance(0.7),
         max_warp_distance: [100.0, 3.0][rng.below(2)],
-        max_iou_distance: rng.range(0.5, 0.9) as f32,
+        // At 1 and above the IoU stage matches boxes that do not overlap (dense path only).
+        max_iou_distance: [rng.range(0.5, 0.9) as f32, 1.0, 1.25][rng.below(5).saturating_sub(2)],
         max_age: [1, 2, 5, 30][rng.below(4)],
         n_init: 1 + rng.below(3) as u32,
     };
