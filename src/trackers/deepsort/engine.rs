@@ -360,8 +360,9 @@ impl Engine {
             let (slot, last) = (self.tracks[k].slot, self.batch.len() - 1);
             self.batch.swap_remove(slot);
             self.tracks[k].slot = usize::MAX;
-            let moved = owner[last];
-            if slot != last && moved != usize::MAX {
+            if slot != last {
+                // Every slot below the batch's length has an owner: the last one moved.
+                let moved = owner[last];
                 self.tracks[moved].slot = slot;
                 owner[slot] = moved;
             }
