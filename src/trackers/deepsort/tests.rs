@@ -104,19 +104,31 @@ fn reset_restarts_ids_and_runs_are_deterministic() {
 
 #[test]
 fn missing_embeddings_are_an_error() {
+    // None, a length that is not one row per detection, and rows of no dimension.
+    let cases: [(Option<&[f32]>, usize); 4] = [
+        (None, 0),
+        (Some(&[1.0, 0.0, 0.0, 0.0]), 3),
+        (Some(&[1.0, 0.0]), 3),
+        (Some(&[]), 0),
+    ];
     for mut t in trackers() {
-        let input = FrameInput {
-            frame: 1,
-            detections: Detections {
-                tlwh: &[[0.0, 0.0, 10.0, 20.0]],
-                scores: &[0.9],
-                embeddings: None,
-                embedding_dim: 0,
-            },
-            warp: None,
-        };
-        let err = t.update(&input).unwrap_err().to_string();
-        assert!(err.contains("embedding"), "{err}");
+        for (embeddings, embedding_dim) in cases {
+            let input = FrameInput {
+                frame: 1,
+                detections: Detections {
+                    tlwh: &[[0.0, 0.0, 10.0, 20.0]],
+                    scores: &[0.9],
+                    embeddings,
+                    embedding_dim,
+                },
+                warp: None,
+            };
+            let err = t.update(&input).unwrap_err().to_string();
+            assert!(
+                err.contains("embedding") && err.contains("1 detection"),
+                "{err}"
+            );
+        }
     }
 }
 
