@@ -207,7 +207,9 @@ fn the_frame_loop_equals_the_official_update() {
             let want = reference.step(frame);
             let paths = trackers.iter_mut().map(|t| t as &mut dyn Tracker);
             let kept = reference.tracks.len();
-            same_on_every_path(paths, (run, f, frame), &want, kept, None);
+            let lost = reference.tracks.iter().filter(|t| t.time_since_update > 0);
+            let lost = Some(lost.count());
+            same_on_every_path(paths, (run, f, frame), &want, kept, lost);
             reported += want.len();
             held += kept;
         }
