@@ -150,6 +150,7 @@ fn the_sparse_path_needs_a_positive_threshold() {
 #[test]
 fn stages_and_config() {
     let t = Sort::new(SortConfig::default()).unwrap();
+    assert_eq!(t.name(), "sort");
     let s = t.stages();
     assert_eq!(s.len(), 1);
     assert!((s[0].threshold - 0.7).abs() < 1e-6);
