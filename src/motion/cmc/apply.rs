@@ -120,13 +120,50 @@ mod tests {
         apply_warp(&mut b, 0, &Mat3::NAN);
         assert_eq!(*b.mean(0), before);
         apply_warp(&mut b, 7, &SHIFT);
+        assert_eq!(*b.mean(0), before);
+        // Every corner to the origin: a box of no height, its aspect 0.
         apply_warp(&mut b, 0, &Mat3::ZERO);
-        assert!(b.mean(0).iter().all(|v| v.is_finite()));
+        assert_eq!(b.mean(0)[..4], [0.0; 4]);
+        assert_eq!(b.mean(0)[4..], before[4..]);
         assert_eq!(
             warp_or_identity(&Mat3::from_cols_array(&[1e3; 9]), 100.0),
             Mat3::IDENTITY
         );
         assert_eq!(warp_or_identity(&Mat3::NAN, 100.0), Mat3::IDENTITY);
         assert_eq!(warp_or_identity(&SHIFT, 100.0), SHIFT);
+    }
+
+    #[test]
+    fn an_affine_warp_matches_hand_computation() {
+        // Corners (10, 20) and (40, 80) to (22, 21.5) and (82, 89): w 60, h 67.5.
+        let w = warp_from_rows([[1.0, 0.5, 2.0], [0.25, 1.0, -1.0], [0.0, 0.0, 1.0]]);
+        for (model, want) in [
+            (
+                MotionModel::Xyah(Default::default()),
+                [52.0, 55.25, 60.0 / 67.5, 67.5],
+            ),
+            (MotionModel::Xysr, [52.0, 55.25, 4050.0, 60.0 / 67.5]),
+        ] {
+            let mut b = TrackBatch::new(model);
+            b.push([10.0, 20.0, 30.0, 60.0]);
+            apply_warp(&mut b, 0, &w);
+            for (v, e) in b.mean(0)[..4].iter().zip(want) {
+                assert!((v - e).abs() <= 1e-5 * e.abs().max(1.0), "{:?}", b.mean(0));
+            }
+        }
+        let t = warp_tlwh(&w, [10.0, 20.0, 30.0, 60.0]).unwrap();
+        assert_eq!(t, [22.0, 21.5, 60.0, 67.5]);
+        assert_eq!(warp_tlwh(&Mat3::NAN, [10.0, 20.0, 30.0, 60.0]), None);
+    }
+
+    #[test]
+    fn warps_at_the_distance_limit_are_ignored() {
+        // Frobenius distances to the identity: 5 for the shift, sqrt(2) for the scale.
+        let shift = Mat3::from_translation(glam::vec2(3.0, 4.0));
+        assert_eq!(warp_or_identity(&shift, 5.0), Mat3::IDENTITY);
+        assert_eq!(warp_or_identity(&shift, 5.001), shift);
+        let scale = Mat3::from_diagonal(glam::vec3(2.0, 2.0, 1.0));
+        assert_eq!(warp_or_identity(&scale, 1.414), Mat3::IDENTITY);
+        assert_eq!(warp_or_identity(&scale, 1.4143), scale);
     }
 }
