@@ -58,14 +58,51 @@ fn linear_motion_keeps_one_id() {
 #[test]
 fn reset_restarts_ids() {
     let mut t = Sort::new(SortConfig::default()).unwrap();
-    for f in scene(5) {
-        step(&mut t, &f);
-    }
+    let first: Vec<_> = scene(5).iter().map(|f| step(&mut t, f)).collect();
     t.reset();
+    assert_eq!(t.state_size().tracks, 0);
     let out = step(&mut t, &scene(1)[0]);
     let mut ids: Vec<u64> = out.iter().map(|o| o.id).collect();
     ids.sort_unstable();
     assert_eq!(ids, vec![1, 2]);
+    // The run after a reset is the first run again, boxes and all.
+    t.reset();
+    let again: Vec<_> = scene(5).iter().map(|f| step(&mut t, f)).collect();
+    assert_eq!(again, first);
+}
+
+/// One track from frame 1, then an empty frame 2 under `warp`: the tracks left.
+fn tracks_after_warp(warp: glam::Mat3) -> usize {
+    let cfg = SortConfig {
+        cmc: true,
+        ..SortConfig::default()
+    };
+    let mut t = Sort::new(cfg).unwrap();
+    step(&mut t, &[[20.0, 30.0, 40.0, 80.0]]);
+    let input = FrameInput {
+        frame: 2,
+        detections: Detections {
+            tlwh: &[],
+            scores: &[],
+            embeddings: None,
+            embedding_dim: 0,
+        },
+        warp: Some(warp),
+    };
+    t.update(&input).unwrap();
+    t.state_size().tracks
+}
+
+#[test]
+fn tracks_whose_warped_box_has_no_area_are_dropped() {
+    // The official code drops a track whose predicted box has a NaN (`sqrt(s * r)` of a
+    // non-positive product): a warp to a vertical line leaves `s = r = 0`.
+    let line = glam::Mat3::from_diagonal(glam::vec3(0.0, 1.0, 1.0));
+    assert_eq!(tracks_after_warp(line), 0);
+    // A mirror makes `s` and `r` negative, their product (`w^2`) positive: the track stays.
+    let mirror = glam::Mat3::from_cols_array(&[-1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 200.0, 0.0, 1.0]);
+    assert_eq!(tracks_after_warp(mirror), 1);
+    assert_eq!(tracks_after_warp(glam::Mat3::IDENTITY), 1);
 }
 
 #[test]
