@@ -207,4 +207,28 @@ mod tests {
         assert!(st.tracked.is_empty());
         assert_eq!(st.lost, [1]);
     }
+
+    #[test]
+    fn a_duplicate_is_strictly_below_the_threshold() {
+        // IoU exactly 1/2 (overlap 20 x 10 of two 30 x 10 boxes): a cost of exactly 0.5.
+        for sparse in [false, true] {
+            for (thresh, removed) in [(0.5, false), (0.500_001, true)] {
+                let mut st = store_with(0);
+                for (i, x) in [0.0, 10.0].into_iter().enumerate() {
+                    let track = Track {
+                        id: i as u64 + 1,
+                        life: Lifecycle::new(1, true),
+                        score: 1.0,
+                    };
+                    st.push([x, 0.0, 30.0, 10.0], track);
+                }
+                st.tracked = vec![0];
+                st.lost = vec![1];
+                st.remove_duplicates((&SharedBackend::cpu(), sparse), thresh, false)
+                    .unwrap();
+                let left = st.tracked.len() + st.lost.len();
+                assert_eq!(left, if removed { 1 } else { 2 }, "{sparse} {thresh}");
+            }
+        }
+    }
 }
