@@ -172,11 +172,13 @@ pub fn gate_cost(
 /// One entry of [`gate_cost`]: `inf` when the gating distance `g` exceeds `threshold` or is
 /// NaN, else `cost`.
 pub fn gated(cost: f32, g: f32, threshold: f32, inf: f32) -> f32 {
-    if g.is_nan() || g > threshold {
-        inf
-    } else {
-        cost
-    }
+    if within_gate(g, threshold) { cost } else { inf }
+}
+
+/// Whether the gating distance `g` passes the gate: at most `threshold` (the official code
+/// gates `> threshold`; a NaN distance is gated too).
+pub fn within_gate(g: f32, threshold: f32) -> bool {
+    g <= threshold
 }
 
 /// StrongSORT motion fusion for one cost row: `cost = lambda * app + (1 - lambda) * maha`,
@@ -192,7 +194,7 @@ pub fn fuse_motion(appearance: &mut [f32], gating: &[f32], lambda: f32, threshol
 
 /// One entry of [`fuse_motion`].
 pub fn fused_motion(appearance: f32, g: f32, lambda: f32, threshold: f32, inf: f32) -> f32 {
-    if g <= threshold {
+    if within_gate(g, threshold) {
         lambda * appearance + (1.0 - lambda) * g
     } else {
         inf

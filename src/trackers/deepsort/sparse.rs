@@ -14,7 +14,7 @@
 use super::appearance::ema_row;
 use super::engine::{EngineParams, FrameDets, INFTY_COST, Track};
 use crate::appearance::GalleryKind;
-use crate::association::cost::{dot, fused_motion, gated};
+use crate::association::cost::{dot, fused_motion, gated, within_gate};
 use crate::association::sparse::{Entry, SparseCosts};
 use crate::geometry::{BoxGrid, iou, tlwh_to_xyxy};
 use crate::motion::{CHI2INV95, Gate, TrackBatch};
@@ -98,7 +98,8 @@ impl SparseFrame {
             for &j in &self.found {
                 let d = cols[j as usize];
                 let g = gate.distance(batch.model(), dets.tlwh[d]);
-                if g.is_nan() || g > threshold {
+                // A pair outside the gate costs `INFTY_COST` whatever its appearance.
+                if !within_gate(g, threshold) {
                     continue;
                 }
                 let feat = &dets.features[d * dets.dim..(d + 1) * dets.dim];

@@ -304,3 +304,31 @@ fn step4(
     };
     t.update(&input).unwrap()
 }
+
+#[test]
+fn tiny_boxes_are_matched_by_appearance_on_both_paths() {
+    // Boxes 2 px tall, as in aerial crowds, with gates of a few pixels. Person 1 is missed
+    // in frames 6 and 7, so only the appearance cascade can match it again.
+    let frame = |f: u32| {
+        let x = 100.0 + 0.5 * f as f32;
+        let mut boxes = vec![[x, 50.0, 1.0, 2.0], [x + 40.0, 80.0, 1.0, 2.0]];
+        let mut emb = vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
+        if (6..=7).contains(&f) {
+            boxes.remove(0);
+            emb.drain(..3);
+        }
+        let scores = vec![0.9; boxes.len()];
+        (boxes, scores, emb)
+    };
+    let mut runs = Vec::new();
+    for mode in [AssociationMode::Dense, AssociationMode::Sparse] {
+        let mut t = DeepSort::new(&DeepSortConfig::default()).unwrap();
+        t.set_association(mode);
+        let out: Vec<_> = (1..=12).map(|f| step(&mut t, f, &frame(f), None)).collect();
+        for (f, o) in out.iter().enumerate().skip(7) {
+            assert_eq!(ids(o), [1, 2], "{mode:?} frame {}", f + 1);
+        }
+        runs.push(out);
+    }
+    assert_eq!(runs[0], runs[1]);
+}
