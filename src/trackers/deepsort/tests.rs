@@ -307,25 +307,25 @@ fn step4(
 
 #[test]
 fn tiny_boxes_are_matched_by_appearance_on_both_paths() {
-    // Boxes 2 px tall, as in aerial crowds, with gates of a few pixels. Person 1 is missed
-    // in frames 6 and 7, so only the appearance cascade can match it again.
+    // Boxes 1 x 2 px, as in aerial crowds, drifting 0.2 px a frame: gates under a pixel
+    // wide. With an IoU limit of 0.01 only a still box passes the IoU stage (frame 2, where
+    // the tracks confirm with `n_init = 1`); after that only the appearance cascade keeps ids.
     let frame = |f: u32| {
-        let x = 100.0 + 0.5 * f as f32;
-        let mut boxes = vec![[x, 50.0, 1.0, 2.0], [x + 40.0, 80.0, 1.0, 2.0]];
-        let mut emb = vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
-        if (6..=7).contains(&f) {
-            boxes.remove(0);
-            emb.drain(..3);
-        }
-        let scores = vec![0.9; boxes.len()];
-        (boxes, scores, emb)
+        let x = 100.0 + 0.2 * f.saturating_sub(2) as f32;
+        let boxes = vec![[x, 50.0, 1.0, 2.0], [x + 40.0, 80.0, 1.0, 2.0]];
+        (boxes, vec![0.9; 2], vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0])
+    };
+    let cfg = DeepSortConfig {
+        max_iou_distance: 0.01,
+        n_init: 1,
+        ..Default::default()
     };
     let mut runs = Vec::new();
     for mode in [AssociationMode::Dense, AssociationMode::Sparse] {
-        let mut t = DeepSort::new(&DeepSortConfig::default()).unwrap();
+        let mut t = DeepSort::new(&cfg).unwrap();
         t.set_association(mode);
-        let out: Vec<_> = (1..=12).map(|f| step(&mut t, f, &frame(f), None)).collect();
-        for (f, o) in out.iter().enumerate().skip(7) {
+        let out: Vec<_> = (1..=20).map(|f| step(&mut t, f, &frame(f), None)).collect();
+        for (f, o) in out.iter().enumerate().skip(1) {
             assert_eq!(ids(o), [1, 2], "{mode:?} frame {}", f + 1);
         }
         runs.push(out);
