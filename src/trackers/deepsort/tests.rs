@@ -307,8 +307,8 @@ fn step4(
 
 #[test]
 fn tiny_boxes_are_matched_by_appearance_on_both_paths() {
-    // Boxes 1 x 2 px, as in aerial crowds, drifting 0.2 px a frame: gates under a pixel
-    // wide. With an IoU limit of 0.01 only a still box passes the IoU stage (frame 2, where
+    // Boxes 1 x 2 px, as in aerial crowds, drifting 0.2 px a frame, under tight gates.
+    // With an IoU limit of 0.01 only a still box passes the IoU stage (frame 2, where
     // the tracks confirm with `n_init = 1`); after that only the appearance cascade keeps ids.
     let frame = |f: u32| {
         let x = 100.0 + 0.2 * f.saturating_sub(2) as f32;
