@@ -139,10 +139,21 @@ mod tests {
     use std::os::unix::fs::PermissionsExt;
     use std::time::Instant;
 
-    /// A fake `ffmpeg`: a shell script running `body`.
+    /// A fake `ffmpeg`: a shell script running `body`, under a fresh name each call.
+    ///
+    /// `cp` writes the script, not this process: a descriptor this process held open for
+    /// writing can be inherited by a child that a parallel test forks at that moment, and
+    /// running the file then fails with ETXTBSY ("Text file busy").
     fn fake(dir: &std::path::Path, body: &str) -> String {
-        let p = dir.join("fake-ffmpeg");
-        std::fs::write(&p, format!("#!/bin/sh\n{body}\n")).unwrap();
+        static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let (text, p) = (
+            dir.join(format!("body-{n}")),
+            dir.join(format!("fake-ffmpeg-{n}")),
+        );
+        std::fs::write(&text, format!("#!/bin/sh\n{body}\n")).unwrap();
+        let copied = std::process::Command::new("cp").arg(&text).arg(&p).status();
+        assert!(copied.unwrap().success(), "cp {}", p.display());
         std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
         p.to_string_lossy().into_owned()
     }
