@@ -26,7 +26,7 @@ fn step(
             tlwh: &dets.0,
             scores: &dets.1,
             embeddings: Some(&dets.2),
-            embedding_dim: 3,
+            embedding_dim: dets.2.len() / dets.0.len().max(1),
         },
         warp,
     };
@@ -229,22 +229,31 @@ fn deleting_a_track_keeps_the_others_boxes() {
 
 #[test]
 fn names_embed_filters_and_association_modes() {
-    let cfg = DeepSortConfig {
+    let mut ds = DeepSort::new(&DeepSortConfig {
         min_confidence: 0.3,
         min_detection_height: 20.0,
         ..Default::default()
-    };
-    let mut t = DeepSort::new(&cfg).unwrap();
-    assert_eq!(t.name(), "deepsort");
+    })
+    .unwrap();
+    let mut ss = StrongSort::new(&StrongSortConfig {
+        min_confidence: 0.3,
+        min_detection_height: 20.0,
+        ..Default::default()
+    })
+    .unwrap();
+    // Both paths give the same tracks, so the mode is read where it is kept.
+    for mode in [AssociationMode::Sparse, AssociationMode::Dense] {
+        ds.set_association(mode);
+        ss.set_association(mode);
+        assert_eq!((ds.engine.mode, ss.engine.mode), (mode, mode));
+    }
     let filter = EmbedFilter {
         min_score: 0.3,
         min_height: 20.0,
     };
-    assert_eq!(t.appearance(), Some(filter));
-    // Both paths give the same tracks, so the mode is read where it is kept.
-    for mode in [AssociationMode::Sparse, AssociationMode::Dense] {
-        t.set_association(mode);
-        assert_eq!(t.engine.mode, mode);
+    for (t, name) in [(&ds as &dyn Tracker, "deepsort"), (&ss, "strongsort")] {
+        assert_eq!(t.name(), name);
+        assert_eq!(t.appearance(), Some(filter), "{name}");
     }
 }
 
@@ -269,7 +278,7 @@ fn a_new_embedding_dimension_starts_the_galleries_afresh() {
                 let out = if f <= 5 {
                     step(t.as_mut(), f, &scene(f, 0.0), None)
                 } else {
-                    step4(t.as_mut(), f, &scene4(f))
+                    step(t.as_mut(), f, &scene4(f), None)
                 };
                 if f >= 3 {
                     assert_eq!(ids(&out), [1, 2], "{} {mode:?} frame {f}", t.name());
@@ -285,24 +294,6 @@ fn a_new_embedding_dimension_starts_the_galleries_afresh() {
         runs.push(by_tracker);
     }
     assert_eq!(runs[0], runs[1]);
-}
-
-fn step4(
-    t: &mut dyn Tracker,
-    frame: u32,
-    dets: &(Vec<[f32; 4]>, Vec<f32>, Vec<f32>),
-) -> Vec<TrackOutput> {
-    let input = FrameInput {
-        frame,
-        detections: Detections {
-            tlwh: &dets.0,
-            scores: &dets.1,
-            embeddings: Some(&dets.2),
-            embedding_dim: 4,
-        },
-        warp: None,
-    };
-    t.update(&input).unwrap()
 }
 
 #[test]

@@ -81,7 +81,7 @@ impl Default for StrongSortConfig {
 /// `ecc` is on.
 #[derive(Debug, Clone)]
 pub struct StrongSort {
-    engine: Engine,
+    pub(in crate::trackers) engine: Engine,
 }
 
 impl StrongSort {
@@ -206,31 +206,5 @@ impl Tracker for StrongSort {
             min_score: p.min_confidence,
             min_height: p.min_detection_height,
         })
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn names_embed_filters_and_association_modes() {
-        let cfg = StrongSortConfig {
-            min_confidence: 0.3,
-            min_detection_height: 20.0,
-            ..Default::default()
-        };
-        let mut t = StrongSort::new(&cfg).unwrap();
-        assert_eq!(t.name(), "strongsort");
-        let filter = EmbedFilter {
-            min_score: 0.3,
-            min_height: 20.0,
-        };
-        assert_eq!(t.appearance(), Some(filter));
-        // Both paths give the same tracks, so the mode is read where it is kept.
-        for mode in [AssociationMode::Sparse, AssociationMode::Dense] {
-            t.set_association(mode);
-            assert_eq!(t.engine.mode, mode);
-        }
     }
 }
