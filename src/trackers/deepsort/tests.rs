@@ -323,3 +323,38 @@ fn tiny_boxes_are_matched_by_appearance_on_both_paths() {
     }
     assert_eq!(runs[0], runs[1]);
 }
+
+#[test]
+fn a_gate_under_a_pixel_tall_finds_a_detection_above_the_centre_on_both_paths() {
+    // A 0.5 x 1 px track missed for 3 frames: its gate reaches about 0.85 px above and below
+    // the predicted centre (y = 500.5). The detection that comes back lies 0.78 px higher,
+    // inside the gate, wholly above the centre; a neighbour 3 px to the right (another
+    // embedding, outside the gate) keeps the grid's cells at 1 px. Only the appearance
+    // cascade can match a track missed for more than one frame, so the id is kept only if
+    // the sparse query box spans the gate's upper half as well as its lower one.
+    let cfg = DeepSortConfig {
+        max_iou_distance: 0.01,
+        n_init: 1,
+        ..Default::default()
+    };
+    let seen = (vec![[100.0, 500.0, 0.5, 1.0]], vec![0.9], vec![1.0, 0.0]);
+    let back = (
+        vec![[100.0, 499.22, 0.5, 1.0], [103.0, 497.25, 0.5, 1.0]],
+        vec![0.9, 0.9],
+        vec![1.0, 0.0, 0.0, 1.0],
+    );
+    let mut runs = Vec::new();
+    for mode in [AssociationMode::Dense, AssociationMode::Sparse] {
+        let mut t = DeepSort::new(&cfg).unwrap();
+        t.set_association(mode);
+        step(&mut t, 1, &seen, None);
+        assert_eq!(ids(&step(&mut t, 2, &seen, None)), [1], "{mode:?}");
+        for f in 3..6 {
+            step(&mut t, f, &(vec![], vec![], vec![]), None);
+        }
+        let out = step(&mut t, 6, &back, None);
+        assert_eq!(ids(&out), [1], "{mode:?}");
+        runs.push(out);
+    }
+    assert_eq!(runs[0], runs[1]);
+}
