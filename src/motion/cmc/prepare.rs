@@ -12,8 +12,8 @@
 //! That resize reads 2 of every 10 source pixels per axis at scale 0.1, so the small image
 //! aliases: a sub-pixel camera shift changes it unevenly and ECC is biased by up to about a
 //! full-resolution pixel on sharp footage. [`Resize::Area`] averages the whole footprint of
-//! each output pixel instead (box filter with fractional edge weights, as OpenCV's
-//! `INTER_AREA`, not bit-exact), at the cost of converting every pixel.
+//! each output pixel instead (box filter with fractional edge weights over OpenCV's
+//! `INTER_AREA` footprints, in `f32`: not bit-exact), at the cost of converting every pixel.
 
 use crate::detect::letterbox::{Letterbox, Tap};
 use crate::{Error, Result};
@@ -105,7 +105,7 @@ pub fn prepare_grey(
     }
     let (nw, nh) = (scaled_len(width, scale), scaled_len(height, scale));
     if resize == Resize::Area {
-        area(rgb, width, height, nw, nh, out);
+        area(rgb, (width, height), scale, out);
         return Ok(());
     }
     let axis = |n: usize, len: usize| -> Vec<Tap> {
@@ -130,18 +130,19 @@ pub fn prepare_grey(
     Ok(())
 }
 
-/// `(source index, weight)` pairs of each of the `n` outputs of a `len`-sample axis: the
-/// overlap of the output's footprint `[d, d + 1) * len / n` with each source sample, divided
-/// by the footprint's length.
-fn area_taps(len: usize, n: usize) -> Vec<Vec<(usize, f32)>> {
-    let step = len as f64 / n as f64;
+/// `(source index, weight)` pairs of each of the `n` outputs of a `len`-sample axis reduced by
+/// `scale`, as OpenCV's `INTER_AREA` forms them: output `d`'s footprint is
+/// `[d, d + 1) / scale`, cut at `len`, and each source sample weighs its overlap with the
+/// footprint divided by the footprint's (cut) length.
+fn area_taps(len: usize, n: usize, scale: f64) -> Vec<Vec<(usize, f32)>> {
+    let step = 1.0 / scale;
     (0..n)
         .map(|d| {
             let (a, b) = (d as f64 * step, ((d + 1) as f64 * step).min(len as f64));
             (a.floor() as usize..(b.ceil() as usize).min(len))
                 .map(|i| {
                     let cover = (b.min(i as f64 + 1.0) - a.max(i as f64)).max(0.0);
-                    (i, (cover / step) as f32)
+                    (i, (cover / (b - a)) as f32)
                 })
                 .filter(|t| t.1 > 0.0)
                 .collect()
@@ -149,9 +150,10 @@ fn area_taps(len: usize, n: usize) -> Vec<Vec<(usize, f32)>> {
         .collect()
 }
 
-/// Area-averaged grey `nw x nh` image of the RGB frame (separable: rows, then columns).
-fn area(rgb: &[u8], width: usize, height: usize, nw: usize, nh: usize, out: &mut GreyImage) {
-    let (xs, ys) = (area_taps(width, nw), area_taps(height, nh));
+/// Area-averaged grey image of the RGB frame at `scale` (separable: rows, then columns).
+fn area(rgb: &[u8], (width, height): (usize, usize), scale: f64, out: &mut GreyImage) {
+    let (nw, nh) = (scaled_len(width, scale), scaled_len(height, scale));
+    let (xs, ys) = (area_taps(width, nw, scale), area_taps(height, nh, scale));
     (out.width, out.height) = (nw, nh);
     out.pixels.resize(nw * nh, 0.0);
     let mut row = vec![0.0f32; width];
@@ -235,11 +237,55 @@ mod tests {
         assert!((g.pixels[0] - 60.0).abs() < 1e-3 && (g.pixels[1] - 100.0).abs() < 1e-3);
         // 3 samples into 2: footprints [0, 1.5) and [1.5, 3).
         assert_eq!(
-            area_taps(3, 2),
+            area_taps(3, 2, 2.0 / 3.0),
             vec![
                 vec![(0, 2.0 / 3.0), (1, 1.0 / 3.0)],
                 vec![(1, 1.0 / 3.0), (2, 2.0 / 3.0)]
             ]
         );
+    }
+
+    /// A 23 x 17 RGB test card with a different pattern in each channel.
+    fn card() -> Vec<u8> {
+        (0..17usize * 23)
+            .flat_map(|i| {
+                let (x, y) = (i % 23, i / 23);
+                [
+                    (x * 37 + y * 11) % 256,
+                    (x * 13 + y * 29 + 7) % 256,
+                    (x * x + 3 * y * y) % 256,
+                ]
+            })
+            .map(|v| v as u8)
+            .collect()
+    }
+
+    #[test]
+    fn resizes_match_opencv() {
+        // `scripts/cmc_prepare_reference.py` (OpenCV 5.1.0): cv2.cvtColor(BGR2GRAY), then
+        // cv2.resize(fx = fy = 0.3) with INTER_LINEAR (exact) and, on the grey as float32,
+        // INTER_AREA (not bit-exact: measured within 4.6e-5, below the 1e-4 that the
+        // reference's 4 printed decimals allow).
+        let linear: [f32; 35] = [
+            51., 115., 105., 175., 158., 66., 66., 125., 189., 117., 98., 73., 140., 123., 185.,
+            82., 90., 138., 147., 201., 68., 116., 104., 171., 159., 119., 67., 102., 184., 172.,
+            101., 67., 125., 122., 170.,
+        ];
+        let area: [f32; 35] = [
+            52.1, 115.71, 113.2, 174.33, 141.86, 115.39, 86.1, 125.5, 171.1, 123.52, 132.13, 76.34,
+            134.64, 124.0333, 143.1, 98.06, 95.68, 128.42, 146.3, 170.45, 114.2667, 117.69, 117.8,
+            166.09, 154.6, 129.85, 82.9, 108.8333, 178.35, 136.44, 130.62, 68.06, 128.32, 120.39,
+            175.6,
+        ];
+        let rgb = card();
+        let mut g = GreyImage::default();
+        prepare_grey(&rgb, 23, 17, 0.3, Resize::Linear, &mut g).unwrap();
+        assert_eq!((g.width, g.height), (7, 5));
+        assert_eq!(g.pixels, linear);
+        prepare_grey(&rgb, 23, 17, 0.3, Resize::Area, &mut g).unwrap();
+        assert_eq!((g.width, g.height), (7, 5));
+        for (k, (v, e)) in g.pixels.iter().zip(area).enumerate() {
+            assert!((v - e).abs() < 1e-4, "pixel {k}: {v} vs {e}");
+        }
     }
 }
