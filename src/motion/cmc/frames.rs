@@ -57,4 +57,59 @@ mod tests {
         let want = 125.0f32.sqrt() * 10.0 * 2.0 * 0.005f32.sin();
         assert!((corner_error(&rot, &Mat3::IDENTITY, 100.0, 50.0) - want).abs() < 1e-3);
     }
+
+    /// A 120 x 80 grey sine card moved left by `dx` px.
+    fn card(dx: usize, width: u32) -> image::RgbImage {
+        image::RgbImage::from_fn(width, 80, |x, y| {
+            let (x, y) = ((x as usize + dx) as f32, y as f32);
+            image::Rgb([(128.0 + 60.0 * (0.15 * x).sin() * (0.11 * y).cos()) as u8; 3])
+        })
+    }
+
+    #[test]
+    fn sequence_warps_are_the_streaming_warps_of_the_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let shifts = [0, 4, 0];
+        let files: Vec<PathBuf> = shifts
+            .iter()
+            .enumerate()
+            .map(|(k, &dx)| {
+                let p = dir.path().join(format!("{k:06}.png"));
+                card(dx, 120).save(&p).unwrap();
+                p
+            })
+            .collect();
+        let cfg = CmcConfig {
+            scale: 0.5,
+            ..Default::default()
+        };
+        let mut seen = Vec::new();
+        let warps = sequence_warps(&files, CmcMethod::Ecc, &cfg, |n| seen.push(n)).unwrap();
+        assert_eq!(seen, [1, 2, 3]);
+        let mut cmc = CameraMotion::new(CmcMethod::Ecc, &cfg).unwrap();
+        let streamed: Vec<_> = shifts
+            .iter()
+            .map(|&dx| cmc.push(card(dx, 120).as_raw(), 120, 80).unwrap())
+            .collect();
+        assert_eq!(warps, streamed);
+        assert!(warps[0].is_none());
+        // Content 4 px left, then back: translations of about -4 and +4 px.
+        for (w, want) in warps[1..].iter().zip([-4.0, 4.0]) {
+            let w = w.unwrap();
+            assert!(
+                (w.z_axis.x - want).abs() < 0.3 && w.z_axis.y.abs() < 0.3,
+                "{w}"
+            );
+        }
+        // Errors name the file: one that is not an image, one of another size.
+        std::fs::write(&files[1], b"not an image").unwrap();
+        let e = sequence_warps(&files, CmcMethod::Ecc, &cfg, |_| {}).unwrap_err();
+        assert!(e.to_string().contains("000001.png"), "{e}");
+        card(0, 100).save(&files[1]).unwrap();
+        let e = sequence_warps(&files, CmcMethod::Ecc, &cfg, |_| {}).unwrap_err();
+        assert!(
+            e.to_string().contains("000001.png") && e.to_string().contains("frame 2"),
+            "{e}"
+        );
+    }
 }

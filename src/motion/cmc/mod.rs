@@ -268,6 +268,19 @@ mod tests {
             };
             assert!(CameraMotion::new(CmcMethod::Ecc, &cfg).is_err());
         }
+        let with = |max_iterations, eps| CmcConfig {
+            max_iterations,
+            eps,
+            ..Default::default()
+        };
+        for bad in [with(0, 1e-5), with(100, f64::NAN), with(100, -1e-12)] {
+            assert!(bad.validate().is_err(), "{bad:?}");
+        }
+        let edges = CmcConfig {
+            scale: 1.0,
+            ..with(1, 0.0)
+        };
+        assert!(edges.validate().is_ok() && CmcConfig::default().validate().is_ok());
     }
 
     #[test]
@@ -300,6 +313,9 @@ mod tests {
             assert!(e.contains("frame 4") && e.contains("previous"), "{e}");
             cmc.reset();
             assert!(cmc.push(&frame(0)[..9600], 80, 40).unwrap().is_none());
+            // Frames are counted afresh after a reset.
+            let e = cmc.push(&frame(0), 120, 80).unwrap_err().to_string();
+            assert!(e.contains("frame 2") && e.contains("previous"), "{e}");
             assert_eq!(cmc.failures(), 0);
         }
         let mut none = CameraMotion::new(CmcMethod::None, &cfg).unwrap();
