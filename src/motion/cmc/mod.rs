@@ -322,4 +322,67 @@ mod tests {
         assert!(none.push(&[], 0, 0).unwrap().is_none());
         assert_eq!(none.method(), CmcMethod::None);
     }
+
+    /// A 120 x 80 RGB card of four soft blobs, rotated by `angle` radians about its centre.
+    fn rotated(angle: f32) -> Vec<u8> {
+        let (sin, cos) = angle.sin_cos();
+        (0..120 * 80)
+            .flat_map(|i| {
+                let (x, y) = ((i % 120) as f32 - 60.0, (i / 120) as f32 - 40.0);
+                let (u, v) = (cos * x + sin * y, -sin * x + cos * y);
+                let blobs = [
+                    (-30.0, -15.0, 1.0),
+                    (25.0, -10.0, -0.8),
+                    (-10.0, 20.0, 0.7),
+                    (35.0, 22.0, -0.6),
+                ];
+                let g: f32 = blobs
+                    .iter()
+                    .map(|&(bx, by, a)| a * (-((u - bx).powi(2) + (v - by).powi(2)) / 120.0).exp())
+                    .sum();
+                [(128.0 + 100.0 * g) as u8; 3]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn phase_refinement_and_failures() {
+        // A 2 degree rotation: phase correlation alone sees no rotation, its ECC refinement
+        // does.
+        for refine in [false, true] {
+            let cfg = CmcConfig {
+                scale: 1.0,
+                phase_refine: refine,
+                ..Default::default()
+            };
+            let mut cmc = CameraMotion::new(CmcMethod::Phase, &cfg).unwrap();
+            cmc.push(&rotated(0.0), 120, 80).unwrap();
+            let m = cmc
+                .push(&rotated(2f32.to_radians()), 120, 80)
+                .unwrap()
+                .unwrap();
+            if refine {
+                // Measured: sine 0.035113 against 0.034899.
+                assert!((m.x_axis.y - 2f32.to_radians().sin()).abs() < 1e-3, "{m}");
+            } else {
+                assert_eq!((m.x_axis, m.y_axis), (glam::Vec3::X, glam::Vec3::Y), "{m}");
+            }
+        }
+        // Flat frames: ECC cannot converge. Alone it gives the identity and counts a failure;
+        // after phase correlation the phase shift stands and nothing is counted.
+        let flat = vec![90u8; 120 * 80 * 3];
+        let cfg = CmcConfig::default();
+        let mut ecc = CameraMotion::new(CmcMethod::Ecc, &cfg).unwrap();
+        let mut phase = CameraMotion::new(CmcMethod::Phase, &cfg).unwrap();
+        for cmc in [&mut ecc, &mut phase] {
+            assert!(cmc.push(&flat, 120, 80).unwrap().is_none());
+        }
+        for k in 1..=2 {
+            assert_eq!(ecc.push(&flat, 120, 80).unwrap(), Some(Mat3::IDENTITY));
+            assert_eq!(ecc.failures(), k);
+            let m = phase.push(&flat, 120, 80).unwrap().unwrap();
+            assert_eq!((m.x_axis, m.y_axis), (glam::Vec3::X, glam::Vec3::Y), "{m}");
+            assert_eq!(phase.failures(), 0);
+        }
+    }
 }
