@@ -103,11 +103,11 @@ pub fn prepare_grey(
             .extend((0..width * height).map(|i| grey(rgb, 3 * i) as f32));
         return Ok(());
     }
-    let (nw, nh) = (scaled_len(width, scale), scaled_len(height, scale));
     if resize == Resize::Area {
         area(rgb, (width, height), scale, out);
         return Ok(());
     }
+    let (nw, nh) = (scaled_len(width, scale), scaled_len(height, scale));
     let axis = |n: usize, len: usize| -> Vec<Tap> {
         (0..n as u32)
             .map(|d| Letterbox::taps_with_scale(d, len as u32, 1.0 / scale))
@@ -140,11 +140,11 @@ fn area_taps(len: usize, n: usize, scale: f64) -> Vec<Vec<(usize, f32)>> {
         .map(|d| {
             let (a, b) = (d as f64 * step, ((d + 1) as f64 * step).min(len as f64));
             (a.floor() as usize..(b.ceil() as usize).min(len))
+                // Every sample in the range overlaps the footprint: `i < b` and `a < i + 1`.
                 .map(|i| {
-                    let cover = (b.min(i as f64 + 1.0) - a.max(i as f64)).max(0.0);
+                    let cover = b.min(i as f64 + 1.0) - a.max(i as f64);
                     (i, (cover / (b - a)) as f32)
                 })
-                .filter(|t| t.1 > 0.0)
                 .collect()
         })
         .collect()
@@ -217,11 +217,26 @@ mod tests {
     }
 
     #[test]
+    fn resize_names() {
+        for (name, r) in [("linear", Resize::Linear), ("area", Resize::Area)] {
+            assert_eq!(r.to_string(), name);
+            assert_eq!(name.parse::<Resize>(), Ok(r));
+        }
+        let e = "cubic".parse::<Resize>().unwrap_err();
+        assert!(e.contains("\"cubic\"") && e.contains("linear, area"), "{e}");
+    }
+
+    #[test]
     fn bad_input_is_an_error() {
         let mut g = GreyImage::default();
         let lin = Resize::Linear;
         assert!(prepare_grey(&[0; 11], 2, 2, 0.1, lin, &mut g).is_err());
-        assert!(prepare_grey(&[], 0, 0, 0.1, lin, &mut g).is_err());
+        for (w, h) in [(0, 0), (0, 3), (3, 0)] {
+            assert!(
+                prepare_grey(&[], w, h, 0.1, lin, &mut g).is_err(),
+                "{w}x{h}"
+            );
+        }
         assert!(prepare_grey(&[0; 12], 2, 2, 0.0, lin, &mut g).is_err());
         assert!(prepare_grey(&[0; 12], 2, 2, f64::NAN, lin, &mut g).is_err());
     }
@@ -243,6 +258,14 @@ mod tests {
                 vec![(1, 1.0 / 3.0), (2, 2.0 / 3.0)]
             ]
         );
+        // Every tap weighs more than 0, and each output's weights sum to 1.
+        for (len, scale) in [(23, 0.3), (768, 0.1), (577, 0.37), (10, 0.5)] {
+            for taps in area_taps(len, scaled_len(len, scale), scale) {
+                assert!(taps.iter().all(|t| t.1 > 0.0), "{len} {scale}: {taps:?}");
+                let sum: f32 = taps.iter().map(|t| t.1).sum();
+                assert!((sum - 1.0).abs() < 1e-6, "{len} {scale}: {taps:?}");
+            }
+        }
     }
 
     /// A 23 x 17 RGB test card with a different pattern in each channel.
@@ -262,7 +285,8 @@ mod tests {
 
     #[test]
     fn resizes_match_opencv() {
-        // `scripts/cmc_prepare_reference.py` (OpenCV 5.1.0): cv2.cvtColor(BGR2GRAY), then
+        // `scripts/cmc_prepare_reference.py` (OpenCV 5.1.0): cv2.cvtColor(BGR2GRAY) (probed
+        // at scale 1), then
         // cv2.resize(fx = fy = 0.3) with INTER_LINEAR (exact) and, on the grey as float32,
         // INTER_AREA (not bit-exact: measured within 4.6e-5, below the 1e-4 that the
         // reference's 4 printed decimals allow).
@@ -279,6 +303,12 @@ mod tests {
         ];
         let rgb = card();
         let mut g = GreyImage::default();
+        // Scale 1: grey only (cv2's grey at the corners and the centre).
+        prepare_grey(&rgb, 23, 17, 1.0, Resize::Linear, &mut g).unwrap();
+        assert_eq!((g.width, g.height, g.pixels.len()), (23, 17, 391));
+        let at = |x: usize, y: usize| g.pixels[y * 23 + x];
+        let probes = [at(0, 0), at(22, 0), at(0, 16), at(22, 16), at(11, 8)];
+        assert_eq!(probes, [4.0, 61.0, 179.0, 236.0, 152.0]);
         prepare_grey(&rgb, 23, 17, 0.3, Resize::Linear, &mut g).unwrap();
         assert_eq!((g.width, g.height), (7, 5));
         assert_eq!(g.pixels, linear);
