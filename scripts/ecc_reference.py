@@ -46,3 +46,13 @@ for eps in (0.4, 0.75):
     crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, eps)
     rho, warp = cv2.findTransformECC(tmpl, img, warp, cv2.MOTION_EUCLIDEAN, crit, None, 1)
     print(f"shift euclidean eps {eps}: rho {rho:.7f} warp {[float(f'{v:.7g}') for v in warp.flatten()]}")
+
+# An inverted input: OpenCV raises StsNoConv ("the correlation is going to be minimized").
+inverted = (np.float32(255) - img).astype(np.float32)
+for name, motion in MOTIONS.items():
+    try:
+        cv2.findTransformECC(tmpl, inverted, np.eye(2, 3, dtype=np.float32), motion,
+                             (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-7), None, 1)
+        print(f"inverted {name}: converged")
+    except cv2.error as e:
+        print(f"inverted {name}: error {e.code} (StsNoConv is -7)")

@@ -160,6 +160,26 @@ fn rotation_lands_where_opencv_does() {
 }
 
 #[test]
+fn an_inverted_image_fails_as_in_opencv() {
+    // OpenCV raises StsNoConv on the first iteration for every model: the correlation would
+    // be minimised.
+    let mut input = EccInput::default();
+    let inverted = pattern(1.3, -0.8, 0.0);
+    input.prepare(&GreyImage {
+        pixels: inverted.pixels.iter().map(|v| 255.0 - v).collect(),
+        ..inverted
+    });
+    let tmpl = pattern(0.0, 0.0, 0.0);
+    for (_, motion) in EccMotion::NAMES {
+        let e = find_transform_ecc(&tmpl, &input, Affine2::IDENTITY, motion, CRITERIA);
+        assert!(
+            matches!(e, Err(EccError::NotConverged { iteration: 1, reason }) if reason.contains("minimised")),
+            "{motion}: {e:?}"
+        );
+    }
+}
+
+#[test]
 fn flat_or_empty_images_fail() {
     let flat = GreyImage {
         width: 16,
