@@ -285,11 +285,10 @@ mod tests {
 
     #[test]
     fn resizes_match_opencv() {
-        // `scripts/cmc_prepare_reference.py` (OpenCV 5.1.0): cv2.cvtColor(BGR2GRAY) (probed
-        // at scale 1), then
-        // cv2.resize(fx = fy = 0.3) with INTER_LINEAR (exact) and, on the grey as float32,
-        // INTER_AREA (not bit-exact: measured within 4.6e-5, below the 1e-4 that the
-        // reference's 4 printed decimals allow).
+        // `scripts/cmc_prepare_reference.py` (OpenCV 5.1.0): cv2.cvtColor(BGR2GRAY), probed
+        // at scale 1, then cv2.resize(fx = fy = 0.3) with INTER_LINEAR (exact) and, on the
+        // grey as float32, INTER_AREA (not bit-exact: measured within 4.6e-5, below the 1e-4
+        // that the reference's 4 printed decimals allow).
         let linear: [f32; 35] = [
             51., 115., 105., 175., 158., 66., 66., 125., 189., 117., 98., 73., 140., 123., 185.,
             82., 90., 138., 147., 201., 68., 116., 104., 171., 159., 119., 67., 102., 184., 172.,
