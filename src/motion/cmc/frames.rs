@@ -47,6 +47,7 @@ pub fn sequence_warps(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::motion::cmc::tests::sine_card;
 
     #[test]
     fn corner_error_of_a_shift_and_a_rotation() {
@@ -58,14 +59,6 @@ mod tests {
         assert!((corner_error(&rot, &Mat3::IDENTITY, 100.0, 50.0) - want).abs() < 1e-3);
     }
 
-    /// A 120 x 80 grey sine card moved left by `dx` px.
-    fn card(dx: usize, width: u32) -> image::RgbImage {
-        image::RgbImage::from_fn(width, 80, |x, y| {
-            let (x, y) = ((x as usize + dx) as f32, y as f32);
-            image::Rgb([(128.0 + 60.0 * (0.15 * x).sin() * (0.11 * y).cos()) as u8; 3])
-        })
-    }
-
     #[test]
     fn sequence_warps_are_the_streaming_warps_of_the_files() {
         let dir = tempfile::tempdir().unwrap();
@@ -75,7 +68,7 @@ mod tests {
             .enumerate()
             .map(|(k, &dx)| {
                 let p = dir.path().join(format!("{k:06}.png"));
-                card(dx, 120).save(&p).unwrap();
+                sine_card(dx, 120).save(&p).unwrap();
                 p
             })
             .collect();
@@ -89,7 +82,7 @@ mod tests {
         let mut cmc = CameraMotion::new(CmcMethod::Ecc, &cfg).unwrap();
         let streamed: Vec<_> = shifts
             .iter()
-            .map(|&dx| cmc.push(card(dx, 120).as_raw(), 120, 80).unwrap())
+            .map(|&dx| cmc.push(sine_card(dx, 120).as_raw(), 120, 80).unwrap())
             .collect();
         assert_eq!(warps, streamed);
         assert!(warps[0].is_none());
@@ -105,7 +98,7 @@ mod tests {
         std::fs::write(&files[1], b"not an image").unwrap();
         let e = sequence_warps(&files, CmcMethod::Ecc, &cfg, |_| {}).unwrap_err();
         assert!(e.to_string().contains("000001.png"), "{e}");
-        card(0, 100).save(&files[1]).unwrap();
+        sine_card(0, 100).save(&files[1]).unwrap();
         let e = sequence_warps(&files, CmcMethod::Ecc, &cfg, |_| {}).unwrap_err();
         assert!(
             e.to_string().contains("000001.png") && e.to_string().contains("frame 2"),

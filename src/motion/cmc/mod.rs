@@ -283,17 +283,17 @@ mod tests {
         assert!(edges.validate().is_ok() && CmcConfig::default().validate().is_ok());
     }
 
+    /// A `width` x 80 grey sine card moved left by `dx` px.
+    pub(super) fn sine_card(dx: usize, width: u32) -> image::RgbImage {
+        image::RgbImage::from_fn(width, 80, |x, y| {
+            let (x, y) = ((x as usize + dx) as f32, y as f32);
+            image::Rgb([(128.0 + 60.0 * (0.15 * x).sin() * (0.11 * y).cos()) as u8; 3])
+        })
+    }
+
     #[test]
     fn push_follows_the_frames_and_reports_bad_ones() {
-        let frame = |dx: usize| -> Vec<u8> {
-            (0..120 * 80)
-                .flat_map(|i| {
-                    let (x, y) = ((i % 120 + dx) as f32, (i / 120) as f32);
-                    let v = 128.0 + 60.0 * (0.15 * x).sin() * (0.11 * y).cos();
-                    [v as u8; 3]
-                })
-                .collect()
-        };
+        let frame = |dx: usize| sine_card(dx, 120).into_raw();
         let cfg = CmcConfig {
             scale: 0.5,
             ..Default::default()
@@ -325,18 +325,18 @@ mod tests {
 
     /// A 120 x 80 RGB card of four soft blobs, rotated by `angle` radians about its centre.
     fn rotated(angle: f32) -> Vec<u8> {
+        const BLOBS: [(f32, f32, f32); 4] = [
+            (-30.0, -15.0, 1.0),
+            (25.0, -10.0, -0.8),
+            (-10.0, 20.0, 0.7),
+            (35.0, 22.0, -0.6),
+        ];
         let (sin, cos) = angle.sin_cos();
         (0..120 * 80)
             .flat_map(|i| {
                 let (x, y) = ((i % 120) as f32 - 60.0, (i / 120) as f32 - 40.0);
                 let (u, v) = (cos * x + sin * y, -sin * x + cos * y);
-                let blobs = [
-                    (-30.0, -15.0, 1.0),
-                    (25.0, -10.0, -0.8),
-                    (-10.0, 20.0, 0.7),
-                    (35.0, 22.0, -0.6),
-                ];
-                let g: f32 = blobs
+                let g: f32 = BLOBS
                     .iter()
                     .map(|&(bx, by, a)| a * (-((u - bx).powi(2) + (v - by).powi(2)) / 120.0).exp())
                     .sum();
