@@ -240,44 +240,4 @@ pub(super) fn accumulate<const P: usize, const N: usize>(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn gradients_are_central_differences_with_zero_edges() {
-        // Values x^2 + 10 y on a 4x3 grid.
-        let img = GreyImage {
-            width: 4,
-            height: 3,
-            pixels: (0..3)
-                .flat_map(|y| (0..4).map(move |x| (x * x + 10 * y) as f32))
-                .collect(),
-        };
-        let mut inp = EccInput::default();
-        inp.prepare(&img);
-        // Interior x = 1: (4 - 0) / 2 = 2; edges reflect to zero.
-        assert_eq!(inp.data[4 + 1], [11.0, 2.0, 10.0, 0.0]);
-        assert_eq!(inp.data[0][1..3], [0.0, 0.0]);
-        assert_eq!(inp.data[11][1..3], [0.0, 0.0]);
-        // Sampling: exact at pixels, bilinear between, zero beyond the border.
-        assert_eq!(inp.sample(1.0, 1.0), [11.0, 2.0, 10.0]);
-        assert_eq!(inp.sample(1.5, 1.0)[0], 12.5);
-        assert_eq!(inp.sample(-1.0, 0.0), [0.0; 3]);
-        assert_eq!(inp.sample(3.5, 0.0)[0], 4.5);
-        for v in [
-            -2.5f32,
-            -0.5,
-            -0.4,
-            0.0,
-            0.5,
-            1.5,
-            2.5,
-            3.7,
-            -3.7,
-            1e5 + 0.5,
-        ] {
-            assert_eq!(round_ne(v), v.round_ties_even(), "{v}");
-            assert_eq!(floor(v), v.floor(), "{v}");
-        }
-    }
-}
+mod tests;
