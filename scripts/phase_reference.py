@@ -4,7 +4,7 @@ states it (mean removed, Hann window, zero padding to powers of two, normalised
 cross-power spectrum, inverse transform, peak, parabola per axis), written afresh in float64
 on numpy's FFT.
 
-    python3 -m pip install numpy   # the tests' values: numpy 2.x
+    python3 -m pip install numpy   # the tests' values: numpy 2.4.6
     python3 scripts/phase_reference.py
 
 The test images are sums of polynomial bumps computed with + - * / alone, so both sides

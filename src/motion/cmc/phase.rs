@@ -249,7 +249,7 @@ impl PhaseCorrelator {
             let r = [f[0] * p[0] + f[1] * p[1], f[1] * p[0] - f[0] * p[1]];
             let m = (r[0] * r[0] + r[1] * r[1]).sqrt();
             *p = f;
-            *c = if m > 1e-12 {
+            *c = if m > 0.0 {
                 [r[0] / m, r[1] / m]
             } else {
                 [0.0; 2]

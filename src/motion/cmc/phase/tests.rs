@@ -132,8 +132,8 @@ fn padded_and_dft(pc: &PhaseCorrelator, img: &[f32], w: usize) -> (Vec<Complex>,
 
 #[test]
 fn real_transforms_match_a_naive_dft() {
-    // Odd and even row counts, one row, one column, a single pixel.
-    for (w, h) in [(6, 5), (5, 4), (7, 1), (1, 6), (1, 1), (3, 3)] {
+    // Odd and even row counts, two rows, one row, one column, a single pixel.
+    for (w, h) in [(6, 5), (5, 4), (3, 2), (7, 1), (1, 6), (1, 1), (3, 3)] {
         let mut pc = PhaseCorrelator::new(w, h);
         let img = noise(w * h, (w * 31 + h) as u32);
         let (z, want) = padded_and_dft(&pc, &img, w);
@@ -207,6 +207,21 @@ fn frames_chain_and_reset_forgets() {
     }
     pc.reset();
     assert!(pc.push(&pattern(160, 100, 5.0, 0.0)).is_none());
+}
+
+#[test]
+fn flat_frames_give_no_shift() {
+    // Nothing to correlate: every bin of the cross-power spectrum is dropped, the surface is
+    // zero, and the first of its tied maxima (no shift) stands.
+    let flat = GreyImage {
+        width: 24,
+        height: 10,
+        pixels: vec![90.0; 240],
+    };
+    let mut pc = PhaseCorrelator::new(24, 10);
+    assert!(pc.push(&flat).is_none());
+    let s = pc.push(&flat).unwrap();
+    assert_eq!((s.shift, s.response), ([0.0, 0.0], 0.0));
 }
 
 #[test]
