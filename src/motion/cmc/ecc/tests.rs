@@ -210,6 +210,19 @@ fn flat_or_empty_images_fail() {
         CRITERIA,
     );
     assert!(matches!(e, Err(EccError::Input(_))), "{e:?}");
+    // An input never prepared, and one prepared from an empty frame.
+    let mut empty = EccInput::default();
+    for k in 0..2 {
+        let e = find_transform_ecc(
+            &flat,
+            &empty,
+            Affine2::IDENTITY,
+            EccMotion::Affine,
+            CRITERIA,
+        );
+        assert!(matches!(e, Err(EccError::Input(_))), "{k}: {e:?}");
+        empty.prepare(&GreyImage::default());
+    }
 }
 
 #[test]
