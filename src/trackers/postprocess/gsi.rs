@@ -38,18 +38,12 @@ const GP_NOISE: f64 = 1e-10;
 /// Runs linear interpolation then Gaussian smoothing; rows come back sorted by id, then
 /// frame, with `conf = 1` and `class = visibility = -1` as the official script writes them.
 pub fn gsi(rows: &[MotRecord], cfg: &GsiConfig) -> Result<Vec<MotRecord>> {
-    if !(cfg.tau.is_finite() && cfg.tau > 0.0) {
-        return Err(Error::Invalid(format!(
-            "GSI tau must be a positive number, got {}",
-            cfg.tau
-        )));
-    }
     gaussian_smooth(&linear_interpolation(rows, cfg.interval), cfg.tau)
 }
 
 /// Fills the gaps of every track by linear interpolation of all columns: between consecutive
-/// boxes of one id at frames `f0 < f1` with `f0 + 1 < f1 < f0 + interval`, one row per missing
-/// frame is added. Output is sorted by id, then frame.
+/// boxes of one id at frames `f0 < f1 < f0 + interval`, one row per missing frame is added
+/// (none where `f1 = f0 + 1`). Output is sorted by id, then frame.
 pub fn linear_interpolation(rows: &[MotRecord], interval: u32) -> Vec<MotRecord> {
     let mut sorted = rows.to_vec();
     sorted.sort_by_key(|r| (r.id, r.frame));
@@ -57,7 +51,6 @@ pub fn linear_interpolation(rows: &[MotRecord], interval: u32) -> Vec<MotRecord>
     for (k, cur) in sorted.iter().enumerate() {
         if let Some(prev) = k.checked_sub(1).map(|p| &sorted[p])
             && prev.id == cur.id
-            && prev.frame + 1 < cur.frame
             && (cur.frame as u64) < prev.frame as u64 + interval as u64
         {
             let span = (cur.frame - prev.frame) as f64;
@@ -85,12 +78,20 @@ pub fn linear_interpolation(rows: &[MotRecord], interval: u32) -> Vec<MotRecord>
 /// Smooths every track's `x`, `y`, `w`, `h` with a Gaussian process on the frame number
 /// (see the module docs). Output is sorted by id, then frame.
 pub fn gaussian_smooth(rows: &[MotRecord], tau: f64) -> Result<Vec<MotRecord>> {
+    if !(tau.is_finite() && tau > 0.0) {
+        return Err(Error::Invalid(format!(
+            "GSI tau must be a positive number, got {tau}"
+        )));
+    }
     let mut sorted = rows.to_vec();
     sorted.sort_by_key(|r| (r.id, r.frame));
     let mut out = Vec::with_capacity(sorted.len());
     for track in sorted.chunk_by(|a, b| a.id == b.id) {
         let n = track.len();
-        let scale = (tau * (tau.powi(3) / n as f64).ln()).clamp(1.0 / tau, tau * tau);
+        // The official clip to [1 / tau, tau^2]: its top never binds, since
+        // `tau ln(tau^3 / n) > tau^2` needs `n < tau^3 exp(-tau)`, at most 1.34 (tau = 3),
+        // and one row's mean is its value at any scale.
+        let scale = (tau * (tau.powi(3) / n as f64).ln()).max(1.0 / tau);
         let t: Vec<f64> = track.iter().map(|r| r.frame as f64 / scale).collect();
         let kernel = |i: usize, j: usize| (-0.5 * (t[i] - t[j]).powi(2)).exp();
         let mut l: Vec<f64> = (0..n * n).map(|k| kernel(k / n, k % n)).collect();
@@ -230,9 +231,108 @@ mod tests {
         // n > tau^3 clips the length scale to 1/tau: the kernel is the identity.
         let rows: Vec<MotRecord> = (1..=1200).map(|f| rec(f, 1, (f % 7) as f64)).collect();
         let out = gaussian_smooth(&rows, 10.0).unwrap();
+        // Neighbours weigh exp(-50) ~ 2e-22, so each value comes back divided by 1 + 1e-10
+        // (the noise); a scale of 1 would move them by ~1e-9 of themselves.
         for (a, b) in rows.iter().zip(&out) {
-            assert!((a.x - b.x).abs() < 1e-6);
+            let want = a.x / (1.0 + GP_NOISE);
+            assert!(
+                (b.x - want).abs() <= 1e-14 * a.x.abs().max(1.0),
+                "{a:?} {b:?}"
+            );
         }
+    }
+
+    /// The script's `tracks()`: id 3 on frames 1..=60 but 20..=29, jittered; id 5 on frames
+    /// 4..=9 and 35..=37.
+    fn tracks() -> Vec<MotRecord> {
+        let row = |frame: u32, id, [x, y, w, h]: [f64; 4]| MotRecord {
+            frame,
+            id,
+            x,
+            y,
+            w,
+            h,
+            conf: 0.5,
+            class: 1,
+            visibility: 0.8,
+        };
+        let mut rows: Vec<MotRecord> = (1..=60u32)
+            .filter(|f| !(20..30).contains(f))
+            .map(|f| {
+                let (ff, j) = (f64::from(f), if f % 2 == 0 { 2.0 } else { -2.0 });
+                let w = 10.0 + f64::from(f % 3);
+                row(f, 3, [ff + j, 2.0 * ff - j, w, 20.0 + 0.1 * ff])
+            })
+            .collect();
+        rows.extend((4..10).chain(35..38).map(|f: u32| {
+            let ff = f64::from(f);
+            row(
+                f,
+                5,
+                [
+                    100.0 - 3.0 * ff,
+                    50.0 + f64::from(f % 4),
+                    30.0,
+                    60.0 - 0.5 * ff,
+                ],
+            )
+        }));
+        rows
+    }
+
+    #[test]
+    fn gsi_matches_scikit_learn() {
+        // `scripts/gsi_reference.py`: frame, id, then x, y, w, h.
+        let want: [(u32, i64, [f64; 4]); 4] = [
+            (1, 3, [0.084320068, 2.915740967, 11.187575817, 20.099989331]),
+            (
+                24,
+                3,
+                [23.879638672, 48.120544434, 10.484091043, 22.399995663],
+            ),
+            (
+                60,
+                3,
+                [61.105957031, 118.893798828, 10.557218552, 25.999980949],
+            ),
+            (
+                35,
+                5,
+                [-4.999611915, 52.471545956, 29.999994879, 42.500057284],
+            ),
+        ];
+        let out = gsi(&tracks(), &GsiConfig::default()).unwrap();
+        assert_eq!(out.len(), 69);
+        for (frame, id, v) in want {
+            let r = out.iter().find(|r| (r.frame, r.id) == (frame, id)).unwrap();
+            let got = [r.x, r.y, r.w, r.h];
+            // Measured within 1.1e-4 on id 3 and 2.2e-7 on id 5: at id 3's length scale
+            // (28 frames) the kernel's condition number near 1e10 costs both solvers digits.
+            for (g, w) in got.iter().zip(v) {
+                assert!(
+                    (g - w).abs() < 5e-4,
+                    "frame {frame} id {id}: {got:?} against {v:?}"
+                );
+            }
+            assert_eq!((r.conf, r.class, r.visibility), (1.0, -1, -1.0));
+        }
+        // The filled gap's frames are smoothed like the rest.
+        let frames: Vec<u32> = out.iter().filter(|r| r.id == 3).map(|r| r.frame).collect();
+        assert_eq!(frames, (1..=60).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn cholesky_by_hand() {
+        // [[4, 2], [2, 3]] = L L^T with L = [[2, 0], [1, sqrt 2]]; L y = (2, 3) gives
+        // y = (1, sqrt 2), then L^T x = y gives x = (0, 1).
+        let mut a = [4.0, 2.0, 2.0, 3.0];
+        assert_eq!(cholesky_in_place(&mut a, 2), Some(()));
+        assert_eq!(a, [2.0, 2.0, 1.0, 2f64.sqrt()]);
+        let x = cho_solve(&a, 2, vec![2.0, 3.0]);
+        assert!(x[0].abs() < 1e-15 && (x[1] - 1.0).abs() < 1e-15, "{x:?}");
+        // Not positive definite (second pivot 1 - 4), or NaN: no factor.
+        assert_eq!(cholesky_in_place(&mut [1.0, 2.0, 2.0, 1.0], 2), None);
+        assert_eq!(cholesky_in_place(&mut [f64::NAN], 1), None);
     }
 
     #[test]
@@ -243,6 +343,10 @@ mod tests {
             ..Default::default()
         };
         assert!(gsi(&[rec(1, 1, 0.0)], &bad).is_err());
+        for tau in [f64::NAN, -1.0, f64::INFINITY] {
+            let e = gaussian_smooth(&[rec(1, 1, 0.0)], tau).unwrap_err();
+            assert!(e.to_string().contains("tau"), "{e}");
+        }
         assert_eq!(
             gsi(&[rec(4, 9, 3.0)], &GsiConfig::default()).unwrap()[0].frame,
             4
