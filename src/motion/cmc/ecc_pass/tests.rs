@@ -1,6 +1,7 @@
 //! The ECC pass's pixel work against naive `f64` sums written from OpenCV's definitions.
 
 use super::*;
+use crate::synth::rng::Rng;
 
 #[test]
 fn gradients_are_central_differences_with_zero_edges() {
@@ -40,19 +41,13 @@ fn gradients_are_central_differences_with_zero_edges() {
     }
 }
 
-/// A `w x h` image of seeded grey levels in [0, 255).
-fn noise(w: usize, h: usize, seed: u32) -> GreyImage {
-    let mut s = seed;
-    let pixels = (0..w * h)
-        .map(|_| {
-            s = s.wrapping_mul(1664525).wrapping_add(1013904223);
-            (s >> 8) as f32 / (1u32 << 24) as f32 * 255.0
-        })
-        .collect();
+/// A `w x h` image of seeded grey levels in [0, 255) (the simulator's generator).
+fn noise(w: usize, h: usize, seed: u64) -> GreyImage {
+    let mut rng = Rng::new(seed, 0, 0);
     GreyImage {
         width: w,
         height: h,
-        pixels,
+        pixels: (0..w * h).map(|_| rng.range(0.0, 255.0) as f32).collect(),
     }
 }
 
@@ -178,7 +173,7 @@ fn accumulate_matches_naive_sums_for_every_motion() {
                 "{map:?}: {count} of 117 inside"
             );
             for (k, (g, [w, mag])) in got.iter().zip(&want).enumerate() {
-                // f32 warped coordinates and row sums: measured within 4.0e-7 of the terms'
+                // f32 warped coordinates and row sums: measured within 3.1e-7 of the terms'
                 // magnitude.
                 let tol = 2e-6 * mag.max(1.0);
                 assert!(

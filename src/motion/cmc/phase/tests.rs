@@ -2,6 +2,7 @@
 //! numpy's FFT (`scripts/phase_reference.py`).
 
 use super::*;
+use crate::synth::rng::Rng;
 
 /// A smooth sine texture moved by `(dx, dy)`.
 fn pattern(w: usize, h: usize, dx: f32, dy: f32) -> GreyImage {
@@ -77,15 +78,10 @@ fn naive_dft(x: &[Complex], inverse: bool) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// Seeded values in [-1, 1).
-fn noise(n: usize, seed: u32) -> Vec<f32> {
-    let mut s = seed;
-    (0..n)
-        .map(|_| {
-            s = s.wrapping_mul(1664525).wrapping_add(1013904223);
-            (s >> 8) as f32 / (1u32 << 23) as f32 - 1.0
-        })
-        .collect()
+/// Seeded values in [-1, 1) (the simulator's generator).
+fn noise(n: usize, seed: u64) -> Vec<f32> {
+    let mut rng = Rng::new(seed, 0, 0);
+    (0..n).map(|_| rng.range(-1.0, 1.0) as f32).collect()
 }
 
 fn assert_close(got: &[Complex], want: &[[f64; 2]], tol: f64, what: &str) {
@@ -99,12 +95,12 @@ fn assert_close(got: &[Complex], want: &[[f64; 2]], tol: f64, what: &str) {
 #[test]
 fn fft_matches_a_naive_dft_both_ways() {
     for n in [1, 2, 4, 8, 16, 64] {
-        let v = noise(2 * n, n as u32);
+        let v = noise(2 * n, n as u64);
         let x: Vec<Complex> = v.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
         for inverse in [false, true] {
             let mut got = x.clone();
             Fft::new(n).run(&mut got, inverse);
-            // f32 butterflies against f64 sums: measured 1.4e-6 at most (n = 64).
+            // f32 butterflies against f64 sums: measured 1.2e-6 at most.
             assert_close(&got, &naive_dft(&x, inverse), 1e-5, &format!("n {n}"));
         }
     }
@@ -135,11 +131,11 @@ fn real_transforms_match_a_naive_dft() {
     // Odd and even row counts, two rows, one row, one column, a single pixel.
     for (w, h) in [(6, 5), (5, 4), (3, 2), (7, 1), (1, 6), (1, 1), (3, 3)] {
         let mut pc = PhaseCorrelator::new(w, h);
-        let img = noise(w * h, (w * 31 + h) as u32);
+        let img = noise(w * h, (w * 31 + h) as u64);
         let (z, want) = padded_and_dft(&pc, &img, w);
         pc.cur = z.clone();
         pc.forward_real(h);
-        // Measured: 4.4e-7 forward, 1.2e-7 n back.
+        // Measured: 7.1e-7 forward, 1.2e-7 n back.
         assert_close(&pc.cur, &want, 1e-5, &format!("{w}x{h} forward"));
         // Back: the unscaled inverse of a real image's spectrum is n times the image; paired
         // rows leave exact zeros in the imaginary parts, a single row its rounding.
