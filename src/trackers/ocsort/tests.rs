@@ -215,16 +215,21 @@ fn name_and_stage_thresholds() {
 /// The second rounds run only when some similarity exceeds the threshold (the official
 /// `iou_left.max() > iou_threshold`): an IoU of exactly the threshold is not enough. Boxes
 /// `[0, 0, 10, 10]` and `[5, 0, 15, 10]` overlap in 50 of 150: IoU 1/3, rounded as `1/3f32`.
+/// Both paths: the dense matrix and the sparse pairs.
 #[test]
 fn second_rounds_need_a_similarity_above_the_threshold() {
     let (det, trk) = ([0.0, 0.0, 10.0, 10.0], [5.0, 0.0, 15.0, 10.0]);
     let third = 1.0f32 / 3.0;
-    for (thr, want) in [(third, None), (0.33, Some(vec![(0, 0)]))] {
-        let mut t = OcSort::new(OcSortConfig {
-            iou_threshold: thr,
-            ..OcSortConfig::default()
-        })
-        .unwrap();
-        assert_eq!(t.rematch(&[det], &[trk]).unwrap(), want, "threshold {thr}");
+    for mode in [AssociationMode::Dense, AssociationMode::Sparse] {
+        for (thr, want) in [(third, None), (0.33, Some(vec![(0, 0)]))] {
+            let mut t = OcSort::new(OcSortConfig {
+                iou_threshold: thr,
+                ..OcSortConfig::default()
+            })
+            .unwrap();
+            t.set_association(mode);
+            let got = t.rematch(&[det], &[trk]).unwrap();
+            assert_eq!(got, want, "{mode:?}, threshold {thr}");
+        }
     }
 }

@@ -90,8 +90,8 @@ mod tests {
             w: 10.0,
             h: 20.0 + x,
             conf: 0.9,
-            class: -1,
-            visibility: -1.0,
+            class: 1,
+            visibility: 0.5,
         }
     }
 
@@ -110,8 +110,21 @@ mod tests {
             assert!((r.x - r.frame as f64).abs() < 1e-9);
             assert!((r.h - (20.0 + r.frame as f64)).abs() < 1e-9);
         }
-        assert_eq!(out[6].conf, 1.0);
-        assert_eq!(out[9].conf, 0.9);
+        // An interpolated row, field by field: confidence 1, class and visibility -1.
+        let want = MotRecord {
+            frame: 7,
+            id: 3,
+            x: 7.0,
+            y: 14.0,
+            w: 10.0,
+            h: 27.0,
+            conf: 1.0,
+            class: -1,
+            visibility: -1.0,
+        };
+        assert_eq!(out[6], want);
+        // The rows given are kept as they were (their class and visibility too).
+        assert_eq!(out[9], rows[5]);
     }
 
     #[test]
