@@ -188,3 +188,6 @@ fn absorb(runs: Vec<Run>) -> Vec<Result<Vec<TrackOutput>>> {
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests;

@@ -173,3 +173,6 @@ impl EmbedFilter {
         score >= self.min_score && tlwh[3] >= self.min_height
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -131,6 +131,29 @@ mod tests {
         assert_eq!(t.get(Phase::Predict), Duration::ZERO);
     }
 
+    #[test]
+    fn the_switch_is_per_thread_and_absorbed_times_add_up() {
+        let _ = take();
+        assert!(!enabled(), "off by default");
+        enable(true);
+        assert!(enabled());
+        std::thread::spawn(|| assert!(!enabled(), "another thread starts off"))
+            .join()
+            .unwrap();
+        enable(false);
+        assert!(!enabled());
+        let ms = Duration::from_millis;
+        let times = PhaseTimes {
+            spent: [ms(1), ms(2), ms(3), ms(4)],
+        };
+        absorb(times);
+        absorb(times);
+        let t = take();
+        assert_eq!(t.spent, [ms(2), ms(4), ms(6), ms(8)]);
+        assert_eq!(t.get(Phase::Update), ms(8));
+        assert_eq!(take(), PhaseTimes::default(), "take resets");
+    }
+
     fn spin_ms() {
         spin(Duration::from_millis(1));
     }

@@ -178,17 +178,19 @@ fn field_docs(source: &str, name: &str) -> Vec<(String, String)> {
     out
 }
 
-/// A TOML value as a person would write it (f32 defaults without binary noise).
+/// A TOML value as a person would write it (f32 defaults without binary noise; an empty table
+/// named as such).
 fn show_value(v: &toml::Value) -> String {
     match v {
         toml::Value::Float(f) => {
+            // Rust writes floats without an exponent: "30", "0.6", "inf", "NaN".
             let short = (*f as f32).to_string();
-            if short.contains('.') || short.contains('e') || short.contains("inf") {
-                short
-            } else {
-                format!("{short}.0")
+            match f.is_finite() && !short.contains('.') {
+                true => format!("{short}.0"),
+                false => short,
             }
         }
+        toml::Value::Table(t) if t.is_empty() => "{}  (a table)".to_string(),
         other => other.to_string(),
     }
 }
@@ -207,11 +209,7 @@ pub fn parameters_help() -> String {
         let docs = field_docs(source, name);
         let table: toml::Table = toml::from_str(&kind.default_config_toml()).unwrap_or_default();
         for (field, doc) in &docs {
-            let value = match table.get(field) {
-                Some(toml::Value::Table(t)) if t.is_empty() => "{}  (a table)".to_string(),
-                Some(v) => show_value(v),
-                None => "unset".to_string(),
-            };
+            let value = table.get(field).map_or_else(|| "unset".into(), show_value);
             s.push_str(&format!("  {field} = {value}\n      {doc}\n"));
             if field == "filter" {
                 for (sub, sub_doc) in &filter_docs {
@@ -252,6 +250,94 @@ mod tests {
         .err()
         .unwrap();
         assert!(e.to_string().contains("max_agee"), "{e}");
+    }
+
+    #[test]
+    fn which_trackers_warp_and_which_read_embeddings() {
+        use TrackerKind::*;
+        for (kind, default, switched) in [
+            (StrongSort, true, "ecc = false"),
+            (Sort, false, "cmc = true"),
+            (ByteTrack, false, "cmc = true"),
+            (OcSort, false, "cmc = true"),
+        ] {
+            assert_eq!(kind.compensates_camera_motion(None), default, "{kind:?}");
+            assert_eq!(
+                kind.compensates_camera_motion(Some(switched)),
+                !default,
+                "{kind:?}: {switched}"
+            );
+            // A configuration that does not parse counts as the defaults.
+            let broken = format!("{switched}\nno_such_key = 1");
+            assert_eq!(kind.compensates_camera_motion(Some(&broken)), default);
+        }
+        assert!(!DeepSort.compensates_camera_motion(None));
+        assert!(!DeepSort.compensates_camera_motion(Some("max_age = 5")));
+        let readers: Vec<_> = TrackerKind::ALL
+            .into_iter()
+            .filter(|k| k.uses_embeddings())
+            .collect();
+        assert_eq!(readers, [DeepSort, StrongSort]);
+    }
+
+    #[test]
+    fn values_are_written_as_a_person_would() {
+        use toml::Value;
+        assert_eq!(show_value(&Value::Float(f64::from(0.6f32))), "0.6");
+        assert_eq!(show_value(&Value::Float(30.0)), "30.0");
+        assert_eq!(show_value(&Value::Float(f64::INFINITY)), "inf");
+        assert_eq!(show_value(&Value::Integer(30)), "30");
+        assert_eq!(show_value(&Value::Boolean(false)), "false");
+        assert_eq!(
+            show_value(&Value::Table(toml::Table::new())),
+            "{}  (a table)"
+        );
+        let full: toml::Table = toml::from_str("min_box_area = 100.0").unwrap();
+        assert_eq!(
+            show_value(&Value::Table(full)),
+            Value::Table(toml::from_str("min_box_area = 100.0").unwrap()).to_string()
+        );
+    }
+
+    #[test]
+    fn field_docs_keep_attributes_and_drop_stray_lines() {
+        let source = "pub struct Other {\n    /// not this\n    pub a: u8,\n}\n\
+                      pub struct Cfg {\n    /// Kept across\n    /// two lines.\n    \
+                      #[serde(default)]\n    pub first: f32,\n    /// Dropped by the comment.\n    \
+                      // a comment\n    pub second: Option<u32>,\n}\n";
+        let docs = field_docs(source, "Cfg");
+        let want = [("first", "Kept across two lines."), ("second", "")];
+        let want: Vec<_> = want.map(|(f, d)| (f.to_string(), d.to_string())).into();
+        assert_eq!(docs, want);
+        assert!(field_docs(source, "Missing").is_empty());
+    }
+
+    #[test]
+    fn help_lists_the_filter_keys_under_each_filter() {
+        let h = parameters_help();
+        let filtered = TrackerKind::ALL
+            .into_iter()
+            .filter(|k| k.default_config_toml().contains("[filter]"))
+            .count();
+        assert_eq!(filtered, 1, "ByteTrack's output filter");
+        assert_eq!(
+            h.matches("  filter = {}  (a table)\n").count(),
+            filtered,
+            "{h}"
+        );
+        let keys = h.matches("\n      filter.min_box_area: ").count();
+        assert_eq!(keys, filtered, "{h}");
+        for block in h.split("  filter = {}  (a table)\n").skip(1) {
+            let next: Vec<_> = block.lines().skip(1).take(2).collect();
+            assert!(
+                next[0].starts_with("      filter.min_box_area: Drop"),
+                "{next:?}"
+            );
+            assert!(
+                next[1].starts_with("      filter.max_aspect: Drop"),
+                "{next:?}"
+            );
+        }
     }
 
     #[test]

@@ -11,19 +11,14 @@ pub use crate::io::SequenceDetections;
 
 // The type lives in `io` (below the trackers); the synthetic embeddings stay with the runner.
 impl SequenceDetections {
-    /// Attaches seeded pseudo-random unit embeddings of length `dim` to every detection row:
-    /// the same work for an appearance tracker as real embeddings, for benchmarks and tests
-    /// without a ReID model.
+    /// Attaches seeded pseudo-random unit embeddings of length `dim` to every detection row
+    /// (uniform coordinates, normalised; the simulator's SplitMix64): the same work for an
+    /// appearance tracker as real embeddings, for benchmarks and tests without a ReID model.
     pub fn set_synthetic_embeddings(&mut self, dim: usize, seed: u64) {
-        let mut state = seed | 1;
-        let mut next = move || {
-            // xorshift64*: deterministic and dependency-free.
-            state ^= state >> 12;
-            state ^= state << 25;
-            state ^= state >> 27;
-            (state.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 40) as f32 / (1u64 << 24) as f32 - 0.5
-        };
-        let mut data: Vec<f32> = (0..self.tlwh.len() * dim).map(|_| next()).collect();
+        let mut rng = crate::synth::rng::Rng::new(seed, 0, 0);
+        let mut data: Vec<f32> = (0..self.tlwh.len() * dim)
+            .map(|_| rng.range(-0.5, 0.5) as f32)
+            .collect();
         crate::association::cost::l2_normalize(&mut data, dim);
         self.embeddings = Some(data);
         self.embedding_dim = dim;
@@ -129,49 +124,4 @@ fn contiguous(rows: &[usize]) -> Option<std::ops::Range<usize>> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::trackers::{TrackerKind, build};
-
-    #[test]
-    fn frames_out_of_file_order_track_like_sorted_ones() {
-        // Two people walking right for 6 frames, plus a short-lived third box.
-        let mut records = Vec::new();
-        for f in 1..=6u32 {
-            for (k, y) in [(0, 10.0), (1, 200.0)] {
-                let x = 10.0 + 5.0 * f64::from(f) + 100.0 * f64::from(k);
-                records.push(MotRecord {
-                    frame: f,
-                    id: -1,
-                    x,
-                    y,
-                    w: 40.0,
-                    h: 80.0,
-                    conf: 0.9,
-                    class: -1,
-                    visibility: -1.0,
-                });
-            }
-        }
-        let run = |records: &[MotRecord]| {
-            let seq = SequenceDetections::from_records(records, 6, None).unwrap();
-            let mut t = build(
-                TrackerKind::Sort,
-                None,
-                30.0,
-                &crate::compute::SharedBackend::cpu(),
-            )
-            .unwrap();
-            run_sequence(t.as_mut(), &seq).unwrap()
-        };
-        let sorted = run(&records);
-        assert!(!sorted.is_empty());
-        // Interleaving the frames makes every frame's rows non-contiguous (the copying path).
-        let (even, odd): (Vec<_>, Vec<_>) =
-            records.iter().enumerate().partition(|(i, _)| i % 2 == 0);
-        let shuffled: Vec<MotRecord> = even.into_iter().chain(odd).map(|(_, r)| *r).collect();
-        let seq = SequenceDetections::from_records(&shuffled, 6, None).unwrap();
-        assert!(seq.frames.iter().all(|rows| contiguous(rows).is_none()));
-        assert_eq!(run(&shuffled), sorted);
-    }
-}
+mod tests;

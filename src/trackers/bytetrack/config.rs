@@ -150,4 +150,24 @@ mod tests {
         };
         assert!(bad.validate().is_err());
     }
+
+    #[test]
+    fn each_kalman_weight_must_be_positive() {
+        assert!(ByteTrackConfig::default().validate().is_ok());
+        for (p, v) in [(0.0, 0.1), (0.1, 0.0), (-0.1, 0.1), (0.1, -1e-9)] {
+            let c = ByteTrackConfig {
+                std_weight_position: p,
+                std_weight_velocity: v,
+                ..Default::default()
+            };
+            let e = c.validate().unwrap_err().to_string();
+            assert!(e.contains("noise weights must be positive"), "{p} {v}: {e}");
+        }
+        let tiny = ByteTrackConfig {
+            std_weight_position: 1e-9,
+            std_weight_velocity: 1e-9,
+            ..Default::default()
+        };
+        assert!(tiny.validate().is_ok());
+    }
 }
