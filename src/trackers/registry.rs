@@ -294,8 +294,8 @@ mod tests {
         );
         let full: toml::Table = toml::from_str("min_box_area = 100.0").unwrap();
         assert_eq!(
-            show_value(&Value::Table(full)),
-            Value::Table(toml::from_str("min_box_area = 100.0").unwrap()).to_string()
+            show_value(&Value::Table(full.clone())),
+            Value::Table(full).to_string()
         );
     }
 

@@ -83,10 +83,7 @@ fn wrong_input_counts_are_refused_and_described() {
         format!("{g:?}"),
         "StreamGroup { streams: 2, batched: false }"
     );
-    let empty = group(0);
+    let mut empty = group(0);
     assert_eq!((empty.len(), empty.is_empty()), (0, true));
-    assert_eq!(
-        group(0).update(&[]).unwrap(),
-        Vec::<Vec<TrackOutput>>::new()
-    );
+    assert_eq!(empty.update(&[]).unwrap(), Vec::<Vec<TrackOutput>>::new());
 }

@@ -135,28 +135,36 @@ impl Tracker for Spy {
     fn set_association(&mut self, _: crate::trackers::AssociationMode) {}
 }
 
-/// Three frames (the second empty) with rows out of file order, embedding `k` being
-/// `[k, k + 0.5, -k]`.
+/// Detection row `k` of [`spied_sequence`]: its box, score and embedding.
+fn detection(k: usize) -> ([f32; 4], f32, [f32; 3]) {
+    let v = k as f32;
+    ([v, 0.0, 10.0 + v, 20.0], 0.5 + 0.125 * v, [v, v + 0.5, -v])
+}
+
+/// Three frames (the second empty) with rows out of file order, row `k` being
+/// [`detection`]`(k)`.
 fn spied_sequence() -> SequenceDetections {
     let frames = [3u32, 1, 3, 1, 1];
     let records: Vec<MotRecord> = frames
         .iter()
         .enumerate()
-        .map(|(k, &frame)| MotRecord {
-            frame,
-            id: -1,
-            x: k as f64,
-            y: 0.0,
-            w: 10.0 + k as f64,
-            h: 20.0,
-            conf: 0.5 + 0.1 * k as f64,
-            class: -1,
-            visibility: -1.0,
+        .map(|(k, &frame)| {
+            let ([x, y, w, h], conf, _) = detection(k);
+            MotRecord {
+                frame,
+                id: -1,
+                x: x.into(),
+                y: y.into(),
+                w: w.into(),
+                h: h.into(),
+                conf: conf.into(),
+                class: -1,
+                visibility: -1.0,
+            }
         })
         .collect();
     let mut seq = SequenceDetections::from_records(&records, 3, None).unwrap();
-    let emb = (0..5).flat_map(|k| [k as f32, k as f32 + 0.5, -(k as f32)]);
-    seq.embeddings = Some(emb.collect());
+    seq.embeddings = Some((0..frames.len()).flat_map(|k| detection(k).2).collect());
     seq.embedding_dim = 3;
     seq
 }
@@ -169,21 +177,15 @@ fn each_frame_gets_its_own_rows_and_embeddings() {
     let rows = run_sequence_with(&mut spy, &seq, &mut |f| called.push(f)).unwrap();
     assert_eq!(spy.resets, 1);
     assert_eq!(called, [1, 2, 3]);
-    let row = |k: usize| {
-        (
-            [k as f32, 0.0, 10.0 + k as f32, 20.0],
-            (0.5 + 0.1 * k as f64) as f32,
-        )
-    };
-    let emb = |ks: &[usize]| {
-        let e = ks
-            .iter()
-            .flat_map(|&k| [k as f32, k as f32 + 0.5, -(k as f32)]);
-        Some(e.collect::<Vec<f32>>())
-    };
     let frame = |f: u32, ks: &[usize]| -> Seen {
-        let (b, s) = ks.iter().map(|&k| row(k)).unzip();
-        (f, b, s, emb(ks))
+        let dets = ks.iter().map(|&k| detection(k));
+        let emb = dets.clone().flat_map(|d| d.2).collect();
+        (
+            f,
+            dets.clone().map(|d| d.0).collect(),
+            dets.map(|d| d.1).collect(),
+            Some(emb),
+        )
     };
     // Frame 1 is rows 1, 3, 4 (copied: not one run); frame 3 rows 0 and 2.
     let want = vec![frame(1, &[1, 3, 4]), frame(2, &[]), frame(3, &[0, 2])];
