@@ -219,6 +219,7 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
             "down_bytes": per_frame(t.down_bytes),
             "submits": per_frame(t.submits),
             "readbacks": per_frame(t.readbacks),
+            "wait_ms": per_frame(t.wait_ns) / 1e6,
         })
     });
     let ms = |d: Duration| d.as_secs_f64() * 1000.0 / f64::from(timed_frames);
@@ -287,6 +288,7 @@ fn print_transfers(results: &[Value]) {
         .map(|r| {
             let t = &r["transfers_per_frame"];
             let g = |k: &str| t[k].as_f64().unwrap_or(f64::NAN);
+            let ms = r["ms_per_frame"].as_f64().unwrap_or(f64::NAN);
             (
                 r["tracker"].as_str().unwrap_or("?").to_string(),
                 vec![
@@ -296,6 +298,8 @@ fn print_transfers(results: &[Value]) {
                     format!("{:.1}", g("down_bytes") / 1024.0),
                     format!("{:.1}", g("submits")),
                     format!("{:.1}", g("readbacks")),
+                    format!("{:.2}", g("wait_ms")),
+                    format!("{:.2}", ms - g("wait_ms")),
                 ],
             )
         })
@@ -310,8 +314,12 @@ fn print_transfers(results: &[Value]) {
         "down KiB",
         "submits",
         "read-backs",
+        "wait ms",
+        "host ms",
     ];
-    println!("host-device transfers per frame");
+    println!(
+        "host-device transfers per frame (wait: the host blocked on the device; host: the rest of the frame)"
+    );
     print!("{}", table::render("tracker", &header, &rows));
 }
 

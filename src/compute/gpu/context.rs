@@ -163,9 +163,10 @@ impl GpuContext {
         if self.fail_at_wait.is_some_and(|k| n >= k) {
             return Err(GpuError::DeviceLost(format!("injected at wait {n}")));
         }
-        self.device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| GpuError::DeviceLost(e.to_string()))?;
+        let start = std::time::Instant::now();
+        let polled = self.device.poll(wgpu::PollType::wait_indefinitely());
+        self.traffic.waited(start.elapsed());
+        polled.map_err(|e| GpuError::DeviceLost(e.to_string()))?;
         self.check()
     }
 }

@@ -21,11 +21,14 @@ pub struct TransferCounts {
     pub submits: u64,
     /// Waits for a read-back (host-device round trips).
     pub readbacks: u64,
+    /// Nanoseconds the host spent blocked in those waits: the device's work (kernels and
+    /// copies) as the host sees it. The rest of a call's time is host work.
+    pub wait_ns: u64,
 }
 
 /// Atomic [`TransferCounts`] of one device (kept in its context).
 #[derive(Debug, Default)]
-pub(crate) struct Traffic([AtomicU64; 4]);
+pub(crate) struct Traffic([AtomicU64; 5]);
 
 impl Traffic {
     fn add(&self, k: usize, v: u64) {
@@ -48,6 +51,11 @@ impl Traffic {
         self.add(2, 1);
     }
 
+    /// A wait for the device that blocked the host for `d`.
+    pub fn waited(&self, d: std::time::Duration) {
+        self.add(4, u64::try_from(d.as_nanos()).unwrap_or(u64::MAX));
+    }
+
     /// The counts so far, reset to zero.
     pub fn take(&self) -> TransferCounts {
         let t = |k: usize| self.0[k].swap(0, Ordering::Relaxed);
@@ -56,6 +64,7 @@ impl Traffic {
             down_bytes: t(1),
             submits: t(2),
             readbacks: t(3),
+            wait_ns: t(4),
         }
     }
 }
