@@ -10,6 +10,10 @@
 //!   operations of the dense path, and pairs above `max_distance` dropped.
 //! * IoU stage: only overlapping pairs (a pair without overlap costs 1, above any
 //!   `max_iou_distance < 1`).
+//!
+//! Each track's candidates and costs depend on that track alone, so a crowd's rows are
+//! computed over the cores in contiguous chunks and their pairs concatenated in row order:
+//! the same pairs, bit for bit, on any thread count.
 
 use super::appearance::ema_row;
 use super::engine::{EngineParams, FrameDets, INFTY_COST, Track};
@@ -19,13 +23,16 @@ use crate::association::sparse::{Entry, SparseCosts};
 use crate::geometry::{BoxGrid, iou, tlwh_to_xyxy};
 use crate::motion::{CHI2INV95, Gate, TrackBatch};
 
-/// A grid over one frame's detections and the scratch of its queries.
+/// Rows (tracks) of a stage below which its costs are computed on the calling thread: a
+/// thread costs about as much as a few hundred tracks' candidate costs.
+const PARALLEL_MIN_ROWS: usize = 512;
+
+/// A grid over one frame's detections and the column positions of the current stage.
 pub(super) struct SparseFrame {
     xyxy: Vec<[f32; 4]>,
     grid: BoxGrid,
     /// Position of each detection in the current stage's column list (`u32::MAX`: absent).
     col_pos: Vec<u32>,
-    found: Vec<u32>,
 }
 
 impl SparseFrame {
@@ -35,26 +42,6 @@ impl SparseFrame {
             grid: BoxGrid::new(&xyxy),
             col_pos: vec![u32::MAX; xyxy.len()],
             xyxy,
-            found: Vec::new(),
-        }
-    }
-
-    /// The positions in `cols` of the detections whose box meets `rect` (`None`: all of
-    /// `cols`), ascending, into `self.found`.
-    fn candidates(&mut self, rect: Option<[f32; 4]>, cols: &[usize]) {
-        self.found.clear();
-        match rect {
-            Some(r) => {
-                let mut hits = std::mem::take(&mut self.found);
-                self.grid.query(&r, 1.0, &mut hits);
-                hits.retain_mut(|d| {
-                    *d = self.col_pos[*d as usize];
-                    *d != u32::MAX
-                });
-                hits.sort_unstable();
-                self.found = hits;
-            }
-            None => self.found.extend(0..cols.len() as u32),
         }
     }
 
@@ -80,22 +67,22 @@ impl SparseFrame {
         cols: &[usize],
     ) -> SparseCosts {
         self.set_cols(cols);
-        let mut out = SparseCosts::new(rows.len(), cols.len());
         let threshold = CHI2INV95[3];
         let limit = f64::from(p.max_cosine_distance);
-        for (r, &k) in rows.iter().enumerate() {
+        let this = &*self;
+        let entries = by_rows(rows, |r, k, found, out| {
             let Some(gate) = gates.get(k).copied().flatten() else {
-                continue;
+                return;
             };
             let rect = gate.bounds(threshold).map(|[rx, ry]| {
                 let [cx, cy] = gate.centre();
                 [cx - rx, cy - ry, cx + rx, cy + ry]
             });
-            self.candidates(rect, cols);
+            this.candidates(rect, cols, found);
             let gallery = &tracks[k].gallery;
             let ema =
                 matches!(p.gallery, GalleryKind::Ema { .. }).then(|| ema_row(gallery, dets.dim));
-            for &j in &self.found {
+            for &j in found.iter() {
                 let d = cols[j as usize];
                 let g = gate.distance(batch.model(), dets.tlwh[d]);
                 // A pair outside the gate costs `INFTY_COST` whatever its appearance.
@@ -120,15 +107,19 @@ impl SparseFrame {
                     None => gated(app, g, threshold, INFTY_COST),
                 };
                 if f64::from(cost) <= limit {
-                    out.entries.push(Entry {
+                    out.push(Entry {
                         row: r as u32,
                         col: j,
                         cost: f64::from(cost),
                     });
                 }
             }
+        });
+        SparseCosts {
+            rows: rows.len(),
+            cols: cols.len(),
+            entries,
         }
-        out
     }
 
     /// The IoU stage's costs `1 - IoU` of the tracks `rows` against the detections `cols`,
@@ -141,21 +132,63 @@ impl SparseFrame {
         max_distance: f32,
     ) -> SparseCosts {
         self.set_cols(cols);
-        let mut out = SparseCosts::new(rows.len(), cols.len());
-        for (r, &k) in rows.iter().enumerate() {
+        let this = &*self;
+        let entries = by_rows(rows, |r, k, found, out| {
             let t = tlwh_to_xyxy(batch.tlwh(tracks[k].slot));
-            self.candidates(Some(t), cols);
-            for &j in &self.found {
-                let cost = 1.0 - iou(t, self.xyxy[cols[j as usize]]);
+            this.candidates(Some(t), cols, found);
+            for &j in found.iter() {
+                let cost = 1.0 - iou(t, this.xyxy[cols[j as usize]]);
                 if cost <= max_distance {
-                    out.entries.push(Entry {
+                    out.push(Entry {
                         row: r as u32,
                         col: j,
                         cost: f64::from(cost),
                     });
                 }
             }
+        });
+        SparseCosts {
+            rows: rows.len(),
+            cols: cols.len(),
+            entries,
+        }
+    }
+
+    /// The positions in `cols` of the detections whose box meets `rect` (`None`: all of
+    /// `cols`), ascending, into `found`.
+    fn candidates(&self, rect: Option<[f32; 4]>, cols: &[usize], found: &mut Vec<u32>) {
+        found.clear();
+        match rect {
+            Some(r) => {
+                self.grid.query(&r, 1.0, found);
+                found.retain_mut(|d| {
+                    *d = self.col_pos[*d as usize];
+                    *d != u32::MAX
+                });
+                found.sort_unstable();
+            }
+            None => found.extend(0..cols.len() as u32),
+        }
+    }
+}
+
+/// The entries `row(r, rows[r], found, out)` pushes for every row position `r`, in row
+/// order: over the cores in contiguous chunks of rows when there are enough (each chunk with
+/// its own candidate scratch `found`), the chunks' entries concatenated, so that they are the
+/// same, sorted by `(row, col)`, on any thread count.
+fn by_rows(
+    rows: &[usize],
+    row: impl Fn(usize, usize, &mut Vec<u32>, &mut Vec<Entry>) + Sync,
+) -> Vec<Entry> {
+    let parts = crate::parallel::map_chunks(rows, PARALLEL_MIN_ROWS, |start, chunk| {
+        let (mut found, mut out) = (Vec::new(), Vec::new());
+        for (i, &k) in chunk.iter().enumerate() {
+            row(start + i, k, &mut found, &mut out);
         }
         out
+    });
+    match <[Vec<Entry>; 1]>::try_from(parts) {
+        Ok([one]) => one,
+        Err(parts) => parts.concat(),
     }
 }
