@@ -89,6 +89,26 @@ pub fn map_chunks<T: Sync, R: Send>(
     })
 }
 
+/// `f(start, chunk)` over contiguous chunks of `items` (`start` is the chunk's offset), in
+/// parallel.
+pub fn for_each_chunk_mut<T: Send>(
+    items: &mut [T],
+    min_chunk: usize,
+    f: impl Fn(usize, &mut [T]) + Sync,
+) {
+    let len = chunk_len(items.len(), min_chunk);
+    if len >= items.len() {
+        f(0, items);
+        return;
+    }
+    std::thread::scope(|s| {
+        let f = &f;
+        for (k, c) in items.chunks_mut(len).enumerate() {
+            s.spawn(move || f(k * len, c));
+        }
+    });
+}
+
 /// `f(start, a_chunk, b_chunk)` over matching contiguous chunks of two equally long slices
 /// (e.g. the means and covariances of a track batch), in parallel.
 pub fn for_each_chunk_mut2<A: Send, B: Send>(
@@ -135,6 +155,13 @@ mod tests {
         });
         assert!(a.iter().enumerate().all(|(k, &v)| v == k));
         assert!(b.iter().enumerate().all(|(k, &v)| v == 2 * k));
+        let mut c = vec![0usize; 3001];
+        for_each_chunk_mut(&mut c, 7, |start, cs| {
+            for (k, x) in cs.iter_mut().enumerate() {
+                *x = start + k;
+            }
+        });
+        assert!(c.iter().enumerate().all(|(k, &v)| v == k));
         assert_eq!(map_chunks(&[] as &[u8], 4, |_, c| c.len()), vec![0]);
     }
 }

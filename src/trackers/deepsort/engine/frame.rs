@@ -3,17 +3,20 @@
 //! embeddings L2-normalised, and the galleries' update with the matched embeddings (appended
 //! to DeepSORT's bank, or blended into StrongSORT's EMA embedding). On the sparse path the
 //! appearance costs are computed on the host, so the normalisation and the EMA run there too,
-//! row by row into each gallery.
+//! row by row into each gallery (a crowd's galleries over the cores).
 
 use super::super::appearance::{ema_row, rows};
 use super::super::nms::nms_order;
-use super::{Engine, FrameDets};
+use super::{Engine, FrameDets, Track};
 use crate::appearance::GalleryKind;
 use crate::association::cost::l2_normalize;
 use crate::association::sparse::StageCost;
 use crate::compute::{Backend, CpuBackend};
 use crate::trackers::FrameInput;
 use crate::{Error, Result};
+
+/// Matched tracks below which the sparse path's gallery updates stay on the calling thread.
+const PARALLEL_MIN_MATCHES: usize = 512;
 
 impl Engine {
     /// Checks the frame and keeps the detections the official app passes to its tracker.
@@ -114,14 +117,26 @@ impl Engine {
         let dim = dets.dim;
         if dets.sparse {
             // On the host each matched row is normalised again and goes into its gallery in
-            // place (the same arithmetic as the batched calls below, without their copies).
-            g.clear();
-            g.resize(dim, 0.0);
+            // place (the same arithmetic as the batched calls below, without their copies),
+            // over the cores in chunks of tracks: each gallery changes by its own row alone.
+            let mut det_of = vec![usize::MAX; self.tracks.len()];
             for &(k, d) in matches {
-                g.copy_from_slice(&dets.features[d * dim..(d + 1) * dim]);
-                l2_normalize(g, dim);
-                self.tracks[k].gallery.push_normalized_row(g);
+                det_of[k] = d;
             }
+            let mut matched: Vec<(&mut Track, usize)> = self
+                .tracks
+                .iter_mut()
+                .zip(det_of)
+                .filter(|m| m.1 != usize::MAX)
+                .collect();
+            crate::parallel::for_each_chunk_mut(&mut matched, PARALLEL_MIN_MATCHES, |_, chunk| {
+                let mut g = vec![0.0; dim];
+                for (t, d) in chunk {
+                    g.copy_from_slice(&dets.features[*d * dim..(*d + 1) * dim]);
+                    l2_normalize(&mut g, dim);
+                    t.gallery.push_normalized_row(&g);
+                }
+            });
             return Ok(());
         }
         self.gathered(dets, matches.iter().map(|m| m.1), feats)?;
