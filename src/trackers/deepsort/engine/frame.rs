@@ -117,8 +117,18 @@ impl Engine {
         let dim = dets.dim;
         if dets.sparse {
             // On the host each matched row is normalised again and goes into its gallery in
-            // place (the same arithmetic as the batched calls below, without their copies),
-            // over the cores in chunks of tracks: each gallery changes by its own row alone.
+            // place (the same arithmetic as the batched calls below, without their copies);
+            // a crowd's over the cores in chunks of tracks (each gallery changes by its own
+            // row alone).
+            let row = |d: usize| &dets.features[d * dim..(d + 1) * dim];
+            g.clear();
+            g.resize(dim, 0.0);
+            if matches.len() < PARALLEL_MIN_MATCHES {
+                for &(k, d) in matches {
+                    push_row(&mut self.tracks[k], row(d), g);
+                }
+                return Ok(());
+            }
             let mut det_of = vec![usize::MAX; self.tracks.len()];
             for &(k, d) in matches {
                 det_of[k] = d;
@@ -132,9 +142,7 @@ impl Engine {
             crate::parallel::for_each_chunk_mut(&mut matched, PARALLEL_MIN_MATCHES, |_, chunk| {
                 let mut g = vec![0.0; dim];
                 for (t, d) in chunk {
-                    g.copy_from_slice(&dets.features[*d * dim..(*d + 1) * dim]);
-                    l2_normalize(&mut g, dim);
-                    t.gallery.push_normalized_row(&g);
+                    push_row(t, row(*d), &mut g);
                 }
             });
             return Ok(());
@@ -163,4 +171,11 @@ impl Engine {
         }
         Ok(())
     }
+}
+
+/// Normalises `feat` (through the scratch `g`, as long) and adds it to `track`'s gallery.
+fn push_row(track: &mut Track, feat: &[f32], g: &mut [f32]) {
+    g.copy_from_slice(feat);
+    l2_normalize(g, g.len());
+    track.gallery.push_normalized_row(g);
 }
