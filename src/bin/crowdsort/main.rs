@@ -7,6 +7,7 @@ mod bench_density;
 mod bench_kernels;
 mod bench_scale;
 mod bench_scale_plot;
+mod bench_scale_report;
 mod bench_soak;
 mod checks;
 mod cmc;
