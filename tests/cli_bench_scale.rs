@@ -1,6 +1,7 @@
 //! `crowdsort bench scale`: the JSON contract of the crowd-scale issue (fields, one result per
 //! tracker/backend/size, phases that add up to at most the frame time, transfers only on a
-//! device, with the host's waits for it inside the frame time), and `--streams`: three streams tracked as a `StreamGroup` report exactly the rows of
+//! device, with the host's waits for it inside the frame time and their host share plotted),
+//! and `--streams`: three streams tracked as a `StreamGroup` report exactly the rows of
 //! the three single-stream runs of their seeds (the group changes no output), without a phase
 //! split, and on the GPU in fewer round trips per frame than the three streams alone.
 
@@ -83,7 +84,17 @@ fn bench_scale_json_and_streams_that_change_no_output() {
         return common::skip(&format!("no Vulkan adapter ({e})"));
     }
     let gpu = ["--seed", "4", "--backend", "gpu"];
-    let single = scale(dir.path(), "gpu-one", &gpu);
+    let host_plot = dir.path().join("host.svg");
+    let mut one_gpu = gpu.to_vec();
+    one_gpu.extend(["--host-plot", host_plot.to_str().unwrap()]);
+    let single = scale(dir.path(), "gpu-one", &one_gpu);
+    let svg = std::fs::read_to_string(&host_plot).expect("host plot");
+    for t in ["sort", "bytetrack"] {
+        assert!(
+            svg.contains(&format!(">{t} gpu host<")),
+            "{t}: no host-share line"
+        );
+    }
     let mut three = gpu.to_vec();
     three.extend(["--streams", "3"]);
     let grouped = scale(dir.path(), "gpu-group", &three);

@@ -64,6 +64,11 @@ pub struct BenchScaleArgs {
     /// backends against objects here (SVG).
     #[arg(long, value_name = "F.svg")]
     pub transfers_plot: Option<PathBuf>,
+    /// Write a plot of the host's share of each GPU backend's frame (its ms per frame not spent
+    /// waiting for the device: what a device that took no time would leave) as a fraction of
+    /// the CPU's frame, against objects, here (SVG; needs cpu and a GPU backend).
+    #[arg(long, value_name = "F.svg")]
+    pub host_plot: Option<PathBuf>,
     /// Internal: run one `TRACKER/BACKEND/OBJECTS` configuration and print its JSON line.
     #[arg(long, hide = true, value_name = "T/B/N")]
     pub one: Option<String>,

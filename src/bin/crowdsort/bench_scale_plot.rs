@@ -95,12 +95,18 @@ pub fn svg(series: &[Series], title: &str, y_label: &str, devices: &str, axis: Y
         YAxis::Log => ((y0 as i32)..=(y1 as i32))
             .map(|d| (f64::from(d), fmt_pow(d)))
             .collect(),
-        YAxis::Linear(lo, hi) => (0..=5)
-            .map(|k| {
-                let v = lo + f64::from(k) * (hi - lo) / 5.0;
-                (v, format!("{v:.0}"))
-            })
-            .collect(),
+        YAxis::Linear(lo, hi) => {
+            // As many decimals as the step needs (up to 2): 20 -> "40", 0.5 -> "1.5".
+            let step = (hi - lo) / 5.0;
+            let whole = |x: f64| (x - x.round()).abs() < 1e-9;
+            let dec = (0..2).find(|&d| whole(step * 10f64.powi(d))).unwrap_or(2) as usize;
+            (0..=5)
+                .map(|k| {
+                    let v = lo + f64::from(k) * step;
+                    (v, format!("{v:.dec$}"))
+                })
+                .collect()
+        }
     };
     for (v, label) in ticks {
         let y = TOP + ph - (v - y0) / (y1 - y0) * ph;
@@ -187,5 +193,21 @@ fn fmt_pow(d: i32) -> String {
             }
         }
         _ => format!("1e{d}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn linear_ticks_keep_the_decimals_their_step_needs() {
+        let line = vec![("a".to_string(), 1, vec![(1000.0, 0.5), (10000.0, 2.0)])];
+        let halves = svg(&line, "t", "y", "d", YAxis::Linear(0.0, 2.5));
+        for label in [">0.0<", ">0.5<", ">1.5<", ">2.5<"] {
+            assert!(halves.contains(label), "{label}");
+        }
+        let tens = svg(&line, "t", "y", "d", YAxis::Linear(0.0, 100.0));
+        assert!(tens.contains(">40<") && !tens.contains(">40.0<"));
     }
 }

@@ -129,6 +129,7 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
     let mut exponents = serde_json::Map::new();
     let mut series = Vec::new();
     let mut traffic = Vec::new();
+    let mut host = Vec::new();
     for t in &args.tracker {
         for b in &args.backend {
             let pts: Vec<(f64, f64)> = results
@@ -166,6 +167,30 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
                     format!("{} {b}", t.name()),
                     bench_scale_plot::style(b),
                     bytes,
+                ));
+            }
+            // Each GPU backend's frame less its device waits, as a fraction of the CPU's frame.
+            let share: Vec<(f64, f64)> = results
+                .iter()
+                .filter(|r| r["tracker"] == t.name() && r["backend"] == b.as_str())
+                .filter_map(|r| {
+                    let wait = r["transfers_per_frame"]["wait_ms"].as_f64()?;
+                    let cpu = results.iter().find(|c| {
+                        c["tracker"] == t.name()
+                            && c["backend"] == "cpu"
+                            && c["objects"] == r["objects"]
+                    })?;
+                    Some((
+                        f(r, "objects"),
+                        (f(r, "ms_per_frame") - wait) / f(cpu, "ms_per_frame"),
+                    ))
+                })
+                .collect();
+            if !share.is_empty() {
+                host.push((
+                    format!("{} {b}", t.name()),
+                    bench_scale_plot::style(b),
+                    share,
                 ));
             }
         }
@@ -214,6 +239,30 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
             "KiB per frame (up + down)",
             &devices.join(", "),
             YAxis::Log,
+        );
+        crowdsort::io::write_atomic(path, svg.as_bytes())?;
+        println!("wrote {}", path.display());
+    }
+    if let Some(path) = &args.host_plot {
+        if host.is_empty() {
+            bail!("--host-plot needs cpu and a GPU backend in --backend");
+        }
+        let title = "The host's share of a GPU frame (frame less device waits) per CPU frame";
+        // A top whose fifth is round, so that 1 is a grid line.
+        let max = host
+            .iter()
+            .flat_map(|s| s.2.iter().map(|p| p.1))
+            .fold(0.0_f64, f64::max);
+        let top = [2.5, 5.0, 10.0]
+            .into_iter()
+            .find(|&t| t >= max)
+            .unwrap_or(max.ceil());
+        let svg = bench_scale_plot::svg(
+            &host,
+            title,
+            "host ms / CPU ms (below 1: the GPU path can lead)",
+            &devices.join(", "),
+            YAxis::Linear(0.0, top),
         );
         crowdsort::io::write_atomic(path, svg.as_bytes())?;
         println!("wrote {}", path.display());
