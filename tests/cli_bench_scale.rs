@@ -84,15 +84,21 @@ fn bench_scale_json_and_streams_that_change_no_output() {
         return common::skip(&format!("no Vulkan adapter ({e})"));
     }
     let gpu = ["--seed", "4", "--backend", "gpu"];
+    let single = scale(dir.path(), "gpu-one", &gpu);
+    // The host-share plot: a line per tracker for the GPU backend, the CPU as its unit.
     let host_plot = dir.path().join("host.svg");
-    let mut one_gpu = gpu.to_vec();
-    one_gpu.extend(["--host-plot", host_plot.to_str().unwrap()]);
-    let single = scale(dir.path(), "gpu-one", &one_gpu);
+    let mut both = vec!["--seed", "4", "--backend", "cpu,gpu", "--host-plot"];
+    both.push(host_plot.to_str().unwrap());
+    scale(dir.path(), "cpu-gpu", &both);
     let svg = std::fs::read_to_string(&host_plot).expect("host plot");
     for t in ["sort", "bytetrack"] {
         assert!(
-            svg.contains(&format!(">{t} gpu host<")),
+            svg.contains(&format!(">{t} gpu<")),
             "{t}: no host-share line"
+        );
+        assert!(
+            !svg.contains(&format!(">{t} cpu<")),
+            "{t}: the CPU is the unit"
         );
     }
     let mut three = gpu.to_vec();

@@ -153,46 +153,33 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
                 exponents.insert(format!("{}/{b}", t.name()), json!(e));
             }
             series.push((format!("{} {b}", t.name()), bench_scale_plot::style(b), pts));
-            let bytes: Vec<(f64, f64)> = results
-                .iter()
-                .filter(|r| r["tracker"] == t.name() && r["backend"] == b.as_str())
-                .filter_map(|r| {
-                    let x = &r["transfers_per_frame"];
-                    let kib = (x["up_bytes"].as_f64()? + x["down_bytes"].as_f64()?) / 1024.0;
-                    Some((f(r, "objects"), kib))
-                })
-                .collect();
-            if !bytes.is_empty() {
-                traffic.push((
-                    format!("{} {b}", t.name()),
-                    bench_scale_plot::style(b),
-                    bytes,
-                ));
-            }
+            let mine = || {
+                results
+                    .iter()
+                    .filter(|r| r["tracker"] == t.name() && r["backend"] == b.as_str())
+            };
+            let line = |pts: Vec<(f64, f64)>| {
+                let label = format!("{} {b}", t.name());
+                (!pts.is_empty()).then(|| (label, bench_scale_plot::style(b), pts))
+            };
+            let bytes = mine().filter_map(|r| {
+                let x = &r["transfers_per_frame"];
+                let kib = (x["up_bytes"].as_f64()? + x["down_bytes"].as_f64()?) / 1024.0;
+                Some((f(r, "objects"), kib))
+            });
+            traffic.extend(line(bytes.collect()));
             // Each GPU backend's frame less its device waits, as a fraction of the CPU's frame.
-            let share: Vec<(f64, f64)> = results
-                .iter()
-                .filter(|r| r["tracker"] == t.name() && r["backend"] == b.as_str())
-                .filter_map(|r| {
-                    let wait = r["transfers_per_frame"]["wait_ms"].as_f64()?;
-                    let cpu = results.iter().find(|c| {
-                        c["tracker"] == t.name()
-                            && c["backend"] == "cpu"
-                            && c["objects"] == r["objects"]
-                    })?;
-                    Some((
-                        f(r, "objects"),
-                        (f(r, "ms_per_frame") - wait) / f(cpu, "ms_per_frame"),
-                    ))
-                })
-                .collect();
-            if !share.is_empty() {
-                host.push((
-                    format!("{} {b}", t.name()),
-                    bench_scale_plot::style(b),
-                    share,
-                ));
-            }
+            let share = mine().filter_map(|r| {
+                let wait = r["transfers_per_frame"]["wait_ms"].as_f64()?;
+                let cpu = results.iter().find(|c| {
+                    c["tracker"] == t.name()
+                        && c["backend"] == "cpu"
+                        && c["objects"] == r["objects"]
+                })?;
+                let host = f(r, "ms_per_frame") - wait;
+                Some((f(r, "objects"), host / f(cpu, "ms_per_frame")))
+            });
+            host.extend(line(share.collect()));
         }
         let ms_of = |b: &str, n: usize| {
             results
@@ -216,32 +203,29 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
         crowdsort::io::write_atomic(path, text.as_bytes())?;
         println!("wrote {}", path.display());
     }
-    if let Some(path) = &args.plot {
-        let title = "Tracker time per frame against crowd size (log-log)";
-        let svg = bench_scale_plot::svg(
-            &series,
-            title,
-            "ms per frame",
-            &devices.join(", "),
-            YAxis::Log,
-        );
+    let devices = devices.join(", ");
+    let plot = |path: &std::path::Path, series: &[bench_scale_plot::Series], title, y, axis| {
+        let svg = bench_scale_plot::svg(series, title, y, &devices, axis);
         crowdsort::io::write_atomic(path, svg.as_bytes())?;
         println!("wrote {}", path.display());
+        anyhow::Ok(())
+    };
+    if let Some(path) = &args.plot {
+        let title = "Tracker time per frame against crowd size (log-log)";
+        plot(path, &series, title, "ms per frame", YAxis::Log)?;
     }
     if let Some(path) = &args.transfers_plot {
         if traffic.is_empty() {
             bail!("--transfers-plot needs a GPU backend in --backend");
         }
         let title = "Host-device traffic per frame against crowd size (log-log)";
-        let svg = bench_scale_plot::svg(
+        plot(
+            path,
             &traffic,
             title,
             "KiB per frame (up + down)",
-            &devices.join(", "),
             YAxis::Log,
-        );
-        crowdsort::io::write_atomic(path, svg.as_bytes())?;
-        println!("wrote {}", path.display());
+        )?;
     }
     if let Some(path) = &args.host_plot {
         if host.is_empty() {
@@ -257,15 +241,8 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
             .into_iter()
             .find(|&t| t >= max)
             .unwrap_or(max.ceil());
-        let svg = bench_scale_plot::svg(
-            &host,
-            title,
-            "host ms / CPU ms (below 1: the GPU path can lead)",
-            &devices.join(", "),
-            YAxis::Linear(0.0, top),
-        );
-        crowdsort::io::write_atomic(path, svg.as_bytes())?;
-        println!("wrote {}", path.display());
+        let y = "host ms / CPU ms (below 1: the GPU path can lead)";
+        plot(path, &host, title, y, YAxis::Linear(0.0, top))?;
     }
     Ok(())
 }
