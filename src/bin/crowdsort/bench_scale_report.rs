@@ -11,8 +11,8 @@ use crate::bench_scale_plot::YAxis;
 use crate::{bench_scale_plot, table};
 
 /// Least-squares slope of `ln(ms)` on `ln(objects)` (the JSON's `exponents`) over the sizes of
-/// at least 1,000 when
-/// there are two or more, else over all sizes; `None` with fewer than two points.
+/// at least 1,000 when there are two or more, else over all sizes; `None` with fewer than two
+/// points.
 fn exponent(points: &[(f64, f64)]) -> Option<f64> {
     let big: Vec<(f64, f64)> = points.iter().copied().filter(|p| p.0 >= 1000.0).collect();
     let pts = if big.len() >= 2 { big } else { points.to_vec() };
@@ -30,6 +30,12 @@ fn exponent(points: &[(f64, f64)]) -> Option<f64> {
     (sxx > 0.0).then(|| sxy / sxx)
 }
 
+/// A GPU configuration's host share: its ms per frame not spent waiting for the device
+/// (`None` on the CPU, which has no waits).
+fn host_ms(r: &Value) -> Option<f64> {
+    Some(r["ms_per_frame"].as_f64()? - r["transfers_per_frame"]["wait_ms"].as_f64()?)
+}
+
 /// The per-frame host-device traffic of the GPU configurations, when there are any.
 fn print_transfers(results: &[Value]) {
     let rows: Vec<(String, Vec<String>)> = results
@@ -38,7 +44,6 @@ fn print_transfers(results: &[Value]) {
         .map(|r| {
             let t = &r["transfers_per_frame"];
             let g = |k: &str| t[k].as_f64().unwrap_or(f64::NAN);
-            let ms = r["ms_per_frame"].as_f64().unwrap_or(f64::NAN);
             (
                 r["tracker"].as_str().unwrap_or("?").to_string(),
                 vec![
@@ -49,7 +54,7 @@ fn print_transfers(results: &[Value]) {
                     format!("{:.1}", g("submits")),
                     format!("{:.1}", g("readbacks")),
                     format!("{:.2}", g("wait_ms")),
-                    format!("{:.2}", ms - g("wait_ms")),
+                    format!("{:.2}", host_ms(r).unwrap_or(f64::NAN)),
                 ],
             )
         })
@@ -73,6 +78,8 @@ fn print_transfers(results: &[Value]) {
     print!("{}", table::render("tracker", &header, &rows));
 }
 
+/// Prints the results table, the transfers of the GPU configurations, the scaling exponents
+/// and the CPU/GPU crossovers, and writes the JSON and the plots `args` asks for.
 pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
     let f = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     let devices: Vec<String> = {
@@ -131,10 +138,19 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
     let mut traffic = Vec::new();
     let mut host = Vec::new();
     for t in &args.tracker {
-        for b in &args.backend {
-            let pts: Vec<(f64, f64)> = results
+        let ms_of = |b: &str, n: usize| {
+            results
                 .iter()
-                .filter(|r| r["tracker"] == t.name() && r["backend"] == b.as_str())
+                .find(|r| r["tracker"] == t.name() && r["backend"] == b && r["objects"] == n)
+                .map(|r| f(r, "ms_per_frame"))
+        };
+        for b in &args.backend {
+            let mine = || {
+                results
+                    .iter()
+                    .filter(|r| r["tracker"] == t.name() && r["backend"] == b.as_str())
+            };
+            let pts: Vec<(f64, f64)> = mine()
                 .map(|r| (f(r, "objects"), f(r, "ms_per_frame")))
                 .collect();
             if let Some(e) = exponent(&pts) {
@@ -153,11 +169,6 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
                 exponents.insert(format!("{}/{b}", t.name()), json!(e));
             }
             series.push((format!("{} {b}", t.name()), bench_scale_plot::style(b), pts));
-            let mine = || {
-                results
-                    .iter()
-                    .filter(|r| r["tracker"] == t.name() && r["backend"] == b.as_str())
-            };
             let line = |pts: Vec<(f64, f64)>| {
                 let label = format!("{} {b}", t.name());
                 (!pts.is_empty()).then(|| (label, bench_scale_plot::style(b), pts))
@@ -170,23 +181,11 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
             traffic.extend(line(bytes.collect()));
             // Each GPU backend's frame less its device waits, as a fraction of the CPU's frame.
             let share = mine().filter_map(|r| {
-                let wait = r["transfers_per_frame"]["wait_ms"].as_f64()?;
-                let cpu = results.iter().find(|c| {
-                    c["tracker"] == t.name()
-                        && c["backend"] == "cpu"
-                        && c["objects"] == r["objects"]
-                })?;
-                let host = f(r, "ms_per_frame") - wait;
-                Some((f(r, "objects"), host / f(cpu, "ms_per_frame")))
+                let cpu = ms_of("cpu", usize::try_from(r["objects"].as_u64()?).ok()?)?;
+                Some((f(r, "objects"), host_ms(r)? / cpu))
             });
             host.extend(line(share.collect()));
         }
-        let ms_of = |b: &str, n: usize| {
-            results
-                .iter()
-                .find(|r| r["tracker"] == t.name() && r["backend"] == b && r["objects"] == n)
-                .map(|r| f(r, "ms_per_frame"))
-        };
         if args.backend.iter().any(|b| b == "cpu") && args.backend.iter().any(|b| b == "gpu") {
             let cross = args.objects.iter().find(
                 |&&n| matches!((ms_of("gpu", n), ms_of("cpu", n)), (Some(g), Some(c)) if g < c),
@@ -232,13 +231,14 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
             bail!("--host-plot needs cpu and a GPU backend in --backend");
         }
         let title = "The host's share of a GPU frame (frame less device waits) per CPU frame";
-        // A top whose fifth is round, so that 1 is a grid line.
+        // A top of 2.5, 5 or 10 times a power of ten, so that the grid lines are round
+        // (and 1 is one of them up to 5).
         let max = host
             .iter()
             .flat_map(|s| s.2.iter().map(|p| p.1))
             .fold(0.0_f64, f64::max);
-        let top = [2.5, 5.0, 10.0]
-            .into_iter()
+        let top = (0..=12)
+            .flat_map(|k| [2.5, 5.0, 10.0].map(|t| t * 10f64.powi(k)))
             .find(|&t| t >= max)
             .unwrap_or(max.ceil());
         let y = "host ms / CPU ms (below 1: the GPU path can lead)";

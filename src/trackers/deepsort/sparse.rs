@@ -180,15 +180,16 @@ fn by_rows(
     rows: &[usize],
     row: impl Fn(usize, usize, &mut Vec<u32>, &mut Vec<Entry>) + Sync,
 ) -> Vec<Entry> {
-    let parts = crate::parallel::map_chunks(rows, PARALLEL_MIN_ROWS, |start, chunk| {
+    let mut parts = crate::parallel::map_chunks(rows, PARALLEL_MIN_ROWS, |start, chunk| {
         let (mut found, mut out) = (Vec::new(), Vec::new());
         for (i, &k) in chunk.iter().enumerate() {
             row(start + i, k, &mut found, &mut out);
         }
         out
     });
-    match <[Vec<Entry>; 1]>::try_from(parts) {
-        Ok([one]) => one,
-        Err(parts) => parts.concat(),
+    // One chunk (a small stage) is returned as it is, without a copy.
+    match parts.len() {
+        1 => parts.pop().unwrap_or_default(),
+        _ => parts.concat(),
     }
 }
