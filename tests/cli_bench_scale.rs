@@ -1,6 +1,7 @@
 //! `crowdsort bench scale`: the JSON contract of the crowd-scale issue (fields, one result per
 //! tracker/backend/size, phases that add up to at most the frame time, transfers only on a
-//! device, with the host's waits for it inside the frame time and their host share plotted),
+//! device, with the host's waits for it and its submissions inside the frame time and their
+//! host share plotted),
 //! and `--streams`: three streams tracked as a `StreamGroup` report exactly the rows of
 //! the three single-stream runs of their seeds (the group changes no output), without a phase
 //! split, and on the GPU in fewer round trips per frame than the three streams alone.
@@ -112,14 +113,19 @@ fn bench_scale_json_and_streams_that_change_no_output() {
             result(&group, t, "cpu")["rows"],
             "{t}: GPU group rows"
         );
-        // One stream's waits for the device happen inside its timed frames.
+        // One stream's waits for the device and its submissions happen inside its timed
+        // frames, one after the other.
         let wait = |r: &Value| r["transfers_per_frame"]["wait_ms"].as_f64().unwrap();
+        let submit = |r: &Value| r["transfers_per_frame"]["submit_ms"].as_f64().unwrap();
         let ms = s["ms_per_frame"].as_f64().unwrap();
         assert!(
-            wait(s) > 0.0 && wait(s) <= ms,
-            "{t}: waited of {ms} ms: {s}"
+            wait(s) > 0.0 && submit(s) > 0.0 && wait(s) + submit(s) <= ms,
+            "{t}: waited and submitted of {ms} ms: {s}"
         );
-        assert!(wait(g) > 0.0, "{t}: the group's waits: {g}");
+        assert!(
+            wait(g) > 0.0 && submit(g) > 0.0,
+            "{t}: the group's waits: {g}"
+        );
         let trips = |r: &Value| r["transfers_per_frame"]["readbacks"].as_f64().unwrap();
         assert!(
             trips(g) < 2.0 * trips(s),

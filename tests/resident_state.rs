@@ -114,6 +114,7 @@ fn resident_predict_and_update_move_only_means() {
             "{model:?}: one round trip"
         );
         assert!(c.wait_ns > 0, "{model:?}: the round trip's wait is timed");
+        assert!(c.submit_ns > 0, "{model:?}: and its submission");
 
         let dets = boxes(n, 1);
         let matches: Vec<(usize, usize)> = (0..n).step_by(10).map(|t| (t, (t * 7) % n)).collect();

@@ -64,9 +64,10 @@ pub struct BenchScaleArgs {
     /// backends against objects here (SVG).
     #[arg(long, value_name = "F.svg")]
     pub transfers_plot: Option<PathBuf>,
-    /// Write a plot of the host's share of each GPU backend's frame (its ms per frame not spent
-    /// waiting for the device: what a device that took no time would leave) as a fraction of
-    /// the CPU's frame, against objects, here (SVG; needs cpu and a GPU backend).
+    /// Write a plot of the host's share of each GPU backend's frame (its ms per frame outside
+    /// the waits for the device and the submissions: what a device that took no time would
+    /// leave) as a fraction of the CPU's frame, against objects, here (SVG; needs cpu and a
+    /// GPU backend).
     #[arg(long, value_name = "F.svg")]
     pub host_plot: Option<PathBuf>,
     /// Internal: run one `TRACKER/BACKEND/OBJECTS` configuration and print its JSON line.
@@ -225,6 +226,7 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
             "submits": per_frame(t.submits),
             "readbacks": per_frame(t.readbacks),
             "wait_ms": per_frame(t.wait_ns) / 1e6,
+            "submit_ms": per_frame(t.submit_ns) / 1e6,
         })
     });
     let ms = |d: Duration| d.as_secs_f64() * 1000.0 / f64::from(timed_frames);

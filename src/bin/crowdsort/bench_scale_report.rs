@@ -30,10 +30,11 @@ fn exponent(points: &[(f64, f64)]) -> Option<f64> {
     (sxx > 0.0).then(|| sxy / sxx)
 }
 
-/// A GPU configuration's host share: its ms per frame not spent waiting for the device
-/// (`None` on the CPU, which has no waits).
+/// A GPU configuration's host share: its ms per frame outside the waits for the device and
+/// the submissions (which on lavapipe can hold the device's work); `None` on the CPU.
 fn host_ms(r: &Value) -> Option<f64> {
-    Some(r["ms_per_frame"].as_f64()? - r["transfers_per_frame"]["wait_ms"].as_f64()?)
+    let t = &r["transfers_per_frame"];
+    Some(r["ms_per_frame"].as_f64()? - t["wait_ms"].as_f64()? - t["submit_ms"].as_f64()?)
 }
 
 /// The per-frame host-device traffic of the GPU configurations, when there are any.
@@ -54,6 +55,7 @@ fn print_transfers(results: &[Value]) {
                     format!("{:.1}", g("submits")),
                     format!("{:.1}", g("readbacks")),
                     format!("{:.2}", g("wait_ms")),
+                    format!("{:.2}", g("submit_ms")),
                     format!("{:.2}", host_ms(r).unwrap_or(f64::NAN)),
                 ],
             )
@@ -70,10 +72,12 @@ fn print_transfers(results: &[Value]) {
         "submits",
         "read-backs",
         "wait ms",
+        "submit ms",
         "host ms",
     ];
     println!(
-        "host-device transfers per frame (wait: the host blocked on the device; host: the rest of the frame)"
+        "host-device transfers per frame (wait: the host blocked on the device; submit: in \
+         submissions; host: the rest of the frame)"
     );
     print!("{}", table::render("tracker", &header, &rows));
 }
@@ -230,7 +234,8 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
         if host.is_empty() {
             bail!("--host-plot needs cpu and a GPU backend in --backend");
         }
-        let title = "The host's share of a GPU frame (frame less device waits) per CPU frame";
+        let title =
+            "The host's share of a GPU frame (less device waits and submissions) per CPU frame";
         // A top of 2.5, 5 or 10 times a power of ten, so that the grid lines are round
         // (and 1 is one of them up to 5).
         let max = host

@@ -189,7 +189,7 @@ impl Buffers {
                 label: Some("read"),
             });
         enc.copy_buffer_to_buffer(src, 0, staging, 0, Some(bytes));
-        ctx.queue.submit([enc.finish()]);
+        ctx.submit(enc);
         ctx.traffic.submit();
         let (tx, rx) = std::sync::mpsc::channel();
         staging.map_async(wgpu::MapMode::Read, 0..bytes, move |r| {

@@ -154,6 +154,15 @@ impl GpuContext {
         }
     }
 
+    /// Submits `enc`'s commands, timing the submission ([`TransferCounts::submit_ns`]).
+    ///
+    /// [`TransferCounts::submit_ns`]: super::TransferCounts::submit_ns
+    pub fn submit(&self, enc: wgpu::CommandEncoder) {
+        let start = std::time::Instant::now();
+        self.queue.submit([enc.finish()]);
+        self.traffic.submitted(start.elapsed());
+    }
+
     /// Block until all submitted work is done, then report any captured error.
     pub fn wait(&self) -> Result<(), GpuError> {
         let n = self

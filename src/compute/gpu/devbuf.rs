@@ -22,13 +22,17 @@ pub struct TransferCounts {
     /// Waits for a read-back (host-device round trips).
     pub readbacks: u64,
     /// Nanoseconds the host spent blocked in those waits: the device's work (kernels and
-    /// copies) as the host sees it. The rest of a call's time is host work.
+    /// copies) as the host sees it.
     pub wait_ns: u64,
+    /// Nanoseconds the host spent inside command submissions: a real GPU driver's work, and on
+    /// Mesa lavapipe also the device's when it runs the commands within the submission. The
+    /// rest of a call's time, outside waits and submissions, is host work.
+    pub submit_ns: u64,
 }
 
 /// Atomic [`TransferCounts`] of one device (kept in its context).
 #[derive(Debug, Default)]
-pub(crate) struct Traffic([AtomicU64; 5]);
+pub(crate) struct Traffic([AtomicU64; 6]);
 
 impl Traffic {
     fn add(&self, k: usize, v: u64) {
@@ -56,6 +60,11 @@ impl Traffic {
         self.add(4, u64::try_from(d.as_nanos()).unwrap_or(u64::MAX));
     }
 
+    /// A submission that kept the host for `d`.
+    pub fn submitted(&self, d: std::time::Duration) {
+        self.add(5, u64::try_from(d.as_nanos()).unwrap_or(u64::MAX));
+    }
+
     /// The counts so far, reset to zero.
     pub fn take(&self) -> TransferCounts {
         let t = |k: usize| self.0[k].swap(0, Ordering::Relaxed);
@@ -65,6 +74,7 @@ impl Traffic {
             submits: t(2),
             readbacks: t(3),
             wait_ns: t(4),
+            submit_ns: t(5),
         }
     }
 }
@@ -218,7 +228,7 @@ pub(crate) fn submit_read(
 ) -> Result<Vec<Vec<u8>>, GpuError> {
     ctx.traffic.submit();
     if copies.is_empty() {
-        ctx.queue.submit([enc.finish()]);
+        ctx.submit(enc);
         return ctx.check().map(|()| Vec::new());
     }
     let mut ranges = Vec::with_capacity(copies.len());
@@ -234,7 +244,7 @@ pub(crate) fn submit_read(
             enc.copy_buffer_to_buffer(src, off, staging, at, Some(bytes));
         }
     }
-    ctx.queue.submit([enc.finish()]);
+    ctx.submit(enc);
     let end = end.max(4);
     let (tx, rx) = std::sync::mpsc::channel();
     staging.map_async(wgpu::MapMode::Read, ..end, move |r| {

@@ -138,7 +138,7 @@ pub(crate) fn run(
             pass.set_bind_group(0, &group, &[]);
             pass.dispatch_workgroups(x as u32, y as u32, 1);
         }
-        ctx.queue.submit([enc.finish()]);
+        ctx.submit(enc);
         ctx.traffic.submit();
         start += len;
     }

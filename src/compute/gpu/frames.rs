@@ -110,7 +110,7 @@ impl FrameRing {
         let (dst, _) = ring.bufs[slot].as_ref().expect("slot buffer created above");
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.copy_buffer_to_buffer(src, 0, dst, 0, len);
-        self.ctx.queue.submit([enc.finish()]);
+        self.ctx.submit(enc);
         self.ctx.check()?;
         Ok(DeviceFrame {
             ring: Arc::clone(self),
@@ -141,7 +141,7 @@ impl FrameRing {
         let len = copy_len(frame.bytes);
         let mut enc = self.ctx.device.create_command_encoder(&Default::default());
         enc.copy_buffer_to_buffer(src, 0, dst, 0, len);
-        self.ctx.queue.submit([enc.finish()]);
+        self.ctx.submit(enc);
         self.ctx.check()?;
         Ok(true)
     }

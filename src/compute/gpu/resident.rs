@@ -155,7 +155,7 @@ impl<const N: usize> Resident<N> {
             ranges.push((offset, bytes));
             offset = (offset + bytes).next_multiple_of(256);
         }
-        ctx.queue.submit([enc.finish()]);
+        ctx.submit(enc);
         let (tx, rx) = std::sync::mpsc::channel();
         staging.map_async(wgpu::MapMode::Read, ..offset.max(4), move |r| {
             // The receiver outlives the poll below; a failed send cannot happen.

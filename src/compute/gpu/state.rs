@@ -215,7 +215,7 @@ impl States {
             let grew =
                 (old.0 > 0 && size(&st.means) != old.0) || (old.1 > 0 && size(&st.covs) != old.1);
             if grew {
-                ctx.queue.submit([grow.finish()]);
+                ctx.submit(grow);
                 ctx.traffic.submit();
             }
         }
