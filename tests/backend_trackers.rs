@@ -19,7 +19,7 @@ use std::path::Path;
 use crowdsort::compute::{Backend, CpuBackend, GpuBackend, GpuOptions, SharedBackend};
 use crowdsort::io::{self, MotRecord, read_detections, read_seqinfo};
 use crowdsort::motion::TrackBatch;
-use crowdsort::trackers::{self, SequenceDetections, TrackerKind, run_sequence};
+use crowdsort::trackers::{self, AssociationMode, SequenceDetections, TrackerKind, run_sequence};
 use crowdsort::{Error, GpuError, Result};
 
 const MOT17: [&str; 7] = ["02", "04", "05", "09", "10", "11", "13"];
@@ -69,8 +69,9 @@ fn compare(what: &str, cpu: &[MotRecord], gpu: &[MotRecord]) -> f64 {
     worst
 }
 
-/// Runs `kind` on every MOT17 FRCNN sequence on the CPU and on the GPU and compares.
-fn gpu_equals_cpu(kind: TrackerKind, dim: usize) {
+/// Runs `kind` on every MOT17 FRCNN sequence on the CPU and on the GPU in each association
+/// `mode`, and compares every GPU run with the CPU's (`Auto`) tracks.
+fn gpu_equals_cpu(kind: TrackerKind, dim: usize, modes: &[AssociationMode]) {
     let Some(g) = gpu() else { return };
     let gpu = SharedBackend::new(Box::new(g));
     let adapter = gpu.name();
@@ -80,43 +81,53 @@ fn gpu_equals_cpu(kind: TrackerKind, dim: usize) {
         let Some((fps, s)) = mot17(seq, dim) else {
             return;
         };
-        let run = |b: &SharedBackend| {
+        let run = |b: &SharedBackend, mode: AssociationMode| {
             let mut t = trackers::build(kind, None, fps, b).unwrap();
+            t.set_association(mode);
             run_sequence(t.as_mut(), &s).unwrap()
         };
-        let (c, g) = (run(&cpu), run(&gpu));
-        worst = worst.max(compare(&format!("{} MOT17-{seq}", kind.name()), &c, &g));
+        let c = run(&cpu, AssociationMode::Auto);
+        for &mode in modes {
+            let g = run(&gpu, mode);
+            let what = format!("{} {mode:?} MOT17-{seq}", kind.name());
+            worst = worst.max(compare(&what, &c, &g));
+        }
         rows += c.len();
     }
     println!(
-        "{} on cpu vs {adapter}: {rows} rows, ids equal, max box difference {worst:.2e} px",
+        "{} on cpu vs {adapter} ({modes:?}): {rows} rows, ids equal, max box difference \
+         {worst:.2e} px",
         kind.name()
     );
 }
 
 #[test]
 fn sort_gpu_equals_cpu_on_mot17() {
-    gpu_equals_cpu(TrackerKind::Sort, 0);
+    gpu_equals_cpu(TrackerKind::Sort, 0, &[AssociationMode::Auto]);
 }
 
 #[test]
 fn bytetrack_gpu_equals_cpu_on_mot17() {
-    gpu_equals_cpu(TrackerKind::ByteTrack, 0);
+    gpu_equals_cpu(TrackerKind::ByteTrack, 0, &[AssociationMode::Auto]);
 }
 
 #[test]
 fn ocsort_gpu_equals_cpu_on_mot17() {
-    gpu_equals_cpu(TrackerKind::OcSort, 0);
+    gpu_equals_cpu(TrackerKind::OcSort, 0, &[AssociationMode::Auto]);
 }
+
+/// The appearance trackers' gated stages take the sparse path in `Auto` (gates from the
+/// device, costs on the host); `Dense` runs the device's gating and cosine kernels.
+const BOTH: [AssociationMode; 2] = [AssociationMode::Auto, AssociationMode::Dense];
 
 #[test]
 fn strongsort_gpu_equals_cpu_on_mot17() {
-    gpu_equals_cpu(TrackerKind::StrongSort, 128);
+    gpu_equals_cpu(TrackerKind::StrongSort, 128, &BOTH);
 }
 
 #[test]
 fn deepsort_gpu_equals_cpu_on_mot17() {
-    gpu_equals_cpu(TrackerKind::DeepSort, 32);
+    gpu_equals_cpu(TrackerKind::DeepSort, 32, &BOTH);
 }
 
 /// [`CpuBackend`] that fails with a GPU error from its `fail_at`-th call on.

@@ -16,7 +16,6 @@
 //! largest component instead of `rows x cols`.
 
 use super::assignment::Solver;
-use crate::compute::SharedBackend;
 use crate::{Error, Result};
 
 mod components;
@@ -40,10 +39,12 @@ pub const CPU_IOU_DENSE_MAX_PAIRS: usize = 4096;
 pub enum StageCost {
     /// IoU or score-fused IoU: sparse above [`CPU_IOU_DENSE_MAX_PAIRS`] pairs on every backend.
     Iou,
-    /// Mahalanobis-gated motion and appearance costs: always sparse on the CPU and in a
-    /// stream group (whose gates are one batched call for all streams, where the dense
-    /// kernels would be a round trip per stream); on a lone GPU tracker dense (the gating and
-    /// cosine kernels) up to [`DENSE_MAX_PAIRS`].
+    /// Mahalanobis-gated motion and appearance costs: always sparse, on every backend. The
+    /// sparse path asks the backend for every track's gate once a frame (one round trip on a
+    /// GPU, batched over a stream group's streams) and computes the candidates' costs on the
+    /// host; the dense path would run the gating and cosine kernels once per matching-cascade
+    /// level, two round trips a level (DeepSORT at 800 people: 46 submissions and 24 round
+    /// trips a frame).
     Gated,
     /// A stage whose sparse form deviates from the official code: dense up to
     /// [`DENSE_MAX_PAIRS`] on every backend.
@@ -54,9 +55,9 @@ pub enum StageCost {
 /// module docs.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum AssociationMode {
-    /// By [`StageCost`]: IoU stages sparse above [`CPU_IOU_DENSE_MAX_PAIRS`] pairs on every
-    /// backend, gated appearance stages always on the CPU and in a stream group, and above
-    /// [`DENSE_MAX_PAIRS`] on a lone GPU tracker (where the dense matrices are kernels).
+    /// By [`StageCost`]: IoU stages sparse above [`CPU_IOU_DENSE_MAX_PAIRS`] pairs, gated
+    /// appearance stages always, stages whose sparse form deviates above [`DENSE_MAX_PAIRS`];
+    /// the same on every backend.
     #[default]
     Auto,
     /// Always the dense `tracks x detections` matrices.
@@ -66,23 +67,15 @@ pub enum AssociationMode {
 }
 
 impl AssociationMode {
-    /// Whether a `rows x cols` stage of `cost` running on `backend` takes the sparse path.
-    pub fn sparse(
-        self,
-        backend: &SharedBackend,
-        rows: usize,
-        cols: usize,
-        cost: StageCost,
-    ) -> bool {
+    /// Whether a `rows x cols` stage of `cost` takes the sparse path.
+    pub fn sparse(self, rows: usize, cols: usize, cost: StageCost) -> bool {
         let pairs = rows.saturating_mul(cols);
         match self {
             Self::Dense => false,
             Self::Sparse => true,
             Self::Auto => match cost {
                 StageCost::Iou => pairs > CPU_IOU_DENSE_MAX_PAIRS,
-                StageCost::Gated => {
-                    backend.is_cpu() || backend.is_grouped() || pairs > DENSE_MAX_PAIRS
-                }
+                StageCost::Gated => true,
                 StageCost::Official => pairs > DENSE_MAX_PAIRS,
             },
         }

@@ -107,104 +107,26 @@ fn bad_entries_are_errors() {
     }
 }
 
-/// The CPU's arithmetic under another name: what `AssociationMode` sees of a GPU backend.
-struct Named;
-
-impl crate::compute::Backend for Named {
-    fn name(&self) -> String {
-        "some gpu".to_string()
-    }
-    fn predict(&mut self, t: &mut crate::motion::TrackBatch) -> Result<()> {
-        crate::compute::CpuBackend.predict(t)
-    }
-    fn update(
-        &mut self,
-        t: &mut crate::motion::TrackBatch,
-        m: &[(usize, usize)],
-        d: &[[f32; 4]],
-        c: &[f32],
-    ) -> Result<()> {
-        crate::compute::CpuBackend.update(t, m, d, c)
-    }
-    fn iou_matrix(
-        &mut self,
-        a: &[[f32; 4]],
-        b: &[[f32; 4]],
-        p: bool,
-        o: &mut Vec<f32>,
-    ) -> Result<()> {
-        crate::compute::CpuBackend.iou_matrix(a, b, p, o)
-    }
-    fn gating_matrix(
-        &mut self,
-        t: &crate::motion::TrackBatch,
-        i: &[usize],
-        d: &[[f32; 4]],
-        p: bool,
-        o: &mut Vec<f32>,
-    ) -> Result<()> {
-        crate::compute::CpuBackend.gating_matrix(t, i, d, p, o)
-    }
-    fn cosine_matrix(&mut self, a: &[f32], b: &[f32], d: usize, o: &mut Vec<f32>) -> Result<()> {
-        crate::compute::CpuBackend.cosine_matrix(a, b, d, o)
-    }
-    fn cosine_min_bank(
-        &mut self,
-        d: &[f32],
-        b: &[f32],
-        w: &[u32],
-        n: usize,
-        dim: usize,
-        o: &mut Vec<f32>,
-    ) -> Result<()> {
-        crate::compute::CpuBackend.cosine_min_bank(d, b, w, n, dim, o)
-    }
-    fn l2_normalize(&mut self, r: &mut [f32], d: usize) -> Result<()> {
-        crate::compute::CpuBackend.l2_normalize(r, d)
-    }
-    fn ema_update(
-        &mut self,
-        g: &mut [f32],
-        r: &[usize],
-        f: &[f32],
-        d: usize,
-        a: f32,
-    ) -> Result<()> {
-        crate::compute::CpuBackend.ema_update(g, r, f, d, a)
-    }
-}
-
 #[test]
-fn auto_chooses_the_path_by_stage_cost_and_backend() {
-    let cpu = SharedBackend::cpu();
-    let gpu = SharedBackend::new(Box::new(Named));
+fn auto_chooses_the_path_by_stage_cost() {
     let auto = AssociationMode::Auto;
-    for b in [&cpu, &gpu] {
-        // IoU stages: dense up to 64 x 64 pairs, sparse above, on every backend.
-        assert!(!auto.sparse(b, 64, 64, StageCost::Iou));
-        assert!(auto.sparse(b, 65, 64, StageCost::Iou));
-        assert!(!auto.sparse(b, 1, 4096, StageCost::Iou));
-        // A stage whose sparse form deviates: dense up to 250,000 pairs.
-        assert!(!auto.sparse(b, 500, 500, StageCost::Official));
-        assert!(auto.sparse(b, 501, 500, StageCost::Official));
-        // Forced modes ignore the rest.
-        for cost in [StageCost::Iou, StageCost::Gated, StageCost::Official] {
-            assert!(!AssociationMode::Dense.sparse(b, 1000, 1000, cost));
-            assert!(AssociationMode::Sparse.sparse(b, 1, 1, cost));
-        }
+    // IoU stages: dense up to 64 x 64 pairs, sparse above.
+    assert!(!auto.sparse(64, 64, StageCost::Iou));
+    assert!(auto.sparse(65, 64, StageCost::Iou));
+    assert!(!auto.sparse(1, 4096, StageCost::Iou));
+    // A stage whose sparse form deviates: dense up to 250,000 pairs.
+    assert!(!auto.sparse(500, 500, StageCost::Official));
+    assert!(auto.sparse(501, 500, StageCost::Official));
+    // Gated stages: sparse at any size (one gates call a frame instead of two kernels a
+    // cascade level), empty ones included.
+    for (rows, cols) in [(0, 0), (1, 1), (2, 2), (500, 500), (1000, 1000)] {
+        assert!(auto.sparse(rows, cols, StageCost::Gated));
     }
-    // Gated stages: always sparse on the CPU; dense GPU kernels up to 250,000 pairs.
-    assert!(auto.sparse(&cpu, 2, 2, StageCost::Gated));
-    assert!(!auto.sparse(&gpu, 500, 500, StageCost::Gated));
-    assert!(auto.sparse(&gpu, 501, 500, StageCost::Gated));
-    // In a stream group the gated stages are sparse at any size (their gates are batched);
-    // the other stages choose as alone.
-    let (_meet, handles) = gpu.grouped(2);
-    let grouped = &handles[0];
-    assert!(auto.sparse(grouped, 1, 1, StageCost::Gated));
-    assert!(!auto.sparse(grouped, 64, 64, StageCost::Iou));
-    assert!(auto.sparse(grouped, 65, 64, StageCost::Iou));
-    assert!(!auto.sparse(grouped, 500, 500, StageCost::Official));
+    // Forced modes ignore the rest.
+    for cost in [StageCost::Iou, StageCost::Gated, StageCost::Official] {
+        assert!(!AssociationMode::Dense.sparse(1000, 1000, cost));
+        assert!(AssociationMode::Sparse.sparse(1, 1, cost));
+    }
 }
 
 #[test]

@@ -114,7 +114,7 @@ impl ByteTrack {
     /// association mode chooses, when the limit is at most 1 (a pair without overlap costs 1,
     /// fused or not, so it can never be below such a limit and needs no candidate).
     fn sparse_path(&self, rows: usize, cols: usize, limit: f64) -> bool {
-        self.mode.sparse(&self.backend, rows, cols, StageCost::Iou) && limit <= 1.0
+        self.mode.sparse(rows, cols, StageCost::Iou) && limit <= 1.0
     }
 
     /// Assignment of the tracks in `slots` to the detections `dets` (indices into the frame).
@@ -348,12 +348,9 @@ impl Tracker for ByteTrack {
         // `sub_stracks(lost, removed)` runs before this frame's removals are added).
         st.lost
             .retain(|&s| tracks[s].life.first_removed().is_none_or(|r| r >= f));
-        let sparse = self.mode.sparse(
-            &self.backend,
-            st.tracked.len(),
-            st.lost.len(),
-            StageCost::Iou,
-        );
+        let sparse = self
+            .mode
+            .sparse(st.tracked.len(), st.lost.len(), StageCost::Iou);
         let (thresh, plus_one) = (self.config.duplicate_thresh, self.config.iou_plus_one);
         timed(Phase::Costs, || {
             st.remove_duplicates((&self.backend, sparse), thresh, plus_one)

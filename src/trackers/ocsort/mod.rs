@@ -147,7 +147,6 @@ impl OcSort {
         (iou_only || self.cfg.asso_func == AssoFunc::Iou)
             && self.cfg.iou_threshold > 0.0
             && self.mode.sparse(
-                &self.backend,
                 rows,
                 cols,
                 if exact {

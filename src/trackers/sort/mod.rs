@@ -107,10 +107,7 @@ impl Sort {
     /// chooses, for a positive IoU threshold (with a threshold of 0 a pair without overlap
     /// may be kept, so every pair is a candidate).
     fn sparse_path(&self, dets: usize, tracks: usize) -> bool {
-        self.cfg.iou_threshold > 0.0
-            && self
-                .mode
-                .sparse(&self.backend, dets, tracks, StageCost::Iou)
+        self.cfg.iou_threshold > 0.0 && self.mode.sparse(dets, tracks, StageCost::Iou)
     }
 }
 

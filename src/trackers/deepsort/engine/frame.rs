@@ -48,12 +48,9 @@ impl Engine {
         for &o in &order {
             features.extend_from_slice(&emb[kept[o] * dim..(kept[o] + 1) * dim]);
         }
-        let sparse = self.mode.sparse(
-            &self.backend,
-            self.tracks.len(),
-            order.len(),
-            StageCost::Gated,
-        );
+        let sparse = self
+            .mode
+            .sparse(self.tracks.len(), order.len(), StageCost::Gated);
         self.appearance_call(sparse, |b| b.l2_normalize(&mut features, dim))?;
         Ok(FrameDets {
             tlwh: order.iter().map(|&o| boxes[o]).collect(),
