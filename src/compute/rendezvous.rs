@@ -7,8 +7,8 @@
 //! [`Backend::iou_many`], [`Backend::iou_pairs_many`], [`Backend::update_many`],
 //! [`Backend::gates_many`], [`Backend::fetch_many`]), so that 64 cameras pay the submissions
 //! and round trips of one. Other calls go straight to the backend, one at a time (the
-//! appearance trackers avoid their dense gating and cosine kernels in a group: their gated
-//! stages take the sparse path there, see [`crate::association::sparse::StageCost::Gated`]).
+//! appearance trackers' gated stages take the sparse path, whose gates are batched here, see
+//! [`crate::association::sparse::StageCost::Gated`]).
 //!
 //! Inputs travel by value (a [`TrackBatch`] is moved in and back, boxes are copied), so no
 //! borrow crosses a thread. A stream that finishes its frame ([`Rendezvous::finish`]) no
