@@ -176,7 +176,7 @@ impl<'a> Components<'a> {
 
     /// `solve(component, solver, scratch, out)` for each component of `ids`, the outputs
     /// concatenated in the order of `ids`: on the calling thread with `solver` for fewer than
-    /// [`PARALLEL_MIN`] components, else over the cores in contiguous chunks (each with a
+    /// `PARALLEL_MIN` components, else over the cores in contiguous chunks (each with a
     /// solver of its own). The first error, in `ids` order, is returned.
     pub fn solve_each<T: Send>(
         &self,
