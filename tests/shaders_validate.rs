@@ -62,6 +62,7 @@ fn every_shader_parses_and_validates() {
         ),
         ("l2norm.wgsl", crowdsort::compute::gpu::L2NORM_WGSL),
         ("ema.wgsl", crowdsort::compute::gpu::EMA_WGSL),
+        ("rows.wgsl", crowdsort::compute::gpu::ROWS_WGSL),
     ] {
         let (_, src) = composed
             .iter()
@@ -82,6 +83,7 @@ fn every_shader_parses_and_validates() {
         "kalman_update.wgsl",
         "l2norm.wgsl",
         "norm_common.wgsl",
+        "rows.wgsl",
         "state_copy.wgsl",
     ] {
         assert!(names.iter().any(|n| n == want), "missing {want}: {names:?}");

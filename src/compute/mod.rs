@@ -21,6 +21,7 @@ pub mod cpu;
 pub mod gpu;
 mod multi;
 mod rendezvous;
+pub mod rows;
 mod shared;
 pub mod workload;
 
@@ -28,6 +29,7 @@ pub use cpu::{CpuBackend, cosine_min_bank, ema_update};
 pub use gpu::{GpuBackend, GpuOptions, TransferCounts, TransferTimes, device_label};
 pub use multi::MultiStream;
 pub(crate) use rendezvous::Rendezvous;
+pub use rows::{HostRows, RowKey, RowPair};
 pub use shared::{BackendChoice, SharedBackend, open_backend};
 
 use crate::motion::{Gate, TrackBatch};
@@ -268,6 +270,39 @@ pub trait Backend {
     /// L2-normalise every `dim`-long row in place (zero rows unchanged).
     fn l2_normalize(&mut self, rows: &mut [f32], dim: usize) -> Result<()>;
 
+    /// Whether this backend keeps appearance rows between frames ([`rows`]): the
+    /// device-resident GPU backend. Elsewhere the `rows_*` calls are an [`Error::Invalid`].
+    fn device_rows(&self) -> bool {
+        false
+    }
+
+    /// Takes the frame's detection embeddings (`dim`-long rows) for the rows of `key`,
+    /// L2-normalised on the backend ([`HostRows::frame`]).
+    fn rows_frame(&mut self, key: &RowKey, feats: &[f32], dim: usize) -> Result<()> {
+        let _ = (key, feats, dim);
+        Err(no_rows(&self.name()))
+    }
+
+    /// `1 - row . detection` of each `(row, detection)` pair of `key`'s rows and the frame's
+    /// detections ([`HostRows::costs`]).
+    fn rows_costs(&mut self, key: &RowKey, pairs: &[RowPair], out: &mut Vec<f32>) -> Result<()> {
+        let _ = (key, pairs, out);
+        Err(no_rows(&self.name()))
+    }
+
+    /// Blends the `blend` pairs' detections into their rows (EMA with `alpha`) and starts the
+    /// `init` pairs' rows ([`HostRows::update`]).
+    fn rows_update(
+        &mut self,
+        key: &RowKey,
+        blend: &[RowPair],
+        init: &[RowPair],
+        alpha: f32,
+    ) -> Result<()> {
+        let _ = (key, blend, init, alpha);
+        Err(no_rows(&self.name()))
+    }
+
     /// StrongSORT EMA: for each `k`, gallery row `rows[k]` becomes
     /// `alpha * g + (1 - alpha) * feats[k]`, then L2-normalised. Rows must be distinct.
     fn ema_update(
@@ -290,6 +325,11 @@ pub(crate) fn host_gates(
 ) {
     out.clear();
     out.extend(slots.iter().map(|&s| tracks.gate(s, only_position)));
+}
+
+/// The error of a `rows_*` call on a backend without appearance rows.
+fn no_rows(name: &str) -> Error {
+    Error::Invalid(format!("compute backend {name} keeps no appearance rows"))
 }
 
 /// Check that a batched call has one input per batch.

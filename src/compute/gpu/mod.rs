@@ -41,6 +41,7 @@ mod frames;
 mod pairs;
 mod pipelines;
 mod resident;
+mod rows;
 mod state;
 
 pub(crate) use context::GpuContext;
@@ -50,7 +51,7 @@ pub use frames::DeviceFrame;
 pub(crate) use frames::FrameRing;
 pub(crate) use pipelines::pipeline;
 pub use pipelines::{
-    EMA_WGSL, GATE_FACTOR_WGSL, GATING_WGSL, IOU_PAIRS_WGSL, IOU_WGSL, L2NORM_WGSL,
+    EMA_WGSL, GATE_FACTOR_WGSL, GATING_WGSL, IOU_PAIRS_WGSL, IOU_WGSL, L2NORM_WGSL, ROWS_WGSL,
 };
 pub(crate) use resident::{Resident, le_words, padded};
 
@@ -131,6 +132,9 @@ pub struct GpuBackend {
     states: Option<state::States>,
     /// [`GpuOptions::host_pairs`].
     host_pairs: bool,
+    /// Device-resident appearance rows, built on first use (never with
+    /// [`GpuOptions::host_state`]).
+    rows: Option<rows::RowStores>,
 }
 
 impl GpuBackend {
@@ -154,6 +158,7 @@ impl GpuBackend {
             pairs: None,
             states,
             host_pairs: opts.host_pairs,
+            rows: None,
         })
     }
 
@@ -192,6 +197,22 @@ impl GpuBackend {
 
     /// The resident states and the kernels they run, when the state is kept on the device
     /// and `n` tracks fit one binding.
+    /// The row stores (compiled on first use), or an error with the host-state option.
+    fn row_stores(&mut self) -> Result<(&GpuContext, &mut rows::RowStores)> {
+        if self.states.is_none() {
+            return Err(crate::Error::Invalid(
+                "appearance rows need the device-resident GPU backend (not host_state)".into(),
+            ));
+        }
+        if self.rows.is_none() {
+            self.rows = Some(rows::RowStores::new(&self.ctx)?);
+        }
+        match self.rows.as_mut() {
+            Some(r) => Ok((&self.ctx, r)),
+            None => unreachable!("built above"),
+        }
+    }
+
     fn resident(
         &mut self,
         n: usize,

@@ -44,6 +44,12 @@ pub const EMA_WGSL: &str = concat!(
     include_str!("../../../shaders/ema.wgsl")
 );
 
+/// `shaders/rows.wgsl` as built, after `norm_common.wgsl`.
+pub const ROWS_WGSL: &str = concat!(
+    include_str!("../../../shaders/norm_common.wgsl"),
+    include_str!("../../../shaders/rows.wgsl")
+);
+
 /// One cached pipeline per kernel entry point.
 pub(crate) struct Pipelines {
     /// `kalman_predict.wgsl`: xyah / xysr predict over all (concatenated) tracks.

@@ -39,6 +39,7 @@ use crate::trackers::phases::{Phase, timed};
 use crate::trackers::{AssociationMode, FrameInput, TrackOutput};
 
 mod frame;
+mod rows;
 
 /// Cost given to pairs outside the Mahalanobis gate (official `INFTY_COST`).
 pub(super) const INFTY_COST: f32 = 1e5;
@@ -73,8 +74,15 @@ pub(super) struct Track {
     pub slot: usize,
     life: Lifecycle,
     score: f32,
+    /// The track's gallery on the host; empty while the rows are on the backend
+    /// (`Engine::rows`).
     pub gallery: Gallery,
+    /// The track's row on the backend (`Engine::rows`), else [`NO_ROW`].
+    pub row: u32,
 }
+
+/// [`Track::row`] of a track whose gallery is on the host.
+const NO_ROW: u32 = u32::MAX;
 
 impl Track {
     fn is_confirmed(&self) -> bool {
@@ -111,6 +119,8 @@ pub(crate) struct Engine {
     /// Embedding buffers reused from frame to frame (a crowd's embeddings are megabytes:
     /// fresh allocations would be paged in anew every frame).
     scratch: [Vec<f32>; 3],
+    /// StrongSORT's EMA embeddings on the backend (`rows`), when it keeps them.
+    rows: Option<rows::DeviceRows>,
 }
 
 impl Engine {
@@ -127,6 +137,7 @@ impl Engine {
             backend,
             mode: AssociationMode::Auto,
             scratch: Default::default(),
+            rows: None,
         }
     }
 
@@ -148,6 +159,7 @@ impl Engine {
         self.batch = TrackBatch::new(Self::model(&self.params));
         self.next_id = 1;
         self.frame = 0;
+        self.rows = None;
     }
 
     /// The tracks held, those not matched in the last frame, and the embeddings in their
@@ -160,12 +172,17 @@ impl Engine {
                 .iter()
                 .filter(|t| t.life.frames_since_update(self.frame) > 0)
                 .count(),
-            samples: self.tracks.iter().map(|t| t.gallery.len()).sum(),
+            samples: self
+                .tracks
+                .iter()
+                .map(|t| t.gallery.len().max(usize::from(t.row != NO_ROW)))
+                .sum(),
         }
     }
 
     /// Advances by one frame.
     pub fn update(&mut self, input: &FrameInput<'_>) -> Result<Vec<TrackOutput>> {
+        self.place_rows()?;
         let dets = self.select(input)?;
         timed(Phase::Predict, || {
             if let (Some(max), Some(warp)) = (self.params.max_warp_distance, input.warp) {
@@ -197,9 +214,14 @@ impl Engine {
                 .update(&mut self.batch, &pairs, &dets.tlwh, &dets.scores)?;
             self.update_galleries(&dets, &assoc.matches)
         })?;
+        let new_rows = timed(Phase::Update, || {
+            self.rows_update(&assoc.matches, &assoc.unmatched_detections)
+        })?;
         let mut new_feats = std::mem::take(&mut self.scratch[1]);
-        let unmatched = assoc.unmatched_detections.iter().copied();
-        self.gathered(&dets, unmatched, &mut new_feats)?;
+        if self.rows.is_none() {
+            let unmatched = assoc.unmatched_detections.iter().copied();
+            self.gathered(&dets, unmatched, &mut new_feats)?;
+        }
         let (frame, p) = (self.frame, &self.params);
         for &(k, d) in &assoc.matches {
             let t = &mut self.tracks[k];
@@ -211,18 +233,23 @@ impl Engine {
             life.miss(frame);
             life.expire(frame, p.max_age);
         }
-        for (&d, f) in assoc
-            .unmatched_detections
-            .iter()
-            .zip(rows(&new_feats, dets.dim))
-        {
+        let mut feats = rows(&new_feats, dets.dim);
+        for (i, &d) in assoc.unmatched_detections.iter().enumerate() {
             let slot = self.batch.push(dets.tlwh[d]);
+            let (gallery, row) = match new_rows.get(i) {
+                Some(&row) => (Gallery::from_normalized(p.gallery, Vec::new()), row),
+                None => {
+                    let f = feats.next().unwrap_or_default().to_vec();
+                    (Gallery::from_normalized(p.gallery, f), NO_ROW)
+                }
+            };
             self.tracks.push(Track {
                 id: self.next_id,
                 slot,
                 life: Lifecycle::new(frame, false),
                 score: dets.scores[d],
-                gallery: Gallery::from_normalized(p.gallery, f.to_vec()),
+                gallery,
+                row,
             });
             self.next_id += 1;
         }
@@ -253,6 +280,7 @@ impl Engine {
             solver,
             frame,
             backend,
+            rows: device_rows,
             ..
         } = self;
         let age = |k: usize| tracks[k].life.frames_since_update(*frame);
@@ -289,7 +317,12 @@ impl Engine {
         let state = (&tracks[..], &*batch);
         let mut stage = |rows: &[usize], cols: &[usize]| match grid.as_mut() {
             Some(g) => {
-                let costs = timed(Phase::Costs, || g.gated(p, state, &gates, dets, rows, cols));
+                let costs = timed(Phase::Costs, || match device_rows.as_ref() {
+                    Some(r) => g.gated_with(p, state, &gates, dets, (rows, cols), |pairs, out| {
+                        r.costs(backend, pairs, out)
+                    }),
+                    None => Ok(g.gated(p, state, &gates, dets, rows, cols)),
+                })?;
                 min_cost_matching_sparse(solver, rows, cols, p.max_cosine_distance, costs)
             }
             None => {
@@ -360,6 +393,9 @@ impl Engine {
             let (slot, last) = (self.tracks[k].slot, self.batch.len() - 1);
             self.batch.swap_remove(slot);
             self.tracks[k].slot = usize::MAX;
+            if let Some(rows) = self.rows.as_mut() {
+                rows.release(self.tracks[k].row);
+            }
             if slot != last {
                 // Every slot below the batch's length has an owner: the last one moved.
                 let moved = owner[last];

@@ -17,9 +17,11 @@
 
 use super::appearance::ema_row;
 use super::engine::{EngineParams, FrameDets, INFTY_COST, Track};
+use crate::Result;
 use crate::appearance::GalleryKind;
 use crate::association::cost::{dot, fused_motion, gated, within_gate};
 use crate::association::sparse::{Entry, SparseCosts};
+use crate::compute::RowPair;
 use crate::geometry::{BoxGrid, iou, tlwh_to_xyxy};
 use crate::motion::{CHI2INV95, Gate, TrackBatch};
 
@@ -67,28 +69,13 @@ impl SparseFrame {
         cols: &[usize],
     ) -> SparseCosts {
         self.set_cols(cols);
-        let threshold = CHI2INV95[3];
         let limit = f64::from(p.max_cosine_distance);
         let this = &*self;
         let entries = by_rows(rows, |r, k, found, out| {
-            let Some(gate) = gates.get(k).copied().flatten() else {
-                return;
-            };
-            let rect = gate.bounds(threshold).map(|[rx, ry]| {
-                let [cx, cy] = gate.centre();
-                [cx - rx, cy - ry, cx + rx, cy + ry]
-            });
-            this.candidates(rect, cols, found);
             let gallery = &tracks[k].gallery;
             let ema =
                 matches!(p.gallery, GalleryKind::Ema { .. }).then(|| ema_row(gallery, dets.dim));
-            for &j in found.iter() {
-                let d = cols[j as usize];
-                let g = gate.distance(batch.model(), dets.tlwh[d]);
-                // A pair outside the gate costs `INFTY_COST` whatever its appearance.
-                if !within_gate(g, threshold) {
-                    continue;
-                }
+            this.within_gate(gates.get(k), batch, dets, cols, found, |j, d, g| {
                 let feat = &dets.features[d * dets.dim..(d + 1) * dets.dim];
                 let app = match ema {
                     // A missing EMA row counts as zeros, as on the dense path: `1 - 0`.
@@ -102,10 +89,7 @@ impl SparseFrame {
                         },
                     ),
                 };
-                let cost = match p.mc_lambda {
-                    Some(l) => fused_motion(app, g, l, threshold, INFTY_COST),
-                    None => gated(app, g, threshold, INFTY_COST),
-                };
+                let cost = blended(p, app, g);
                 if f64::from(cost) <= limit {
                     out.push(Entry {
                         row: r as u32,
@@ -113,12 +97,96 @@ impl SparseFrame {
                         cost: f64::from(cost),
                     });
                 }
-            }
+            });
         });
         SparseCosts {
             rows: rows.len(),
             cols: cols.len(),
             entries,
+        }
+    }
+
+    /// As [`SparseFrame::gated`], with each track's appearance row on the compute backend
+    /// (`Track::row`): the pairs within the gate are collected first, `app` gives their
+    /// cosine distances in one call ([`Backend::rows_costs`]), then the blend and the
+    /// threshold are applied as there.
+    ///
+    /// [`Backend::rows_costs`]: crate::compute::Backend::rows_costs
+    pub fn gated_with(
+        &mut self,
+        p: &EngineParams,
+        (tracks, batch): (&[Track], &TrackBatch),
+        gates: &[Option<Gate>],
+        dets: &FrameDets,
+        (rows, cols): (&[usize], &[usize]),
+        app: impl FnOnce(&[RowPair], &mut Vec<f32>) -> Result<()>,
+    ) -> Result<SparseCosts> {
+        self.set_cols(cols);
+        let this = &*self;
+        // The gating distance rides in `cost` until the appearance is known.
+        let within = by_rows(rows, |r, k, found, out| {
+            this.within_gate(gates.get(k), batch, dets, cols, found, |j, _, g| {
+                out.push(Entry {
+                    row: r as u32,
+                    col: j,
+                    cost: f64::from(g),
+                });
+            });
+        });
+        let pairs: Vec<RowPair> = within
+            .iter()
+            .map(|e| {
+                (
+                    tracks[rows[e.row as usize]].row,
+                    cols[e.col as usize] as u32,
+                )
+            })
+            .collect();
+        let mut costs = Vec::with_capacity(pairs.len());
+        app(&pairs, &mut costs)?;
+        let limit = f64::from(p.max_cosine_distance);
+        let entries = within
+            .into_iter()
+            .zip(costs)
+            .filter_map(|(e, app)| {
+                let cost = f64::from(blended(p, app, e.cost as f32));
+                (cost <= limit).then_some(Entry { cost, ..e })
+            })
+            .collect();
+        Ok(SparseCosts {
+            rows: rows.len(),
+            cols: cols.len(),
+            entries,
+        })
+    }
+
+    /// `f(j, d, g)` for each detection `d = cols[j]` within the Mahalanobis gate of a track
+    /// (`gate`; none without one), `g` its gating distance, in ascending `j`.
+    fn within_gate(
+        &self,
+        gate: Option<&Option<Gate>>,
+        batch: &TrackBatch,
+        dets: &FrameDets,
+        cols: &[usize],
+        found: &mut Vec<u32>,
+        mut f: impl FnMut(u32, usize, f32),
+    ) {
+        let Some(gate) = gate.copied().flatten() else {
+            return;
+        };
+        let threshold = CHI2INV95[3];
+        let rect = gate.bounds(threshold).map(|[rx, ry]| {
+            let [cx, cy] = gate.centre();
+            [cx - rx, cy - ry, cx + rx, cy + ry]
+        });
+        self.candidates(rect, cols, found);
+        for &j in found.iter() {
+            let d = cols[j as usize];
+            let g = gate.distance(batch.model(), dets.tlwh[d]);
+            // A pair outside the gate costs `INFTY_COST` whatever its appearance.
+            if within_gate(g, threshold) {
+                f(j, d, g);
+            }
         }
     }
 
@@ -169,6 +237,16 @@ impl SparseFrame {
             }
             None => found.extend(0..cols.len() as u32),
         }
+    }
+}
+
+/// The stage's cost of a pair within the gate from its appearance cost `app` and gating
+/// distance `g`: StrongSORT's motion blend, or DeepSORT's gated appearance.
+fn blended(p: &EngineParams, app: f32, g: f32) -> f32 {
+    let threshold = CHI2INV95[3];
+    match p.mc_lambda {
+        Some(l) => fused_motion(app, g, l, threshold, INFTY_COST),
+        None => gated(app, g, threshold, INFTY_COST),
     }
 }
 

@@ -48,10 +48,16 @@ impl Engine {
         for &o in &order {
             features.extend_from_slice(&emb[kept[o] * dim..(kept[o] + 1) * dim]);
         }
-        let sparse = self
-            .mode
-            .sparse(self.tracks.len(), order.len(), StageCost::Gated);
-        self.appearance_call(sparse, |b| b.l2_normalize(&mut features, dim))?;
+        // Rows on the backend need the sparse path (the dense one reads host galleries); the
+        // embeddings are normalised there.
+        let sparse = self.rows.is_some()
+            || self
+                .mode
+                .sparse(self.tracks.len(), order.len(), StageCost::Gated);
+        match self.rows {
+            Some(_) => self.rows_frame(&features, dim)?,
+            None => self.appearance_call(sparse, |b| b.l2_normalize(&mut features, dim))?,
+        }
         Ok(FrameDets {
             tlwh: order.iter().map(|&o| boxes[o]).collect(),
             scores: order.iter().map(|&o| scores[o]).collect(),
@@ -112,6 +118,10 @@ impl Engine {
         g: &mut Vec<f32>,
     ) -> Result<()> {
         let dim = dets.dim;
+        if self.rows.is_some() {
+            // Blended on the backend, with the new tracks' rows (`Engine::rows_update`).
+            return Ok(());
+        }
         if dets.sparse {
             // On the host each matched row is normalised again and goes into its gallery in
             // place (the same arithmetic as the batched calls below, without their copies);

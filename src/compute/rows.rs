@@ -1,0 +1,177 @@
+//! Appearance rows kept by a backend between frames: one `dim`-long, L2-normalised embedding
+//! per track at a stable row id (StrongSORT's EMA embedding, Du et al. 2023), so that a
+//! crowd's galleries stay on the device and only the candidate pairs' costs cross the bus
+//! ([`crate::compute::Backend::rows_costs`]). [`RowKey`] names one tracker's set of rows;
+//! [`HostRows`] is the CPU reference of the calls (`shaders/rows.wgsl` mirrors it operation
+//! for operation). Per frame a tracker gives the detections' embeddings once
+//! ([`crate::compute::Backend::rows_frame`]), asks for the costs of its candidate pairs, then
+//! blends the matched detections into their rows and starts the new tracks' rows
+//! ([`crate::compute::Backend::rows_update`]).
+
+use std::sync::Arc;
+
+use crate::association::cost::{dot, ema_blend, l2_normalize};
+use crate::{Error, Result};
+
+/// One tracker's rows on a backend: the backend keeps them while a clone of the key lives.
+#[derive(Debug, Clone, Default)]
+pub struct RowKey {
+    pub(crate) token: Arc<()>,
+}
+
+impl RowKey {
+    /// A key of its own (an empty set of rows).
+    pub fn new() -> Self {
+        Self::default()
+    }
+}
+
+/// `(row id, detection index)` pairs of the row calls.
+pub type RowPair = (u32, u32);
+
+/// Checks a frame's embeddings (none, or whole rows of `dim` > 0) and returns their number.
+pub(crate) fn check_frame(feats: &[f32], dim: usize) -> Result<usize> {
+    if feats.is_empty() {
+        return Ok(0);
+    }
+    if dim == 0 || !feats.len().is_multiple_of(dim) {
+        return Err(Error::Invalid(format!(
+            "appearance rows: {} values are not whole embeddings of dim {dim}",
+            feats.len()
+        )));
+    }
+    Ok(feats.len() / dim)
+}
+
+/// Checks that every pair names a detection below `n_dets` (and, with `distinct`, that no row
+/// id repeats); returns the largest row id plus one.
+pub(crate) fn check_pairs(pairs: &[RowPair], n_dets: usize, distinct: bool) -> Result<usize> {
+    let mut end = 0usize;
+    for &(r, d) in pairs {
+        if d as usize >= n_dets {
+            return Err(Error::Invalid(format!(
+                "appearance rows: detection {d} of {n_dets}"
+            )));
+        }
+        end = end.max(r as usize + 1);
+    }
+    if distinct {
+        let mut seen = vec![false; end];
+        for &(r, _) in pairs {
+            if std::mem::replace(&mut seen[r as usize], true) {
+                return Err(Error::Invalid(format!("appearance rows: row {r} twice")));
+            }
+        }
+    }
+    Ok(end)
+}
+
+/// Checks that a frame's embedding length `dim` is the rows' (`have`) once `started` rows
+/// exist.
+pub(crate) fn check_dim(dim: usize, have: usize, started: usize) -> Result<()> {
+    if dim != have && started > 0 {
+        return Err(Error::Invalid(format!(
+            "appearance rows: embedding dim {dim}, the rows have {have}"
+        )));
+    }
+    Ok(())
+}
+
+/// One past the largest row id of `blend` (0 when empty): the rows it needs started.
+pub(crate) fn blended_end(blend: &[RowPair]) -> usize {
+    blend
+        .iter()
+        .map(|&(r, _)| r as usize + 1)
+        .max()
+        .unwrap_or(0)
+}
+
+/// Checks that the row ids below `end` lie within the `started` rows a store holds.
+pub(crate) fn check_started(end: usize, started: usize) -> Result<()> {
+    if end > started {
+        return Err(Error::Invalid(format!(
+            "appearance rows: row {} was never started ({started} rows)",
+            end - 1
+        )));
+    }
+    Ok(())
+}
+
+/// The CPU reference of a backend's rows: the row store and the current frame's normalised
+/// detection embeddings.
+#[derive(Debug, Clone, Default)]
+pub struct HostRows {
+    dim: usize,
+    rows: Vec<f32>,
+    feats: Vec<f32>,
+}
+
+impl HostRows {
+    /// An empty store.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Takes the frame's detection embeddings (`dim`-long rows), L2-normalised. The first
+    /// frame fixes `dim`; another is an error while rows exist.
+    pub fn frame(&mut self, feats: &[f32], dim: usize) -> Result<()> {
+        self.feats.clear();
+        if check_frame(feats, dim)? == 0 {
+            return Ok(());
+        }
+        check_dim(dim, self.dim, self.started())?;
+        self.dim = dim;
+        self.feats.extend_from_slice(feats);
+        l2_normalize(&mut self.feats, dim);
+        Ok(())
+    }
+
+    fn started(&self) -> usize {
+        self.rows.len() / self.dim.max(1)
+    }
+
+    /// `1 - row . detection` for each pair, into `out`; every row id must have been started
+    /// ([`HostRows::update`]).
+    pub fn costs(&self, pairs: &[RowPair], out: &mut Vec<f32>) -> Result<()> {
+        let end = check_pairs(pairs, self.feats.len() / self.dim.max(1), false)?;
+        check_started(end, self.started())?;
+        let dim = self.dim;
+        out.clear();
+        out.extend(pairs.iter().map(|&(r, d)| {
+            let (r, d) = (r as usize, d as usize);
+            1.0 - dot(
+                &self.rows[r * dim..(r + 1) * dim],
+                &self.feats[d * dim..(d + 1) * dim],
+            )
+        }));
+        Ok(())
+    }
+
+    /// Blends each `blend` pair's detection into its row (EMA with `alpha`, then
+    /// normalised) and sets each `init` pair's row to its detection normalised again; row
+    /// ids are distinct within and across the two lists.
+    pub fn update(&mut self, blend: &[RowPair], init: &[RowPair], alpha: f32) -> Result<()> {
+        let n_dets = self.feats.len() / self.dim.max(1);
+        let both: Vec<RowPair> = blend.iter().chain(init).copied().collect();
+        let end = check_pairs(&both, n_dets, true)?;
+        check_started(blended_end(blend), self.started())?;
+        let dim = self.dim;
+        if self.rows.len() < end * dim {
+            self.rows.resize(end * dim, 0.0);
+        }
+        for &(r, d) in blend {
+            let f = &self.feats[d as usize * dim..(d as usize + 1) * dim];
+            ema_blend(
+                &mut self.rows[r as usize * dim..(r as usize + 1) * dim],
+                f,
+                alpha,
+            );
+        }
+        for &(r, d) in init {
+            let row = &mut self.rows[r as usize * dim..(r as usize + 1) * dim];
+            row.copy_from_slice(&self.feats[d as usize * dim..(d as usize + 1) * dim]);
+            l2_normalize(row, dim);
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,333 @@
+//! Appearance rows on the device (`Backend::rows_*` on the GPU, `shaders/rows.wgsl`) against
+//! their CPU reference `compute::HostRows`: seeded frames of detection embeddings (dims 7, 16
+//! and 128, so both the blocks of 8 and the leftover lanes of the dot product are used), rows
+//! started, blended and reused over many frames, the store grown past several buffer sizes,
+//! and the candidate pairs' costs compared after every frame: within 1e-6 (the kernels repeat
+//! the host's operations in its order; measured: bit-equal on lavapipe). Also what crosses the
+//! bus (the costs alone come back, in one round trip; the updates read nothing back), two keys
+//! kept apart, and the errors: a row never started, a detection out of range, a row twice in
+//! one update, an embedding length that changes, and a backend without rows. And StrongSORT
+//! on the GPU backend, whose EMA embeddings live there: the CPU's tracks (ids equal, boxes
+//! within 1e-3 px) on a simulated crowd, also when the association is forced dense mid-run
+//! (the rows stay on the device until the tracker holds no track) and after a reset; its
+//! frames upload the embeddings and read back the candidates' costs, a dense run's do not.
+
+mod common;
+
+use crowdsort::Error;
+use crowdsort::compute::{
+    Backend, CpuBackend, GpuBackend, GpuOptions, HostRows, RowKey, RowPair, SharedBackend,
+};
+use crowdsort::synth::{CameraMotion, Simulator, SynthConfig, SynthFrame};
+use crowdsort::trackers::{AssociationMode, Detections, FrameInput, TrackOutput, TrackerKind};
+
+fn gpu(opts: &GpuOptions) -> Option<GpuBackend> {
+    match GpuBackend::new(opts) {
+        Ok(g) => Some(g),
+        Err(e) => {
+            common::skip(&format!("no Vulkan adapter ({e})"));
+            None
+        }
+    }
+}
+
+/// splitmix64.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let z = (self.0 ^ (self.0 >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        let z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn f(&mut self) -> f32 {
+        (self.next() >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
+    }
+    fn below(&mut self, n: usize) -> usize {
+        (self.next() % n.max(1) as u64) as usize
+    }
+}
+
+/// One frame's embeddings: `n` rows, some scaled far from unit length, one all zeros.
+fn frame(rng: &mut Rng, n: usize, dim: usize) -> Vec<f32> {
+    let mut f: Vec<f32> = (0..n * dim).map(|_| rng.f()).collect();
+    for (k, row) in f.chunks_exact_mut(dim).enumerate() {
+        match k % 13 {
+            3 => row.iter_mut().for_each(|v| *v *= 1e3),
+            7 => row.fill(0.0),
+            _ => {}
+        }
+    }
+    f
+}
+
+fn worst(a: &[f32], b: &[f32]) -> f32 {
+    assert_eq!(a.len(), b.len(), "number of costs");
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn device_rows_equal_the_host_reference_over_many_frames() {
+    let Some(mut g) = gpu(&GpuOptions::default()) else {
+        return;
+    };
+    assert!(g.device_rows());
+    for (dim, people, frames) in [(7, 40, 12), (16, 300, 10), (128, 3000, 6)] {
+        let mut rng = Rng(dim as u64);
+        let (key, mut host) = (RowKey::new(), HostRows::new());
+        // Live rows, and the ids freed for reuse.
+        let (mut live, mut free, mut next) = (Vec::<u32>::new(), Vec::<u32>::new(), 0u32);
+        let mut max_diff = 0f32;
+        for f in 0..frames {
+            let n = people - rng.below(people / 4);
+            let feats = frame(&mut rng, n, dim);
+            g.rows_frame(&key, &feats, dim).expect("device frame");
+            host.frame(&feats, dim).expect("host frame");
+            // Candidate pairs: each live row against a few detections.
+            let pairs: Vec<RowPair> = live
+                .iter()
+                .flat_map(|&r| (0..3).map(move |k| (r, k)))
+                .map(|(r, k)| (r, ((r as usize * 7 + k * 31 + f) % n) as u32))
+                .collect();
+            g.take_transfer_counts();
+            let (mut got, mut want) = (Vec::new(), Vec::new());
+            g.rows_costs(&key, &pairs, &mut got).expect("device costs");
+            let t = g.take_transfer_counts().expect("counts");
+            host.costs(&pairs, &mut want).expect("host costs");
+            max_diff = max_diff.max(worst(&got, &want));
+            if !pairs.is_empty() {
+                assert_eq!((t.readbacks, t.down_bytes), (1, pairs.len() as u64 * 4));
+                assert_eq!(t.up_bytes, pairs.len() as u64 * 8 + 16, "pairs and params");
+            }
+            // Two thirds of the rows matched, a tenth removed, new rows for some detections.
+            let mut blend = Vec::new();
+            for (i, &r) in live.iter().enumerate() {
+                if i % 3 != 2 {
+                    blend.push((r, ((i * 13 + f) % n) as u32));
+                }
+            }
+            let mut init = Vec::new();
+            for k in 0..(people / 5).max(1) {
+                let r = free.pop().unwrap_or_else(|| {
+                    next += 1;
+                    next - 1
+                });
+                init.push((r, ((k * 17 + 3 * f) % n) as u32));
+            }
+            g.take_transfer_counts();
+            g.rows_update(&key, &blend, &init, 0.9)
+                .expect("device update");
+            let t = g.take_transfer_counts().expect("counts");
+            assert_eq!(
+                (t.readbacks, t.down_bytes),
+                (0, 0),
+                "an update reads nothing back"
+            );
+            host.update(&blend, &init, 0.9).expect("host update");
+            live.extend(init.iter().map(|p| p.0));
+            let removed: Vec<u32> = live
+                .iter()
+                .copied()
+                .filter(|r| r % 10 == f as u32 % 10)
+                .collect();
+            live.retain(|r| !removed.contains(r));
+            free.extend(removed);
+        }
+        // Every row ever started, against every detection of the last frame's first ten.
+        let pairs: Vec<RowPair> = (0..next)
+            .flat_map(|r| (0..10).map(move |d| (r, d)))
+            .collect();
+        let (mut got, mut want) = (Vec::new(), Vec::new());
+        g.rows_costs(&key, &pairs, &mut got).expect("device costs");
+        host.costs(&pairs, &mut want).expect("host costs");
+        max_diff = max_diff.max(worst(&got, &want));
+        println!(
+            "dim {dim}: {next} rows, {} costs, max difference {max_diff:e}",
+            pairs.len()
+        );
+        assert!(
+            max_diff <= 1e-6,
+            "dim {dim}: device costs differ by {max_diff}"
+        );
+    }
+}
+
+#[test]
+fn keys_are_kept_apart_and_bad_calls_are_errors_on_both_sides() {
+    let Some(mut g) = gpu(&GpuOptions::default()) else {
+        return;
+    };
+    let mut rng = Rng(5);
+    let (a, b) = (RowKey::new(), RowKey::new());
+    let (mut ha, mut hb) = (HostRows::new(), HostRows::new());
+    let fa = frame(&mut rng, 4, 8);
+    let fb = frame(&mut rng, 4, 8);
+    g.rows_frame(&a, &fa, 8).unwrap();
+    g.rows_frame(&b, &fb, 8).unwrap();
+    ha.frame(&fa, 8).unwrap();
+    hb.frame(&fb, 8).unwrap();
+    g.rows_update(&a, &[], &[(0, 1), (1, 2)], 0.9).unwrap();
+    g.rows_update(&b, &[], &[(0, 3)], 0.9).unwrap();
+    ha.update(&[], &[(0, 1), (1, 2)], 0.9).unwrap();
+    hb.update(&[], &[(0, 3)], 0.9).unwrap();
+    let pairs = [(0, 0), (0, 3)];
+    for (key, host) in [(&a, &ha), (&b, &hb)] {
+        let (mut got, mut want) = (Vec::new(), Vec::new());
+        g.rows_costs(key, &pairs, &mut got).unwrap();
+        host.costs(&pairs, &mut want).unwrap();
+        assert!(worst(&got, &want) <= 1e-6, "{got:?} vs {want:?}");
+    }
+    let invalid = |r: crowdsort::Result<()>, what: &str| match r {
+        Err(Error::Invalid(m)) => assert!(m.contains("appearance rows"), "{what}: {m}"),
+        other => panic!("{what}: {other:?}"),
+    };
+    let mut out = Vec::new();
+    // Row 1 of `b` was never started; detection 4 of 4; row 0 twice; a blend of a new row.
+    invalid(g.rows_costs(&b, &[(1, 0)], &mut out), "gpu unstarted");
+    invalid(hb.costs(&[(1, 0)], &mut out), "host unstarted");
+    invalid(g.rows_costs(&a, &[(0, 4)], &mut out), "gpu detection");
+    invalid(ha.costs(&[(0, 4)], &mut out), "host detection");
+    invalid(g.rows_update(&a, &[(0, 0)], &[(0, 1)], 0.9), "gpu twice");
+    invalid(ha.update(&[(0, 0)], &[(0, 1)], 0.9), "host twice");
+    invalid(
+        g.rows_update(&a, &[(5, 0)], &[], 0.9),
+        "gpu blend of a new row",
+    );
+    invalid(ha.update(&[(5, 0)], &[], 0.9), "host blend of a new row");
+    // Another embedding length once rows exist; ragged embeddings.
+    invalid(g.rows_frame(&a, &[0.5; 12], 12), "gpu dim");
+    invalid(ha.frame(&[0.5; 12], 12), "host dim");
+    invalid(g.rows_frame(&a, &[0.5; 12], 8), "gpu ragged");
+    invalid(ha.frame(&[0.5; 12], 8), "host ragged");
+    // A frame without detections is fine, and leaves nothing to pair with.
+    g.rows_frame(&a, &[], 0).unwrap();
+    invalid(g.rows_costs(&a, &[(0, 0)], &mut out), "gpu empty frame");
+    // Backends without rows say so.
+    assert!(!CpuBackend.device_rows());
+    match CpuBackend.rows_frame(&a, &fa, 8) {
+        Err(Error::Invalid(m)) => assert!(m.contains("keeps no appearance rows"), "{m}"),
+        other => panic!("cpu: {other:?}"),
+    }
+    let host_state = GpuOptions {
+        host_state: true,
+        ..GpuOptions::default()
+    };
+    if let Some(mut h) = gpu(&host_state) {
+        assert!(!h.device_rows());
+        assert!(h.rows_frame(&a, &fa, 8).is_err());
+    }
+}
+
+const DIM: usize = 32;
+
+fn scene(objects: usize, frames: u32) -> Vec<SynthFrame> {
+    let cfg = SynthConfig {
+        objects,
+        frames,
+        seed: 9,
+        camera: CameraMotion::Shake,
+        embedding_dim: DIM,
+        ..SynthConfig::default()
+    };
+    let mut sim = Simulator::new(&cfg).expect("simulator");
+    (0..frames)
+        .map(|_| sim.next_frame().expect("frame"))
+        .collect()
+}
+
+/// StrongSORT's outputs over `frames` (twice, with a reset between), switched to `switch`
+/// after the third frame of each pass, and the up bytes and read-backs of each pass's
+/// frames.
+fn strongsort(
+    backend: &SharedBackend,
+    frames: &[SynthFrame],
+    mode: AssociationMode,
+    switch: AssociationMode,
+) -> (Vec<Vec<TrackOutput>>, Vec<(u64, u64)>) {
+    let mut t =
+        crowdsort::trackers::build(TrackerKind::StrongSort, None, 30.0, backend).expect("tracker");
+    let (mut out, mut traffic) = (Vec::new(), Vec::new());
+    for _pass in 0..2 {
+        t.reset();
+        t.set_association(mode);
+        backend.take_transfer_counts();
+        for (i, f) in frames.iter().enumerate() {
+            if i == 3 {
+                t.set_association(switch);
+            }
+            let input = FrameInput {
+                frame: i as u32 + 1,
+                detections: Detections {
+                    tlwh: &f.det_tlwh,
+                    scores: &f.det_scores,
+                    embeddings: Some(&f.embeddings[..]),
+                    embedding_dim: DIM,
+                },
+                warp: Some(f.warp),
+            };
+            out.push(t.update(&input).expect("update"));
+        }
+        let c = backend.take_transfer_counts().unwrap_or_default();
+        traffic.push((c.up_bytes, c.readbacks));
+    }
+    (out, traffic)
+}
+
+#[test]
+fn strongsort_keeps_its_embeddings_on_the_gpu_and_tracks_as_on_the_cpu() {
+    let Some(g) = gpu(&GpuOptions::default()) else {
+        return;
+    };
+    let gpu = SharedBackend::new(Box::new(g));
+    let frames = scene(600, 12);
+    let n = frames.len() as u64;
+    let embed_bytes: u64 = frames.iter().map(|f| f.embeddings.len() as u64 * 4).sum();
+    let (want, _) = strongsort(
+        &SharedBackend::cpu(),
+        &frames,
+        AssociationMode::Auto,
+        AssociationMode::Auto,
+    );
+    let cases = [
+        (AssociationMode::Auto, AssociationMode::Auto, true),
+        (AssociationMode::Sparse, AssociationMode::Dense, true),
+        (AssociationMode::Dense, AssociationMode::Dense, false),
+    ];
+    for (mode, switch, on_device) in cases {
+        let (got, traffic) = strongsort(&gpu, &frames, mode, switch);
+        let what = format!("{mode:?} then {switch:?}");
+        assert_eq!(got.len(), want.len());
+        for (f, (c, g)) in want.iter().zip(&got).enumerate() {
+            assert_eq!(c.len(), g.len(), "{what}: frame {f}: rows");
+            for (a, b) in c.iter().zip(g) {
+                assert_eq!(a.id, b.id, "{what}: frame {f}: ids");
+                let d = a
+                    .tlwh
+                    .iter()
+                    .zip(&b.tlwh)
+                    .map(|(x, y)| (x - y).abs())
+                    .fold(0.0, f32::max);
+                assert!(d <= 1e-3, "{what}: frame {f} id {}: {d} px", a.id);
+            }
+        }
+        for (up, readbacks) in traffic {
+            if on_device {
+                // The embeddings went up; predict, gates and update came back each frame, and
+                // the candidates' costs each frame with tracks (the host path reads back 3 a
+                // frame, and moves no embedding).
+                assert!(up >= embed_bytes, "{what}: {up} bytes up");
+                assert!(
+                    readbacks > 3 * n && readbacks <= 4 * n,
+                    "{what}: {readbacks}"
+                );
+            } else {
+                // The dense gating and cosine kernels, several round trips a frame.
+                assert!(readbacks >= 6 * n, "{what}: {readbacks} round trips");
+            }
+        }
+    }
+}
