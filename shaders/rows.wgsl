@@ -1,8 +1,9 @@
 // Device-resident appearance rows (StrongSORT's EMA embeddings, Du 2023), one per track, kept
 // in the `rows` binding between frames at stable row ids; the frame's detection embeddings in
 // `feats`. Mirrors `crowdsort::compute::HostRows`, operation for operation:
-// * `normalize`: each detection row L2-normalised in place (bound as `rows`), as
-//   `association::cost::l2_normalize`;
+// * `gather`: the frame's detections in the tracker's order, row `t` the input embedding
+//   `order[t]` (the input bound as `feats`, the order as `pairs`, the result as `rows`),
+//   L2-normalised as `association::cost::l2_normalize`;
 // * `costs`: per candidate pair `(row, det)`, `1 - rows[row] . feats[det]`, the dot in the
 //   order of `association::cost::dot` (as `cosine.wgsl`);
 // * `blend`: per matched pair, `rows[row] = alpha * rows[row] + (1 - alpha) * feats[det]`,
@@ -56,11 +57,17 @@ fn dot_pair(r: u32, d: u32) -> f32 {
 }
 
 @compute @workgroup_size(64)
-fn normalize(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+fn gather(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
     let t = thread(gid, nwg);
-    if (t < params.n) {
-        normalize_row(t * params.dim);
+    if (t >= params.n) {
+        return;
     }
+    let o = t * params.dim;
+    let f = pairs[t] * params.dim;
+    for (var k = 0u; k < params.dim; k++) {
+        rows[o + k] = feats[f + k];
+    }
+    normalize_row(o);
 }
 
 @compute @workgroup_size(64)

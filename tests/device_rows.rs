@@ -2,7 +2,8 @@
 //! their CPU reference `compute::HostRows`: seeded frames of detection embeddings (dims 7, 16
 //! and 128, so both the blocks of 8 and the leftover lanes of the dot product are used), rows
 //! started, blended and reused over many frames, the store grown past several buffer sizes,
-//! and the candidate pairs' costs compared after every frame: within 1e-6 (the kernels repeat
+//! and the candidate pairs' costs compared after every frame (the detections a shuffled subset of
+//! the frame's input embeddings, gathered on the device): within 1e-6 (the kernels repeat
 //! the host's operations in its order; measured: bit-equal on lavapipe). Also what crosses the
 //! bus (the costs alone come back, in one round trip; the updates read nothing back), two keys
 //! kept apart, and the errors: a row never started, a detection out of range, a row twice in
@@ -10,7 +11,8 @@
 //! on the GPU backend, whose EMA embeddings live there: the CPU's tracks (ids equal, boxes
 //! within 1e-3 px) on a simulated crowd, also when the association is forced dense mid-run
 //! (the rows stay on the device until the tracker holds no track) and after a reset; its
-//! frames upload the embeddings and read back the candidates' costs, a dense run's do not.
+//! frames upload the embeddings and read back the candidates' costs, a dense run's do not; and
+//! embeddings of a new length mid-run start the rows afresh, as the host's galleries.
 
 mod common;
 
@@ -83,10 +85,17 @@ fn device_rows_equal_the_host_reference_over_many_frames() {
         let (mut live, mut free, mut next) = (Vec::<u32>::new(), Vec::<u32>::new(), 0u32);
         let mut max_diff = 0f32;
         for f in 0..frames {
-            let n = people - rng.below(people / 4);
-            let feats = frame(&mut rng, n, dim);
-            g.rows_frame(&key, &feats, dim).expect("device frame");
-            host.frame(&feats, dim).expect("host frame");
+            let n_in = people - rng.below(people / 4);
+            let feats = frame(&mut rng, n_in, dim);
+            // The tracker's detections: the inputs but every fifth, in a shuffled order.
+            let mut order: Vec<u32> = (0..n_in as u32).filter(|i| i % 5 != 4).collect();
+            for i in (1..order.len()).rev() {
+                order.swap(i, rng.below(i + 1));
+            }
+            let n = order.len();
+            g.rows_frame(&key, &feats, dim, &order)
+                .expect("device frame");
+            host.frame(&feats, dim, &order).expect("host frame");
             // Candidate pairs: each live row against a few detections.
             let pairs: Vec<RowPair> = live
                 .iter()
@@ -166,10 +175,11 @@ fn keys_are_kept_apart_and_bad_calls_are_errors_on_both_sides() {
     let (mut ha, mut hb) = (HostRows::new(), HostRows::new());
     let fa = frame(&mut rng, 4, 8);
     let fb = frame(&mut rng, 4, 8);
-    g.rows_frame(&a, &fa, 8).unwrap();
-    g.rows_frame(&b, &fb, 8).unwrap();
-    ha.frame(&fa, 8).unwrap();
-    hb.frame(&fb, 8).unwrap();
+    let all = [0, 1, 2, 3];
+    g.rows_frame(&a, &fa, 8, &all).unwrap();
+    g.rows_frame(&b, &fb, 8, &all).unwrap();
+    ha.frame(&fa, 8, &all).unwrap();
+    hb.frame(&fb, 8, &all).unwrap();
     g.rows_update(&a, &[], &[(0, 1), (1, 2)], 0.9).unwrap();
     g.rows_update(&b, &[], &[(0, 3)], 0.9).unwrap();
     ha.update(&[], &[(0, 1), (1, 2)], 0.9).unwrap();
@@ -198,17 +208,19 @@ fn keys_are_kept_apart_and_bad_calls_are_errors_on_both_sides() {
         "gpu blend of a new row",
     );
     invalid(ha.update(&[(5, 0)], &[], 0.9), "host blend of a new row");
-    // Another embedding length once rows exist; ragged embeddings.
-    invalid(g.rows_frame(&a, &[0.5; 12], 12), "gpu dim");
-    invalid(ha.frame(&[0.5; 12], 12), "host dim");
-    invalid(g.rows_frame(&a, &[0.5; 12], 8), "gpu ragged");
-    invalid(ha.frame(&[0.5; 12], 8), "host ragged");
+    // Another embedding length once rows exist; ragged embeddings; an input out of range.
+    invalid(g.rows_frame(&a, &[0.5; 12], 12, &[0]), "gpu dim");
+    invalid(ha.frame(&[0.5; 12], 12, &[0]), "host dim");
+    invalid(g.rows_frame(&a, &[0.5; 12], 8, &[0]), "gpu ragged");
+    invalid(ha.frame(&[0.5; 12], 8, &[0]), "host ragged");
+    invalid(g.rows_frame(&a, &fa, 8, &[0, 4]), "gpu input");
+    invalid(ha.frame(&fa, 8, &[0, 4]), "host input");
     // A frame without detections is fine, and leaves nothing to pair with.
-    g.rows_frame(&a, &[], 0).unwrap();
+    g.rows_frame(&a, &[], 0, &[]).unwrap();
     invalid(g.rows_costs(&a, &[(0, 0)], &mut out), "gpu empty frame");
     // Backends without rows say so.
     assert!(!CpuBackend.device_rows());
-    match CpuBackend.rows_frame(&a, &fa, 8) {
+    match CpuBackend.rows_frame(&a, &fa, 8, &all) {
         Err(Error::Invalid(m)) => assert!(m.contains("keeps no appearance rows"), "{m}"),
         other => panic!("cpu: {other:?}"),
     }
@@ -218,7 +230,7 @@ fn keys_are_kept_apart_and_bad_calls_are_errors_on_both_sides() {
     };
     if let Some(mut h) = gpu(&host_state) {
         assert!(!h.device_rows());
-        assert!(h.rows_frame(&a, &fa, 8).is_err());
+        assert!(h.rows_frame(&a, &fa, 8, &all).is_err());
     }
 }
 
@@ -237,6 +249,24 @@ fn scene(objects: usize, frames: u32) -> Vec<SynthFrame> {
     (0..frames)
         .map(|_| sim.next_frame().expect("frame"))
         .collect()
+}
+
+/// `a` and `b` have the same rows and ids, boxes within 1e-3 px.
+fn same_tracks(what: &str, a: &[Vec<TrackOutput>], b: &[Vec<TrackOutput>]) {
+    assert_eq!(a.len(), b.len());
+    for (f, (c, g)) in a.iter().zip(b).enumerate() {
+        assert_eq!(c.len(), g.len(), "{what}: frame {f}: rows");
+        for (x, y) in c.iter().zip(g) {
+            assert_eq!(x.id, y.id, "{what}: frame {f}: ids");
+            let d = x
+                .tlwh
+                .iter()
+                .zip(&y.tlwh)
+                .map(|(p, q)| (p - q).abs())
+                .fold(0.0, f32::max);
+            assert!(d <= 1e-3, "{what}: frame {f} id {}: {d} px", x.id);
+        }
+    }
 }
 
 /// StrongSORT's outputs over `frames` (twice, with a reset between), switched to `switch`
@@ -265,7 +295,7 @@ fn strongsort(
                     tlwh: &f.det_tlwh,
                     scores: &f.det_scores,
                     embeddings: Some(&f.embeddings[..]),
-                    embedding_dim: DIM,
+                    embedding_dim: f.embeddings.len() / f.det_tlwh.len().max(1),
                 },
                 warp: Some(f.warp),
             };
@@ -300,20 +330,7 @@ fn strongsort_keeps_its_embeddings_on_the_gpu_and_tracks_as_on_the_cpu() {
     for (mode, switch, on_device) in cases {
         let (got, traffic) = strongsort(&gpu, &frames, mode, switch);
         let what = format!("{mode:?} then {switch:?}");
-        assert_eq!(got.len(), want.len());
-        for (f, (c, g)) in want.iter().zip(&got).enumerate() {
-            assert_eq!(c.len(), g.len(), "{what}: frame {f}: rows");
-            for (a, b) in c.iter().zip(g) {
-                assert_eq!(a.id, b.id, "{what}: frame {f}: ids");
-                let d = a
-                    .tlwh
-                    .iter()
-                    .zip(&b.tlwh)
-                    .map(|(x, y)| (x - y).abs())
-                    .fold(0.0, f32::max);
-                assert!(d <= 1e-3, "{what}: frame {f} id {}: {d} px", a.id);
-            }
-        }
+        same_tracks(&what, &want, &got);
         for (up, readbacks) in traffic {
             if on_device {
                 // The embeddings went up; predict, gates and update came back each frame, and
@@ -330,4 +347,25 @@ fn strongsort_keeps_its_embeddings_on_the_gpu_and_tracks_as_on_the_cpu() {
             }
         }
     }
+}
+
+#[test]
+fn a_new_embedding_length_starts_the_rows_afresh_as_on_the_cpu() {
+    let Some(g) = gpu(&GpuOptions::default()) else {
+        return;
+    };
+    let gpu = SharedBackend::new(Box::new(g));
+    let mut frames = scene(300, 10);
+    // From the sixth frame on, 16-d embeddings (each detection's first half).
+    for f in frames.iter_mut().skip(5) {
+        f.embeddings = f
+            .embeddings
+            .chunks_exact(DIM)
+            .flat_map(|e| e[..16].iter().copied())
+            .collect();
+    }
+    let auto = AssociationMode::Auto;
+    let (want, _) = strongsort(&SharedBackend::cpu(), &frames, auto, auto);
+    let (got, _) = strongsort(&gpu, &frames, auto, auto);
+    same_tracks("16-d from frame 6", &want, &got);
 }

@@ -276,10 +276,11 @@ pub trait Backend {
         false
     }
 
-    /// Takes the frame's detection embeddings (`dim`-long rows) for the rows of `key`,
-    /// L2-normalised on the backend ([`HostRows::frame`]).
-    fn rows_frame(&mut self, key: &RowKey, feats: &[f32], dim: usize) -> Result<()> {
-        let _ = (key, feats, dim);
+    /// Takes the frame's detections for the rows of `key`: detection `t` is the input
+    /// embedding `order[t]` of `feats` (`dim`-long rows), L2-normalised on the backend
+    /// ([`HostRows::frame`]).
+    fn rows_frame(&mut self, key: &RowKey, feats: &[f32], dim: usize, order: &[u32]) -> Result<()> {
+        let _ = (key, feats, dim, order);
         Err(no_rows(&self.name()))
     }
 

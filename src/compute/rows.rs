@@ -29,9 +29,10 @@ impl RowKey {
 /// `(row id, detection index)` pairs of the row calls.
 pub type RowPair = (u32, u32);
 
-/// Checks a frame's embeddings (none, or whole rows of `dim` > 0) and returns their number.
-pub(crate) fn check_frame(feats: &[f32], dim: usize) -> Result<usize> {
-    if feats.is_empty() {
+/// Checks a frame's embeddings (none, or whole rows of `dim` > 0) and the input rows `order`
+/// names; returns the number of detections (`order.len()`).
+pub(crate) fn check_frame(feats: &[f32], dim: usize, order: &[u32]) -> Result<usize> {
+    if order.is_empty() {
         return Ok(0);
     }
     if dim == 0 || !feats.len().is_multiple_of(dim) {
@@ -40,7 +41,13 @@ pub(crate) fn check_frame(feats: &[f32], dim: usize) -> Result<usize> {
             feats.len()
         )));
     }
-    Ok(feats.len() / dim)
+    let n = feats.len() / dim;
+    if let Some(&o) = order.iter().find(|&&o| o as usize >= n) {
+        return Err(Error::Invalid(format!(
+            "appearance rows: embedding {o} of {n}"
+        )));
+    }
+    Ok(order.len())
 }
 
 /// Checks that every pair names a detection below `n_dets` (and, with `distinct`, that no row
@@ -112,16 +119,20 @@ impl HostRows {
         Self::default()
     }
 
-    /// Takes the frame's detection embeddings (`dim`-long rows), L2-normalised. The first
-    /// frame fixes `dim`; another is an error while rows exist.
-    pub fn frame(&mut self, feats: &[f32], dim: usize) -> Result<()> {
+    /// Takes the frame's detections: detection `t` is the input embedding `order[t]` of
+    /// `feats` (`dim`-long rows), L2-normalised. The first frame fixes `dim`; another is an
+    /// error while rows exist.
+    pub fn frame(&mut self, feats: &[f32], dim: usize, order: &[u32]) -> Result<()> {
         self.feats.clear();
-        if check_frame(feats, dim)? == 0 {
+        if check_frame(feats, dim, order)? == 0 {
             return Ok(());
         }
         check_dim(dim, self.dim, self.started())?;
         self.dim = dim;
-        self.feats.extend_from_slice(feats);
+        for &o in order {
+            self.feats
+                .extend_from_slice(&feats[o as usize * dim..(o as usize + 1) * dim]);
+        }
         l2_normalize(&mut self.feats, dim);
         Ok(())
     }

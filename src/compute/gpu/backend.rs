@@ -179,9 +179,9 @@ impl Backend for GpuBackend {
         self.states.is_some()
     }
 
-    fn rows_frame(&mut self, key: &RowKey, feats: &[f32], dim: usize) -> Result<()> {
+    fn rows_frame(&mut self, key: &RowKey, feats: &[f32], dim: usize, order: &[u32]) -> Result<()> {
         let (ctx, rows) = self.row_stores()?;
-        rows.frame(ctx, key, feats, dim)
+        rows.frame(ctx, key, (feats, dim), order)
     }
 
     fn rows_costs(&mut self, key: &RowKey, pairs: &[RowPair], out: &mut Vec<f32>) -> Result<()> {

@@ -35,16 +35,18 @@ struct RowStore {
     n_feats: usize,
     rows: DevBuf,
     feats: DevBuf,
+    /// The frame's input embeddings and the order the detections take them in.
+    input: (DevBuf, DevBuf),
     pairs: DevBuf,
     out: DevBuf,
-    /// Uniforms of the normalisation, the costs, the blend and the init (one per dispatch
+    /// Uniforms of the gather, the costs, the blend and the init (one per dispatch
     /// of a submission).
     u: [wgpu::Buffer; 4],
 }
 
 /// The four entry points of `rows.wgsl` and every key's store.
 pub(crate) struct RowStores {
-    normalize: wgpu::ComputePipeline,
+    gather: wgpu::ComputePipeline,
     costs: wgpu::ComputePipeline,
     blend: wgpu::ComputePipeline,
     init: wgpu::ComputePipeline,
@@ -64,12 +66,12 @@ impl RowStores {
     /// Compile the kernels.
     pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
         let src = super::pipelines::ROWS_WGSL;
-        let [normalize, costs, blend, init] = super::pipelines::scoped(&ctx.device, || {
-            ["normalize", "costs", "blend", "init"]
+        let [gather, costs, blend, init] = super::pipelines::scoped(&ctx.device, || {
+            ["gather", "costs", "blend", "init"]
                 .map(|e| super::pipeline(&ctx.device, "appearance rows", src, e))
         })?;
         Ok(Self {
-            normalize,
+            gather,
             costs,
             blend,
             init,
@@ -104,6 +106,10 @@ impl RowStores {
             n_feats: 0,
             rows: DevBuf::storage("appearance rows"),
             feats: DevBuf::storage("detection embeddings"),
+            input: (
+                DevBuf::storage("input embeddings"),
+                DevBuf::storage("detection order"),
+            ),
             pairs: DevBuf::storage("appearance pairs"),
             out: DevBuf::storage("appearance costs"),
             u: [uniform(), uniform(), uniform(), uniform()],
@@ -111,16 +117,16 @@ impl RowStores {
         self.list.len() - 1
     }
 
-    /// Uploads the frame's embeddings and normalises them on the device (one submission, no
-    /// read-back).
+    /// Uploads the frame's input embeddings and the detections' order, and gathers and
+    /// normalises the detections' rows on the device (one submission, no read-back).
     pub fn frame(
         &mut self,
         ctx: &GpuContext,
         key: &RowKey,
-        feats: &[f32],
-        dim: usize,
+        (feats, dim): (&[f32], usize),
+        order: &[u32],
     ) -> Result<()> {
-        let n = check_frame(feats, dim)?;
+        let n = check_frame(feats, dim, order)?;
         let k = self.store(ctx, key);
         let st = &mut self.list[k];
         st.n_feats = n;
@@ -130,18 +136,32 @@ impl RowStores {
         check_dim(dim, st.dim, st.started)?;
         st.dim = dim;
         let bytes = std::mem::size_of_val(feats) as u64;
-        check_binding(ctx, "detection embeddings", bytes)?;
-        let buf = st.feats.fit(ctx, bytes, None)?;
-        write(ctx, buf, 0, bytemuck::cast_slice(feats));
+        let kept = (n * dim * 4) as u64;
+        check_binding(ctx, "input embeddings", bytes)?;
+        check_binding(ctx, "detection embeddings", kept)?;
+        st.feats.fit(ctx, kept, None)?;
+        let input = st.input.0.fit(ctx, bytes, None)?;
+        write(ctx, input, 0, bytemuck::cast_slice(feats));
+        let idx = st.input.1.fit(ctx, n as u64 * 4, None)?;
+        write(ctx, idx, 0, bytemuck::cast_slice(order));
         let params = Params {
             n: u32s(n)?,
             dim: u32s(dim)?,
             ..Default::default()
         };
         write(ctx, &st.u[0], 0, bytemuck::bytes_of(&params));
-        let group = bind_group(ctx, &self.normalize, &[(0, &st.u[0]), (1, buf)]);
+        let group = bind_group(
+            ctx,
+            &self.gather,
+            &[
+                (0, &st.u[0]),
+                (1, st.feats.get()?),
+                (2, st.input.0.get()?),
+                (3, st.input.1.get()?),
+            ],
+        );
         let mut enc = ctx.device.create_command_encoder(&Default::default());
-        dispatch(ctx, &mut enc, &self.normalize, &group, n as u64)?;
+        dispatch(ctx, &mut enc, &self.gather, &group, n as u64)?;
         submit_read(ctx, enc, &mut self.staging, &[])?;
         Ok(())
     }

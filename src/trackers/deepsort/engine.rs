@@ -81,8 +81,9 @@ pub(super) struct Track {
     pub row: u32,
 }
 
-/// [`Track::row`] of a track whose gallery is on the host.
-const NO_ROW: u32 = u32::MAX;
+/// [`Track::row`] of a track without a row on the backend: its gallery is on the host, or its
+/// row had another embedding length (it counts as none, cost 1).
+pub(super) const NO_ROW: u32 = u32::MAX;
 
 impl Track {
     fn is_confirmed(&self) -> bool {

@@ -16,7 +16,7 @@
 //! the same pairs, bit for bit, on any thread count.
 
 use super::appearance::ema_row;
-use super::engine::{EngineParams, FrameDets, INFTY_COST, Track};
+use super::engine::{EngineParams, FrameDets, INFTY_COST, NO_ROW, Track};
 use crate::Result;
 use crate::appearance::GalleryKind;
 use crate::association::cost::{dot, fused_motion, gated, within_gate};
@@ -133,22 +133,24 @@ impl SparseFrame {
                 });
             });
         });
+        let row_of = |e: &Entry| tracks[rows[e.row as usize]].row;
         let pairs: Vec<RowPair> = within
             .iter()
-            .map(|e| {
-                (
-                    tracks[rows[e.row as usize]].row,
-                    cols[e.col as usize] as u32,
-                )
-            })
+            .filter(|e| row_of(e) != NO_ROW)
+            .map(|e| (row_of(e), cols[e.col as usize] as u32))
             .collect();
         let mut costs = Vec::with_capacity(pairs.len());
         app(&pairs, &mut costs)?;
+        let mut costs = costs.into_iter();
         let limit = f64::from(p.max_cosine_distance);
         let entries = within
             .into_iter()
-            .zip(costs)
-            .filter_map(|(e, app)| {
+            .filter_map(|e| {
+                // A track without a row (of this embedding length) counts as zeros: `1 - 0`.
+                let app = match row_of(&e) {
+                    NO_ROW => 1.0,
+                    _ => costs.next()?,
+                };
                 let cost = f64::from(blended(p, app, e.cost as f32));
                 (cost <= limit).then_some(Entry { cost, ..e })
             })

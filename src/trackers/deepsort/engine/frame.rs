@@ -45,18 +45,21 @@ impl Engine {
         let order = nms_order(&boxes, &scores, p.nms_max_overlap);
         let mut features = std::mem::take(&mut self.scratch[0]);
         features.clear();
-        for &o in &order {
-            features.extend_from_slice(&emb[kept[o] * dim..(kept[o] + 1) * dim]);
-        }
         // Rows on the backend need the sparse path (the dense one reads host galleries); the
-        // embeddings are normalised there.
+        // embeddings go up as they came, gathered into this order and normalised there, and
+        // the host keeps none.
         let sparse = self.rows.is_some()
             || self
                 .mode
                 .sparse(self.tracks.len(), order.len(), StageCost::Gated);
-        match self.rows {
-            Some(_) => self.rows_frame(&features, dim)?,
-            None => self.appearance_call(sparse, |b| b.l2_normalize(&mut features, dim))?,
+        if self.rows.is_some() {
+            let taken: Vec<u32> = order.iter().map(|&o| kept[o] as u32).collect();
+            self.rows_frame(emb, dim, &taken)?;
+        } else {
+            for &o in &order {
+                features.extend_from_slice(&emb[kept[o] * dim..(kept[o] + 1) * dim]);
+            }
+            self.appearance_call(sparse, |b| b.l2_normalize(&mut features, dim))?;
         }
         Ok(FrameDets {
             tlwh: order.iter().map(|&o| boxes[o]).collect(),

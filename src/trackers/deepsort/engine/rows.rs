@@ -8,19 +8,21 @@
 //! the host. The tracks are the same either way: the kernels repeat the host's arithmetic
 //! (`shaders/rows.wgsl`, bit-equal on lavapipe).
 
-use super::Engine;
+use super::{Engine, NO_ROW};
 use crate::Result;
 use crate::appearance::GalleryKind;
 use crate::compute::{RowKey, RowPair, SharedBackend};
 use crate::trackers::AssociationMode;
 
-/// A tracker's rows on the backend: their key, the EMA weight and the row ids free for reuse.
+/// A tracker's rows on the backend: their key, the EMA weight, the row ids free for reuse and
+/// the rows' embedding length (0: none yet).
 #[derive(Debug)]
 pub(in crate::trackers::deepsort) struct DeviceRows {
     key: RowKey,
     alpha: f32,
     free: Vec<u32>,
     next: u32,
+    dim: usize,
 }
 
 impl Clone for DeviceRows {
@@ -42,6 +44,7 @@ impl DeviceRows {
             alpha,
             free: Vec::new(),
             next: 0,
+            dim: 0,
         }
     }
 
@@ -63,9 +66,11 @@ impl DeviceRows {
         backend.call(|b| b.rows_costs(&self.key, pairs, out))
     }
 
-    /// Frees the row id of a removed track.
+    /// Frees the row of a removed track (if it has one).
     pub fn release(&mut self, row: u32) {
-        self.free.push(row);
+        if row != NO_ROW {
+            self.free.push(row);
+        }
     }
 }
 
@@ -90,16 +95,28 @@ impl Engine {
         Ok(())
     }
 
-    /// Gives the backend the frame's embeddings (normalised there).
-    pub(super) fn rows_frame(&self, feats: &[f32], dim: usize) -> Result<()> {
-        match &self.rows {
-            Some(r) => self.backend.call(|b| b.rows_frame(&r.key, feats, dim)),
-            None => Ok(()),
+    /// Gives the backend the frame's input embeddings and the order the kept detections
+    /// take them in (gathered and normalised there). Embeddings of a new length start the
+    /// rows afresh, as the host's galleries do: a track's row of the old length counts as
+    /// none ([`NO_ROW`]: cost 1) until its next match starts a new one.
+    pub(super) fn rows_frame(&mut self, feats: &[f32], dim: usize, order: &[u32]) -> Result<()> {
+        let Some(r) = self.rows.as_mut() else {
+            return Ok(());
+        };
+        if !order.is_empty() && dim != r.dim {
+            if r.dim != 0 {
+                *r = DeviceRows::new(r.alpha);
+                self.tracks.iter_mut().for_each(|t| t.row = NO_ROW);
+            }
+            r.dim = dim;
         }
+        let key = &r.key;
+        self.backend.call(|b| b.rows_frame(key, feats, dim, order))
     }
 
-    /// Blends the matched detections into their tracks' rows and gives each unmatched
-    /// detection a new row (its track's), returned in the order of `unmatched`.
+    /// Blends the matched detections into their tracks' rows (a track without one starts a
+    /// new row from its detection) and gives each unmatched detection a new row (its
+    /// track's), returned in the order of `unmatched`.
     pub(super) fn rows_update(
         &mut self,
         matches: &[(usize, usize)],
@@ -110,16 +127,18 @@ impl Engine {
         };
         // A detection index beyond u32 becomes one the backend reports as out of range.
         let det = |d: usize| u32::try_from(d).unwrap_or(u32::MAX);
-        let blend: Vec<RowPair> = matches
-            .iter()
-            .map(|&(k, d)| (self.tracks[k].row, det(d)))
-            .collect();
+        let (mut blend, mut init) = (Vec::new(), Vec::new());
+        for &(k, d) in matches {
+            let t = &mut self.tracks[k];
+            if t.row == NO_ROW {
+                t.row = r.take();
+                init.push((t.row, det(d)));
+            } else {
+                blend.push((t.row, det(d)));
+            }
+        }
         let new: Vec<u32> = unmatched.iter().map(|_| r.take()).collect();
-        let init: Vec<RowPair> = new
-            .iter()
-            .zip(unmatched)
-            .map(|(&row, &d)| (row, det(d)))
-            .collect();
+        init.extend(new.iter().zip(unmatched).map(|(&row, &d)| (row, det(d))));
         let (key, alpha) = (&r.key, r.alpha);
         self.backend
             .call(|b| b.rows_update(key, &blend, &init, alpha))?;
