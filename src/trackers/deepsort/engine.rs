@@ -15,10 +15,12 @@
 //! all tracks, Kalman update (NSA) of the matched pairs, and on the dense path the Mahalanobis
 //! gating matrix, the cosine distances (minimum over the bank, or against the EMA embedding),
 //! the IoU matrix, the L2 normalisation of the detection embeddings and the EMA gallery
-//! update. On the sparse path (crowds) the backend gives each track's gate
-//! ([`crate::compute::Backend::gates`]: on a GPU the Cholesky factors of the device-resident
-//! state, no covariance fetched), and the candidate costs, the normalisation and the EMA run
-//! on the host (`frame`, `super::sparse`). The host keeps the per-track bookkeeping: the ECC
+//! update. On the sparse path (crowds, and every gated stage in `Auto`) the backend gives each
+//! track's gate ([`crate::compute::Backend::gates`]: on a GPU the Cholesky factors of the
+//! device-resident state, no covariance fetched), and the candidate costs, the normalisation
+//! and the EMA run on the host (`frame`, `super::sparse`), except StrongSORT's on a backend
+//! that keeps appearance rows (`rows`: the EMA embeddings stay on the device, which gives the
+//! candidates' cosine distances). The host keeps the per-track bookkeeping: the ECC
 //! warp of each track (StrongSORT, a 3x3 transform per track), gating thresholds and the
 //! motion blend on the returned matrices, the assignment and the life cycle.
 

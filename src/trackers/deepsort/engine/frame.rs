@@ -3,7 +3,8 @@
 //! embeddings L2-normalised, and the galleries' update with the matched embeddings (appended
 //! to DeepSORT's bank, or blended into StrongSORT's EMA embedding). On the sparse path the
 //! appearance costs are computed on the host, so the normalisation and the EMA run there too,
-//! row by row into each gallery (a crowd's galleries over the cores).
+//! row by row into each gallery (a crowd's galleries over the cores); with StrongSORT's rows on
+//! the backend (`super::rows`) the embeddings go there as they came and the host keeps none.
 
 use super::super::appearance::{ema_row, rows};
 use super::super::nms::nms_order;
