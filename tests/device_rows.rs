@@ -7,7 +7,8 @@
 //! the host's operations in its order; measured: bit-equal on lavapipe). Also what crosses the
 //! bus (the costs alone come back, in one round trip; the updates read nothing back), two keys
 //! kept apart, and the errors: a row never started, a detection out of range, a row twice in
-//! one update, an embedding length that changes, and a backend without rows. And StrongSORT
+//! one update, a new row far beyond the store, an embedding length that changes, and a backend
+//! without rows. And StrongSORT
 //! on the GPU backend, whose EMA embeddings live there: the CPU's tracks (ids equal, boxes
 //! within 1e-3 px) on a simulated crowd, also when the association is forced dense mid-run
 //! (the rows stay on the device until the tracker holds no track) and after a reset; its
@@ -208,6 +209,12 @@ fn keys_are_kept_apart_and_bad_calls_are_errors_on_both_sides() {
         "gpu blend of a new row",
     );
     invalid(ha.update(&[(5, 0)], &[], 0.9), "host blend of a new row");
+    // A new row far beyond the store (rows 2 and 3 would be left unstarted; u32::MAX would
+    // ask for a store of 2^32 rows).
+    for far in [4, u32::MAX] {
+        invalid(g.rows_update(&a, &[], &[(far, 0)], 0.9), "gpu far row");
+        invalid(ha.update(&[], &[(far, 0)], 0.9), "host far row");
+    }
     // Another embedding length once rows exist; ragged embeddings; an input out of range.
     invalid(g.rows_frame(&a, &[0.5; 12], 12, &[0]), "gpu dim");
     invalid(ha.frame(&[0.5; 12], 12, &[0]), "host dim");

@@ -50,9 +50,9 @@ pub(crate) fn check_frame(feats: &[f32], dim: usize, order: &[u32]) -> Result<us
     Ok(order.len())
 }
 
-/// Checks that every pair names a detection below `n_dets` (and, with `distinct`, that no row
-/// id repeats); returns the largest row id plus one.
-pub(crate) fn check_pairs(pairs: &[RowPair], n_dets: usize, distinct: bool) -> Result<usize> {
+/// Checks that every pair names a detection below `n_dets`; returns the largest row id plus
+/// one.
+pub(crate) fn check_pairs(pairs: &[RowPair], n_dets: usize) -> Result<usize> {
     let mut end = 0usize;
     for &(r, d) in pairs {
         if d as usize >= n_dets {
@@ -62,15 +62,36 @@ pub(crate) fn check_pairs(pairs: &[RowPair], n_dets: usize, distinct: bool) -> R
         }
         end = end.max(r as usize + 1);
     }
-    if distinct {
-        let mut seen = vec![false; end];
-        for &(r, _) in pairs {
-            if std::mem::replace(&mut seen[r as usize], true) {
-                return Err(Error::Invalid(format!("appearance rows: row {r} twice")));
-            }
-        }
-    }
     Ok(end)
+}
+
+/// Checks an update of a store holding `started` rows against `n_dets` detections: every
+/// detection in range, no row id twice, every blended row started, and the store grown by at
+/// most the rows the update starts (so that a row id cannot ask for an unbounded store);
+/// returns the rows started after it.
+pub(crate) fn check_update(
+    (blend, init): (&[RowPair], &[RowPair]),
+    n_dets: usize,
+    started: usize,
+) -> Result<usize> {
+    check_started(check_pairs(blend, n_dets)?, started)?;
+    let end = check_pairs(init, n_dets)?;
+    if end > started + init.len() {
+        return Err(Error::Invalid(format!(
+            "appearance rows: row {} would leave rows unstarted ({started} started, {} new)",
+            end - 1,
+            init.len()
+        )));
+    }
+    let mut ids: Vec<u32> = blend.iter().chain(init).map(|p| p.0).collect();
+    ids.sort_unstable();
+    if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
+        return Err(Error::Invalid(format!(
+            "appearance rows: row {} twice",
+            w[0]
+        )));
+    }
+    Ok(started.max(end))
 }
 
 /// Checks that a frame's embedding length `dim` is the rows' (`have`) once `started` rows
@@ -82,15 +103,6 @@ pub(crate) fn check_dim(dim: usize, have: usize, started: usize) -> Result<()> {
         )));
     }
     Ok(())
-}
-
-/// One past the largest row id of `blend` (0 when empty): the rows it needs started.
-pub(crate) fn blended_end(blend: &[RowPair]) -> usize {
-    blend
-        .iter()
-        .map(|&(r, _)| r as usize + 1)
-        .max()
-        .unwrap_or(0)
 }
 
 /// Checks that the row ids below `end` lie within the `started` rows a store holds.
@@ -144,7 +156,7 @@ impl HostRows {
     /// `1 - row . detection` for each pair, into `out`; every row id must have been started
     /// ([`HostRows::update`]).
     pub fn costs(&self, pairs: &[RowPair], out: &mut Vec<f32>) -> Result<()> {
-        let end = check_pairs(pairs, self.feats.len() / self.dim.max(1), false)?;
+        let end = check_pairs(pairs, self.feats.len() / self.dim.max(1))?;
         check_started(end, self.started())?;
         let dim = self.dim;
         out.clear();
@@ -160,12 +172,11 @@ impl HostRows {
 
     /// Blends each `blend` pair's detection into its row (EMA with `alpha`, then
     /// normalised) and sets each `init` pair's row to its detection normalised again; row
-    /// ids are distinct within and across the two lists.
+    /// ids are distinct within and across the two lists, blended rows started, and the store
+    /// grows by at most the rows `init` starts.
     pub fn update(&mut self, blend: &[RowPair], init: &[RowPair], alpha: f32) -> Result<()> {
         let n_dets = self.feats.len() / self.dim.max(1);
-        let both: Vec<RowPair> = blend.iter().chain(init).copied().collect();
-        let end = check_pairs(&both, n_dets, true)?;
-        check_started(blended_end(blend), self.started())?;
+        let end = check_update((blend, init), n_dets, self.started())?;
         let dim = self.dim;
         if self.rows.len() < end * dim {
             self.rows.resize(end * dim, 0.0);

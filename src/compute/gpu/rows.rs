@@ -12,7 +12,7 @@ use super::devbuf::{DevBuf, bind_group, check_binding, dispatch, submit_read, wr
 use crate::GpuError;
 use crate::Result;
 use crate::compute::rows::{
-    RowKey, RowPair, blended_end, check_dim, check_frame, check_pairs, check_started,
+    RowKey, RowPair, check_dim, check_frame, check_pairs, check_started, check_update,
 };
 
 /// The `Params` uniform of `rows.wgsl`.
@@ -177,7 +177,7 @@ impl RowStores {
         out.clear();
         let k = self.store(ctx, key);
         let st = &mut self.list[k];
-        let end = check_pairs(pairs, st.n_feats, false)?;
+        let end = check_pairs(pairs, st.n_feats)?;
         check_started(end, st.started)?;
         if pairs.is_empty() {
             return Ok(());
@@ -233,14 +233,12 @@ impl RowStores {
     ) -> Result<()> {
         let k = self.store(ctx, key);
         let st = &mut self.list[k];
-        let both: Vec<RowPair> = blend.iter().chain(init).copied().collect();
-        let end = check_pairs(&both, st.n_feats, true)?;
-        check_started(blended_end(blend), st.started)?;
-        if both.is_empty() {
+        let started = check_update((blend, init), st.n_feats, st.started)?;
+        if blend.is_empty() && init.is_empty() {
             return Ok(());
         }
+        let both: Vec<RowPair> = blend.iter().chain(init).copied().collect();
         let mut enc = ctx.device.create_command_encoder(&Default::default());
-        let started = st.started.max(end);
         let bytes = (started * st.dim * 4) as u64;
         check_binding(ctx, "appearance rows", bytes)?;
         st.rows.fit(ctx, bytes, Some(&mut enc))?;
