@@ -13,7 +13,8 @@
 //! within 1e-3 px) on a simulated crowd, also when the association is forced dense mid-run
 //! (the rows stay on the device until the tracker holds no track) and after a reset; its
 //! frames upload the embeddings and read back the candidates' costs, a dense run's do not; and
-//! embeddings of a new length mid-run start the rows afresh, as the host's galleries.
+//! embeddings of a new length mid-run start the rows afresh, as the host's galleries; in a
+//! stream group (whose row calls are not batched) the rows stay on the host.
 
 mod common;
 
@@ -22,7 +23,9 @@ use crowdsort::compute::{
     Backend, CpuBackend, GpuBackend, GpuOptions, HostRows, RowKey, RowPair, SharedBackend,
 };
 use crowdsort::synth::{CameraMotion, Simulator, SynthConfig, SynthFrame};
-use crowdsort::trackers::{AssociationMode, Detections, FrameInput, TrackOutput, TrackerKind};
+use crowdsort::trackers::{
+    AssociationMode, Detections, FrameInput, StreamGroup, TrackOutput, TrackerKind,
+};
 
 fn gpu(opts: &GpuOptions) -> Option<GpuBackend> {
     match GpuBackend::new(opts) {
@@ -375,4 +378,42 @@ fn a_new_embedding_length_starts_the_rows_afresh_as_on_the_cpu() {
     let (want, _) = strongsort(&SharedBackend::cpu(), &frames, auto, auto);
     let (got, _) = strongsort(&gpu, &frames, auto, auto);
     same_tracks("16-d from frame 6", &want, &got);
+}
+
+#[test]
+fn streams_of_a_group_keep_their_rows_on_the_host() {
+    let Some(g) = gpu(&GpuOptions::default()) else {
+        return;
+    };
+    let gpu = SharedBackend::new(Box::new(g));
+    let scenes: Vec<Vec<SynthFrame>> = (0..3).map(|_| scene(200, 6)).collect();
+    let mut group = StreamGroup::new(&gpu, scenes.len(), |b| {
+        crowdsort::trackers::build(TrackerKind::StrongSort, None, 30.0, b)
+    })
+    .expect("group");
+    gpu.take_transfer_counts();
+    let mut embed_bytes = 0u64;
+    for f in 0..6 {
+        let inputs: Vec<FrameInput<'_>> = scenes
+            .iter()
+            .map(|s| {
+                embed_bytes += s[f].embeddings.len() as u64 * 4;
+                FrameInput {
+                    frame: f as u32 + 1,
+                    detections: Detections {
+                        tlwh: &s[f].det_tlwh,
+                        scores: &s[f].det_scores,
+                        embeddings: Some(&s[f].embeddings[..]),
+                        embedding_dim: DIM,
+                    },
+                    warp: Some(s[f].warp),
+                }
+            })
+            .collect();
+        group.update(&inputs).expect("group update");
+    }
+    let c = gpu.take_transfer_counts().expect("counts");
+    // Predict, gates and update for all streams at once; no embedding went up.
+    assert!(c.readbacks <= 3 * 6, "{} round trips", c.readbacks);
+    assert!(c.up_bytes < embed_bytes, "{} bytes up", c.up_bytes);
 }

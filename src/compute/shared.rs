@@ -195,6 +195,12 @@ impl SharedBackend {
         }
     }
 
+    /// True when this handle's batchable calls meet the other streams' of a
+    /// [`crate::trackers::StreamGroup`].
+    pub fn is_grouped(&self) -> bool {
+        self.group.is_some()
+    }
+
     /// True when the backend in use now is the CPU reference.
     pub fn is_cpu(&self) -> bool {
         self.name() == "cpu"

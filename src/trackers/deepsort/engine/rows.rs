@@ -4,8 +4,9 @@
 //! embeddings once, reads back only its candidate pairs' cosine distances and blends the
 //! matched detections into their rows on the device. The placement is chosen whenever the
 //! tracker holds no track (at the start and after a reset): rows on the backend for an EMA
-//! gallery on such a backend unless the association is forced dense; DeepSORT's banks stay on
-//! the host. The tracks are the same either way: the kernels repeat the host's arithmetic
+//! gallery on such a backend unless the association is forced dense or the tracker is a stream
+//! of a `StreamGroup` (whose other calls meet in one round trip for all streams; the row calls
+//! are not batched yet); DeepSORT's banks stay on the host. The tracks are the same either way: the kernels repeat the host's arithmetic
 //! (`shaders/rows.wgsl`, bit-equal on lavapipe).
 
 use super::{Engine, NO_ROW};
@@ -85,8 +86,11 @@ impl Engine {
             self.rows = None;
             return Ok(());
         };
-        let on =
-            self.mode != AssociationMode::Dense && self.backend.call(|b| Ok(b.device_rows()))?;
+        // In a stream group each stream's row calls would be a round trip of its own (they are
+        // not batched at the rendezvous), more than the host's costs at a camera's crowd size.
+        let on = self.mode != AssociationMode::Dense
+            && !self.backend.is_grouped()
+            && self.backend.call(|b| Ok(b.device_rows()))?;
         match (on, self.rows.is_some()) {
             (true, false) => self.rows = Some(DeviceRows::new(alpha)),
             (false, true) => self.rows = None,
