@@ -129,7 +129,8 @@ impl RowStores {
         let n = check_frame(feats, dim, order)?;
         let k = self.store(ctx, key);
         let st = &mut self.list[k];
-        st.n_feats = n;
+        // Until this frame's embeddings are in, no pair can name a detection.
+        st.n_feats = 0;
         if n == 0 {
             return Ok(());
         }
@@ -163,6 +164,7 @@ impl RowStores {
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         dispatch(ctx, &mut enc, &self.gather, &group, n as u64)?;
         submit_read(ctx, enc, &mut self.staging, &[])?;
+        st.n_feats = n;
         Ok(())
     }
 
