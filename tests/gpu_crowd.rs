@@ -114,7 +114,8 @@ fn gpu_equals_cpu_on_a_simulated_crowd_of_10000() {
         assert!(rows > 10_000, "{}: only {rows} rows", kind.name());
         // A dense 10,000 x 10,000 IoU matrix alone would be 400 MB a frame, the covariances
         // 2.5 MB, and the appearance trackers' embeddings 2.5 MB each way: what comes back is
-        // means, pairs and gate factors (under 200 bytes a person).
+        // means, pairs, gate factors and StrongSORT's candidates' cosine distances (under 200
+        // bytes a person).
         let per_frame = t.down_bytes / u64::from(frames);
         assert!(
             per_frame < 2_000_000,
