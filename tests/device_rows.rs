@@ -205,6 +205,16 @@ fn keys_are_kept_apart_and_bad_calls_are_errors_on_both_sides() {
     invalid(hb.costs(&[(1, 0)], &mut out), "host unstarted");
     invalid(g.rows_costs(&a, &[(0, 4)], &mut out), "gpu detection");
     invalid(ha.costs(&[(0, 4)], &mut out), "host detection");
+    invalid(
+        g.rows_update(&a, &[(0, 4)], &[], 0.9),
+        "gpu blended detection",
+    );
+    invalid(ha.update(&[(0, 4)], &[], 0.9), "host blended detection");
+    invalid(
+        g.rows_update(&a, &[], &[(2, 4)], 0.9),
+        "gpu started detection",
+    );
+    invalid(ha.update(&[], &[(2, 4)], 0.9), "host started detection");
     invalid(g.rows_update(&a, &[(0, 0)], &[(0, 1)], 0.9), "gpu twice");
     invalid(ha.update(&[(0, 0)], &[(0, 1)], 0.9), "host twice");
     invalid(
