@@ -427,3 +427,41 @@ fn streams_of_a_group_keep_their_rows_on_the_host() {
     assert!(c.readbacks <= 3 * 6, "{} round trips", c.readbacks);
     assert!(c.up_bytes < embed_bytes, "{} bytes up", c.up_bytes);
 }
+
+#[test]
+fn pairs_beyond_one_binding_are_costed_in_blocks_and_rows_beyond_it_are_refused_by_name() {
+    let opts = GpuOptions {
+        max_storage_binding_bytes: Some(4096),
+        ..GpuOptions::default()
+    };
+    let Some(mut g) = gpu(&opts) else {
+        return;
+    };
+    // 8-d rows (32 bytes): 128 fit the binding, 512 pairs (8 bytes each) a block.
+    let (dim, n) = (8, 100);
+    let mut rng = Rng(11);
+    let (key, mut host) = (RowKey::new(), HostRows::new());
+    let feats = frame(&mut rng, n, dim);
+    let order: Vec<u32> = (0..n as u32).collect();
+    g.rows_frame(&key, &feats, dim, &order).unwrap();
+    host.frame(&feats, dim, &order).unwrap();
+    let init: Vec<RowPair> = (0..n as u32).map(|r| (r, (r * 7) % n as u32)).collect();
+    g.rows_update(&key, &[], &init, 0.9).unwrap();
+    host.update(&[], &init, 0.9).unwrap();
+    let pairs: Vec<RowPair> = (0..2000u32).map(|k| (k % 100, (k * 13) % 100)).collect();
+    g.take_transfer_counts();
+    let (mut got, mut want) = (Vec::new(), Vec::new());
+    g.rows_costs(&key, &pairs, &mut got).unwrap();
+    let t = g.take_transfer_counts().expect("counts");
+    host.costs(&pairs, &mut want).unwrap();
+    assert!(worst(&got, &want) <= 1e-6);
+    assert_eq!(t.readbacks, 4, "2,000 pairs in blocks of 512");
+    // 129 rows of 8 floats exceed the 4,096-byte binding: a typed error naming it.
+    let more: Vec<RowPair> = (100..129u32).map(|r| (r, 0)).collect();
+    match g.rows_update(&key, &[], &more, 0.9) {
+        Err(Error::Gpu(crowdsort::GpuError::Limits(m))) => {
+            assert!(m.contains("appearance rows"), "{m}")
+        }
+        other => panic!("{other:?}"),
+    }
+}

@@ -168,7 +168,8 @@ impl RowStores {
         Ok(())
     }
 
-    /// `1 - row . detection` of each pair, into `out` (one round trip; nothing without pairs).
+    /// `1 - row . detection` of each pair, into `out`: one round trip, or one per block of
+    /// pairs when they exceed one storage binding (nothing without pairs).
     pub fn costs(
         &mut self,
         ctx: &GpuContext,
@@ -178,14 +179,26 @@ impl RowStores {
     ) -> Result<()> {
         out.clear();
         let k = self.store(ctx, key);
-        let st = &mut self.list[k];
+        let st = &self.list[k];
         let end = check_pairs(pairs, st.n_feats)?;
         check_started(end, st.started)?;
-        if pairs.is_empty() {
-            return Ok(());
+        let block = (ctx.limits.max_storage_buffer_binding_size / 8).max(1) as usize;
+        for part in pairs.chunks(block) {
+            self.costs_block(ctx, k, part, out)?;
         }
+        Ok(())
+    }
+
+    /// The costs of `pairs` (within one binding) of store `k`, appended to `out`.
+    fn costs_block(
+        &mut self,
+        ctx: &GpuContext,
+        k: usize,
+        pairs: &[RowPair],
+        out: &mut Vec<f32>,
+    ) -> Result<()> {
+        let st = &mut self.list[k];
         let n = pairs.len() as u64;
-        check_binding(ctx, "appearance pairs", n * 8)?;
         st.pairs.fit(ctx, n * 8, None)?;
         st.out.fit(ctx, n * 4, None)?;
         write(
@@ -246,6 +259,7 @@ impl RowStores {
         st.rows.fit(ctx, bytes, Some(&mut enc))?;
         st.started = started;
         let n = both.len() as u64;
+        check_binding(ctx, "appearance pairs", n * 8)?;
         st.pairs.fit(ctx, n * 8, None)?;
         write(
             ctx,
