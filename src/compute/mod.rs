@@ -281,14 +281,14 @@ pub trait Backend {
     /// ([`HostRows::frame`]).
     fn rows_frame(&mut self, key: &RowKey, feats: &[f32], dim: usize, order: &[u32]) -> Result<()> {
         let _ = (key, feats, dim, order);
-        Err(no_rows(&self.name()))
+        Err(rows::no_rows(&self.name()))
     }
 
     /// `1 - row . detection` of each `(row, detection)` pair of `key`'s rows and the frame's
     /// detections ([`HostRows::costs`]).
     fn rows_costs(&mut self, key: &RowKey, pairs: &[RowPair], out: &mut Vec<f32>) -> Result<()> {
         let _ = (key, pairs, out);
-        Err(no_rows(&self.name()))
+        Err(rows::no_rows(&self.name()))
     }
 
     /// Blends the `blend` pairs' detections into their rows (EMA with `alpha`) and starts the
@@ -301,7 +301,7 @@ pub trait Backend {
         alpha: f32,
     ) -> Result<()> {
         let _ = (key, blend, init, alpha);
-        Err(no_rows(&self.name()))
+        Err(rows::no_rows(&self.name()))
     }
 
     /// StrongSORT EMA: for each `k`, gallery row `rows[k]` becomes
@@ -326,11 +326,6 @@ pub(crate) fn host_gates(
 ) {
     out.clear();
     out.extend(slots.iter().map(|&s| tracks.gate(s, only_position)));
-}
-
-/// The error of a `rows_*` call on a backend without appearance rows.
-fn no_rows(name: &str) -> Error {
-    Error::Invalid(format!("compute backend {name} keeps no appearance rows"))
 }
 
 /// Check that a batched call has one input per batch.

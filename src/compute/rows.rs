@@ -29,6 +29,11 @@ impl RowKey {
 /// `(row id, detection index)` pairs of the row calls.
 pub type RowPair = (u32, u32);
 
+/// The error of a `rows_*` call on a backend without appearance rows.
+pub(crate) fn no_rows(name: &str) -> Error {
+    Error::Invalid(format!("compute backend {name} keeps no appearance rows"))
+}
+
 /// Checks a frame's embeddings (none, or whole rows of `dim` > 0) and the input rows `order`
 /// names; returns the number of detections (`order.len()`).
 pub(crate) fn check_frame(feats: &[f32], dim: usize, order: &[u32]) -> Result<usize> {

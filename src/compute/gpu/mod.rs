@@ -197,22 +197,6 @@ impl GpuBackend {
 
     /// The resident states and the kernels they run, when the state is kept on the device
     /// and `n` tracks fit one binding.
-    /// The row stores (compiled on first use), or an error with the host-state option.
-    fn row_stores(&mut self) -> Result<(&GpuContext, &mut rows::RowStores)> {
-        if self.states.is_none() {
-            return Err(crate::Error::Invalid(
-                "appearance rows need the device-resident GPU backend (not host_state)".into(),
-            ));
-        }
-        if self.rows.is_none() {
-            self.rows = Some(rows::RowStores::new(&self.ctx)?);
-        }
-        match self.rows.as_mut() {
-            Some(r) => Ok((&self.ctx, r)),
-            None => unreachable!("built above"),
-        }
-    }
-
     fn resident(
         &mut self,
         n: usize,

@@ -7,6 +7,7 @@
 
 use std::sync::{Arc, Weak};
 
+use super::GpuBackend;
 use super::context::GpuContext;
 use super::devbuf::{DevBuf, bind_group, check_binding, dispatch, submit_read, write};
 use crate::GpuError;
@@ -296,5 +297,21 @@ impl RowStores {
         }
         submit_read(ctx, enc, &mut self.staging, &[])?;
         Ok(())
+    }
+}
+
+impl GpuBackend {
+    /// The row stores (compiled on first use), or an error with the host-state option.
+    pub(super) fn row_stores(&mut self) -> Result<(&GpuContext, &mut RowStores)> {
+        if self.states.is_none() {
+            return Err(crate::Error::Invalid(
+                "appearance rows need the device-resident GPU backend (not host_state)".into(),
+            ));
+        }
+        let rows = match self.rows.take() {
+            Some(r) => r,
+            None => RowStores::new(&self.ctx)?,
+        };
+        Ok((&self.ctx, self.rows.insert(rows)))
     }
 }

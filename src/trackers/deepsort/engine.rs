@@ -24,7 +24,7 @@
 //! warp of each track (StrongSORT, a 3x3 transform per track), gating thresholds and the
 //! motion blend on the returned matrices, the assignment and the life cycle.
 
-use super::appearance::{appearance_cost, rows};
+use super::appearance::appearance_cost;
 use super::sparse::SparseFrame;
 use crate::Result;
 use crate::appearance::{Gallery, GalleryKind};
@@ -220,11 +220,6 @@ impl Engine {
         let new_rows = timed(Phase::Update, || {
             self.rows_update(&assoc.matches, &assoc.unmatched_detections)
         })?;
-        let mut new_feats = std::mem::take(&mut self.scratch[1]);
-        if self.rows.is_none() {
-            let unmatched = assoc.unmatched_detections.iter().copied();
-            self.gathered(&dets, unmatched, &mut new_feats)?;
-        }
         let (frame, p) = (self.frame, &self.params);
         for &(k, d) in &assoc.matches {
             let t = &mut self.tracks[k];
@@ -236,28 +231,8 @@ impl Engine {
             life.miss(frame);
             life.expire(frame, p.max_age);
         }
-        let mut feats = rows(&new_feats, dets.dim);
-        for (i, &d) in assoc.unmatched_detections.iter().enumerate() {
-            let slot = self.batch.push(dets.tlwh[d]);
-            let (gallery, row) = match new_rows.get(i) {
-                Some(&row) => (Gallery::from_normalized(p.gallery, Vec::new()), row),
-                None => {
-                    let f = feats.next().unwrap_or_default().to_vec();
-                    (Gallery::from_normalized(p.gallery, f), NO_ROW)
-                }
-            };
-            self.tracks.push(Track {
-                id: self.next_id,
-                slot,
-                life: Lifecycle::new(frame, false),
-                score: dets.scores[d],
-                gallery,
-                row,
-            });
-            self.next_id += 1;
-        }
+        self.start_tracks(&dets, &assoc.unmatched_detections, &new_rows)?;
         self.scratch[0] = dets.features;
-        self.scratch[1] = new_feats;
         self.remove_deleted();
         Ok(self
             .tracks

@@ -1,19 +1,21 @@
 //! The detection side of a DeepSORT-family frame: the detections the official app passes to
 //! its tracker (score and height filters, in its non-maximum suppression order) with their
-//! embeddings L2-normalised, and the galleries' update with the matched embeddings (appended
-//! to DeepSORT's bank, or blended into StrongSORT's EMA embedding). On the sparse path the
+//! embeddings L2-normalised, the galleries' update with the matched embeddings (appended to
+//! DeepSORT's bank, or blended into StrongSORT's EMA embedding), and the new tracks started
+//! from the unmatched detections. On the sparse path the
 //! appearance costs are computed on the host, so the normalisation and the EMA run there too,
 //! row by row into each gallery (a crowd's galleries over the cores); with StrongSORT's rows on
 //! the backend (`super::rows`) the embeddings go there as they came and the host keeps none.
 
 use super::super::appearance::{ema_row, rows};
 use super::super::nms::nms_order;
-use super::{Engine, FrameDets, Track};
-use crate::appearance::GalleryKind;
+use super::{Engine, FrameDets, NO_ROW, Track};
+use crate::appearance::{Gallery, GalleryKind};
 use crate::association::cost::l2_normalize;
 use crate::association::sparse::StageCost;
 use crate::compute::{Backend, CpuBackend};
 use crate::trackers::FrameInput;
+use crate::trackers::lifecycle::Lifecycle;
 use crate::{Error, Result};
 
 /// Matched tracks below which the sparse path's gallery updates stay on the calling thread.
@@ -98,6 +100,44 @@ impl Engine {
             out.extend_from_slice(&dets.features[d * dets.dim..(d + 1) * dets.dim]);
         }
         self.appearance_call(dets.sparse, |b| b.l2_normalize(out, dets.dim))
+    }
+
+    /// Starts a tentative track per unmatched detection `unmatched[i]`, with the backend's row
+    /// `new_rows[i]` when the rows are there, else a gallery of its embedding (normalised
+    /// again).
+    pub(super) fn start_tracks(
+        &mut self,
+        dets: &FrameDets,
+        unmatched: &[usize],
+        new_rows: &[u32],
+    ) -> Result<()> {
+        let mut new_feats = std::mem::take(&mut self.scratch[1]);
+        if self.rows.is_none() {
+            self.gathered(dets, unmatched.iter().copied(), &mut new_feats)?;
+        }
+        let (frame, kind) = (self.frame, self.params.gallery);
+        let mut feats = rows(&new_feats, dets.dim);
+        for (i, &d) in unmatched.iter().enumerate() {
+            let slot = self.batch.push(dets.tlwh[d]);
+            let (gallery, row) = match new_rows.get(i) {
+                Some(&row) => (Gallery::from_normalized(kind, Vec::new()), row),
+                None => {
+                    let f = feats.next().unwrap_or_default().to_vec();
+                    (Gallery::from_normalized(kind, f), NO_ROW)
+                }
+            };
+            self.tracks.push(Track {
+                id: self.next_id,
+                slot,
+                life: Lifecycle::new(frame, false),
+                score: dets.scores[d],
+                gallery,
+                row,
+            });
+            self.next_id += 1;
+        }
+        self.scratch[1] = new_feats;
+        Ok(())
     }
 
     /// Adds the matched detections' embeddings to their tracks' galleries: appended to the
