@@ -17,7 +17,7 @@
 
 use super::appearance::ema_row;
 use super::engine::{EngineParams, FrameDets, INFTY_COST, NO_ROW, Track};
-use crate::Result;
+use crate::{Error, Result};
 use crate::appearance::GalleryKind;
 use crate::association::cost::{dot, fused_motion, gated, within_gate};
 use crate::association::sparse::{Entry, SparseCosts};
@@ -141,6 +141,13 @@ impl SparseFrame {
             .collect();
         let mut costs = Vec::with_capacity(pairs.len());
         app(&pairs, &mut costs)?;
+        if costs.len() != pairs.len() {
+            return Err(Error::Invalid(format!(
+                "appearance rows: {} costs for {} pairs",
+                costs.len(),
+                pairs.len()
+            )));
+        }
         let mut costs = costs.into_iter();
         let limit = f64::from(p.max_cosine_distance);
         let entries = within
