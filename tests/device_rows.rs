@@ -14,17 +14,9 @@
 mod common;
 
 use crowdsort::Error;
-use crowdsort::compute::{Backend, CpuBackend, GpuBackend, GpuOptions, HostRows, RowKey, RowPair};
+use crowdsort::compute::{Backend, CpuBackend, GpuOptions, HostRows, RowKey, RowPair};
 
-fn gpu(opts: &GpuOptions) -> Option<GpuBackend> {
-    match GpuBackend::new(opts) {
-        Ok(g) => Some(g),
-        Err(e) => {
-            common::skip(&format!("no Vulkan adapter ({e})"));
-            None
-        }
-    }
-}
+use common::gpu_with as gpu;
 
 /// splitmix64.
 struct Rng(u64);

@@ -8,21 +8,13 @@
 
 mod common;
 
-use crowdsort::compute::{GpuBackend, GpuOptions, SharedBackend};
+use crowdsort::compute::{GpuOptions, SharedBackend};
 use crowdsort::synth::{CameraMotion, Simulator, SynthConfig, SynthFrame};
 use crowdsort::trackers::{
     AssociationMode, Detections, FrameInput, StreamGroup, TrackOutput, TrackerKind,
 };
 
-fn gpu(opts: &GpuOptions) -> Option<GpuBackend> {
-    match GpuBackend::new(opts) {
-        Ok(g) => Some(g),
-        Err(e) => {
-            common::skip(&format!("no Vulkan adapter ({e})"));
-            None
-        }
-    }
-}
+use common::gpu_with as gpu;
 
 const DIM: usize = 32;
 

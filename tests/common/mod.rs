@@ -74,3 +74,15 @@ pub fn ok(o: &Output) -> String {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
+
+/// The Vulkan backend opened with `opts`, or `None` after `SKIPPED: no Vulkan adapter` (a
+/// failure with `CROWDSORT_STRICT=1`).
+pub fn gpu_with(opts: &crowdsort::compute::GpuOptions) -> Option<crowdsort::compute::GpuBackend> {
+    match crowdsort::compute::GpuBackend::new(opts) {
+        Ok(g) => Some(g),
+        Err(e) => {
+            skip(&format!("no Vulkan adapter ({e})"));
+            None
+        }
+    }
+}

@@ -17,13 +17,13 @@
 
 use super::appearance::ema_row;
 use super::engine::{EngineParams, FrameDets, INFTY_COST, NO_ROW, Track};
-use crate::{Error, Result};
 use crate::appearance::GalleryKind;
 use crate::association::cost::{dot, fused_motion, gated, within_gate};
 use crate::association::sparse::{Entry, SparseCosts};
 use crate::compute::RowPair;
 use crate::geometry::{BoxGrid, iou, tlwh_to_xyxy};
 use crate::motion::{CHI2INV95, Gate, TrackBatch};
+use crate::{Error, Result};
 
 /// Rows (tracks) of a stage below which its costs are computed on the calling thread: a
 /// thread costs about as much as a few hundred tracks' candidate costs.
