@@ -10,6 +10,7 @@
 
 use std::sync::Arc;
 
+use super::check_distinct;
 use crate::association::cost::{dot, ema_blend, l2_normalize};
 use crate::{Error, Result};
 
@@ -88,14 +89,10 @@ pub(crate) fn check_update(
             init.len()
         )));
     }
-    let mut ids: Vec<u32> = blend.iter().chain(init).map(|p| p.0).collect();
-    ids.sort_unstable();
-    if let Some(w) = ids.windows(2).find(|w| w[0] == w[1]) {
-        return Err(Error::Invalid(format!(
-            "appearance rows: row {} twice",
-            w[0]
-        )));
-    }
+    // Every id is now below `started + init.len()`, so the check's bitmap is bounded by the
+    // store and the update, never by a bad id.
+    let ids = blend.iter().chain(init).map(|p| p.0 as usize);
+    check_distinct(ids, started + init.len(), "appearance rows: row")?;
     Ok(started.max(end))
 }
 
