@@ -175,11 +175,9 @@ impl Engine {
                 .iter()
                 .filter(|t| t.life.frames_since_update(self.frame) > 0)
                 .count(),
-            samples: self
-                .tracks
-                .iter()
-                .map(|t| t.gallery.len().max(usize::from(t.row != NO_ROW)))
-                .sum(),
+            // A track whose row is on the backend keeps a one-entry placeholder gallery, so
+            // it counts its one embedding too.
+            samples: self.tracks.iter().map(|t| t.gallery.len()).sum(),
         }
     }
 
