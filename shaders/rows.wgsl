@@ -6,10 +6,14 @@
 //   L2-normalised as `association::cost::l2_normalize`;
 // * `costs`: per candidate pair `(row, det)`, `1 - rows[row] . feats[det]`, the dot in the
 //   order of `association::cost::dot` (as `cosine.wgsl`);
+// * `min_costs`: per span query `(row, count, det)`, the smallest of those costs over rows
+//   `row .. row + count`, from +inf with `<` (a DeepSORT bank's distance);
 // * `blend`: per matched pair, `rows[row] = alpha * rows[row] + (1 - alpha) * feats[det]`,
 //   then normalised (`association::cost::ema_blend`);
 // * `init`: per new track, `rows[row] = feats[det]`, then normalised again (the official
 //   track normalises the feature it keeps).
+// Each dispatch covers the pairs `base .. base + n` of `pairs` and `out` on one page of rows
+// (`rows` bound to it, the row ids page-local).
 // requires: norm_common.wgsl
 
 struct Params {
@@ -75,7 +79,23 @@ fn costs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups)
     let t = thread(gid, nwg);
     if (t < params.n) {
         let p = 2u * (params.base + t);
-        out[t] = 1.0 - dot_pair(pairs[p], pairs[p + 1u]);
+        out[params.base + t] = 1.0 - dot_pair(pairs[p], pairs[p + 1u]);
+    }
+}
+
+@compute @workgroup_size(64)
+fn min_costs(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let t = thread(gid, nwg);
+    if (t < params.n) {
+        let p = 3u * (params.base + t);
+        var m = bitcast<f32>(0x7f800000u);
+        for (var k = 0u; k < pairs[p + 1u]; k++) {
+            let v = 1.0 - dot_pair(pairs[p] + k, pairs[p + 2u]);
+            if (v < m) {
+                m = v;
+            }
+        }
+        out[params.base + t] = m;
     }
 }
 

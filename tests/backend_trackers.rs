@@ -146,6 +146,8 @@ impl FailAfter {
     }
 }
 
+impl crowdsort::compute::RowBackend for FailAfter {}
+
 impl Backend for FailAfter {
     fn name(&self) -> String {
         "fail-after".to_string()

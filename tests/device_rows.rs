@@ -8,54 +8,21 @@
 //! bus (the costs alone come back, in one round trip; the updates read nothing back), two keys
 //! kept apart, and the errors: a row never started, a detection out of range, a row twice in
 //! one update, a new row far beyond the store, an embedding length that changes, and a backend
-//! without rows; pairs beyond one storage binding costed in blocks, rows beyond it refused by
-//! name. StrongSORT with these rows: `tests/device_rows_trackers.rs`.
+//! without rows. DeepSORT's banks as spans of rows written as rings, their span queries (the
+//! smallest cost over a bank's filled rows) against the reference over many frames, and their
+//! errors (a query out of its span or on unstarted rows). Rows over several buffers, pairs in
+//! blocks and several keys in one call: `tests/device_rows_blocks.rs`; StrongSORT and DeepSORT
+//! with these rows: `tests/device_rows_trackers.rs`.
 
 mod common;
 
 use crowdsort::Error;
-use crowdsort::compute::{Backend, CpuBackend, GpuOptions, HostRows, RowKey, RowPair};
+use crowdsort::compute::{
+    Backend, CpuBackend, GpuOptions, HostRows, RowBackend, RowKey, RowPair, RowSpan,
+};
 
 use common::gpu_with as gpu;
-
-/// splitmix64.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let z = (self.0 ^ (self.0 >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        let z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    fn f(&mut self) -> f32 {
-        (self.next() >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0
-    }
-    fn below(&mut self, n: usize) -> usize {
-        (self.next() % n.max(1) as u64) as usize
-    }
-}
-
-/// One frame's embeddings: `n` rows, some scaled far from unit length, one all zeros.
-fn frame(rng: &mut Rng, n: usize, dim: usize) -> Vec<f32> {
-    let mut f: Vec<f32> = (0..n * dim).map(|_| rng.f()).collect();
-    for (k, row) in f.chunks_exact_mut(dim).enumerate() {
-        match k % 13 {
-            3 => row.iter_mut().for_each(|v| *v *= 1e3),
-            7 => row.fill(0.0),
-            _ => {}
-        }
-    }
-    f
-}
-
-fn worst(a: &[f32], b: &[f32]) -> f32 {
-    assert_eq!(a.len(), b.len(), "number of costs");
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f32::max)
-}
+use common::rows::{Rng, frame, worst};
 
 #[test]
 fn device_rows_equal_the_host_reference_over_many_frames() {
@@ -150,6 +117,82 @@ fn device_rows_equal_the_host_reference_over_many_frames() {
     }
 }
 
+/// DeepSORT's banks as rings of `span` rows: each live bank keeps how many embeddings were
+/// written to it; a match writes the next ring row, a new track starts a freed bank or a new
+/// one; every frame each bank's filled rows are queried against a few detections (one query
+/// over a part of the ring, too) and compared with the reference.
+#[test]
+fn device_banks_equal_the_host_reference_over_many_frames() {
+    let Some(mut g) = gpu(&GpuOptions::default()) else {
+        return;
+    };
+    for (dim, span, people, frames) in [(7, 3, 40, 14), (16, 5, 300, 10), (128, 20, 1500, 8)] {
+        let mut rng = Rng(100 + dim as u64);
+        let (key, mut host) = (RowKey::banks(span), HostRows::banks(span));
+        // Live banks with the embeddings written to each, and the banks freed for reuse.
+        let (mut live, mut free, mut next) = (Vec::<(u32, u32)>::new(), Vec::<u32>::new(), 0u32);
+        let (mut max_diff, mut queries) = (0f32, 0usize);
+        for f in 0..frames {
+            let n = people - rng.below(people / 4);
+            let feats = frame(&mut rng, n, dim);
+            let order: Vec<u32> = (0..n as u32).rev().collect();
+            g.rows_frame(&key, &feats, dim, &order).unwrap();
+            host.frame(&feats, dim, &order).unwrap();
+            let s = span as u32;
+            let spans: Vec<RowSpan> = live
+                .iter()
+                .flat_map(|&(b, w)| {
+                    let filled = w.min(s);
+                    let d = (b as usize * 5 + f) % n;
+                    [
+                        (b * s, filled, d as u32),
+                        (b * s + filled / 2, filled - filled / 2, 0),
+                    ]
+                })
+                .collect();
+            let (mut got, mut want) = (Vec::new(), Vec::new());
+            g.take_transfer_counts();
+            g.rows_min_costs(&key, &spans, &mut got).unwrap();
+            let t = g.take_transfer_counts().expect("counts");
+            host.min_costs(&spans, &mut want).unwrap();
+            if !spans.is_empty() {
+                assert_eq!((t.readbacks, t.down_bytes), (1, spans.len() as u64 * 4));
+            }
+            max_diff = max_diff.max(worst(&got, &want));
+            queries += spans.len();
+            // Four fifths of the banks matched (the next ring row written), a tenth removed,
+            // then new banks.
+            let mut init = Vec::new();
+            for (i, (b, w)) in live.iter_mut().enumerate() {
+                if i % 5 != 4 {
+                    init.push((*b * s + *w % s, ((i * 13 + f) % n) as u32));
+                    *w += 1;
+                }
+            }
+            for k in 0..(people / 6).max(1) {
+                let b = free.pop().unwrap_or_else(|| {
+                    next += 1;
+                    next - 1
+                });
+                init.push((b * s, ((k * 17 + 3 * f) % n) as u32));
+                live.push((b, 1));
+            }
+            g.rows_update(&key, &[], &init, 0.9).unwrap();
+            host.update(&[], &init, 0.9).unwrap();
+            let gone = |b: u32| b % 10 == f as u32 % 10;
+            free.extend(live.iter().map(|l| l.0).filter(|&b| gone(b)));
+            live.retain(|l| !gone(l.0));
+        }
+        println!(
+            "dim {dim}, banks of {span}: {next} banks, {queries} queries, max difference {max_diff:e}"
+        );
+        assert!(
+            max_diff <= 1e-6,
+            "dim {dim}: device bank costs differ by {max_diff}"
+        );
+    }
+}
+
 #[test]
 fn keys_are_kept_apart_and_bad_calls_are_errors_on_both_sides() {
     let Some(mut g) = gpu(&GpuOptions::default()) else {
@@ -209,6 +252,27 @@ fn keys_are_kept_apart_and_bad_calls_are_errors_on_both_sides() {
         invalid(g.rows_update(&a, &[], &[(far, 0)], 0.9), "gpu far row");
         invalid(ha.update(&[], &[(far, 0)], 0.9), "host far row");
     }
+    // Span queries: out of their span, on unstarted rows, a detection out of range; banks
+    // grow by at most a span per new row.
+    let (c, mut hc) = (RowKey::banks(4), HostRows::banks(4));
+    g.rows_frame(&c, &fa, 8, &all).unwrap();
+    hc.frame(&fa, 8, &all).unwrap();
+    g.rows_update(&c, &[], &[(4, 0), (1, 2)], 0.9).unwrap();
+    hc.update(&[], &[(4, 0), (1, 2)], 0.9).unwrap();
+    let (mut got, mut want) = (Vec::new(), Vec::new());
+    let ok = [(0, 4, 1), (4, 1, 0), (5, 3, 3), (6, 0, 2)];
+    g.rows_min_costs(&c, &ok, &mut got).unwrap();
+    hc.min_costs(&ok, &mut want).unwrap();
+    assert_eq!(got, want);
+    assert_eq!(got[3], f32::INFINITY, "no rows: no distance");
+    for bad in [(3, 2, 0), (8, 1, 0), (8, 0, 0), (0, 1, 4)] {
+        invalid(g.rows_min_costs(&c, &[bad], &mut out), "gpu span");
+        invalid(hc.min_costs(&[bad], &mut out), "host span");
+    }
+    invalid(g.rows_update(&c, &[], &[(12, 0)], 0.9), "gpu far bank");
+    invalid(hc.update(&[], &[(12, 0)], 0.9), "host far bank");
+    g.rows_update(&c, &[], &[(11, 0)], 0.9).unwrap();
+    hc.update(&[], &[(11, 0)], 0.9).unwrap();
     // Another embedding length once rows exist; ragged embeddings; an input out of range.
     invalid(g.rows_frame(&a, &[0.5; 12], 12, &[0]), "gpu dim");
     invalid(ha.frame(&[0.5; 12], 12, &[0]), "host dim");
@@ -232,43 +296,5 @@ fn keys_are_kept_apart_and_bad_calls_are_errors_on_both_sides() {
     if let Some(mut h) = gpu(&host_state) {
         assert!(!h.device_rows());
         assert!(h.rows_frame(&a, &fa, 8, &all).is_err());
-    }
-}
-
-#[test]
-fn pairs_beyond_one_binding_are_costed_in_blocks_and_rows_beyond_it_are_refused_by_name() {
-    let opts = GpuOptions {
-        max_storage_binding_bytes: Some(4096),
-        ..GpuOptions::default()
-    };
-    let Some(mut g) = gpu(&opts) else {
-        return;
-    };
-    // 8-d rows (32 bytes): 128 fit the binding, 512 pairs (8 bytes each) a block.
-    let (dim, n) = (8, 100);
-    let mut rng = Rng(11);
-    let (key, mut host) = (RowKey::new(), HostRows::new());
-    let feats = frame(&mut rng, n, dim);
-    let order: Vec<u32> = (0..n as u32).collect();
-    g.rows_frame(&key, &feats, dim, &order).unwrap();
-    host.frame(&feats, dim, &order).unwrap();
-    let init: Vec<RowPair> = (0..n as u32).map(|r| (r, (r * 7) % n as u32)).collect();
-    g.rows_update(&key, &[], &init, 0.9).unwrap();
-    host.update(&[], &init, 0.9).unwrap();
-    let pairs: Vec<RowPair> = (0..2000u32).map(|k| (k % 100, (k * 13) % 100)).collect();
-    g.take_transfer_counts();
-    let (mut got, mut want) = (Vec::new(), Vec::new());
-    g.rows_costs(&key, &pairs, &mut got).unwrap();
-    let t = g.take_transfer_counts().expect("counts");
-    host.costs(&pairs, &mut want).unwrap();
-    assert!(worst(&got, &want) <= 1e-6);
-    assert_eq!(t.readbacks, 4, "2,000 pairs in blocks of 512");
-    // 129 rows of 8 floats exceed the 4,096-byte binding: a typed error naming it.
-    let more: Vec<RowPair> = (100..129u32).map(|r| (r, 0)).collect();
-    match g.rows_update(&key, &[], &more, 0.9) {
-        Err(Error::Gpu(crowdsort::GpuError::Limits(m))) => {
-            assert!(m.contains("appearance rows"), "{m}")
-        }
-        other => panic!("{other:?}"),
     }
 }

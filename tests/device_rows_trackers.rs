@@ -1,10 +1,13 @@
-//! StrongSORT on the GPU backend, whose EMA embeddings live there (`compute::rows`, tested
-//! against their CPU reference in `tests/device_rows.rs`): the CPU's tracks (ids equal, boxes
-//! within 1e-3 px) on a simulated crowd, also when the association is forced dense mid-run
-//! (the rows stay on the device until the tracker holds no track) and after a reset; its
-//! frames upload the embeddings and read back the candidates' costs, a dense run's do not;
-//! embeddings of a new length mid-run start the rows afresh, as the host's galleries; in a
-//! stream group (whose row calls are not batched) the rows stay on the host.
+//! StrongSORT and DeepSORT on the GPU backend, whose galleries live there (`compute::rows`:
+//! StrongSORT's EMA embeddings, DeepSORT's banks as rings of rows; tested against their CPU
+//! reference in `tests/device_rows.rs`): the CPU's tracks (ids equal, boxes within 1e-3 px) on
+//! a simulated crowd, also when the association is forced dense mid-run (the rows stay on the
+//! device until the tracker holds no track) and after a reset, with banks small enough to wrap
+//! and the default one; their frames upload the embeddings and read back the candidates'
+//! costs once (a cascade's levels share one call), a dense run's do not; embeddings of a new
+//! length mid-run start the rows afresh, as the host's galleries; the streams of a group meet
+//! for their row calls (the appearance costs of three streams in one round trip) and track as
+//! each alone on the CPU.
 
 mod common;
 
@@ -51,17 +54,24 @@ fn same_tracks(what: &str, a: &[Vec<TrackOutput>], b: &[Vec<TrackOutput>]) {
     }
 }
 
-/// StrongSORT's outputs over `frames` (twice, with a reset between), switched to `switch`
+/// The trackers with their galleries on the device: StrongSORT, DeepSORT with a bank of 3
+/// (its rings wrap within the scene) and DeepSORT as configured by default (a bank of 100).
+const TRACKERS: [(TrackerKind, Option<&str>); 3] = [
+    (TrackerKind::StrongSort, None),
+    (TrackerKind::DeepSort, Some("nn_budget = 3")),
+    (TrackerKind::DeepSort, None),
+];
+
+/// A tracker's outputs over `frames` (twice, with a reset between), switched to `switch`
 /// after the third frame of each pass, and the up bytes and read-backs of each pass's
 /// frames.
-fn strongsort(
+fn run(
+    (kind, toml): (TrackerKind, Option<&str>),
     backend: &SharedBackend,
     frames: &[SynthFrame],
-    mode: AssociationMode,
-    switch: AssociationMode,
+    (mode, switch): (AssociationMode, AssociationMode),
 ) -> (Vec<Vec<TrackOutput>>, Vec<(u64, u64)>) {
-    let mut t =
-        crowdsort::trackers::build(TrackerKind::StrongSort, None, 30.0, backend).expect("tracker");
+    let mut t = crowdsort::trackers::build(kind, toml, 30.0, backend).expect("tracker");
     let (mut out, mut traffic) = (Vec::new(), Vec::new());
     for _pass in 0..2 {
         t.reset();
@@ -81,7 +91,21 @@ fn strongsort(
                 },
                 warp: Some(f.warp),
             };
-            out.push(t.update(&input).expect("update"));
+            let mut rows = t.update(&input).expect("update");
+            // The state's size rides along as a last row: the galleries' embeddings count
+            // the same on the host and on the device.
+            let size = t.state_size();
+            rows.push(TrackOutput {
+                id: u64::MAX,
+                tlwh: [
+                    size.tracks as f32,
+                    size.lost as f32,
+                    size.samples as f32,
+                    0.0,
+                ],
+                score: 0.0,
+            });
+            out.push(rows);
         }
         let c = backend.take_transfer_counts().unwrap_or_default();
         traffic.push((c.up_bytes, c.readbacks));
@@ -90,7 +114,7 @@ fn strongsort(
 }
 
 #[test]
-fn strongsort_keeps_its_embeddings_on_the_gpu_and_tracks_as_on_the_cpu() {
+fn galleries_stay_on_the_gpu_and_the_tracks_are_the_cpus() {
     let Some(g) = gpu(&GpuOptions::default()) else {
         return;
     };
@@ -98,34 +122,32 @@ fn strongsort_keeps_its_embeddings_on_the_gpu_and_tracks_as_on_the_cpu() {
     let frames = scene(600, 12);
     let n = frames.len() as u64;
     let embed_bytes: u64 = frames.iter().map(|f| f.embeddings.len() as u64 * 4).sum();
-    let (want, _) = strongsort(
-        &SharedBackend::cpu(),
-        &frames,
-        AssociationMode::Auto,
-        AssociationMode::Auto,
-    );
+    let auto = (AssociationMode::Auto, AssociationMode::Auto);
     let cases = [
         (AssociationMode::Auto, AssociationMode::Auto, true),
         (AssociationMode::Sparse, AssociationMode::Dense, true),
         (AssociationMode::Dense, AssociationMode::Dense, false),
     ];
-    for (mode, switch, on_device) in cases {
-        let (got, traffic) = strongsort(&gpu, &frames, mode, switch);
-        let what = format!("{mode:?} then {switch:?}");
-        same_tracks(&what, &want, &got);
-        for (up, readbacks) in traffic {
-            if on_device {
-                // The embeddings went up; predict, gates and update came back each frame, and
-                // the candidates' costs each frame with tracks (the host path reads back 3 a
-                // frame, and moves no embedding).
-                assert!(up >= embed_bytes, "{what}: {up} bytes up");
-                assert!(
-                    readbacks > 3 * n && readbacks <= 4 * n,
-                    "{what}: {readbacks}"
-                );
-            } else {
-                // The dense gating and cosine kernels, several round trips a frame.
-                assert!(readbacks >= 6 * n, "{what}: {readbacks} round trips");
+    for tracker in TRACKERS {
+        let (want, _) = run(tracker, &SharedBackend::cpu(), &frames, auto);
+        for (mode, switch, on_device) in cases {
+            let (got, traffic) = run(tracker, &gpu, &frames, (mode, switch));
+            let what = format!("{tracker:?}: {mode:?} then {switch:?}");
+            same_tracks(&what, &want, &got);
+            for (up, readbacks) in traffic {
+                if on_device {
+                    // The embeddings went up; predict, gates and update came back each frame, and
+                    // the candidates' costs each frame with tracks (the host path reads back 3 a
+                    // frame, and moves no embedding).
+                    assert!(up >= embed_bytes, "{what}: {up} bytes up");
+                    assert!(
+                        readbacks > 3 * n && readbacks <= 4 * n,
+                        "{what}: {readbacks}"
+                    );
+                } else {
+                    // The dense gating and cosine kernels, several round trips a frame.
+                    assert!(readbacks >= 6 * n, "{what}: {readbacks} round trips");
+                }
             }
         }
     }
@@ -146,46 +168,77 @@ fn a_new_embedding_length_starts_the_rows_afresh_as_on_the_cpu() {
             .flat_map(|e| e[..16].iter().copied())
             .collect();
     }
-    let auto = AssociationMode::Auto;
-    let (want, _) = strongsort(&SharedBackend::cpu(), &frames, auto, auto);
-    let (got, _) = strongsort(&gpu, &frames, auto, auto);
-    same_tracks("16-d from frame 6", &want, &got);
+    let auto = (AssociationMode::Auto, AssociationMode::Auto);
+    // With a cosine gate above 1, a track whose bank has no embedding of the new length must
+    // still count as unmatchable by appearance (no distance at all), not as distance 1.
+    let wide = (
+        TrackerKind::DeepSort,
+        Some("nn_budget = 3\nmax_cosine_distance = 1.5"),
+    );
+    for tracker in TRACKERS.into_iter().chain([wide]) {
+        let (want, _) = run(tracker, &SharedBackend::cpu(), &frames, auto);
+        let (got, _) = run(tracker, &gpu, &frames, auto);
+        same_tracks(&format!("{tracker:?}: 16-d from frame 6"), &want, &got);
+    }
+}
+
+fn input(s: &[SynthFrame], f: usize) -> FrameInput<'_> {
+    FrameInput {
+        frame: f as u32 + 1,
+        detections: Detections {
+            tlwh: &s[f].det_tlwh,
+            scores: &s[f].det_scores,
+            embeddings: Some(&s[f].embeddings[..]),
+            embedding_dim: DIM,
+        },
+        warp: Some(s[f].warp),
+    }
 }
 
 #[test]
-fn streams_of_a_group_keep_their_rows_on_the_host() {
+fn streams_of_a_group_meet_for_their_rows_and_track_as_alone_on_the_cpu() {
     let Some(g) = gpu(&GpuOptions::default()) else {
         return;
     };
     let gpu = SharedBackend::new(Box::new(g));
-    let scenes: Vec<Vec<SynthFrame>> = (0..3).map(|_| scene(200, 6)).collect();
-    let mut group = StreamGroup::new(&gpu, scenes.len(), |b| {
-        crowdsort::trackers::build(TrackerKind::StrongSort, None, 30.0, b)
-    })
-    .expect("group");
-    gpu.take_transfer_counts();
-    let mut embed_bytes = 0u64;
-    for f in 0..6 {
-        let inputs: Vec<FrameInput<'_>> = scenes
+    let scenes: Vec<Vec<SynthFrame>> = (0..3).map(|k| scene(150 + 50 * k, 6)).collect();
+    for (kind, toml) in TRACKERS {
+        let mut group = StreamGroup::new(&gpu, scenes.len(), |b| {
+            crowdsort::trackers::build(kind, toml, 30.0, b)
+        })
+        .expect("group");
+        let cpu = SharedBackend::cpu();
+        let mut alone: Vec<_> = scenes
             .iter()
-            .map(|s| {
-                embed_bytes += s[f].embeddings.len() as u64 * 4;
-                FrameInput {
-                    frame: f as u32 + 1,
-                    detections: Detections {
-                        tlwh: &s[f].det_tlwh,
-                        scores: &s[f].det_scores,
-                        embeddings: Some(&s[f].embeddings[..]),
-                        embedding_dim: DIM,
-                    },
-                    warp: Some(s[f].warp),
-                }
-            })
+            .map(|_| crowdsort::trackers::build(kind, toml, 30.0, &cpu).expect("tracker"))
             .collect();
-        group.update(&inputs).expect("group update");
+        gpu.take_transfer_counts();
+        let mut embed_bytes = 0u64;
+        for f in 0..6 {
+            let inputs: Vec<FrameInput<'_>> = scenes.iter().map(|s| input(s, f)).collect();
+            embed_bytes += scenes
+                .iter()
+                .map(|s| s[f].embeddings.len() as u64 * 4)
+                .sum::<u64>();
+            let got = group.update(&inputs).expect("group update");
+            for (k, (t, i)) in alone.iter_mut().zip(&inputs).enumerate() {
+                let want = t.update(i).expect("update");
+                let what = format!("{kind:?} {toml:?} stream {k}");
+                same_tracks(&what, &[want], &got[k..k + 1]);
+            }
+        }
+        let c = gpu.take_transfer_counts().expect("counts");
+        // Predict, gates, the appearance costs and update for all streams at once, the
+        // embeddings up.
+        assert!(
+            c.readbacks <= 4 * 6,
+            "{kind:?}: {} round trips",
+            c.readbacks
+        );
+        assert!(
+            c.up_bytes >= embed_bytes,
+            "{kind:?}: {} bytes up",
+            c.up_bytes
+        );
     }
-    let c = gpu.take_transfer_counts().expect("counts");
-    // Predict, gates and update for all streams at once; no embedding went up.
-    assert!(c.readbacks <= 3 * 6, "{} round trips", c.readbacks);
-    assert!(c.up_bytes < embed_bytes, "{} bytes up", c.up_bytes);
 }

@@ -213,6 +213,8 @@ struct Meeting {
     panic_at: Option<usize>,
 }
 
+impl crowdsort::compute::RowBackend for Meeting {}
+
 impl Backend for Meeting {
     fn name(&self) -> String {
         "meeting test device".into()

@@ -2,7 +2,8 @@
 //!
 //! * [`GalleryKind::Bank`]: DeepSORT's `NearestNeighborDistanceMetric("cosine", ..., budget)`
 //!   (Wojke et al. 2017): the track keeps the last `budget` embeddings it was associated with,
-//!   and its distance to a detection is the smallest cosine distance to any of them.
+//!   and its distance to a detection is the smallest cosine distance to any of them. An
+//!   embedding of another length than the bank's starts the bank afresh.
 //! * [`GalleryKind::Ema`]: StrongSORT's EMA update (Du et al. 2023): one embedding,
 //!   `e = alpha * e + (1 - alpha) * new` followed by L2 normalisation.
 //!
@@ -64,6 +65,9 @@ impl Gallery {
     pub fn push_normalized(&mut self, new: Vec<f32>) {
         match self.kind {
             GalleryKind::Bank { budget } => {
+                if self.samples.front().is_some_and(|s| s.len() != new.len()) {
+                    self.samples.clear();
+                }
                 self.samples.push_back(new);
                 if let Some(b) = budget {
                     while self.samples.len() > b.max(1) {
@@ -85,7 +89,10 @@ impl Gallery {
     /// paths keep the same bits).
     pub fn push_normalized_row(&mut self, new: &[f32]) {
         match self.kind {
-            GalleryKind::Bank { budget: Some(b) } if self.samples.len() >= b.max(1) => {
+            GalleryKind::Bank { budget: Some(b) }
+                if self.samples.len() >= b.max(1)
+                    && self.samples.front().is_some_and(|s| s.len() == new.len()) =>
+            {
                 if let Some(mut oldest) = self.samples.pop_front() {
                     oldest.clear();
                     oldest.extend_from_slice(new);
@@ -161,6 +168,15 @@ mod tests {
             all.add(&[0.0, 1.0]);
         }
         assert_eq!(all.len(), 151);
+        // An embedding of a new length starts the bank afresh.
+        all.add(&[0.0, 1.0, 0.0]);
+        assert_eq!(all.len(), 1);
+        assert!(all.distance(&[0.0, 1.0, 0.0]).abs() < 1e-6);
+        assert_eq!(all.distance(&[0.0, 1.0]), f32::INFINITY);
+        let mut full = Gallery::new(GalleryKind::Bank { budget: Some(2) }, &[1.0, 0.0]);
+        full.add(&[0.0, 1.0]);
+        full.push_normalized_row(&[1.0, 0.0, 0.0]);
+        assert_eq!(full.len(), 1);
     }
 
     #[test]

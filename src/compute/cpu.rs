@@ -59,6 +59,9 @@ pub fn ema_update(gallery: &mut [f32], rows: &[usize], feats: &[f32], dim: usize
     }
 }
 
+/// The CPU reference keeps no appearance rows (the trackers keep their galleries).
+impl super::RowBackend for CpuBackend {}
+
 impl Backend for CpuBackend {
     fn name(&self) -> String {
         "cpu".to_string()

@@ -29,7 +29,7 @@ pub use cpu::{CpuBackend, cosine_min_bank, ema_update};
 pub use gpu::{GpuBackend, GpuOptions, TransferCounts, TransferTimes, device_label};
 pub use multi::MultiStream;
 pub(crate) use rendezvous::Rendezvous;
-pub use rows::{HostRows, RowKey, RowPair};
+pub use rows::{HostRows, RowBackend, RowCosts, RowFrame, RowKey, RowPair, RowSpan, RowUpdate};
 pub use shared::{BackendChoice, SharedBackend, open_backend};
 
 use crate::motion::{Gate, TrackBatch};
@@ -47,7 +47,7 @@ pub type UpdateInput<'a> = (&'a [(usize, usize)], &'a [[f32; 4]], &'a [f32]);
 /// Shapes follow the CPU reference functions: trailing partial embedding rows are ignored
 /// and `dim == 0` yields empty outputs. Index arguments are validated: an out-of-range
 /// or duplicated index is an [`Error::Invalid`] on every backend.
-pub trait Backend {
+pub trait Backend: RowBackend {
     /// `"cpu"`, or the GPU adapter's name.
     fn name(&self) -> String;
 
@@ -269,40 +269,6 @@ pub trait Backend {
 
     /// L2-normalise every `dim`-long row in place (zero rows unchanged).
     fn l2_normalize(&mut self, rows: &mut [f32], dim: usize) -> Result<()>;
-
-    /// Whether this backend keeps appearance rows between frames ([`rows`]): the
-    /// device-resident GPU backend. Elsewhere the `rows_*` calls are an [`Error::Invalid`].
-    fn device_rows(&self) -> bool {
-        false
-    }
-
-    /// Takes the frame's detections for the rows of `key`: detection `t` is the input
-    /// embedding `order[t]` of `feats` (`dim`-long rows), L2-normalised on the backend
-    /// ([`HostRows::frame`]).
-    fn rows_frame(&mut self, key: &RowKey, feats: &[f32], dim: usize, order: &[u32]) -> Result<()> {
-        let _ = (key, feats, dim, order);
-        Err(rows::no_rows(&self.name()))
-    }
-
-    /// `1 - row . detection` of each `(row, detection)` pair of `key`'s rows and the frame's
-    /// detections ([`HostRows::costs`]).
-    fn rows_costs(&mut self, key: &RowKey, pairs: &[RowPair], out: &mut Vec<f32>) -> Result<()> {
-        let _ = (key, pairs, out);
-        Err(rows::no_rows(&self.name()))
-    }
-
-    /// Blends the `blend` pairs' detections into their rows (EMA with `alpha`) and starts the
-    /// `init` pairs' rows ([`HostRows::update`]).
-    fn rows_update(
-        &mut self,
-        key: &RowKey,
-        blend: &[RowPair],
-        init: &[RowPair],
-        alpha: f32,
-    ) -> Result<()> {
-        let _ = (key, blend, init, alpha);
-        Err(rows::no_rows(&self.name()))
-    }
 
     /// StrongSORT EMA: for each `k`, gallery row `rows[k]` becomes
     /// `alpha * g + (1 - alpha) * feats[k]`, then L2-normalised. Rows must be distinct.

@@ -10,6 +10,12 @@
 //! appearance trackers' gated stages take the sparse path, whose gates are batched here, see
 //! [`crate::association::sparse::StageCost::Gated`]).
 //!
+//! The appearance rows' frames and updates give back nothing but their result, so a stream
+//! posts them without waiting ([`Rendezvous::post`]): they run before the next batch of
+//! waiting calls (the updates of the last frame before the frames of the next) or when the
+//! group's frame ends ([`Rendezvous::flush`], which hands each stream its error), so that
+//! they add no meeting of their own.
+//!
 //! Inputs travel by value (a [`TrackBatch`] is moved in and back, boxes are copied), so no
 //! borrow crosses a thread. A stream that finishes its frame ([`Rendezvous::finish`]) no
 //! longer counts; if the others are all waiting then, it runs their calls. The batched calls
@@ -18,9 +24,13 @@
 
 use std::sync::{Condvar, Mutex, MutexGuard, PoisonError};
 
-use super::{Backend, BoxPair, SharedBackend, UpdateInput};
+use super::{Backend, BoxPair, RowKey, SharedBackend, UpdateInput};
 use crate::motion::{Gate, TrackBatch};
 use crate::{Error, Result};
+
+mod rows;
+
+pub(crate) use rows::{OwnedCosts, Posted};
 
 /// A call waiting for the others.
 pub(crate) enum Request {
@@ -38,6 +48,9 @@ pub(crate) enum Request {
     Gates(TrackBatch, Vec<usize>, bool),
     /// [`Backend::fetch`] of these slots of this batch.
     Fetch(TrackBatch, Vec<usize>),
+    /// [`super::RowBackend::rows_costs`] (pairs) or [`super::RowBackend::rows_min_costs`]
+    /// (spans) of a key.
+    RowsCosts(RowKey, OwnedCosts),
 }
 
 /// A waiting gate call: its stream, batch and slots.
@@ -59,6 +72,8 @@ pub(crate) enum Reply {
     Matrix(Result<Vec<f32>>),
     /// The batch back with its gates.
     Gates(TrackBatch, Result<Vec<Option<Gate>>>),
+    /// The costs of a key's candidates.
+    Costs(Result<Vec<f32>>),
     /// The batched call panicked; the request (and a batch in it) is lost.
     Failed,
 }
@@ -73,6 +88,10 @@ struct Meet {
     replies: Vec<Option<Reply>>,
     /// A batched call panicked this frame: every stream without a reply gets an error.
     failed: bool,
+    /// Calls posted and not run yet, with their stream.
+    posted: Vec<(usize, Posted)>,
+    /// Each stream's first error of a posted call this frame.
+    errors: Vec<Option<Error>>,
 }
 
 /// Where the streams of one group meet; holds the (ungrouped) backend handle that runs the
@@ -88,6 +107,7 @@ impl Rendezvous {
     pub fn new(backend: SharedBackend, streams: usize) -> Self {
         let meet = Meet {
             replies: (0..streams).map(|_| None).collect(),
+            errors: (0..streams).map(|_| None).collect(),
             ..Meet::default()
         };
         Self {
@@ -109,6 +129,7 @@ impl Rendezvous {
         m.failed = false;
         m.waiting.clear();
         m.replies.iter_mut().for_each(|r| *r = None);
+        m.errors.iter_mut().for_each(|e| *e = None);
     }
 
     /// Stream `stream` waits with `request` until the batch it joins has run.
@@ -146,7 +167,10 @@ impl Rendezvous {
     /// waiting for replies that never come.
     fn run(&self, m: &mut Meet) {
         let waiting = std::mem::take(&mut m.waiting);
-        let run = std::panic::AssertUnwindSafe(|| self.run_all(m, waiting));
+        let run = std::panic::AssertUnwindSafe(|| {
+            self.run_posted(m);
+            self.run_all(m, waiting);
+        });
         if std::panic::catch_unwind(run).is_err() {
             m.failed = true;
         }
@@ -156,7 +180,7 @@ impl Rendezvous {
     fn run_all(&self, m: &mut Meet, mut waiting: Vec<(usize, Request)>) {
         waiting.sort_by_key(|w| w.0);
         let (mut predict, mut some, mut update, mut fetch) = (vec![], vec![], vec![], vec![]);
-        let (mut pairs, mut matrices) = (vec![], vec![]);
+        let (mut pairs, mut matrices, mut costs) = (vec![], vec![], vec![]);
         // By `only_position`: full gates first, then position-only ones.
         let mut gates: [Vec<GateRequest>; 2] = [vec![], vec![]];
         for (s, r) in waiting {
@@ -168,8 +192,10 @@ impl Rendezvous {
                 Request::Update(b, owned) => update.push((s, b, owned)),
                 Request::Gates(b, slots, p) => gates[usize::from(p)].push((s, b, slots)),
                 Request::Fetch(b, slots) => fetch.push((s, b, slots)),
+                Request::RowsCosts(k, c) => costs.push((s, k, c)),
             }
         }
+        self.costs(m, &costs);
         let [full, position] = gates;
         self.gates(m, full, false);
         self.gates(m, position, true);

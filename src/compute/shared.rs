@@ -20,8 +20,8 @@ use std::fmt;
 use std::str::FromStr;
 use std::sync::{Arc, Mutex};
 
-use super::rendezvous::{Rendezvous, Reply, Request};
-use super::{Backend, CpuBackend, GpuBackend, GpuOptions};
+use super::rendezvous::{OwnedCosts, Posted, Rendezvous, Reply, Request};
+use super::{Backend, CpuBackend, GpuBackend, GpuOptions, RowCosts, RowKey, RowPair};
 use crate::motion::{Gate, TrackBatch};
 use crate::{Error, Result};
 
@@ -187,18 +187,63 @@ impl SharedBackend {
         }
     }
 
+    /// Gives the backend a frame's detection embeddings for `key`'s rows
+    /// ([`super::RowBackend::rows_frame`]); in a stream group, posted to run with the other
+    /// streams' next batched calls (an error comes back with the stream's frame result).
+    pub fn rows_frame(&self, key: &RowKey, feats: &[f32], dim: usize, order: &[u32]) -> Result<()> {
+        let Some((meet, stream)) = &self.group else {
+            return self.call(|b| b.rows_frame(key, feats, dim, order));
+        };
+        let call = Posted::RowsFrame(key.clone(), feats.to_vec(), dim, order.to_vec());
+        meet.post(*stream, call);
+        Ok(())
+    }
+
+    /// The costs of `key`'s candidates ([`super::RowBackend::rows_costs`] of pairs,
+    /// [`super::RowBackend::rows_min_costs`] of span queries) into `out`; in a stream group, in one
+    /// round trip with the other streams'.
+    pub fn rows_costs(&self, key: &RowKey, c: RowCosts<'_>, out: &mut Vec<f32>) -> Result<()> {
+        let Some((meet, stream)) = &self.group else {
+            return self.call(|b| match c {
+                RowCosts::Pairs(p) => b.rows_costs(key, p, out),
+                RowCosts::Spans(s) => b.rows_min_costs(key, s, out),
+            });
+        };
+        let owned = match c {
+            RowCosts::Pairs(p) => OwnedCosts::Pairs(p.to_vec()),
+            RowCosts::Spans(s) => OwnedCosts::Spans(s.to_vec()),
+        };
+        match meet.call(*stream, Request::RowsCosts(key.clone(), owned)) {
+            Reply::Costs(r) => {
+                *out = r?;
+                Ok(())
+            }
+            _ => Err(mismatch()),
+        }
+    }
+
+    /// Blends and starts `key`'s rows ([`super::RowBackend::rows_update`]); in a stream group,
+    /// posted, to run with the other streams' at the latest when the frame ends.
+    pub fn rows_update(
+        &self,
+        key: &RowKey,
+        (blend, init): (&[RowPair], &[RowPair]),
+        alpha: f32,
+    ) -> Result<()> {
+        let Some((meet, stream)) = &self.group else {
+            return self.call(|b| b.rows_update(key, blend, init, alpha));
+        };
+        let call = Posted::RowsUpdate(key.clone(), blend.to_vec(), init.to_vec(), alpha);
+        meet.post(*stream, call);
+        Ok(())
+    }
+
     /// The name of the backend in use now (`"cpu"` or the adapter's name).
     pub fn name(&self) -> String {
         match self.slot.lock() {
             Ok(s) => s.backend.name(),
             Err(_) => "poisoned".to_string(),
         }
-    }
-
-    /// True when this handle's batchable calls meet the other streams' of a
-    /// [`crate::trackers::StreamGroup`].
-    pub fn is_grouped(&self) -> bool {
-        self.group.is_some()
     }
 
     /// True when the backend in use now is the CPU reference.
@@ -287,7 +332,7 @@ fn batch_reply(r: Reply) -> Option<(TrackBatch, Result<()>)> {
 
 /// The error for a reply that is not the one asked for: the batched call panicked
 /// (`Reply::Failed`), or (a bug) a reply of another kind.
-fn mismatch() -> Error {
+pub(super) fn mismatch() -> Error {
     Error::Invalid(
         "stream group: a batched backend call failed (panicked); this frame is lost".into(),
     )

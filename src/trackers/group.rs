@@ -86,12 +86,20 @@ impl StreamGroup {
         let results = match &self.meet {
             Some(meet) => {
                 meet.begin(self.trackers.len());
-                run_each(&mut self.trackers, inputs, record, |t, i| {
+                let mut results = run_each(&mut self.trackers, inputs, record, |t, i| {
                     // Done with the frame even if the tracker panics, so that no stream
                     // waits for it.
                     let _done = Finish(meet);
                     t.update(i)
-                })
+                });
+                // The calls the streams posted without waiting (their galleries' updates)
+                // run now; an error of one fails its stream's frame.
+                for (r, e) in results.iter_mut().zip(meet.flush()) {
+                    if let Some(e) = e {
+                        *r = Err(e);
+                    }
+                }
+                results
             }
             None => run_chunks(&mut self.trackers, inputs, record),
         };

@@ -5,6 +5,7 @@
 #![allow(dead_code)]
 
 pub mod pan;
+pub mod rows;
 
 use std::path::PathBuf;
 use std::process::{Command, Output};

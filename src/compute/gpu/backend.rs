@@ -6,7 +6,7 @@ use super::blocks::blocked;
 use super::exec::{Params, bind, run};
 use super::{GpuBackend, idx};
 use crate::Result;
-use crate::compute::{Backend, BoxPair, RowKey, RowPair, UpdateInput, check_ema};
+use crate::compute::{Backend, BoxPair, UpdateInput, check_ema};
 use crate::motion::{Gate, TrackBatch};
 
 impl Backend for GpuBackend {
@@ -173,31 +173,6 @@ impl Backend for GpuBackend {
                 .map(|&(a, b)| crate::association::cost::iou_pairs(a, b, plus_one)),
         );
         Ok(())
-    }
-
-    fn device_rows(&self) -> bool {
-        self.states.is_some()
-    }
-
-    fn rows_frame(&mut self, key: &RowKey, feats: &[f32], dim: usize, order: &[u32]) -> Result<()> {
-        let (ctx, rows) = self.row_stores()?;
-        rows.frame(ctx, key, (feats, dim), order)
-    }
-
-    fn rows_costs(&mut self, key: &RowKey, pairs: &[RowPair], out: &mut Vec<f32>) -> Result<()> {
-        let (ctx, rows) = self.row_stores()?;
-        rows.costs(ctx, key, pairs, out)
-    }
-
-    fn rows_update(
-        &mut self,
-        key: &RowKey,
-        blend: &[RowPair],
-        init: &[RowPair],
-        alpha: f32,
-    ) -> Result<()> {
-        let (ctx, rows) = self.row_stores()?;
-        rows.update(ctx, key, (blend, init), alpha)
     }
 
     fn take_transfer_counts(&mut self) -> Option<super::TransferCounts> {

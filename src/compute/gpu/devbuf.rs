@@ -98,6 +98,15 @@ impl DevBuf {
         }
     }
 
+    /// A uniform buffer (slots of per-dispatch parameters).
+    pub fn uniform(label: &'static str) -> Self {
+        Self {
+            buf: None,
+            label,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        }
+    }
+
     /// A host-mappable read-back buffer.
     pub fn readback(label: &'static str) -> Self {
         Self {
@@ -108,7 +117,8 @@ impl DevBuf {
     }
 
     /// At least `bytes` (and 256) bytes; the contents are lost when it grows unless `keep`,
-    /// in which case `encoder` copies the old contents over first.
+    /// in which case `encoder` copies the old contents over first. A buffer that fits one
+    /// storage binding never grows past it (it is bound whole).
     pub fn fit(
         &mut self,
         ctx: &GpuContext,
@@ -124,10 +134,14 @@ impl DevBuf {
         }
         let cap = self.buf.as_ref().map_or(0, wgpu::Buffer::size);
         if cap < need {
-            let size = need
+            let bind = ctx.limits.max_storage_buffer_binding_size & !3;
+            let mut size = need
                 .checked_next_power_of_two()
                 .unwrap_or(need)
                 .min(ctx.limits.max_buffer_size);
+            if need <= bind {
+                size = size.min(bind);
+            }
             let new = ctx.device.create_buffer(&wgpu::BufferDescriptor {
                 label: Some(self.label),
                 size,

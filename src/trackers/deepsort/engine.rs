@@ -18,14 +18,15 @@
 //! update. On the sparse path (crowds, and every gated stage in `Auto`) the backend gives each
 //! track's gate ([`crate::compute::Backend::gates`]: on a GPU the Cholesky factors of the
 //! device-resident state, no covariance fetched), and the candidate costs, the normalisation
-//! and the EMA run on the host (`frame`, `super::sparse`), except StrongSORT's on a backend
-//! that keeps appearance rows (`rows`: the EMA embeddings stay on the device, which gives the
-//! candidates' cosine distances). The host keeps the per-track bookkeeping: the ECC
-//! warp of each track (StrongSORT, a 3x3 transform per track), gating thresholds and the
-//! motion blend on the returned matrices, the assignment and the life cycle.
+//! and the EMA run on the host (`frame`, `super::sparse`), except on a backend that keeps
+//! appearance rows (`rows`: the galleries, EMA embeddings or banks, stay on the device, which
+//! gives the candidates' cosine distances; a cascade asks once for all its levels). The host
+//! keeps the per-track bookkeeping: the ECC warp of each track (StrongSORT, a 3x3 transform
+//! per track), gating thresholds and the motion blend on the returned matrices, the
+//! assignment and the life cycle.
 
 use super::appearance::appearance_cost;
-use super::sparse::SparseFrame;
+use super::sparse::{SparseFrame, restrict};
 use crate::Result;
 use crate::appearance::{Gallery, GalleryKind};
 use crate::association::assignment::Solver;
@@ -41,7 +42,7 @@ use crate::trackers::phases::{Phase, timed};
 use crate::trackers::{AssociationMode, FrameInput, TrackOutput};
 
 mod frame;
-mod rows;
+pub(super) mod rows;
 
 /// Cost given to pairs outside the Mahalanobis gate (official `INFTY_COST`).
 pub(super) const INFTY_COST: f32 = 1e5;
@@ -79,8 +80,10 @@ pub(super) struct Track {
     /// The track's gallery on the host; empty while the rows are on the backend
     /// (`Engine::rows`).
     pub gallery: Gallery,
-    /// The track's row on the backend (`Engine::rows`), else [`NO_ROW`].
+    /// The track's row on the backend (`Engine::rows`; a bank's first row), else [`NO_ROW`].
     pub row: u32,
+    /// Embeddings written to the track's rows (a bank's ring position).
+    pub written: u32,
 }
 
 /// [`Track::row`] of a track without a row on the backend: its gallery is on the host, or its
@@ -175,9 +178,17 @@ impl Engine {
                 .iter()
                 .filter(|t| t.life.frames_since_update(self.frame) > 0)
                 .count(),
-            // A track whose row is on the backend keeps a one-entry placeholder gallery, so
-            // it counts its one embedding too.
-            samples: self.tracks.iter().map(|t| t.gallery.len()).sum(),
+            // A track whose gallery is on the backend counts the embeddings its rows hold (a
+            // track whose rows had another embedding length, those it held, as the host's
+            // gallery keeps them until its next match).
+            samples: self
+                .tracks
+                .iter()
+                .map(|t| match &self.rows {
+                    Some(r) => r.filled(t) as usize,
+                    None => t.gallery.len(),
+                })
+                .sum(),
         }
     }
 
@@ -291,13 +302,29 @@ impl Engine {
             Ok(cost)
         };
         let state = (&tracks[..], &*batch);
+        // With the galleries on the backend a cascade's costs come in one call for all its
+        // levels (one round trip), each level taking its own.
+        let full = match (grid.as_mut(), device_rows.as_ref()) {
+            (Some(g), Some(r)) if p.cascade => Some(timed(Phase::Costs, || {
+                g.gated_with(
+                    p,
+                    state,
+                    &gates,
+                    dets,
+                    (&confirmed, &all_dets),
+                    (r, backend),
+                )
+            })?),
+            _ => None,
+        };
         let mut stage = |rows: &[usize], cols: &[usize]| match grid.as_mut() {
             Some(g) => {
-                let costs = timed(Phase::Costs, || match device_rows.as_ref() {
-                    Some(r) => g.gated_with(p, state, &gates, dets, (rows, cols), |pairs, out| {
-                        r.costs(backend, pairs, out)
-                    }),
-                    None => Ok(g.gated(p, state, &gates, dets, rows, cols)),
+                let costs = timed(Phase::Costs, || match (&full, device_rows.as_ref()) {
+                    (Some(f), _) => Ok(restrict(f, &confirmed, rows, cols)),
+                    (None, Some(r)) => {
+                        g.gated_with(p, state, &gates, dets, (rows, cols), (r, backend))
+                    }
+                    (None, None) => Ok(g.gated(p, state, &gates, dets, rows, cols)),
                 })?;
                 min_cost_matching_sparse(solver, rows, cols, p.max_cosine_distance, costs)
             }
@@ -353,34 +380,5 @@ impl Engine {
             unmatched_tracks: unmatched,
             unmatched_detections: b.unmatched_detections,
         })
-    }
-
-    /// Drops deleted tracks, keeping the order of the others and their Kalman slots in sync
-    /// (a removed slot is filled by the batch's last one, as `swap_remove` does).
-    fn remove_deleted(&mut self) {
-        let mut owner: Vec<usize> = vec![usize::MAX; self.batch.len()];
-        for (k, t) in self.tracks.iter().enumerate() {
-            owner[t.slot] = k;
-        }
-        for k in 0..self.tracks.len() {
-            if self.tracks[k].life.state() != TrackState::Removed {
-                continue;
-            }
-            let (slot, last) = (self.tracks[k].slot, self.batch.len() - 1);
-            self.batch.swap_remove(slot);
-            self.tracks[k].slot = usize::MAX;
-            if let Some(rows) = self.rows.as_mut() {
-                rows.release(self.tracks[k].row);
-            }
-            if slot != last {
-                // Every slot below the batch's length has an owner: the last one moved.
-                let moved = owner[last];
-                self.tracks[moved].slot = slot;
-                owner[slot] = moved;
-            }
-            owner[last] = usize::MAX;
-        }
-        self.tracks
-            .retain(|t| t.life.state() != TrackState::Removed);
     }
 }

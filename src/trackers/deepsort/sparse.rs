@@ -16,11 +16,12 @@
 //! the same pairs, bit for bit, on any thread count.
 
 use super::appearance::ema_row;
-use super::engine::{EngineParams, FrameDets, INFTY_COST, NO_ROW, Track};
+use super::engine::rows::DeviceRows;
+use super::engine::{EngineParams, FrameDets, INFTY_COST, Track};
 use crate::appearance::GalleryKind;
 use crate::association::cost::{dot, fused_motion, gated, within_gate};
 use crate::association::sparse::{Entry, SparseCosts};
-use crate::compute::RowPair;
+use crate::compute::{RowSpan, SharedBackend};
 use crate::geometry::{BoxGrid, iou, tlwh_to_xyxy};
 use crate::motion::{CHI2INV95, Gate, TrackBatch};
 use crate::{Error, Result};
@@ -106,12 +107,14 @@ impl SparseFrame {
         }
     }
 
-    /// As [`SparseFrame::gated`], with each track's appearance row on the compute backend
-    /// (`Track::row`): the pairs within the gate are collected first, `app` gives their
-    /// cosine distances in one call ([`Backend::rows_costs`]), then the blend and the
-    /// threshold are applied as there.
+    /// As [`SparseFrame::gated`], with each track's gallery on the compute backend
+    /// (`Track::row`, [`DeviceRows`]): the pairs within the gate are collected first, the
+    /// backend gives their cosine distances in one call ([`RowBackend::rows_costs`], or
+    /// [`RowBackend::rows_min_costs`] over a bank), then the blend and the threshold are
+    /// applied as there.
     ///
-    /// [`Backend::rows_costs`]: crate::compute::Backend::rows_costs
+    /// [`RowBackend::rows_costs`]: crate::compute::RowBackend::rows_costs
+    /// [`RowBackend::rows_min_costs`]: crate::compute::RowBackend::rows_min_costs
     pub fn gated_with(
         &mut self,
         p: &EngineParams,
@@ -119,7 +122,7 @@ impl SparseFrame {
         gates: &[Option<Gate>],
         dets: &FrameDets,
         (rows, cols): (&[usize], &[usize]),
-        app: impl FnOnce(&[RowPair], &mut Vec<f32>) -> Result<()>,
+        (device, backend): (&DeviceRows, &SharedBackend),
     ) -> Result<SparseCosts> {
         self.set_cols(cols);
         let this = &*self;
@@ -133,19 +136,18 @@ impl SparseFrame {
                 });
             });
         });
-        let row_of = |e: &Entry| tracks[rows[e.row as usize]].row;
-        let pairs: Vec<RowPair> = within
+        let query = |e: &Entry| device.query(&tracks[rows[e.row as usize]]);
+        let spans: Vec<RowSpan> = within
             .iter()
-            .filter(|e| row_of(e) != NO_ROW)
-            .map(|e| (row_of(e), cols[e.col as usize] as u32))
+            .filter_map(|e| query(e).map(|(r, n)| (r, n, cols[e.col as usize] as u32)))
             .collect();
-        let mut costs = Vec::with_capacity(pairs.len());
-        app(&pairs, &mut costs)?;
-        if costs.len() != pairs.len() {
+        let mut costs = Vec::with_capacity(spans.len());
+        device.costs(backend, &spans, &mut costs)?;
+        if costs.len() != spans.len() {
             return Err(Error::Invalid(format!(
                 "appearance rows: {} costs for {} pairs",
                 costs.len(),
-                pairs.len()
+                spans.len()
             )));
         }
         let mut costs = costs.into_iter();
@@ -153,10 +155,10 @@ impl SparseFrame {
         let entries = within
             .into_iter()
             .filter_map(|e| {
-                // A track without a row (of this embedding length) counts as zeros: `1 - 0`.
-                let app = match row_of(&e) {
-                    NO_ROW => 1.0,
-                    _ => costs.next()?,
+                // A track without a row (of this embedding length) has no embedding of it.
+                let app = match query(&e) {
+                    None => device.missing(),
+                    Some(_) => costs.next()?,
                 };
                 let cost = f64::from(blended(p, app, e.cost as f32));
                 (cost <= limit).then_some(Entry { cost, ..e })
@@ -246,6 +248,58 @@ impl SparseFrame {
             }
             None => found.extend(0..cols.len() as u32),
         }
+    }
+}
+
+/// The costs of the tracks `rows` against the detections `cols` taken from `full`, the costs
+/// of the tracks `full_rows` against every detection (columns = detection indices): the
+/// entries [`SparseFrame::gated_with`] would give for `rows` and `cols`, in its order (each
+/// pair's cost depends on that pair alone), so that a matching cascade computes its costs
+/// once for all levels.
+pub(super) fn restrict(
+    full: &SparseCosts,
+    full_rows: &[usize],
+    rows: &[usize],
+    cols: &[usize],
+) -> SparseCosts {
+    let tracks = full_rows.iter().chain(rows).max().map_or(0, |&k| k + 1);
+    let mut pos = vec![u32::MAX; tracks];
+    for (i, &k) in full_rows.iter().enumerate() {
+        pos[k] = i as u32;
+    }
+    // Where each full row's entries start (they come sorted by row).
+    let mut start = vec![0usize; full_rows.len() + 1];
+    for e in &full.entries {
+        start[e.row as usize + 1] += 1;
+    }
+    for i in 0..full_rows.len() {
+        start[i + 1] += start[i];
+    }
+    let mut col_of = vec![u32::MAX; full.cols];
+    for (j, &d) in cols.iter().enumerate() {
+        col_of[d] = j as u32;
+    }
+    let mut entries = Vec::new();
+    for (r, &k) in rows.iter().enumerate() {
+        let Some(&i) = pos.get(k).filter(|&&i| i != u32::MAX) else {
+            continue;
+        };
+        let from = entries.len();
+        let own = &full.entries[start[i as usize]..start[i as usize + 1]];
+        entries.extend(own.iter().filter_map(|e| {
+            let col = *col_of.get(e.col as usize)?;
+            (col != u32::MAX).then_some(Entry {
+                row: r as u32,
+                col,
+                cost: e.cost,
+            })
+        }));
+        entries[from..].sort_unstable_by_key(|e| e.col);
+    }
+    SparseCosts {
+        rows: rows.len(),
+        cols: cols.len(),
+        entries,
     }
 }
 

@@ -285,9 +285,9 @@ fn a_new_embedding_dimension_starts_the_galleries_afresh() {
                 }
                 frames.push(out);
             }
-            // StrongSORT's EMA keeps one embedding per track; DeepSORT's bank keeps both
-            // lengths (5 + 7 hits each).
-            let want = if t.name() == "strongsort" { 2 } else { 24 };
+            // StrongSORT's EMA keeps one embedding per track; DeepSORT's bank starts again at
+            // the new length (its 7 hits each).
+            let want = if t.name() == "strongsort" { 2 } else { 14 };
             assert_eq!(t.state_size().samples, want, "{} {mode:?}", t.name());
             by_tracker.push(frames);
         }
@@ -357,4 +357,37 @@ fn a_gate_under_a_pixel_tall_finds_a_detection_above_the_centre_on_both_paths() 
         runs.push(out);
     }
     assert_eq!(runs[0], runs[1]);
+}
+
+#[test]
+fn a_cascade_level_takes_its_own_costs_from_the_frames_in_its_order() {
+    use super::sparse::restrict;
+    use crate::association::sparse::{Entry, SparseCosts};
+    let e = |row: u32, col: u32, cost: f64| Entry { row, col, cost };
+    // Tracks 4, 1 and 7 against the frame's 5 detections.
+    let full = SparseCosts {
+        rows: 3,
+        cols: 5,
+        entries: vec![
+            e(0, 0, 0.1),
+            e(0, 3, 0.2),
+            e(0, 4, 0.3),
+            e(1, 2, 0.4),
+            e(2, 0, 0.5),
+            e(2, 4, 0.6),
+        ],
+    };
+    // A level of tracks 7 and 4 (track 9 has no costs) against detections 4, 0 and 2.
+    let level = restrict(&full, &[4, 1, 7], &[7, 9, 4], &[4, 0, 2]);
+    assert_eq!((level.rows, level.cols), (3, 3));
+    let got: Vec<(u32, u32, f64)> = level
+        .entries
+        .iter()
+        .map(|x| (x.row, x.col, x.cost))
+        .collect();
+    assert_eq!(
+        got,
+        [(0, 0, 0.6), (0, 1, 0.5), (2, 0, 0.3), (2, 1, 0.1)],
+        "rows in the level's order, columns ascending, detection 3 left out"
+    );
 }

@@ -1,11 +1,11 @@
 //! The detection side of a DeepSORT-family frame: the detections the official app passes to
 //! its tracker (score and height filters, in its non-maximum suppression order) with their
 //! embeddings L2-normalised, the galleries' update with the matched embeddings (appended to
-//! DeepSORT's bank, or blended into StrongSORT's EMA embedding), and the new tracks started
-//! from the unmatched detections. On the sparse path the
+//! DeepSORT's bank, or blended into StrongSORT's EMA embedding), the new tracks started from
+//! the unmatched detections, and the deleted tracks dropped. On the sparse path the
 //! appearance costs are computed on the host, so the normalisation and the EMA run there too,
-//! row by row into each gallery (a crowd's galleries over the cores); with StrongSORT's rows on
-//! the backend (`super::rows`) the embeddings go there as they came and the host keeps none.
+//! row by row into each gallery (a crowd's galleries over the cores); with the galleries on the
+//! backend (`super::rows`) the embeddings go there as they came and the host keeps none.
 
 use super::super::appearance::{ema_row, rows};
 use super::super::nms::nms_order;
@@ -15,7 +15,7 @@ use crate::association::cost::l2_normalize;
 use crate::association::sparse::StageCost;
 use crate::compute::{Backend, CpuBackend};
 use crate::trackers::FrameInput;
-use crate::trackers::lifecycle::Lifecycle;
+use crate::trackers::lifecycle::{Lifecycle, TrackState};
 use crate::{Error, Result};
 
 /// Matched tracks below which the sparse path's gallery updates stay on the calling thread.
@@ -133,6 +133,7 @@ impl Engine {
                 score: dets.scores[d],
                 gallery,
                 row,
+                written: u32::from(row != NO_ROW),
             });
             self.next_id += 1;
         }
@@ -221,6 +222,35 @@ impl Engine {
             }
         }
         Ok(())
+    }
+
+    /// Drops deleted tracks, keeping the order of the others and their Kalman slots in sync
+    /// (a removed slot is filled by the batch's last one, as `swap_remove` does).
+    pub(super) fn remove_deleted(&mut self) {
+        let mut owner: Vec<usize> = vec![usize::MAX; self.batch.len()];
+        for (k, t) in self.tracks.iter().enumerate() {
+            owner[t.slot] = k;
+        }
+        for k in 0..self.tracks.len() {
+            if self.tracks[k].life.state() != TrackState::Removed {
+                continue;
+            }
+            let (slot, last) = (self.tracks[k].slot, self.batch.len() - 1);
+            self.batch.swap_remove(slot);
+            self.tracks[k].slot = usize::MAX;
+            if let Some(rows) = self.rows.as_mut() {
+                rows.release(self.tracks[k].row);
+            }
+            if slot != last {
+                // Every slot below the batch's length has an owner: the last one moved.
+                let moved = owner[last];
+                self.tracks[moved].slot = slot;
+                owner[slot] = moved;
+            }
+            owner[last] = usize::MAX;
+        }
+        self.tracks
+            .retain(|t| t.life.state() != TrackState::Removed);
     }
 }
 
