@@ -21,7 +21,7 @@ use super::engine::{EngineParams, FrameDets, INFTY_COST, Track};
 use crate::appearance::GalleryKind;
 use crate::association::cost::{dot, fused_motion, gated, within_gate};
 use crate::association::sparse::{Entry, SparseCosts};
-use crate::compute::{RowSpan, SharedBackend};
+use crate::compute::SharedBackend;
 use crate::geometry::{BoxGrid, iou, tlwh_to_xyxy};
 use crate::motion::{CHI2INV95, Gate, TrackBatch};
 use crate::{Error, Result};
@@ -137,17 +137,15 @@ impl SparseFrame {
             });
         });
         let query = |e: &Entry| device.query(&tracks[rows[e.row as usize]]);
-        let spans: Vec<RowSpan> = within
+        let queries = within
             .iter()
-            .filter_map(|e| query(e).map(|(r, n)| (r, n, cols[e.col as usize] as u32)))
-            .collect();
-        let mut costs = Vec::with_capacity(spans.len());
-        device.costs(backend, &spans, &mut costs)?;
-        if costs.len() != spans.len() {
+            .filter_map(|e| query(e).map(|(r, n)| (r, n, cols[e.col as usize] as u32)));
+        let mut costs = Vec::new();
+        let asked = device.costs(backend, queries, &mut costs)?;
+        if costs.len() != asked {
             return Err(Error::Invalid(format!(
-                "appearance rows: {} costs for {} pairs",
-                costs.len(),
-                spans.len()
+                "appearance rows: {} costs for {asked} pairs",
+                costs.len()
             )));
         }
         let mut costs = costs.into_iter();

@@ -88,18 +88,23 @@ impl DeviceRows {
         (t.row != NO_ROW).then(|| (t.row, self.filled(t)))
     }
 
-    /// The cosine distances of the span queries (the smallest over each bank's rows).
+    /// The cosine distances of the span queries `(first row, rows, detection)` (the
+    /// smallest over each bank's rows; an EMA embedding's span is its one row, so it goes as
+    /// a plain pair) in their order; returns how many queries there were.
     pub fn costs(
         &self,
         backend: &SharedBackend,
-        spans: &[RowSpan],
+        queries: impl Iterator<Item = RowSpan>,
         out: &mut Vec<f32>,
-    ) -> Result<()> {
+    ) -> Result<usize> {
         if matches!(self.kind, GalleryKind::Ema { .. }) {
-            let pairs: Vec<RowPair> = spans.iter().map(|&(r, _, d)| (r, d)).collect();
-            return backend.rows_costs(&self.key, RowCosts::Pairs(&pairs), out);
+            let pairs: Vec<RowPair> = queries.map(|(r, _, d)| (r, d)).collect();
+            backend.rows_costs(&self.key, RowCosts::Pairs(&pairs), out)?;
+            return Ok(pairs.len());
         }
-        backend.rows_costs(&self.key, RowCosts::Spans(spans), out)
+        let spans: Vec<RowSpan> = queries.collect();
+        backend.rows_costs(&self.key, RowCosts::Spans(&spans), out)?;
+        Ok(spans.len())
     }
 
     /// The appearance cost of a track without a row (of this embedding length): `1 - 0` for
