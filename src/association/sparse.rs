@@ -160,17 +160,25 @@ impl SparseCosts {
     /// (an isolated pair included) are matched directly; the others are solved over the
     /// cores (see [`Components::solve_each`]).
     pub fn solve_components(&self, fill: f64, solver: &mut Solver) -> Result<Vec<Entry>> {
+        let at = self.solve_components_at(fill, solver)?;
+        Ok(at.into_iter().map(|k| self.entries[k]).collect())
+    }
+
+    /// As [`SparseCosts::solve_components`], the assigned pairs given as their indices in
+    /// [`SparseCosts::entries`] (ascending: the entries are sorted by row), so that a caller
+    /// reads what it keeps beside the entries (SORT's IoU) without searching for them.
+    pub fn solve_components_at(&self, fill: f64, solver: &mut Solver) -> Result<Vec<usize>> {
         self.check()?;
         let comps = Components::of(self);
         // Each row is assigned at most once: placing pairs by row sorts them in linear time.
-        let mut by_row: Vec<Option<Entry>> = vec![None; self.rows];
+        let mut by_row: Vec<Option<usize>> = vec![None; self.rows];
         let mut hard = Vec::new();
         for (k, comp) in comps.iter().enumerate() {
             if comp.is_trivial() {
                 // The solver assigns such a component its cheapest pair; every pair of it is
                 // a candidate, so the fill value never competes.
-                if let Some(e) = comp.cheapest() {
-                    by_row[e.row as usize] = Some(e);
+                if let Some(e) = comp.cheapest_index() {
+                    by_row[self.entries[e].row as usize] = Some(e);
                 }
             } else {
                 hard.push(k as u32);
@@ -186,18 +194,17 @@ impl SparseCosts {
                 scratch
                     .pairs
                     .iter()
-                    .filter_map(|&(i, j)| comp.entry_at(i, j)),
+                    .filter_map(|&(i, j)| comp.index_at(i, j)),
             );
             Ok(())
         })?;
         for e in solved {
-            by_row[e.row as usize] = Some(e);
+            by_row[self.entries[e].row as usize] = Some(e);
         }
         Ok(by_row.into_iter().flatten().collect())
     }
 }
 
-/// Root of `x` in the union-find forest `parent`, halving paths on the way.
 pub(crate) fn find(parent: &mut [u32], mut x: usize) -> usize {
     while parent[x] as usize != x {
         parent[x] = parent[parent[x] as usize];

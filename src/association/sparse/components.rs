@@ -58,10 +58,19 @@ impl<'a> Component<'a> {
 
     /// The candidate pair at row position `i` and column position `j`, if there is one.
     pub fn entry_at(&self, i: usize, j: usize) -> Option<Entry> {
-        let (row, col) = (self.row_entries(i), self.cols[j]);
-        row.get(row.partition_point(|e| e.col < col))
-            .filter(|e| e.col == col)
-            .copied()
+        self.index_at(i, j).map(|k| self.entries[k])
+    }
+
+    /// The index in the graph's entries ([`SparseCosts::entries`]) of the candidate pair at
+    /// row position `i` and column position `j`, if there is one.
+    pub fn index_at(&self, i: usize, j: usize) -> Option<usize> {
+        let (r, col) = (self.rows[i] as usize, self.cols[j]);
+        let start = self.row_ptr[r] as usize;
+        let row = self.row_entries(i);
+        let k = row.partition_point(|e| e.col < col);
+        row.get(k)
+            .is_some_and(|e| e.col == col)
+            .then_some(start + k)
     }
 
     /// Whether the component is one pair alone in its row and its column.
@@ -88,10 +97,21 @@ impl<'a> Component<'a> {
     /// Its cheapest pair, the first in `(row, col)` order among equal costs (as SciPy's scan
     /// assigns a one-row or one-column matrix).
     pub fn cheapest(&self) -> Option<Entry> {
-        self.entries().fold(None, |b, e| match b {
-            Some(b) if b.cost <= e.cost => Some(b),
-            _ => Some(*e),
-        })
+        self.cheapest_index().map(|k| self.entries[k])
+    }
+
+    /// The index in the graph's entries of [`Component::cheapest`].
+    pub fn cheapest_index(&self) -> Option<usize> {
+        let mut best: Option<usize> = None;
+        for i in 0..self.rows.len() {
+            let start = self.row_ptr[self.rows[i] as usize] as usize;
+            for (k, e) in self.row_entries(i).iter().enumerate() {
+                if best.is_none_or(|b| self.entries[b].cost > e.cost) {
+                    best = Some(start + k);
+                }
+            }
+        }
+        best
     }
 }
 

@@ -47,6 +47,13 @@ fn components_split_the_graph() {
     assert_eq!(entries(0), vec![s.entries[0], s.entries[2]]);
     assert_eq!(entries(1), vec![s.entries[1]]);
     assert_eq!(c.get(0).entry_at(1, 0), Some(s.entries[2]));
+    assert_eq!(c.get(0).index_at(1, 0), Some(2));
+    assert_eq!(c.get(1).index_at(0, 0), Some(1));
+    assert_eq!(
+        c.get(0).cheapest_index(),
+        Some(0),
+        "the first among equal costs"
+    );
     assert!(c.get(0).is_trivial() && !c.get(0).is_isolated() && c.get(1).is_isolated());
     assert_eq!(c.iter().count(), 2);
     assert!(Components::of(&SparseCosts::new(3, 3)).is_empty());
@@ -84,6 +91,14 @@ fn components_equal_the_whole_matrix() {
             .map(|e| (e.row, e.col))
             .collect();
         assert_eq!(got, want, "case {case}");
+        // The indices name the same entries, ascending.
+        let at = s.solve_components_at(0.0, &mut solver).unwrap();
+        assert!(at.windows(2).all(|w| w[0] < w[1]), "case {case}");
+        let named: Vec<(u32, u32)> = at
+            .iter()
+            .map(|&k| (s.entries[k].row, s.entries[k].col))
+            .collect();
+        assert_eq!(named, want, "case {case}");
     }
 }
 

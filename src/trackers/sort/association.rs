@@ -149,16 +149,11 @@ fn solve_keep(
     threshold: f32,
     solver: &mut Solver,
 ) -> Result<Vec<(usize, usize)>> {
-    let sim_at = |e: &Entry| {
-        sim[costs
-            .entries
-            .partition_point(|x| (x.row, x.col) < (e.row, e.col))]
-    };
     Ok(costs
-        .solve_components(0.0, solver)?
-        .iter()
-        .filter(|e| sim_at(e) >= threshold)
-        .map(|e| (e.row as usize, e.col as usize))
+        .solve_components_at(0.0, solver)?
+        .into_iter()
+        .filter(|&k| sim[k] >= threshold)
+        .map(|k| (costs.entries[k].row as usize, costs.entries[k].col as usize))
         .collect())
 }
 
