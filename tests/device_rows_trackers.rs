@@ -2,7 +2,8 @@
 //! StrongSORT's EMA embeddings, DeepSORT's banks as rings of rows; tested against their CPU
 //! reference in `tests/device_rows.rs`): the CPU's tracks (ids equal, boxes within 1e-3 px) on
 //! a simulated crowd, also when the association is forced dense mid-run (the rows stay on the
-//! device until the tracker holds no track) and after a reset, with banks small enough to wrap
+//! device until the tracker holds no track: after a reset, or once its tracks are gone), with
+//! banks small enough to wrap
 //! and the default one; their frames upload the embeddings and read back the candidates'
 //! costs once (a cascade's levels share one call), a dense run's do not; embeddings of a new
 //! length mid-run start the rows afresh, as the host's galleries; the streams of a group meet
@@ -62,9 +63,10 @@ const TRACKERS: [(TrackerKind, Option<&str>); 3] = [
     (TrackerKind::DeepSort, None),
 ];
 
-/// A tracker's outputs over `frames` (twice, with a reset between), switched to `switch`
-/// after the third frame of each pass, and the up bytes and read-backs of each pass's
-/// frames.
+/// A tracker's outputs over `frames` (twice, with a reset between): the first pass in `mode`
+/// switched to `switch` after its third frame, the second in `switch` from the start (so a
+/// switch to `Dense` takes effect there: it applies when the tracker holds no track); and the
+/// up bytes and read-backs of each pass's frames.
 fn run(
     (kind, toml): (TrackerKind, Option<&str>),
     backend: &SharedBackend,
@@ -73,9 +75,9 @@ fn run(
 ) -> (Vec<Vec<TrackOutput>>, Vec<(u64, u64)>) {
     let mut t = crowdsort::trackers::build(kind, toml, 30.0, backend).expect("tracker");
     let (mut out, mut traffic) = (Vec::new(), Vec::new());
-    for _pass in 0..2 {
+    for pass in 0..2 {
         t.reset();
-        t.set_association(mode);
+        t.set_association(if pass == 0 { mode } else { switch });
         backend.take_transfer_counts();
         for (i, f) in frames.iter().enumerate() {
             if i == 3 {
@@ -123,10 +125,19 @@ fn galleries_stay_on_the_gpu_and_the_tracks_are_the_cpus() {
     let n = frames.len() as u64;
     let embed_bytes: u64 = frames.iter().map(|f| f.embeddings.len() as u64 * 4).sum();
     let auto = (AssociationMode::Auto, AssociationMode::Auto);
+    // Whether the rows are on the device in each pass.
     let cases = [
-        (AssociationMode::Auto, AssociationMode::Auto, true),
-        (AssociationMode::Sparse, AssociationMode::Dense, true),
-        (AssociationMode::Dense, AssociationMode::Dense, false),
+        (AssociationMode::Auto, AssociationMode::Auto, [true, true]),
+        (
+            AssociationMode::Sparse,
+            AssociationMode::Dense,
+            [true, false],
+        ),
+        (
+            AssociationMode::Dense,
+            AssociationMode::Dense,
+            [false, false],
+        ),
     ];
     for tracker in TRACKERS {
         let (want, _) = run(tracker, &SharedBackend::cpu(), &frames, auto);
@@ -134,7 +145,7 @@ fn galleries_stay_on_the_gpu_and_the_tracks_are_the_cpus() {
             let (got, traffic) = run(tracker, &gpu, &frames, (mode, switch));
             let what = format!("{tracker:?}: {mode:?} then {switch:?}");
             same_tracks(&what, &want, &got);
-            for (up, readbacks) in traffic {
+            for ((up, readbacks), on_device) in traffic.into_iter().zip(on_device) {
                 if on_device {
                     // The embeddings went up; predict, gates and update came back each frame, and
                     // the candidates' costs each frame with tracks (the host path reads back 3 a
@@ -241,4 +252,59 @@ fn streams_of_a_group_meet_for_their_rows_and_track_as_alone_on_the_cpu() {
             c.up_bytes
         );
     }
+}
+
+/// StrongSORT's outputs on `backend`: frames `s` in `Sparse`, then switched to `Dense` and
+/// given empty frames until it holds no track (its rows leave the device there), then `s`
+/// again.
+fn dense_once_empty(backend: &SharedBackend, s: &[SynthFrame]) -> Vec<Vec<TrackOutput>> {
+    let mut t =
+        crowdsort::trackers::build(TrackerKind::StrongSort, None, 30.0, backend).expect("tracker");
+    t.set_association(AssociationMode::Sparse);
+    let (mut out, mut frame) = (Vec::new(), 0u32);
+    let mut step = |t: &mut Box<dyn crowdsort::trackers::Tracker>, f: Option<&SynthFrame>| {
+        frame += 1;
+        let (tlwh, scores, emb) = f.map_or((&[][..], &[][..], &[][..]), |f| {
+            (&f.det_tlwh[..], &f.det_scores[..], &f.embeddings[..])
+        });
+        let detections = Detections {
+            tlwh,
+            scores,
+            embeddings: Some(emb),
+            embedding_dim: DIM,
+        };
+        t.update(&FrameInput {
+            frame,
+            detections,
+            warp: None,
+        })
+        .expect("update")
+    };
+    for f in s {
+        out.push(step(&mut t, Some(f)));
+    }
+    t.set_association(AssociationMode::Dense);
+    for _ in 0..1000 {
+        if t.state_size().tracks == 0 {
+            break;
+        }
+        out.push(step(&mut t, None));
+    }
+    assert_eq!(t.state_size().tracks, 0, "the tracks never went");
+    for f in s {
+        out.push(step(&mut t, Some(f)));
+    }
+    out
+}
+
+#[test]
+fn a_switch_to_dense_once_the_tracker_is_empty_keeps_the_cpus_tracks() {
+    let Some(g) = gpu(&GpuOptions::default()) else {
+        return;
+    };
+    let gpu = SharedBackend::new(Box::new(g));
+    let frames = scene(300, 8);
+    let want = dense_once_empty(&SharedBackend::cpu(), &frames);
+    let got = dense_once_empty(&gpu, &frames);
+    same_tracks("StrongSORT: dense once empty", &want, &got);
 }

@@ -222,4 +222,21 @@ mod tests {
             "unbounded banks stay on the host"
         );
     }
+
+    #[test]
+    fn freed_spans_are_taken_again_before_new_ones() {
+        let mut r = DeviceRows::new(GalleryKind::Bank { budget: Some(4) });
+        assert_eq!(r.span(), 4);
+        let (a, b) = (r.take(), r.take());
+        assert_eq!((a, b), (0, 4), "spans start at multiples of the budget");
+        r.release(a);
+        r.release(NO_ROW);
+        assert_eq!(r.take(), 0, "a removed track's span is reused");
+        assert_eq!(r.take(), 8, "no row released: nothing else to reuse");
+        let mut ema = DeviceRows::new(GalleryKind::Ema { alpha: 0.9 });
+        let rows: Vec<u32> = (0..3).map(|_| ema.take()).collect();
+        assert_eq!(rows, [0, 1, 2]);
+        ema.release(1);
+        assert_eq!(ema.take(), 1);
+    }
 }
