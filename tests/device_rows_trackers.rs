@@ -3,12 +3,11 @@
 //! reference in `tests/device_rows.rs`): the CPU's tracks (ids equal, boxes within 1e-3 px) on
 //! a simulated crowd, also when the association is forced dense mid-run (the rows stay on the
 //! device until the tracker holds no track: after a reset, or once its tracks are gone), with
-//! banks small enough to wrap
-//! and the default one; their frames upload the embeddings and read back the candidates'
-//! costs once (a cascade's levels share one call), a dense run's do not; embeddings of a new
-//! length mid-run start the rows afresh, as the host's galleries; the streams of a group meet
-//! for their row calls (the appearance costs of three streams in one round trip) and track as
-//! each alone on the CPU.
+//! banks small enough to wrap and the default one; their frames upload the embeddings and read
+//! back the candidates' costs once (a cascade's levels share one call), a dense run's do not;
+//! embeddings of a new length mid-run start the rows afresh, as the host's galleries; the
+//! streams of a group meet for their row calls (the appearance costs of three streams in one
+//! round trip) and track as each alone on the CPU.
 
 mod common;
 
