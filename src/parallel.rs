@@ -109,6 +109,31 @@ pub fn for_each_chunk_mut<T: Send>(
     });
 }
 
+/// `f(start, chunk)` over contiguous mutable chunks of `items` (`start` is the chunk's
+/// offset), in parallel, the results in chunk order.
+pub fn map_chunks_mut<T: Send, R: Send>(
+    items: &mut [T],
+    min_chunk: usize,
+    f: impl Fn(usize, &mut [T]) -> R + Sync,
+) -> Vec<R> {
+    let len = chunk_len(items.len(), min_chunk);
+    if len >= items.len() {
+        return vec![f(0, items)];
+    }
+    std::thread::scope(|s| {
+        let f = &f;
+        let handles: Vec<_> = items
+            .chunks_mut(len)
+            .enumerate()
+            .map(|(k, c)| s.spawn(move || f(k * len, c)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .collect()
+    })
+}
+
 /// `f(start, a_chunk, b_chunk)` over matching contiguous chunks of two equally long slices
 /// (e.g. the means and covariances of a track batch), in parallel.
 pub fn for_each_chunk_mut2<A: Send, B: Send>(
@@ -162,6 +187,16 @@ mod tests {
             }
         });
         assert!(c.iter().enumerate().all(|(k, &v)| v == k));
+        for min in [1, 100, 20_000] {
+            let mut d = vec![1u64; 10_007];
+            let parts = map_chunks_mut(&mut d, min, |start, cs| {
+                cs.iter_mut().for_each(|x| *x += start as u64);
+                (start, cs.len())
+            });
+            assert_eq!(parts.iter().map(|p| p.1).sum::<usize>(), d.len());
+            assert!(parts.windows(2).all(|w| w[0].0 + w[0].1 == w[1].0));
+            assert!(d.iter().all(|&x| x >= 1));
+        }
         assert_eq!(map_chunks(&[] as &[u8], 4, |_, c| c.len()), vec![0]);
     }
 }

@@ -68,7 +68,8 @@ fn every_tracker_writes_the_same_rows_on_one_and_three_threads() {
                 )
             })
             .collect();
-        // Enough tracks that every chunked loop splits (their thresholds are at most 512).
+        // Enough tracks that the chunked loops with thresholds up to 1,024 split (OC-SORT's
+        // observations, the candidate search, the gated costs, the component solves).
         let last = runs[0].lines().filter(|l| l.starts_with("10,")).count();
         assert!(last > 1000, "{tracker}: only {last} rows in the last frame");
         assert!(runs[0] == runs[1], "{tracker}: 1 and 3 threads differ");

@@ -124,7 +124,7 @@ impl MotionModel {
     }
 
     /// Predict one track in place.
-    fn predict(&self, mean: &mut [f32; 8], cov: &mut [f32; 64]) {
+    pub(crate) fn predict(&self, mean: &mut [f32; 8], cov: &mut [f32; 64]) {
         match self {
             MotionModel::Xyah(p) => {
                 let (wp, wv, h) = (p.std_weight_position, p.std_weight_velocity, mean[3]);

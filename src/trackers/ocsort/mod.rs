@@ -49,7 +49,7 @@ use crate::motion::cmc::apply_warp_all;
 use crate::motion::{MotionModel, TrackBatch};
 use crate::{Error, Result};
 use association::direction_term;
-use observations::{Observation, OcTrack};
+use observations::{Observation, OcTrack, observe_all};
 
 /// OC-SORT parameters; `Default` gives the official defaults.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -324,12 +324,8 @@ impl Tracker for OcSort {
         // `(track, detection)` pairs whose Kalman update runs on the backend after the rounds.
         let mut updates: Vec<(usize, usize)> =
             first.matches.iter().map(|&(d, t)| (t, high[d])).collect();
-        // Observed in track order (each touches its own track alone), so that a crowd's
-        // tracks are walked through memory in order.
         updates.sort_unstable();
-        for &(t, d) in &updates {
-            self.tracks[t].observe(&mut self.batch, t, obs(d));
-        }
+        observe_all(&mut self.tracks, &mut self.batch, &updates, obs);
         let mut u_dets = first.unmatched_dets;
         let mut u_trks = first.unmatched_tracks;
 

@@ -14,7 +14,10 @@ use super::recent::Recent;
 use crate::geometry::{tlwh_to_xysr, tlwh_to_xyxy, xysr_to_tlwh};
 use crate::motion::cmc::warp_tlwh;
 use crate::motion::kalman::{CovUpdate, correct};
-use crate::motion::{TrackBatch, XYSR_R_VAR};
+use crate::motion::{MotionModel, TrackBatch, XYSR_R_VAR};
+
+/// A Kalman state: mean and row-major 8x8 covariance.
+pub(crate) type State = ([f32; 8], [f32; 64]);
 
 /// The official code's stand-in for "no observation": the box `[-1, -1, -1, -1]`, score -1.
 pub(crate) const PLACEHOLDER_XYXY: [f32; 4] = [-1.0; 4];
@@ -90,27 +93,30 @@ impl ReUpdate {
     /// `update(z)`: after a gap, restore the frozen state and re-update it along the virtual
     /// trajectory (one update per frame, predicts in between, on the host: a single track's
     /// replay). The caller then applies the real update (batched on the compute backend).
-    fn observe(&mut self, batch: &mut TrackBatch, slot: usize, tlwh: [f32; 4]) {
+    fn observe(&mut self, model: &MotionModel, tlwh: [f32; 4]) -> Option<State> {
         let z = tlwh_to_xysr(tlwh);
         let index2 = self.history_len;
         self.history_len += 1;
+        let mut state = None;
         self.last = match (self.observed, self.frozen.take(), self.last) {
             (false, Some(f), Some((z1, index1))) => {
-                batch.set_state(slot, f.mean, f.cov);
                 self.history_len = f.history_len.saturating_sub(1);
-                self.virtual_updates(batch, slot, (z1, index1), (z, index2))
+                let mut s = (f.mean, f.cov);
+                let last = self.virtual_updates(model, &mut s, (z1, index1), (z, index2));
+                state = Some(s);
+                last
             }
             _ => Some((z, index2)),
         };
         self.observed = true;
+        state
     }
 
-    /// Linear interpolation of centre, width and height between two measurements; returns the
-    /// last virtual measurement, which ends the history.
+    /// The virtual trajectory's updates from the frozen state `s`, in place.
     fn virtual_updates(
         &mut self,
-        batch: &mut TrackBatch,
-        slot: usize,
+        model: &MotionModel,
+        (mean, cov): &mut State,
         (z1, index1): ([f32; 4], usize),
         (z2, index2): ([f32; 4], usize),
     ) -> Option<([f32; 4], usize)> {
@@ -129,23 +135,22 @@ impl ReUpdate {
             let k = (i + 1) as f32;
             let (w, h) = (w1 + k * step[2], h1 + k * step[3]);
             let vz = [z1[0] + k * step[0], z1[1] + k * step[1], w * h, w / h];
-            let (mut mean, mut cov) = (*batch.mean(slot), *batch.cov(slot));
+            let (mut m, mut c) = (*mean, *cov);
             // A non-finite virtual update is skipped; the real update that follows re-initiates
             // the track if its state stays broken (`SharedBackend::update`).
-            if correct(&mut mean, &mut cov, vz, XYSR_R_VAR, CovUpdate::Joseph) {
-                batch.set_state(slot, mean, cov);
+            if correct(&mut m, &mut c, vz, XYSR_R_VAR, CovUpdate::Joseph) {
+                (*mean, *cov) = (m, c);
             }
             last = Some((vz, self.history_len));
             self.history_len += 1;
             if i + 1 != gap {
-                batch.predict(slot);
+                model.predict(mean, cov);
             }
         }
         last
     }
 }
 
-/// One OC-SORT track (its Kalman state lives in the tracker's [`TrackBatch`]).
 #[derive(Debug, Clone)]
 pub(crate) struct OcTrack {
     /// Track id.
@@ -249,6 +254,16 @@ impl OcTrack {
     /// Associates `det` with the track this frame; the caller runs the Kalman update with it
     /// (batched on the compute backend).
     pub fn observe(&mut self, batch: &mut TrackBatch, slot: usize, det: Observation) {
+        let model = *batch.model();
+        if let Some((mean, cov)) = self.observe_state(&model, det) {
+            batch.set_state(slot, mean, cov);
+        }
+    }
+
+    /// As [`OcTrack::observe`] without the batch: returns the state the track's slot takes
+    /// when ORU re-updated it (observed again after missing frames; its frozen state re-updated
+    /// along the virtual trajectory), for the caller to write.
+    pub fn observe_state(&mut self, model: &MotionModel, det: Observation) -> Option<State> {
         if let Some(last) = self.last.filter(Observation::counts) {
             let from = self.previous_observation().unwrap_or(last);
             self.velocity = Some(speed_direction(from.xyxy(), det.xyxy()));
@@ -261,11 +276,9 @@ impl OcTrack {
         self.time_since_update = 0;
         self.hit_streak += 1;
         self.score = det.score;
-        self.oru.observe(batch, slot, det.tlwh);
+        self.oru.observe(model, det.tlwh)
     }
 
-    /// Whether [`OcTrack::miss`] reads the filter's state (the first miss after an
-    /// observation freezes it): the caller fetches those tracks from a device first.
     pub fn freezes_on_miss(&self) -> bool {
         self.oru.observed
     }
@@ -284,103 +297,38 @@ impl OcTrack {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use std::collections::BTreeMap;
+/// Tracks below which [`observe_all`] stays on the calling thread.
+const PARALLEL_MIN_OBSERVED: usize = 1024;
 
-    use super::*;
-    use crate::motion::MotionModel;
-
-    /// The official `k_previous_obs` over every observation the track ever made, by age.
-    fn official(all: &BTreeMap<u32, Observation>, age: u32, delta_t: u32) -> Option<Observation> {
-        (1..=delta_t)
-            .rev()
-            .filter_map(|dt| age.checked_sub(dt))
-            .find_map(|a| all.get(&a).copied())
-            .or_else(|| all.values().next_back().copied())
-    }
-
-    #[test]
-    fn previous_observation_is_the_official_lookup() {
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = move || {
-            state = state
-                .wrapping_mul(6_364_136_223_846_793_005)
-                .wrapping_add(1);
-            (state >> 33) as f32 / (1u64 << 31) as f32
-        };
-        let mut checked = [0usize; 2];
-        for delta_t in [1, 2, 3, 5, 8] {
-            for run in 0..30 {
-                let first = [100.0, 50.0, 20.0, 40.0];
-                let mut batch = TrackBatch::new(MotionModel::Xysr);
-                batch.push(first);
-                let mut t = OcTrack::new(
-                    1,
-                    Observation {
-                        tlwh: first,
-                        score: 0.9,
-                    },
-                    delta_t,
-                );
-                let mut all = BTreeMap::new();
-                // Runs differ in how often the track is seen (10% to 97% of its frames).
-                let seen = 0.1 + 0.03 * run as f32;
-                for f in 0..60 {
-                    t.predict();
-                    batch.predict(0);
-                    let want = official(&all, t.age, delta_t);
-                    assert_eq!(
-                        t.previous_observation(),
-                        want,
-                        "delta_t {delta_t} run {run} frame {f}"
-                    );
-                    checked[usize::from(want.is_some())] += 1;
-                    if next() < seen {
-                        let tlwh = [100.0 + f as f32 + next(), 50.0, 20.0, 40.0 + next()];
-                        let o = Observation {
-                            tlwh,
-                            score: next(),
-                        };
-                        t.observe(&mut batch, 0, o);
-                        all.insert(t.age, o);
-                    } else {
-                        t.miss(&batch, 0);
-                    }
-                    assert!(
-                        t.observations() <= delta_t as usize + 1,
-                        "only the recent are kept"
-                    );
-                }
+/// Observes the `(track, detection)` pairs `updates` (sorted, one per track) with the
+/// observations `obs(detection)`: over the cores in contiguous chunks of tracks (each
+/// observation touches its own track alone), then the states that ORU re-updated are written
+/// into their slots in track order, so the result is the same whatever the thread count.
+pub(crate) fn observe_all(
+    tracks: &mut [OcTrack],
+    batch: &mut TrackBatch,
+    updates: &[(usize, usize)],
+    obs: impl Fn(usize) -> Observation + Sync,
+) {
+    let model = *batch.model();
+    let states = crate::parallel::map_chunks_mut(tracks, PARALLEL_MIN_OBSERVED, |start, chunk| {
+        let end = start + chunk.len();
+        let (lo, hi) = (
+            updates.partition_point(|u| u.0 < start),
+            updates.partition_point(|u| u.0 < end),
+        );
+        let mut states = Vec::new();
+        for &(t, d) in &updates[lo..hi] {
+            if let Some(s) = chunk[t - start].observe_state(&model, obs(d)) {
+                states.push((t, s));
             }
         }
-        assert!(checked[0] > 0 && checked[1] > 1000, "{checked:?}");
-    }
-
-    /// The observations kept, as the tracker's `state_size` counts them: none before the
-    /// first, then every one within `delta_t` frames, the newest always.
-    #[test]
-    fn observations_kept_are_those_the_lookup_can_read() {
-        let first = [100.0, 50.0, 20.0, 40.0];
-        let mut batch = TrackBatch::new(MotionModel::Xysr);
-        batch.push(first);
-        let det = Observation {
-            tlwh: first,
-            score: 0.9,
-        };
-        let mut t = OcTrack::new(1, det, 3);
-        let mut kept = Vec::new();
-        for f in 0..8 {
-            t.predict();
-            batch.predict(0);
-            if f < 3 || f == 7 {
-                t.observe(&mut batch, 0, det);
-            } else {
-                t.miss(&batch, 0);
-            }
-            kept.push(t.observations());
-        }
-        // Ages 1, 2, 3 observed; at age 8 only the new one is within 3 frames.
-        assert_eq!(kept, [1, 2, 3, 3, 3, 3, 3, 1]);
+        states
+    });
+    for (t, (mean, cov)) in states.into_iter().flatten() {
+        batch.set_state(t, mean, cov);
     }
 }
+
+#[cfg(test)]
+mod tests;
