@@ -205,6 +205,7 @@ impl SparseCosts {
     }
 }
 
+/// Root of `x` in the union-find forest `parent`, halving paths on the way.
 pub(crate) fn find(parent: &mut [u32], mut x: usize) -> usize {
     while parent[x] as usize != x {
         parent[x] = parent[parent[x] as usize];

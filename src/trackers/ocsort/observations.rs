@@ -112,7 +112,9 @@ impl ReUpdate {
         state
     }
 
-    /// The virtual trajectory's updates from the frozen state `s`, in place.
+    /// Linear interpolation of centre, width and height between two measurements, each
+    /// virtual measurement updating the state `(mean, cov)` (the frozen one) in place; returns
+    /// the last virtual measurement, which ends the history.
     fn virtual_updates(
         &mut self,
         model: &MotionModel,
@@ -151,6 +153,7 @@ impl ReUpdate {
     }
 }
 
+/// One OC-SORT track (its Kalman state lives in the tracker's [`TrackBatch`]).
 #[derive(Debug, Clone)]
 pub(crate) struct OcTrack {
     /// Track id.
@@ -279,6 +282,8 @@ impl OcTrack {
         self.oru.observe(model, det.tlwh)
     }
 
+    /// Whether [`OcTrack::miss`] reads the filter's state (the first miss after an
+    /// observation freezes it): the caller fetches those tracks from a device first.
     pub fn freezes_on_miss(&self) -> bool {
         self.oru.observed
     }
