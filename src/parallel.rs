@@ -75,18 +75,7 @@ pub fn map_chunks<T: Sync, R: Send>(
     if len >= items.len() {
         return vec![f(0, items)];
     }
-    std::thread::scope(|s| {
-        let f = &f;
-        let handles: Vec<_> = items
-            .chunks(len)
-            .enumerate()
-            .map(|(k, c)| s.spawn(move || f(k * len, c)))
-            .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
-            .collect()
-    })
+    spawn_chunks(items.chunks(len), len, &f)
 }
 
 /// `f(start, chunk)` over contiguous chunks of `items` (`start` is the chunk's offset), in
@@ -96,17 +85,7 @@ pub fn for_each_chunk_mut<T: Send>(
     min_chunk: usize,
     f: impl Fn(usize, &mut [T]) + Sync,
 ) {
-    let len = chunk_len(items.len(), min_chunk);
-    if len >= items.len() {
-        f(0, items);
-        return;
-    }
-    std::thread::scope(|s| {
-        let f = &f;
-        for (k, c) in items.chunks_mut(len).enumerate() {
-            s.spawn(move || f(k * len, c));
-        }
-    });
+    map_chunks_mut(items, min_chunk, f);
 }
 
 /// `f(start, chunk)` over contiguous mutable chunks of `items` (`start` is the chunk's
@@ -120,10 +99,18 @@ pub fn map_chunks_mut<T: Send, R: Send>(
     if len >= items.len() {
         return vec![f(0, items)];
     }
+    spawn_chunks(items.chunks_mut(len), len, &f)
+}
+
+/// `f(k * len, chunk)` for the `k`-th chunk of `chunks`, each on a scoped thread of its own,
+/// the results in chunk order (a chunk's panic is raised again here).
+fn spawn_chunks<C: Send, R: Send>(
+    chunks: impl Iterator<Item = C>,
+    len: usize,
+    f: &(impl Fn(usize, C) -> R + Sync),
+) -> Vec<R> {
     std::thread::scope(|s| {
-        let f = &f;
-        let handles: Vec<_> = items
-            .chunks_mut(len)
+        let handles: Vec<_> = chunks
             .enumerate()
             .map(|(k, c)| s.spawn(move || f(k * len, c)))
             .collect();
