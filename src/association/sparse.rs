@@ -154,6 +154,19 @@ impl SparseCosts {
         Ok(())
     }
 
+    /// Where each row's entries start in [`SparseCosts::entries`] (sorted by row): `rows + 1`
+    /// offsets, row `r`'s entries at `start[r]..start[r + 1]`.
+    pub fn row_starts(&self) -> Vec<u32> {
+        let mut start = vec![0u32; self.rows + 1];
+        for e in &self.entries {
+            start[e.row as usize + 1] += 1;
+        }
+        for r in 0..self.rows {
+            start[r + 1] += start[r];
+        }
+        start
+    }
+
     /// Min-cost assignment of every connected component of the candidate graph on its dense
     /// sub-matrix, the pairs that are not candidates costing `fill`; returns the assigned
     /// candidate pairs (sorted by row) with their costs. Components of one row or one column

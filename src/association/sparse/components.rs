@@ -51,16 +51,6 @@ impl<'a> Component<'a> {
         &self.entries[self.row_ptr[r] as usize..self.row_ptr[r + 1] as usize]
     }
 
-    /// The candidate pairs, in `(row, col)` order.
-    pub fn entries(&self) -> impl Iterator<Item = &'a Entry> + '_ {
-        (0..self.rows.len()).flat_map(|i| self.row_entries(i))
-    }
-
-    /// The candidate pair at row position `i` and column position `j`, if there is one.
-    pub fn entry_at(&self, i: usize, j: usize) -> Option<Entry> {
-        self.index_at(i, j).map(|k| self.entries[k])
-    }
-
     /// The index in the graph's entries ([`SparseCosts::entries`]) of the candidate pair at
     /// row position `i` and column position `j`, if there is one.
     pub fn index_at(&self, i: usize, j: usize) -> Option<usize> {
@@ -94,13 +84,8 @@ impl<'a> Component<'a> {
         self.rows.len() == 1 || self.cols.len() == 1
     }
 
-    /// Its cheapest pair, the first in `(row, col)` order among equal costs (as SciPy's scan
-    /// assigns a one-row or one-column matrix).
-    pub fn cheapest(&self) -> Option<Entry> {
-        self.cheapest_index().map(|k| self.entries[k])
-    }
-
-    /// The index in the graph's entries of [`Component::cheapest`].
+    /// The index in the graph's entries of its cheapest pair, the first in `(row, col)` order
+    /// among equal costs (as SciPy's scan assigns a one-row or one-column matrix).
     pub fn cheapest_index(&self) -> Option<usize> {
         let mut best: Option<usize> = None;
         for i in 0..self.rows.len() {
@@ -151,16 +136,9 @@ impl<'a> Components<'a> {
             .filter(|&c| used[col_node(c)])
             .map(|c| (id[col_node(c)], c));
         let (cols, col_start) = bucket(count, col_ids);
-        let mut row_ptr = vec![0u32; costs.rows + 1];
-        for e in &costs.entries {
-            row_ptr[e.row as usize + 1] += 1;
-        }
-        for r in 0..costs.rows {
-            row_ptr[r + 1] += row_ptr[r];
-        }
         Self {
             entries: &costs.entries,
-            row_ptr,
+            row_ptr: costs.row_starts(),
             rows,
             row_start,
             cols,

@@ -43,11 +43,17 @@ fn components_split_the_graph() {
     assert!(!c.is_empty());
     assert_eq!((c.get(0).rows, c.get(0).cols), (&[0, 2][..], &[1][..]));
     assert_eq!((c.get(1).rows, c.get(1).cols), (&[1][..], &[0][..]));
-    let entries = |k: usize| c.get(k).entries().copied().collect::<Vec<_>>();
+    let entries = |k: usize| {
+        let comp = c.get(k);
+        let rows = 0..comp.rows.len();
+        rows.flat_map(|i| comp.row_entries(i))
+            .copied()
+            .collect::<Vec<_>>()
+    };
     assert_eq!(entries(0), vec![s.entries[0], s.entries[2]]);
     assert_eq!(entries(1), vec![s.entries[1]]);
-    assert_eq!(c.get(0).entry_at(1, 0), Some(s.entries[2]));
     assert_eq!(c.get(0).index_at(1, 0), Some(2));
+    assert_eq!(c.get(0).index_at(0, 0), Some(0));
     assert_eq!(c.get(1).index_at(0, 0), Some(1));
     assert_eq!(
         c.get(0).cheapest_index(),

@@ -266,13 +266,7 @@ pub(super) fn restrict(
         pos[k] = i as u32;
     }
     // Where each full row's entries start (they come sorted by row).
-    let mut start = vec![0usize; full_rows.len() + 1];
-    for e in &full.entries {
-        start[e.row as usize + 1] += 1;
-    }
-    for i in 0..full_rows.len() {
-        start[i + 1] += start[i];
-    }
+    let start = full.row_starts();
     let mut col_of = vec![u32::MAX; full.cols];
     for (j, &d) in cols.iter().enumerate() {
         col_of[d] = j as u32;
@@ -283,7 +277,7 @@ pub(super) fn restrict(
             continue;
         };
         let from = entries.len();
-        let own = &full.entries[start[i as usize]..start[i as usize + 1]];
+        let own = &full.entries[start[i as usize] as usize..start[i as usize + 1] as usize];
         entries.extend(own.iter().filter_map(|e| {
             let col = *col_of.get(e.col as usize)?;
             (col != u32::MAX).then_some(Entry {
