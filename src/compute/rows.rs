@@ -139,6 +139,15 @@ pub trait RowBackend {
         Err(no_rows())
     }
 
+    /// The costs of one key's candidates: [`RowBackend::rows_costs`] of pairs,
+    /// [`RowBackend::rows_min_costs`] of span queries.
+    fn rows_costs_of(&mut self, key: &RowKey, c: RowCosts<'_>, out: &mut Vec<f32>) -> Result<()> {
+        match c {
+            RowCosts::Pairs(p) => self.rows_costs(key, p, out),
+            RowCosts::Spans(s) => self.rows_min_costs(key, s, out),
+        }
+    }
+
     /// [`RowBackend::rows_frame`] of several keys.
     fn rows_frame_many(&mut self, frames: &[RowFrame<'_>]) -> Result<()> {
         for &(key, feats, dim, order) in frames {
@@ -155,10 +164,7 @@ pub trait RowBackend {
     ) -> Result<()> {
         out.resize_with(calls.len(), Vec::new);
         for (&(key, c), o) in calls.iter().zip(out.iter_mut()) {
-            match c {
-                RowCosts::Pairs(p) => self.rows_costs(key, p, o)?,
-                RowCosts::Spans(s) => self.rows_min_costs(key, s, o)?,
-            }
+            self.rows_costs_of(key, c, o)?;
         }
         Ok(())
     }

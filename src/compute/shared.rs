@@ -204,10 +204,7 @@ impl SharedBackend {
     /// round trip with the other streams'.
     pub fn rows_costs(&self, key: &RowKey, c: RowCosts<'_>, out: &mut Vec<f32>) -> Result<()> {
         let Some((meet, stream)) = &self.group else {
-            return self.call(|b| match c {
-                RowCosts::Pairs(p) => b.rows_costs(key, p, out),
-                RowCosts::Spans(s) => b.rows_min_costs(key, s, out),
-            });
+            return self.call(|b| b.rows_costs_of(key, c, out));
         };
         let owned = match c {
             RowCosts::Pairs(p) => OwnedCosts::Pairs(p.to_vec()),
