@@ -348,7 +348,8 @@ impl RowBackend for GpuBackend {
     }
 
     fn rows_costs(&mut self, key: &RowKey, pairs: &[RowPair], out: &mut Vec<f32>) -> Result<()> {
-        one_cost(self, key, RowCosts::Pairs(pairs), out)
+        let (ctx, rows) = self.row_stores()?;
+        rows.costs_one(ctx, (key, RowCosts::Pairs(pairs)), out)
     }
 
     fn rows_min_costs(
@@ -357,7 +358,8 @@ impl RowBackend for GpuBackend {
         spans: &[RowSpan],
         out: &mut Vec<f32>,
     ) -> Result<()> {
-        one_cost(self, key, RowCosts::Spans(spans), out)
+        let (ctx, rows) = self.row_stores()?;
+        rows.costs_one(ctx, (key, RowCosts::Spans(spans)), out)
     }
 
     fn rows_update(
@@ -388,12 +390,4 @@ impl RowBackend for GpuBackend {
         let (ctx, rows) = self.row_stores()?;
         rows.update_many(ctx, updates)
     }
-}
-
-/// One key's costs through [`RowBackend::rows_costs_many`].
-fn one_cost(g: &mut GpuBackend, key: &RowKey, c: RowCosts<'_>, out: &mut Vec<f32>) -> Result<()> {
-    let mut all = vec![std::mem::take(out)];
-    g.rows_costs_many(&[(key, c)], &mut all)?;
-    *out = all.pop().unwrap_or_default();
-    Ok(())
 }

@@ -18,6 +18,18 @@ struct Job {
     by: ByPage,
 }
 
+impl Job {
+    /// The job of store `k`'s candidates `items` (`W` words each) on pages of `per` rows.
+    fn new<const W: usize>(k: usize, items: Vec<[u32; W]>, per: usize) -> Self {
+        Self {
+            k,
+            w: W,
+            n: items.len(),
+            by: by_page(&items, per),
+        }
+    }
+}
+
 impl RowStores {
     /// The costs of each call's candidates, `out[k]` those of `calls[k]` in their order.
     pub fn costs_many(
@@ -30,10 +42,8 @@ impl RowStores {
         out.truncate(calls.len());
         let (ks, distinct) = self.stores(calls.iter().map(|c| c.0));
         if !distinct && calls.len() > 1 {
-            for (c, o) in calls.iter().zip(out.iter_mut()) {
-                let mut one = vec![std::mem::take(o)];
-                self.costs_many(ctx, &[*c], &mut one)?;
-                *o = one.pop().unwrap_or_default();
+            for (&c, o) in calls.iter().zip(out.iter_mut()) {
+                self.costs_one(ctx, c, o)?;
             }
             return Ok(());
         }
@@ -44,25 +54,11 @@ impl RowStores {
             jobs.push(match c {
                 RowCosts::Pairs(p) => {
                     check_started(check_pairs(p, st.n_feats)?, st.started)?;
-                    let items: Vec<[u32; 2]> = p.iter().map(|&(r, d)| [r, d]).collect();
-                    let by = by_page(&items, per);
-                    Job {
-                        k,
-                        w: 2,
-                        n: p.len(),
-                        by,
-                    }
+                    Job::new(k, p.iter().map(|&(r, d)| [r, d]).collect(), per)
                 }
                 RowCosts::Spans(s) => {
                     check_spans(s, st.n_feats, st.span, st.started)?;
-                    let items: Vec<[u32; 3]> = s.iter().map(|&(r, n, d)| [r, n, d]).collect();
-                    let by = by_page(&items, per);
-                    Job {
-                        k,
-                        w: 3,
-                        n: s.len(),
-                        by,
-                    }
+                    Job::new(k, s.iter().map(|&(r, n, d)| [r, n, d]).collect(), per)
                 }
             });
         }
@@ -79,6 +75,19 @@ impl RowStores {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// One call's costs ([`RowStores::costs_many`] of it alone) into `out`.
+    pub fn costs_one(
+        &mut self,
+        ctx: &GpuContext,
+        call: (&RowKey, RowCosts<'_>),
+        out: &mut Vec<f32>,
+    ) -> Result<()> {
+        let mut one = vec![std::mem::take(out)];
+        self.costs_many(ctx, &[call], &mut one)?;
+        *out = one.pop().unwrap_or_default();
         Ok(())
     }
 
