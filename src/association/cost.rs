@@ -7,7 +7,7 @@
 //! Shapes are implied by slice lengths; mismatched lengths never panic: only the
 //! overlapping part is processed.
 
-use crate::geometry::{iou, iou_matrix, iou_plus_one, overlapping_pairs};
+use crate::geometry::{iou, iou_matrix, iou_plus_one, overlapping_map};
 
 /// `1 - IoU` for every track/detection pair (`xyxy`), row-major. `plus_one` selects the
 /// `cython_bbox` convention of official ByteTrack.
@@ -27,13 +27,10 @@ pub fn iou_pairs(a_xyxy: &[[f32; 4]], b_xyxy: &[[f32; 4]], plus_one: bool) -> Ve
     } else {
         (0.0, iou as fn([f32; 4], [f32; 4]) -> f32)
     };
-    overlapping_pairs(a_xyxy, b_xyxy, pad)
-        .into_iter()
-        .filter_map(|(i, j)| {
-            let v = f(a_xyxy[i as usize], b_xyxy[j as usize]);
-            (v > 0.0).then_some((i, j, v))
-        })
-        .collect()
+    overlapping_map(a_xyxy, b_xyxy, pad, |i, j| {
+        let v = f(a_xyxy[i as usize], b_xyxy[j as usize]);
+        (v > 0.0).then_some((i, j, v))
+    })
 }
 
 /// The sparse twin of [`iou_cost`]: `(track, detection, 1 - IoU)` for the pairs with a

@@ -11,6 +11,9 @@
 //!
 //! Layout: compressed rows (`start[cell]..start[cell + 1]` into `items`), built in two passes
 //! (count, then fill), so the grid costs `O(n + cells)` memory with no per-cell allocation.
+//! A box binned in several cells is met once per cell by a query that covers them; the query
+//! keeps it only in the first cell (lowest row, then lowest column) that both cover, so there
+//! are no repeats to sort out, and only the boxes a caller keeps are sorted.
 
 /// Cells per box allowed before the cell size is enlarged (bounds memory for odd layouts).
 const MAX_CELLS_PER_BOX: usize = 4;
@@ -23,6 +26,8 @@ pub struct BoxGrid {
     dims: [usize; 2],
     start: Vec<u32>,
     items: Vec<u32>,
+    /// First cell column and row of each box's extent (unused for a non-finite box).
+    first: Vec<[u32; 2]>,
 }
 
 /// `[lo, hi]` of a box's extent on one axis, whichever way round its corners are.
@@ -86,7 +91,12 @@ impl BoxGrid {
         }
         let mut fill = start.clone();
         let mut items = vec![0u32; start[cells] as usize];
+        let mut first = vec![[0u32; 2]; boxes.len()];
         for (i, b) in boxes.iter().enumerate().filter(|(_, b)| finite(b)) {
+            let Some(([x0, _], [y0, _])) = g.cell_ranges(b, 0.0) else {
+                continue;
+            };
+            first[i] = [x0 as u32, y0 as u32];
             g.each_cell(b, |c| {
                 items[fill[c] as usize] = i as u32;
                 fill[c] += 1;
@@ -94,26 +104,40 @@ impl BoxGrid {
         }
         g.start = start;
         g.items = items;
+        g.first = first;
         g
     }
 
     /// Cell index range `[first, last]` of `[lo, hi]` on `axis`, clamped to the grid.
+    ///
+    /// The cell of a coordinate is the floor of its offset in cells, written without `floor`
+    /// (a library call on baseline x86-64, the hot spot of the search): `floor(b) < 0` exactly
+    /// when `b < 0`, `floor(a)` exceeds the last cell exactly when `a` reaches `dims`, and a
+    /// float cast truncates, which is the floor of a non-negative value.
     fn range(&self, axis: usize, lo: f32, hi: f32) -> Option<(usize, usize)> {
-        let last = self.dims[axis] as f32 - 1.0;
-        let a = ((lo - self.origin[axis]) * self.inv_cell[axis]).floor();
-        let b = ((hi - self.origin[axis]) * self.inv_cell[axis]).floor();
-        if b < 0.0 || a > last || a.is_nan() || b.is_nan() {
+        let last = self.dims[axis] - 1;
+        let a = (lo - self.origin[axis]) * self.inv_cell[axis];
+        let b = (hi - self.origin[axis]) * self.inv_cell[axis];
+        // Negated so that NaN finds nothing.
+        if !(b >= 0.0 && a < self.dims[axis] as f32) {
             return None;
         }
-        Some((a.max(0.0) as usize, b.min(last) as usize))
+        Some((a.max(0.0) as usize, (b as usize).min(last)))
+    }
+
+    /// The cell column and row ranges (`[first, last]`) that the rectangle `r` (`xyxy`, either
+    /// corner order) grown by `margin` on every side covers, if it meets the grid.
+    fn cell_ranges(&self, r: &[f32; 4], margin: f32) -> Option<([usize; 2], [usize; 2])> {
+        let (x0, x1) = span(r, 0);
+        let (y0, y1) = span(r, 1);
+        let (cx0, cx1) = self.range(0, x0 - margin, x1 + margin)?;
+        let (cy0, cy1) = self.range(1, y0 - margin, y1 + margin)?;
+        Some(([cx0, cx1], [cy0, cy1]))
     }
 
     /// Calls `f` with every cell that the rectangle `r` (`xyxy`, either corner order) covers.
     fn each_cell(&self, r: &[f32; 4], mut f: impl FnMut(usize)) {
-        let (x0, x1) = span(r, 0);
-        let (y0, y1) = span(r, 1);
-        let (Some((cx0, cx1)), Some((cy0, cy1))) = (self.range(0, x0, x1), self.range(1, y0, y1))
-        else {
+        let Some(([cx0, cx1], [cy0, cy1])) = self.cell_ranges(r, 0.0) else {
             return;
         };
         for cy in cy0..=cy1 {
@@ -127,33 +151,40 @@ impl BoxGrid {
     /// grown by `margin` on every side: a superset of the boxes whose extent intersects it,
     /// in ascending order without repeats. A non-finite `r` finds nothing.
     pub fn query(&self, r: &[f32; 4], margin: f32, out: &mut Vec<u32>) {
+        self.query_kept(r, margin, |_| true, out);
+    }
+
+    /// As [`BoxGrid::query`], appending only the boxes for which `keep` holds (called once
+    /// per box found, in no particular order).
+    pub fn query_kept(
+        &self,
+        r: &[f32; 4],
+        margin: f32,
+        mut keep: impl FnMut(u32) -> bool,
+        out: &mut Vec<u32>,
+    ) {
         if !finite(r) || self.items.is_empty() {
             return;
         }
-        let (x0, x1) = span(r, 0);
-        let (y0, y1) = span(r, 1);
-        let (Some((cx0, cx1)), Some((cy0, cy1))) = (
-            self.range(0, x0 - margin, x1 + margin),
-            self.range(1, y0 - margin, y1 + margin),
-        ) else {
+        let Some(([cx0, cx1], [cy0, cy1])) = self.cell_ranges(r, margin) else {
             return;
         };
         let first = out.len();
         for cy in cy0..=cy1 {
             let row = cy * self.dims[0];
-            let (a, b) = (self.start[row + cx0], self.start[row + cx1 + 1]);
-            out.extend_from_slice(&self.items[a as usize..b as usize]);
-        }
-        let found = &mut out[first..];
-        found.sort_unstable();
-        let mut w = first;
-        for k in first..out.len() {
-            if k == first || out[k] != out[w - 1] {
-                out[w] = out[k];
-                w += 1;
+            for cx in cx0..=cx1 {
+                let (a, b) = (self.start[row + cx], self.start[row + cx + 1]);
+                for &id in &self.items[a as usize..b as usize] {
+                    // The first cell that the query and the box both cover.
+                    let [fx, fy] = self.first[id as usize];
+                    let (fx, fy) = ((fx as usize).max(cx0), (fy as usize).max(cy0));
+                    if fx == cx && fy == cy && keep(id) {
+                        out.push(id);
+                    }
+                }
             }
         }
-        out.truncate(w);
+        out[first..].sort_unstable();
     }
 }
 
@@ -162,22 +193,34 @@ impl BoxGrid {
 /// through a [`BoxGrid`] over `b`. This includes every pair of finite boxes with a non-zero
 /// IoU (and a few degenerate ones whose IoU is 0).
 pub fn overlapping_pairs(a: &[[f32; 4]], b: &[[f32; 4]], pad: f32) -> Vec<(u32, u32)> {
+    overlapping_map(a, b, pad, |i, j| Some((i, j)))
+}
+
+/// `f(a, b)` for the pairs of [`overlapping_pairs`], in its order, keeping the `Some`s: the
+/// pairs' own values (an IoU) are computed beside the search, over the cores.
+pub fn overlapping_map<T: Send>(
+    a: &[[f32; 4]],
+    b: &[[f32; 4]],
+    pad: f32,
+    f: impl Fn(u32, u32) -> Option<T> + Sync,
+) -> Vec<T> {
     let grid = BoxGrid::new(b);
-    let rows: Vec<Vec<(u32, u32)>> = crate::parallel::map_chunks(a, 512, |start, chunk| {
+    let rows: Vec<Vec<T>> = crate::parallel::map_chunks(a, 512, |start, chunk| {
         let (mut out, mut found) = (Vec::new(), Vec::new());
         for (k, ra) in chunk.iter().enumerate() {
             found.clear();
-            grid.query(ra, pad + 1.0, &mut found);
+            let meets = |j: u32| super::iou::intersects(*ra, b[j as usize], pad);
+            grid.query_kept(ra, pad + 1.0, meets, &mut found);
             let i = (start + k) as u32;
-            for &j in &found {
-                if super::iou::intersects(*ra, b[j as usize], pad) {
-                    out.push((i, j));
-                }
-            }
+            out.extend(found.iter().filter_map(|&j| f(i, j)));
         }
         out
     });
-    rows.concat()
+    let mut all = Vec::with_capacity(rows.iter().map(Vec::len).sum());
+    for row in rows {
+        all.extend(row);
+    }
+    all
 }
 
 #[cfg(test)]
@@ -307,6 +350,40 @@ mod tests {
             [100.0, 900.0, 120.0, 920.0],
         ] {
             assert_eq!(found(r, 0.0), Vec::<u32>::new(), "{r:?}");
+        }
+    }
+
+    /// The cell ranges written without `floor` equal the floored ones, at cell boundaries,
+    /// before the origin, past the far end and for non-finite ends.
+    #[test]
+    fn cell_ranges_equal_the_floored_formula() {
+        let g = BoxGrid::new(&[[0.0, 0.0, 10.0, 10.0], [30.0, 20.0, 40.0, 30.0]]);
+        let floored = |axis: usize, lo: f32, hi: f32| {
+            let last = g.dims[axis] as f32 - 1.0;
+            let a = ((lo - g.origin[axis]) * g.inv_cell[axis]).floor();
+            let b = ((hi - g.origin[axis]) * g.inv_cell[axis]).floor();
+            if b < 0.0 || a > last || a.is_nan() || b.is_nan() {
+                return None;
+            }
+            Some((a.max(0.0) as usize, b.min(last) as usize))
+        };
+        let mut ends = vec![
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            -0.0,
+            1e30,
+            -1e30,
+        ];
+        ends.extend((-40..=140).map(|k| k as f32 * 0.5));
+        ends.extend((-40..=140).map(|k| k as f32 * 0.5 - 1e-3));
+        for axis in 0..2 {
+            for &lo in &ends {
+                for &hi in &ends {
+                    let want = floored(axis, lo, hi);
+                    assert_eq!(g.range(axis, lo, hi), want, "axis {axis} [{lo}, {hi}]");
+                }
+            }
         }
     }
 

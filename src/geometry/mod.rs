@@ -14,5 +14,5 @@ pub use boxes::{
     tlwh_to_xyah, tlwh_to_xysr, tlwh_to_xyxy, xyah_to_tlwh, xysr_to_tlwh, xysr_to_xyxy,
     xyxy_to_tlwh, xyxy_to_xysr,
 };
-pub use grid::{BoxGrid, overlapping_pairs};
+pub use grid::{BoxGrid, overlapping_map, overlapping_pairs};
 pub use iou::{diou, giou, iou, iou_matrix, iou_plus_one};
