@@ -24,7 +24,9 @@ pub struct Solver {
     work: Vec<f64>,
     u: Vec<f64>,
     col4row: Vec<usize>,
-    visited_rows: Vec<bool>,
+    /// The rows and the columns the current search reached, in the order it reached them.
+    reached_rows: Vec<usize>,
+    reached_cols: Vec<usize>,
     cols: Vec<Col>,
     remaining: Vec<usize>,
 }
@@ -40,8 +42,6 @@ struct Col {
     path: usize,
     /// Row assigned to the column, or `NONE`.
     row4col: usize,
-    /// Reached by the current search.
-    visited: bool,
 }
 
 impl Solver {
@@ -86,20 +86,26 @@ impl Solver {
                 "assignment: {n} costs for a {rows} x {cols} matrix"
             )));
         }
-        // Like SciPy, solve a tall matrix on its transpose, in a (possibly negated) copy.
+        // Like SciPy, solve a tall matrix on its transpose, in a (possibly negated) copy; a
+        // wide one to minimise is solved as it is.
         let transpose = cols < rows;
-        let mut work = std::mem::take(&mut self.work);
-        work.clear();
-        let sign = if neg { -1.0 } else { 1.0 };
-        if transpose {
-            work.extend((0..cols).flat_map(|j| (0..rows).map(move |i| sign * cost[i * cols + j])));
-        } else {
-            work.extend(cost.iter().map(|&c| sign * c));
-        }
         let (nr, nc) = if transpose { (cols, rows) } else { dims };
-        let solved = self.solve_wide(&work, nr, nc);
-        self.work = work;
-        solved?;
+        if transpose || neg {
+            let mut work = std::mem::take(&mut self.work);
+            work.clear();
+            let sign = if neg { -1.0 } else { 1.0 };
+            if transpose {
+                let column = |j| (0..rows).map(move |i| sign * cost[i * cols + j]);
+                work.extend((0..cols).flat_map(column));
+            } else {
+                work.extend(cost.iter().map(|&c| sign * c));
+            }
+            let solved = self.solve_wide(&work, nr, nc);
+            self.work = work;
+            solved?;
+        } else {
+            self.solve_wide(cost, nr, nc)?;
+        }
         let pairs = self.col4row[..nr].iter().enumerate();
         if transpose {
             // col4row of the transpose maps each original column to its original row.
@@ -118,24 +124,24 @@ impl Solver {
         }
         reset(&mut self.u, nr, 0.0);
         reset(&mut self.col4row, nr, NONE);
-        reset(&mut self.visited_rows, nr, false);
         reset(&mut self.remaining, nc, 0);
         let free = Col {
             v: 0.0,
             shortest: f64::INFINITY,
             path: NONE,
             row4col: NONE,
-            visited: false,
         };
         reset(&mut self.cols, nc, free);
         for cur in 0..nr {
             let (sink, min_val) = self.augmenting_path(cost, nc, cur)?;
-            // Dual update.
+            // Dual update, of the rows and columns the search reached only (each entry's
+            // update depends on its own values alone, so the order does not matter).
             self.u[cur] += min_val;
-            for i in (0..nr).filter(|&i| self.visited_rows[i] && i != cur) {
+            for &i in self.reached_rows.iter().filter(|&&i| i != cur) {
                 self.u[i] += min_val - self.cols[self.col4row[i]].shortest;
             }
-            for col in self.cols.iter_mut().filter(|c| c.visited) {
+            for &j in &self.reached_cols {
+                let col = &mut self.cols[j];
                 col.v -= min_val - col.shortest;
             }
             // Augment along the alternating path that ends at `sink`.
@@ -161,17 +167,17 @@ impl Solver {
         for (it, slot) in self.remaining.iter_mut().enumerate() {
             *slot = nc - it - 1;
         }
-        self.visited_rows.fill(false);
         for col in &mut self.cols {
-            col.visited = false;
             col.shortest = f64::INFINITY;
         }
+        self.reached_rows.clear();
+        self.reached_cols.clear();
         let cols = &mut self.cols[..nc];
         let mut i = start;
         loop {
             let mut index = NONE;
             let mut lowest = f64::INFINITY;
-            self.visited_rows[i] = true;
+            self.reached_rows.push(i);
             let row = &cost[i * nc..(i + 1) * nc];
             let ui = self.u[i];
             for (it, &j) in self.remaining[..num_remaining].iter().enumerate() {
@@ -194,7 +200,7 @@ impl Solver {
                 ));
             }
             let j = self.remaining[index];
-            cols[j].visited = true;
+            self.reached_cols.push(j);
             num_remaining -= 1;
             self.remaining[index] = self.remaining[num_remaining];
             if cols[j].row4col == NONE {
