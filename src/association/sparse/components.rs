@@ -108,12 +108,22 @@ impl<'a> Components<'a> {
         let col_node = |c: u32| costs.rows + c as usize;
         let mut parent: Vec<u32> = (0..n as u32).collect();
         let mut used = vec![false; n];
-        for e in &costs.entries {
-            let (r, c) = (e.row as usize, col_node(e.col));
-            used[r] = true;
-            used[c] = true;
-            let (a, b) = (find(&mut parent, r), find(&mut parent, c));
-            parent[a.max(b)] = a.min(b) as u32;
+        let row_ptr = costs.row_starts();
+        for r in 0..costs.rows {
+            let row = &costs.entries[row_ptr[r] as usize..row_ptr[r + 1] as usize];
+            used[r] = !row.is_empty();
+            // Only a row's own pairs join its node, and they are all here: it starts as its
+            // own root, and the root of its tree is carried along instead of looked up.
+            let mut root = r;
+            for e in row {
+                let c = col_node(e.col);
+                used[c] = true;
+                let other = find(&mut parent, c);
+                if other != root {
+                    parent[root.max(other)] = root.min(other) as u32;
+                    root = root.min(other);
+                }
+            }
         }
         // Numbering on first sight, in ascending node order, orders components by their
         // smallest node whichever node is the root.
@@ -138,7 +148,7 @@ impl<'a> Components<'a> {
         let (cols, col_start) = bucket(count, col_ids);
         Self {
             entries: &costs.entries,
-            row_ptr: costs.row_starts(),
+            row_ptr,
             rows,
             row_start,
             cols,
