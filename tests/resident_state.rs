@@ -151,18 +151,17 @@ fn moves_removals_and_new_tracks_stay_on_the_device() {
     g.predict(&mut got).expect("predict");
     want.predict_all();
     // Host bookkeeping of a tracker: remove, compact, add.
+    let keep: Vec<bool> = (0..n - 1).map(|i| ![5, 11, n - 4].contains(&i)).collect();
     for b in [&mut got, &mut want] {
         b.swap_remove(3);
-        b.move_slot(10, 5);
-        b.move_slot(n - 2, 11);
-        b.truncate(n - 3);
+        b.retain(&keep);
         b.push([5.0, 6.0, 30.0, 60.0]);
     }
     counts(&mut g);
     g.predict(&mut got).expect("predict after moves");
     want.predict_all();
     let c = counts(&mut g);
-    let len = (n - 2) as u64;
+    let len = (n - 3) as u64;
     // The slot map (4 bytes a slot), one new track (288), parameters: no moved track goes up.
     assert!(
         c.up_bytes <= len * 4 + 288 + 256,
@@ -232,18 +231,8 @@ fn a_tracker_like_frame_loop_equals_the_cpu_every_frame() {
             want.predict_all();
             // Compaction as SORT's retain_slots does it.
             let keep: Vec<bool> = (0..got.len()).map(|_| rng.below(10) != 0).collect();
-            let mut w = 0;
-            for (r, &k) in keep.iter().enumerate() {
-                if k {
-                    if w != r {
-                        got.move_slot(r, w);
-                        want.move_slot(r, w);
-                    }
-                    w += 1;
-                }
-            }
-            got.truncate(w);
-            want.truncate(w);
+            got.retain(&keep);
+            want.retain(&keep);
             let dets = boxes(got.len() + 12, frame + 1);
             let mut matches = Vec::new();
             for t in 0..got.len() {

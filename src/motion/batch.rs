@@ -138,14 +138,32 @@ impl TrackBatch {
         }
     }
 
-    /// Moves the content of slot `from` into slot `to` (both in range; `from` keeps a copy),
-    /// wherever that content lives: a move of a device-resident track costs no transfer.
-    pub fn move_slot(&mut self, from: usize, to: usize) {
-        self.means[to] = self.means[from];
-        self.covs[to] = self.covs[from];
-        self.res.origin[to] = self.res.origin[from];
-        self.res.stale[to] = self.res.stale[from];
-        self.res.patched[to] = self.res.patched[from];
+    /// Keeps the slots whose `keep` flag is true (missing flags keep), in their order, wherever
+    /// their content lives (a device-resident track moves without a transfer): each run of
+    /// kept slots moves down at once, with its marks.
+    pub fn retain(&mut self, keep: &[bool]) {
+        let n = self.len();
+        let kept = |r: usize| keep.get(r).copied().unwrap_or(true);
+        let (mut w, mut r) = (0, 0);
+        while r < n {
+            if !kept(r) {
+                r += 1;
+                continue;
+            }
+            let start = r;
+            while r < n && kept(r) {
+                r += 1;
+            }
+            if w != start {
+                self.means.copy_within(start..r, w);
+                self.covs.copy_within(start..r, w);
+                self.res.origin.copy_within(start..r, w);
+                self.res.stale.copy_within(start..r, w);
+                self.res.patched.copy_within(start..r, w);
+            }
+            w += r - start;
+        }
+        self.truncate(w);
     }
 
     /// Replaces the whole state of slot `i` (in range) on the host, wherever it was.

@@ -1,7 +1,7 @@
 //! Device-resident track state: each [`TrackBatch`]'s means and covariances live in device
 //! buffers between frames, so that a frame moves only what changed. Per call:
 //!
-//! * **sync** (in the call's own submission): slots the host moved (`TrackBatch::move_slot`,
+//! * **sync** (in the call's own submission): slots the host moved (`TrackBatch::retain`,
 //!   `swap_remove`) are gathered on the device (`shaders/state_copy.wgsl`), slots the host wrote
 //!   (new tracks, host edits) are uploaded, nothing else;
 //! * **predict**: all tracks in place (the `kalman_predict.wgsl` kernel on the device

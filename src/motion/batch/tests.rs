@@ -71,26 +71,37 @@ fn swap_remove_moves_the_last_slot_with_its_marks() {
 }
 
 #[test]
-fn move_slot_copies_state_and_marks_and_set_state_takes_it_back_to_the_host() {
-    let mut b = batch(3);
-    place(&mut b, 0, 5, true, true);
-    let (m0, c0) = (*b.mean(0), b.covs[0]);
-    b.move_slot(0, 2);
-    assert_eq!(*b.mean(2), m0);
-    assert_eq!(b.covs[2], c0);
+fn retain_moves_kept_runs_with_their_marks_and_set_state_takes_a_slot_back_to_the_host() {
+    let mut b = batch(7);
+    for i in 0..7 {
+        place(&mut b, i, 10 + i as u32, i % 2 == 0, i % 3 == 0);
+    }
+    let before: Vec<_> = (0..7).map(|i| (*b.mean(i), b.covs[i])).collect();
+    // Runs of kept slots after a removed one, a removed last slot, a missing flag (kept).
+    b.retain(&[true, false, true, true, false, true]);
+    let kept = [0, 2, 3, 5, 6];
+    assert_eq!(b.len(), kept.len());
     let (origin, stale, patched) = marks(&mut b);
-    assert_eq!((origin[2], stale[2], patched[2]), (5, true, true));
-    assert_eq!(
-        (origin[0], stale[0], patched[0]),
-        (5, true, true),
-        "from keeps a copy"
-    );
+    for (w, &r) in kept.iter().enumerate() {
+        assert_eq!(
+            (*b.mean(w), b.covs[w]),
+            before[r],
+            "slot {w} holds slot {r}"
+        );
+        let want = (10 + r as u32, r % 2 == 0, r % 3 == 0);
+        assert_eq!((origin[w], stale[w], patched[w]), want, "marks of slot {r}");
+    }
+    b.retain(&[]);
+    assert_eq!(b.len(), kept.len(), "no flags keep every slot");
     let (mean, cov) = ([1.0; 8], [2.0; 64]);
     b.set_state(2, mean, cov);
     assert_eq!((*b.mean(2), *b.cov(2)), (mean, cov));
     let (origin, stale, patched) = marks(&mut b);
     assert_eq!((origin[2], stale[2], patched[2]), (HOST, false, false));
-    assert_eq!((origin[0], stale[0], patched[0]), (5, true, true));
+    assert_eq!((origin[0], stale[0], patched[0]), (10, true, true));
+    b.retain(&[false; 5]);
+    assert!(b.is_empty());
+    assert_eq!(marks(&mut b), (vec![], vec![], vec![]));
 }
 
 #[test]

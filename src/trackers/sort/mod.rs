@@ -249,18 +249,12 @@ pub(crate) fn predicted_xyxy(batch: &TrackBatch) -> Vec<[f32; 4]> {
 /// Keeps the slots whose `keep` flag is true (missing flags keep), in their original order,
 /// in both the Kalman batch and the parallel track list.
 pub(crate) fn retain_slots<T>(batch: &mut TrackBatch, tracks: &mut Vec<T>, keep: &[bool]) {
-    let mut w = 0;
-    for r in 0..tracks.len() {
-        if keep.get(r).copied().unwrap_or(true) {
-            if w != r {
-                batch.move_slot(r, w);
-                tracks.swap(w, r);
-            }
-            w += 1;
-        }
-    }
-    tracks.truncate(w);
-    batch.truncate(w);
+    batch.retain(keep);
+    let mut r = 0;
+    tracks.retain(|_| {
+        r += 1;
+        keep.get(r - 1).copied().unwrap_or(true)
+    });
 }
 
 mod association;
