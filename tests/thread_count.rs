@@ -1,7 +1,7 @@
 //! Results do not depend on the thread count (`crate::parallel`): every tracker on a simulated
 //! crowd large enough for the chunked loops to split (thousands of tracks: Kalman predict and
-//! update, the candidate search, DeepSORT's and StrongSORT's gated costs, the component
-//! solves) writes byte-identical result files with `CROWDSORT_THREADS=1` and `=3`.
+//! update, the candidate search, DeepSORT's and StrongSORT's gated costs, OC-SORT's
+//! first-round costs, the component solves) writes byte-identical result files with `CROWDSORT_THREADS=1` and `=3`.
 
 mod common;
 
@@ -69,7 +69,8 @@ fn every_tracker_writes_the_same_rows_on_one_and_three_threads() {
             })
             .collect();
         // Enough tracks that the chunked loops with thresholds up to 1,024 split (OC-SORT's
-        // observations, the candidate search, the gated costs, the component solves).
+        // observations and first-round costs, the candidate search, the gated costs, the
+        // component solves).
         let last = runs[0].lines().filter(|l| l.starts_with("10,")).count();
         assert!(last > 1000, "{tracker}: only {last} rows in the last frame");
         assert!(runs[0] == runs[1], "{tracker}: 1 and 3 threads differ");

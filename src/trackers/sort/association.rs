@@ -21,6 +21,10 @@ use crate::association::sparse::{Entry, SparseCosts, unmatched};
 use crate::compute::SharedBackend;
 use crate::trackers::phases::{Phase, timed};
 
+/// Candidate pairs below which their costs are computed on the calling thread (OC-SORT's
+/// direction term costs an `acos` a pair; SORT's costs are a copy).
+const PARALLEL_MIN_PAIRS: usize = 1024;
+
 /// Outcome of one SORT-style association between detections (rows) and tracks (columns).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub(crate) struct Association {
@@ -79,7 +83,7 @@ pub(crate) fn associate_sparse(
     det_xyxy: &[[f32; 4]],
     trk_xyxy: &[[f32; 4]],
     threshold: f32,
-    extra: impl Fn(usize, usize) -> f64,
+    extra: impl Fn(usize, usize) -> f64 + Sync,
     solver: &mut Solver,
 ) -> Result<Association> {
     let (dets, tracks) = (det_xyxy.len(), trk_xyxy.len());
@@ -126,18 +130,23 @@ fn overlap_costs(
     backend: &SharedBackend,
     det_xyxy: &[[f32; 4]],
     trk_xyxy: &[[f32; 4]],
-    extra: impl Fn(usize, usize) -> f64,
+    extra: impl Fn(usize, usize) -> f64 + Sync,
 ) -> Result<(SparseCosts, Vec<f32>)> {
     let pairs = backend.iou_pairs(det_xyxy, trk_xyxy, false)?;
     let mut costs = SparseCosts::new(det_xyxy.len(), trk_xyxy.len());
-    costs.entries = pairs
-        .iter()
-        .map(|&(d, t, v)| Entry {
+    // Over the cores in contiguous chunks of pairs (each cost depends on its pair alone).
+    let parts = crate::parallel::map_chunks(&pairs, PARALLEL_MIN_PAIRS, |_, chunk| {
+        let entry = |&(d, t, v): &(u32, u32, f32)| Entry {
             row: d,
             col: t,
             cost: -(f64::from(v) + extra(d as usize, t as usize)),
-        })
-        .collect();
+        };
+        chunk.iter().map(entry).collect::<Vec<_>>()
+    });
+    costs.entries.reserve_exact(pairs.len());
+    for part in parts {
+        costs.entries.extend(part);
+    }
     Ok((costs, pairs.into_iter().map(|p| p.2).collect()))
 }
 
