@@ -26,7 +26,7 @@
 //! assignment and the life cycle.
 
 use super::appearance::appearance_cost;
-use super::sparse::{SparseFrame, restrict};
+use super::sparse::{Levels, SparseFrame};
 use crate::Result;
 use crate::appearance::{Gallery, GalleryKind};
 use crate::association::assignment::Solver;
@@ -317,10 +317,11 @@ impl Engine {
             })?),
             _ => None,
         };
+        let levels = full.as_ref().map(|f| Levels::new(f, &confirmed));
         let mut stage = |rows: &[usize], cols: &[usize]| match grid.as_mut() {
             Some(g) => {
-                let costs = timed(Phase::Costs, || match (&full, device_rows.as_ref()) {
-                    (Some(f), _) => Ok(restrict(f, &confirmed, rows, cols)),
+                let costs = timed(Phase::Costs, || match (&levels, device_rows.as_ref()) {
+                    (Some(l), _) => Ok(l.level(rows, cols)),
                     (None, Some(r)) => {
                         g.gated_with(p, state, &gates, dets, (rows, cols), (r, backend))
                     }

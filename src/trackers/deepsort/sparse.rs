@@ -249,49 +249,64 @@ impl SparseFrame {
     }
 }
 
-/// The costs of the tracks `rows` against the detections `cols` taken from `full`, the costs
-/// of the tracks `full_rows` against every detection (columns = detection indices): the
-/// entries [`SparseFrame::gated_with`] would give for `rows` and `cols`, in its order (each
-/// pair's cost depends on that pair alone), so that a matching cascade computes its costs
-/// once for all levels.
-pub(super) fn restrict(
-    full: &SparseCosts,
-    full_rows: &[usize],
-    rows: &[usize],
-    cols: &[usize],
-) -> SparseCosts {
-    let tracks = full_rows.iter().chain(rows).max().map_or(0, |&k| k + 1);
-    let mut pos = vec![u32::MAX; tracks];
-    for (i, &k) in full_rows.iter().enumerate() {
-        pos[k] = i as u32;
+/// The costs of the tracks `full_rows` against every detection (columns = detection
+/// indices), indexed once a frame so that each level of a matching cascade takes its own
+/// ([`Levels::level`]) without going over the whole frame's tracks and pairs again.
+pub(super) struct Levels<'a> {
+    full: &'a SparseCosts,
+    /// Position in `full_rows` of each track index (`u32::MAX`: not there).
+    pos: Vec<u32>,
+    /// Where each full row's entries start (they come sorted by row).
+    start: Vec<u32>,
+}
+
+impl<'a> Levels<'a> {
+    /// Indexes `full`, whose rows are the tracks `full_rows`.
+    pub(super) fn new(full: &'a SparseCosts, full_rows: &[usize]) -> Self {
+        let tracks = full_rows.iter().max().map_or(0, |&k| k + 1);
+        let mut pos = vec![u32::MAX; tracks];
+        for (i, &k) in full_rows.iter().enumerate() {
+            pos[k] = i as u32;
+        }
+        Self {
+            full,
+            pos,
+            start: full.row_starts(),
+        }
     }
-    // Where each full row's entries start (they come sorted by row).
-    let start = full.row_starts();
-    let mut col_of = vec![u32::MAX; full.cols];
-    for (j, &d) in cols.iter().enumerate() {
-        col_of[d] = j as u32;
-    }
-    let mut entries = Vec::new();
-    for (r, &k) in rows.iter().enumerate() {
-        let Some(&i) = pos.get(k).filter(|&&i| i != u32::MAX) else {
-            continue;
-        };
-        let from = entries.len();
-        let own = &full.entries[start[i as usize] as usize..start[i as usize + 1] as usize];
-        entries.extend(own.iter().filter_map(|e| {
-            let col = *col_of.get(e.col as usize)?;
-            (col != u32::MAX).then_some(Entry {
-                row: r as u32,
-                col,
-                cost: e.cost,
-            })
-        }));
-        entries[from..].sort_unstable_by_key(|e| e.col);
-    }
-    SparseCosts {
-        rows: rows.len(),
-        cols: cols.len(),
-        entries,
+
+    /// The costs of the tracks `rows` against the detections `cols`: the entries
+    /// [`SparseFrame::gated_with`] would give for `rows` and `cols`, in its order (each pair's
+    /// cost depends on that pair alone), so that a matching cascade computes its costs once
+    /// for all levels.
+    pub(super) fn level(&self, rows: &[usize], cols: &[usize]) -> SparseCosts {
+        let mut col_of = vec![u32::MAX; self.full.cols];
+        for (j, &d) in cols.iter().enumerate() {
+            col_of[d] = j as u32;
+        }
+        let mut entries = Vec::new();
+        for (r, &k) in rows.iter().enumerate() {
+            let Some(&i) = self.pos.get(k).filter(|&&i| i != u32::MAX) else {
+                continue;
+            };
+            let from = entries.len();
+            let (a, b) = (self.start[i as usize], self.start[i as usize + 1]);
+            let own = &self.full.entries[a as usize..b as usize];
+            entries.extend(own.iter().filter_map(|e| {
+                let col = *col_of.get(e.col as usize)?;
+                (col != u32::MAX).then_some(Entry {
+                    row: r as u32,
+                    col,
+                    cost: e.cost,
+                })
+            }));
+            entries[from..].sort_unstable_by_key(|e| e.col);
+        }
+        SparseCosts {
+            rows: rows.len(),
+            cols: cols.len(),
+            entries,
+        }
     }
 }
 

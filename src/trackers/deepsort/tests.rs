@@ -361,7 +361,7 @@ fn a_gate_under_a_pixel_tall_finds_a_detection_above_the_centre_on_both_paths() 
 
 #[test]
 fn a_cascade_level_takes_its_own_costs_from_the_frames_in_its_order() {
-    use super::sparse::restrict;
+    use super::sparse::Levels;
     use crate::association::sparse::{Entry, SparseCosts};
     let e = |row: u32, col: u32, cost: f64| Entry { row, col, cost };
     // Tracks 4, 1 and 7 against the frame's 5 detections.
@@ -378,7 +378,8 @@ fn a_cascade_level_takes_its_own_costs_from_the_frames_in_its_order() {
         ],
     };
     // A level of tracks 7 and 4 (track 9 has no costs) against detections 4, 0 and 2.
-    let level = restrict(&full, &[4, 1, 7], &[7, 9, 4], &[4, 0, 2]);
+    let levels = Levels::new(&full, &[4, 1, 7]);
+    let level = levels.level(&[7, 9, 4], &[4, 0, 2]);
     assert_eq!((level.rows, level.cols), (3, 3));
     let got: Vec<(u32, u32, f64)> = level
         .entries
@@ -390,4 +391,13 @@ fn a_cascade_level_takes_its_own_costs_from_the_frames_in_its_order() {
         [(0, 0, 0.6), (0, 1, 0.5), (2, 0, 0.3), (2, 1, 0.1)],
         "rows in the level's order, columns ascending, detection 3 left out"
     );
+    // A later level from the same index: track 1 alone, detections 2 and 3.
+    let later = levels.level(&[1], &[2, 3]);
+    assert_eq!((later.rows, later.cols), (1, 2));
+    let got: Vec<(u32, u32, f64)> = later
+        .entries
+        .iter()
+        .map(|x| (x.row, x.col, x.cost))
+        .collect();
+    assert_eq!(got, [(0, 0, 0.4)]);
 }
