@@ -78,6 +78,24 @@ pub fn map_chunks<T: Sync, R: Send>(
     spawn_chunks(items.chunks(len), len, &f)
 }
 
+/// [`map_chunks`] of an `f` that returns a list per chunk, the lists concatenated in chunk
+/// order (a single chunk's list comes back as it is, without a copy).
+pub fn flat_map_chunks<T: Sync, R: Send>(
+    items: &[T],
+    min_chunk: usize,
+    f: impl Fn(usize, &[T]) -> Vec<R> + Sync,
+) -> Vec<R> {
+    let mut parts = map_chunks(items, min_chunk, f);
+    if parts.len() == 1 {
+        return parts.pop().unwrap_or_default();
+    }
+    let mut all = Vec::with_capacity(parts.iter().map(Vec::len).sum());
+    for part in parts {
+        all.extend(part);
+    }
+    all
+}
+
 /// `f(start, chunk)` over contiguous chunks of `items` (`start` is the chunk's offset), in
 /// parallel.
 pub fn for_each_chunk_mut<T: Send>(
@@ -185,5 +203,16 @@ mod tests {
             assert!(d.iter().all(|&x| x >= 1));
         }
         assert_eq!(map_chunks(&[] as &[u8], 4, |_, c| c.len()), vec![0]);
+        let items: Vec<u32> = (0..5_003).collect();
+        for min in [1, 100, 20_000] {
+            let doubled = flat_map_chunks(&items, min, |start, cs| {
+                cs.iter()
+                    .enumerate()
+                    .flat_map(|(k, &x)| [(start + k) as u32, x])
+                    .collect()
+            });
+            let want: Vec<u32> = items.iter().flat_map(|&x| [x, x]).collect();
+            assert_eq!(doubled, want, "min chunk {min}");
+        }
     }
 }

@@ -205,7 +205,7 @@ pub fn overlapping_map<T: Send>(
     f: impl Fn(u32, u32) -> Option<T> + Sync,
 ) -> Vec<T> {
     let grid = BoxGrid::new(b);
-    let rows: Vec<Vec<T>> = crate::parallel::map_chunks(a, 512, |start, chunk| {
+    crate::parallel::flat_map_chunks(a, 512, |start, chunk| {
         let (mut out, mut found) = (Vec::new(), Vec::new());
         for (k, ra) in chunk.iter().enumerate() {
             found.clear();
@@ -215,12 +215,7 @@ pub fn overlapping_map<T: Send>(
             out.extend(found.iter().filter_map(|&j| f(i, j)));
         }
         out
-    });
-    let mut all = Vec::with_capacity(rows.iter().map(Vec::len).sum());
-    for row in rows {
-        all.extend(row);
-    }
-    all
+    })
 }
 
 #[cfg(test)]

@@ -328,16 +328,11 @@ fn by_rows(
     rows: &[usize],
     row: impl Fn(usize, usize, &mut Vec<u32>, &mut Vec<Entry>) + Sync,
 ) -> Vec<Entry> {
-    let mut parts = crate::parallel::map_chunks(rows, PARALLEL_MIN_ROWS, |start, chunk| {
+    crate::parallel::flat_map_chunks(rows, PARALLEL_MIN_ROWS, |start, chunk| {
         let (mut found, mut out) = (Vec::new(), Vec::new());
         for (i, &k) in chunk.iter().enumerate() {
             row(start + i, k, &mut found, &mut out);
         }
         out
-    });
-    // One chunk (a small stage) is returned as it is, without a copy.
-    match parts.len() {
-        1 => parts.pop().unwrap_or_default(),
-        _ => parts.concat(),
-    }
+    })
 }

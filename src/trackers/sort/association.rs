@@ -135,18 +135,14 @@ fn overlap_costs(
     let pairs = backend.iou_pairs(det_xyxy, trk_xyxy, false)?;
     let mut costs = SparseCosts::new(det_xyxy.len(), trk_xyxy.len());
     // Over the cores in contiguous chunks of pairs (each cost depends on its pair alone).
-    let parts = crate::parallel::map_chunks(&pairs, PARALLEL_MIN_PAIRS, |_, chunk| {
+    costs.entries = crate::parallel::flat_map_chunks(&pairs, PARALLEL_MIN_PAIRS, |_, chunk| {
         let entry = |&(d, t, v): &(u32, u32, f32)| Entry {
             row: d,
             col: t,
             cost: -(f64::from(v) + extra(d as usize, t as usize)),
         };
-        chunk.iter().map(entry).collect::<Vec<_>>()
+        chunk.iter().map(entry).collect()
     });
-    costs.entries.reserve_exact(pairs.len());
-    for part in parts {
-        costs.entries.extend(part);
-    }
     Ok((costs, pairs.into_iter().map(|p| p.2).collect()))
 }
 
