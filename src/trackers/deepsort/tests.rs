@@ -379,25 +379,18 @@ fn a_cascade_level_takes_its_own_costs_from_the_frames_in_its_order() {
     };
     // A level of tracks 7 and 4 (track 9 has no costs) against detections 4, 0 and 2.
     let levels = Levels::new(&full, &[4, 1, 7]);
+    let triples = |c: &SparseCosts| -> Vec<(u32, u32, f64)> {
+        c.entries.iter().map(|x| (x.row, x.col, x.cost)).collect()
+    };
     let level = levels.level(&[7, 9, 4], &[4, 0, 2]);
     assert_eq!((level.rows, level.cols), (3, 3));
-    let got: Vec<(u32, u32, f64)> = level
-        .entries
-        .iter()
-        .map(|x| (x.row, x.col, x.cost))
-        .collect();
     assert_eq!(
-        got,
+        triples(&level),
         [(0, 0, 0.6), (0, 1, 0.5), (2, 0, 0.3), (2, 1, 0.1)],
         "rows in the level's order, columns ascending, detection 3 left out"
     );
     // A later level from the same index: track 1 alone, detections 2 and 3.
     let later = levels.level(&[1], &[2, 3]);
     assert_eq!((later.rows, later.cols), (1, 2));
-    let got: Vec<(u32, u32, f64)> = later
-        .entries
-        .iter()
-        .map(|x| (x.row, x.col, x.cost))
-        .collect();
-    assert_eq!(got, [(0, 0, 0.4)]);
+    assert_eq!(triples(&later), [(0, 0, 0.4)]);
 }
