@@ -1,8 +1,10 @@
 //! Data parallelism for the per-track and per-row loops of crowd-sized frames, on scoped
 //! standard threads (no thread pool, no dependency). Work is split into contiguous chunks of
-//! at least `min_chunk` items, one per thread, and results are put back in input order, so
-//! every result is independent of the thread count (each item is computed by the same code
-//! whichever thread runs it). Small inputs run on the calling thread.
+//! at least `min_chunk` items, one per thread (or, for uneven items, into more chunks of
+//! about equal estimated work that the threads take in turn: [`map_balanced`]), and results
+//! are put back in input order, so every result is independent of the thread count (each
+//! item is computed by the same code whichever thread runs it). Small inputs run on the
+//! calling thread.
 //!
 //! The thread count is `CROWDSORT_THREADS` when set to a positive integer, else the
 //! machine's available parallelism.
@@ -94,6 +96,70 @@ pub fn flat_map_chunks<T: Sync, R: Send>(
         all.extend(part);
     }
     all
+}
+
+/// Chunks per thread in [`map_balanced`]: enough that a thread which drew the heavy items
+/// does not hold the others up for long, few enough that taking a chunk costs nothing.
+const CHUNKS_PER_THREAD: usize = 8;
+
+/// `f(chunk)` over contiguous chunks of `items` of about equal total `weight` (an estimate of
+/// each item's work), the results in chunk order. The threads take the chunks in turn as they
+/// finish the previous one, so that uneven items (a crowd's few large association components
+/// among thousands of small ones) keep every core busy. Inputs of less than twice
+/// `min_weight` in all run on the calling thread, as one chunk.
+pub fn map_balanced<T: Sync, R: Send>(
+    items: &[T],
+    weight: impl Fn(&T) -> u64,
+    min_weight: u64,
+    f: impl Fn(&[T]) -> R + Sync,
+) -> Vec<R> {
+    let total: u64 = items.iter().map(&weight).sum();
+    let threads = if WORKER.with(Cell::get) { 1 } else { threads() };
+    let max_chunks = (total / min_weight.max(1)) as usize;
+    let chunks = (threads * CHUNKS_PER_THREAD).min(max_chunks);
+    if threads == 1 || chunks < 2 {
+        return vec![f(items)];
+    }
+    // Cut where the running weight passes each multiple of `total / chunks`.
+    let (mut cuts, mut sum) = (vec![0], 0u64);
+    for (k, item) in items.iter().enumerate() {
+        sum += weight(item);
+        if sum * chunks as u64 >= total * cuts.len() as u64 && k + 1 < items.len() {
+            cuts.push(k + 1);
+        }
+    }
+    cuts.push(items.len());
+    let parts: Vec<&[T]> = cuts.windows(2).map(|w| &items[w[0]..w[1]]).collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let take = || {
+        as_worker(|| {
+            let mut done = Vec::new();
+            loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(part) = parts.get(k) else {
+                    return done;
+                };
+                done.push((k, f(part)));
+            }
+        })
+    };
+    let mut results: Vec<Option<R>> = std::iter::repeat_with(|| None).take(parts.len()).collect();
+    std::thread::scope(|s| {
+        let handles: Vec<_> = (1..threads.min(parts.len()))
+            .map(|_| s.spawn(take))
+            .collect();
+        let mine = take();
+        for done in handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
+            .chain([mine])
+        {
+            for (k, r) in done {
+                results[k] = Some(r);
+            }
+        }
+    });
+    results.into_iter().flatten().collect()
 }
 
 /// `f(start, chunk)` over contiguous chunks of `items` (`start` is the chunk's offset), in
@@ -203,6 +269,20 @@ mod tests {
             assert!(d.iter().all(|&x| x >= 1));
         }
         assert_eq!(map_chunks(&[] as &[u8], 4, |_, c| c.len()), vec![0]);
+        // Uneven weights: the chunks still cover everything, in order, and the heavy items do
+        // not all land in one chunk.
+        let items: Vec<u64> = (0..2_000)
+            .map(|k| if k % 97 == 0 { 5_000 } else { 1 })
+            .collect();
+        for min in [1, 1_000, 1_000_000] {
+            let parts = map_balanced(&items, |&w| w, min, |c| c.to_vec());
+            assert_eq!(parts.concat(), items, "min weight {min}");
+            let heaviest = parts.iter().map(|p| p.iter().sum::<u64>()).max();
+            if min == 1_000 && threads() > 1 {
+                assert!(parts.len() > 2 && heaviest < Some(items.iter().sum::<u64>() / 2));
+            }
+        }
+        assert_eq!(map_balanced(&[] as &[u64], |&w| w, 1, |c| c.len()), vec![0]);
         let items: Vec<u32> = (0..5_003).collect();
         for min in [1, 100, 20_000] {
             let doubled = flat_map_chunks(&items, min, |start, cs| {

@@ -13,10 +13,19 @@ use super::{Entry, SparseCosts, find};
 use crate::Result;
 use crate::association::assignment::{Pairs, Solver};
 
-/// Components with a choice to make (more than one row and more than one column) below
-/// which a frame's solves stay on the calling thread: a thread costs about as much as a few
-/// hundred of the small solves a crowd's components need.
-const PARALLEL_MIN: usize = 512;
+/// The least estimated work (see [`solve_weight`]) a thread takes at a time in
+/// [`Components::solve_each`]; less than twice as much in all stays on the calling thread.
+/// A thread costs about as much as a few hundred of the small solves (2 x 2 to 4 x 4) that
+/// most of a crowd's components need, each of weight 32 to 80.
+const PARALLEL_MIN_WEIGHT: u64 = 8192;
+
+/// Estimated work of solving component `c`: its padded square side (`k + m`) squared, which
+/// grows with the sub-matrices of both the plain and the cost-limited solves, plus a fixed
+/// cost per solve.
+fn solve_weight(c: &Component<'_>) -> u64 {
+    let side = (c.rows.len() + c.cols.len()) as u64;
+    16 + side * side
+}
 
 /// The connected components of a [`SparseCosts`] graph (rows and columns without a
 /// candidate belong to none). A component's pairs are read in place from the graph's
@@ -183,9 +192,9 @@ impl<'a> Components<'a> {
     }
 
     /// `solve(component, solver, scratch, out)` for each component of `ids`, the outputs
-    /// concatenated in the order of `ids`: on the calling thread with `solver` for fewer than
-    /// `PARALLEL_MIN` components, else over the cores in contiguous chunks (each with a
-    /// solver of its own). The first error, in `ids` order, is returned.
+    /// concatenated in the order of `ids`: on the calling thread with `solver` when there is
+    /// little to solve, else over the cores in contiguous chunks of about equal estimated work
+    /// (see [`crate::parallel::map_balanced`]). The first error, in `ids` order, is returned.
     pub fn solve_each<T: Send>(
         &self,
         ids: &[u32],
@@ -199,11 +208,15 @@ impl<'a> Components<'a> {
             }
             Ok(out)
         };
-        if ids.len() < PARALLEL_MIN {
-            return run(ids, solver);
-        }
-        let parts = crate::parallel::map_chunks(ids, PARALLEL_MIN / 2, |_, chunk| {
-            run(chunk, &mut Solver::new())
+        let weight = |&k: &u32| solve_weight(&self.get(k as usize));
+        // The chunk that finds `solver` free reuses its buffers (all of them when one thread
+        // solves everything); the others start their own. Buffers never change a result.
+        let shared = std::sync::Mutex::new(solver);
+        let parts = crate::parallel::map_balanced(ids, weight, PARALLEL_MIN_WEIGHT, |chunk| {
+            match shared.try_lock() {
+                Ok(mut solver) => run(chunk, &mut solver),
+                Err(_) => run(chunk, &mut Solver::new()),
+            }
         });
         let mut out = Vec::new();
         for part in parts {

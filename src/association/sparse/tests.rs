@@ -193,3 +193,76 @@ fn many_components_solve_over_the_cores_as_one_at_a_time() {
     assert_eq!(rows.len() + pairs.len(), whole.rows);
     assert_eq!(cols.len() + pairs.len(), whole.cols);
 }
+
+#[test]
+fn components_of_a_large_graph_equal_a_serial_union_find() {
+    // 40,000 rows, each with 2-4 columns near its own position (chains of overlapping rows,
+    // as in a crowd) and now and then one far away (chains between distant rows). Each
+    // component's rows and columns, and the components' order by their smallest node, must
+    // equal a plain union-find's.
+    let (rows, cols) = (40_000usize, 80_000usize);
+    let mut state = 11u64;
+    let mut s = SparseCosts::new(rows, cols);
+    for r in 0..rows {
+        let near = r * cols / rows;
+        let mut picked: Vec<u32> = (0..2 + (rng(&mut state) * 3.0) as usize)
+            .map(|_| (near + (rng(&mut state) * 4.0) as usize).min(cols - 1) as u32)
+            .collect();
+        if rng(&mut state) < 0.01 {
+            picked.push((rng(&mut state) * cols as f64) as u32);
+        }
+        picked.sort_unstable();
+        picked.dedup();
+        for col in picked {
+            let cost = rng(&mut state) - 1.0;
+            s.entries.push(Entry {
+                row: r as u32,
+                col,
+                cost,
+            });
+        }
+    }
+    let mut parent: Vec<usize> = (0..rows + cols).collect();
+    let root = |parent: &mut Vec<usize>, mut x: usize| {
+        while parent[x] != x {
+            x = parent[x];
+        }
+        x
+    };
+    for e in &s.entries {
+        let (a, b) = (
+            root(&mut parent, e.row as usize),
+            root(&mut parent, rows + e.col as usize),
+        );
+        parent[a.max(b)] = a.min(b);
+    }
+    let mut want: Vec<(Vec<u32>, Vec<u32>)> = Vec::new();
+    let mut index = vec![usize::MAX; rows + cols];
+    let mut used = vec![false; rows + cols];
+    for e in &s.entries {
+        used[e.row as usize] = true;
+        used[rows + e.col as usize] = true;
+    }
+    for v in (0..rows + cols).filter(|&v| used[v]) {
+        let r = root(&mut parent, v);
+        if index[r] == usize::MAX {
+            index[r] = want.len();
+            want.push((Vec::new(), Vec::new()));
+        }
+        match v < rows {
+            true => want[index[r]].0.push(v as u32),
+            false => want[index[r]].1.push((v - rows) as u32),
+        }
+    }
+    let got: Vec<(Vec<u32>, Vec<u32>)> = Components::of(&s)
+        .iter()
+        .map(|c| (c.rows.to_vec(), c.cols.to_vec()))
+        .collect();
+    let largest = want.iter().map(|c| c.0.len()).max();
+    let across = want
+        .iter()
+        .filter(|c| c.0[0] < 20_000 && c.0[c.0.len() - 1] >= 20_000)
+        .count();
+    assert!(want.len() > 1000 && largest > Some(10) && across > 10);
+    assert_eq!(got, want);
+}
