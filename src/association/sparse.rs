@@ -170,7 +170,7 @@ impl SparseCosts {
     /// Min-cost assignment of every connected component of the candidate graph on its dense
     /// sub-matrix, the pairs that are not candidates costing `fill`; returns the assigned
     /// candidate pairs (sorted by row) with their costs. Components of one row or one column
-    /// (an isolated pair included) are matched directly; the others are solved over the
+    /// (an isolated pair included) are matched directly, the others solved; both over the
     /// cores (see [`Components::solve_each`]).
     pub fn solve_components(&self, fill: f64, solver: &mut Solver) -> Result<Vec<Entry>> {
         let at = self.solve_components_at(fill, solver)?;
@@ -183,21 +183,14 @@ impl SparseCosts {
     pub fn solve_components_at(&self, fill: f64, solver: &mut Solver) -> Result<Vec<usize>> {
         self.check()?;
         let comps = Components::of(self);
-        // Each row is assigned at most once: placing pairs by row sorts them in linear time.
-        let mut by_row: Vec<Option<usize>> = vec![None; self.rows];
-        let mut hard = Vec::new();
-        for (k, comp) in comps.iter().enumerate() {
+        let all: Vec<u32> = (0..comps.len() as u32).collect();
+        let solved = comps.solve_each(&all, solver, |comp, solver, scratch, out| {
             if comp.is_trivial() {
                 // The solver assigns such a component its cheapest pair; every pair of it is
                 // a candidate, so the fill value never competes.
-                if let Some(e) = comp.cheapest_index() {
-                    by_row[self.entries[e].row as usize] = Some(e);
-                }
-            } else {
-                hard.push(k as u32);
+                out.extend(comp.cheapest_index());
+                return Ok(());
             }
-        }
-        let solved = comps.solve_each(&hard, solver, |comp, solver, scratch, out| {
             let (k, m) = (comp.rows.len(), comp.cols.len());
             scratch.sub.clear();
             scratch.sub.resize(k * m, fill);
@@ -211,6 +204,8 @@ impl SparseCosts {
             );
             Ok(())
         })?;
+        // Each row is assigned at most once: placing pairs by row sorts them in linear time.
+        let mut by_row: Vec<Option<usize>> = vec![None; self.rows];
         for e in solved {
             by_row[self.entries[e].row as usize] = Some(e);
         }
