@@ -205,6 +205,29 @@ fn spawn_chunks<C: Send, R: Send>(
     })
 }
 
+/// `f(first_row, rows)` over contiguous chunks of the whole `dim`-long rows of `data` (a
+/// row-major matrix, e.g. a frame's embeddings), at least `min_rows` rows each, in parallel
+/// (a remainder shorter than `dim` comes last, as a chunk of its own).
+pub fn for_each_rows_mut<T: Send>(
+    data: &mut [T],
+    dim: usize,
+    min_rows: usize,
+    f: impl Fn(usize, &mut [T]) + Sync,
+) {
+    let rows = data.len().checked_div(dim).unwrap_or(0);
+    let len = chunk_len(rows, min_rows);
+    if len >= rows {
+        f(0, data);
+        return;
+    }
+    std::thread::scope(|s| {
+        let f = &f;
+        for (k, c) in data.chunks_mut(len * dim).enumerate() {
+            s.spawn(move || f(k * len, c));
+        }
+    });
+}
+
 /// `f(start, a_chunk, b_chunk)` over matching contiguous chunks of two equally long slices
 /// (e.g. the means and covariances of a track batch), in parallel.
 pub fn for_each_chunk_mut2<A: Send, B: Send>(
@@ -258,6 +281,21 @@ mod tests {
             }
         });
         assert!(c.iter().enumerate().all(|(k, &v)| v == k));
+        for (len, dim, min) in [
+            (3 * 5_000, 3, 7),
+            (3 * 5_000 + 2, 3, 7),
+            (10, 0, 1),
+            (12, 4, 100),
+        ] {
+            let mut m = vec![0usize; len];
+            for_each_rows_mut(&mut m, dim, min, |first, rows| {
+                for (k, x) in rows.iter_mut().enumerate() {
+                    *x = first * dim.max(1) + k;
+                }
+            });
+            let want: Vec<usize> = (0..len).collect();
+            assert_eq!(m, want, "{len} values in rows of {dim}");
+        }
         for min in [1, 100, 20_000] {
             let mut d = vec![1u64; 10_007];
             let parts = map_chunks_mut(&mut d, min, |start, cs| {

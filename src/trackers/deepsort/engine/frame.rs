@@ -21,6 +21,10 @@ use crate::{Error, Result};
 /// Matched tracks below which the sparse path's gallery updates stay on the calling thread.
 const PARALLEL_MIN_MATCHES: usize = 512;
 
+/// Detections below which their embeddings are gathered (and normalised) on the calling
+/// thread.
+const PARALLEL_MIN_ROWS: usize = 2048;
+
 impl Engine {
     /// Checks the frame and keeps the detections the official app passes to its tracker.
     pub(super) fn select(&mut self, input: &FrameInput<'_>) -> Result<FrameDets> {
@@ -47,7 +51,6 @@ impl Engine {
         let scores: Vec<f32> = kept.iter().map(|&i| d.scores[i]).collect();
         let order = nms_order(&boxes, &scores, p.nms_max_overlap);
         let mut features = std::mem::take(&mut self.scratch[0]);
-        features.clear();
         // Rows on the backend need the sparse path (the dense one reads host galleries); the
         // embeddings go up as they came, gathered into this order and normalised there, and
         // the host keeps none.
@@ -56,13 +59,32 @@ impl Engine {
                 .mode
                 .sparse(self.tracks.len(), order.len(), StageCost::Gated);
         if self.rows.is_some() {
+            features.clear();
             let taken: Vec<u32> = order.iter().map(|&o| kept[o] as u32).collect();
             self.rows_frame(emb, dim, &taken)?;
         } else {
-            for &o in &order {
-                features.extend_from_slice(&emb[kept[o] * dim..(kept[o] + 1) * dim]);
+            // Every row is written below: the buffer keeps last frame's values instead of
+            // being zeroed first.
+            features.resize(order.len() * dim, 0.0);
+            // Gathered, and on the sparse path normalised (as the CPU backend does), over the
+            // cores in chunks of rows.
+            crate::parallel::for_each_rows_mut(
+                &mut features,
+                dim,
+                PARALLEL_MIN_ROWS,
+                |first, chunk| {
+                    // `dim` is 0 only when there is no detection.
+                    for (row, &o) in chunk.chunks_exact_mut(dim.max(1)).zip(&order[first..]) {
+                        row.copy_from_slice(&emb[kept[o] * dim..(kept[o] + 1) * dim]);
+                    }
+                    if sparse {
+                        l2_normalize(chunk, dim);
+                    }
+                },
+            );
+            if !sparse {
+                self.backend.call(|b| b.l2_normalize(&mut features, dim))?;
             }
-            self.appearance_call(sparse, |b| b.l2_normalize(&mut features, dim))?;
         }
         Ok(FrameDets {
             tlwh: order.iter().map(|&o| boxes[o]).collect(),
