@@ -2,8 +2,8 @@
 //! 10,000 and 100,000 people (`crowdsort::synth`, default scene, no camera motion): the
 //! candidate search with its IoU (`candidates`: the grid over one frame's detections,
 //! queried with the next frame's), the connected components of those candidates
-//! (`components`) and the whole solve of every component (`solve`: components, trivial
-//! ones directly, the others with the shared solver over the cores), with SORT's costs
+//! (`components`) and the whole solve of every component (`solve`: components, then over
+//! the cores trivial ones matched directly and the others with the shared solver), with SORT's costs
 //! `-IoU`. These are the host's share of a tracker's frame at crowd scale on every backend
 //! but the candidate search, which a GPU runs on the device.
 
