@@ -307,14 +307,19 @@ mod tests {
             assert!(d.iter().all(|&x| x >= 1));
         }
         assert_eq!(map_chunks(&[] as &[u8], 4, |_, c| c.len()), vec![0]);
-        // Uneven weights: the chunks still cover everything, in order, and the heavy items do
-        // not all land in one chunk.
+        // Uneven weights: the chunks still cover everything, in order, none is empty, there
+        // are at most eight a thread, and the heavy items do not all land in one chunk.
         let items: Vec<u64> = (0..2_000)
             .map(|k| if k % 97 == 0 { 5_000 } else { 1 })
             .collect();
         for min in [1, 1_000, 1_000_000] {
             let parts = map_balanced(&items, |&w| w, min, |c| c.to_vec());
             assert_eq!(parts.concat(), items, "min weight {min}");
+            assert!(parts.iter().all(|p| !p.is_empty()), "min weight {min}");
+            assert!(
+                parts.len() <= threads() * CHUNKS_PER_THREAD,
+                "min weight {min}"
+            );
             let heaviest = parts.iter().map(|p| p.iter().sum::<u64>()).max();
             if min == 1_000 && threads() > 1 {
                 assert!(parts.len() > 2 && heaviest < Some(items.iter().sum::<u64>() / 2));
