@@ -9,10 +9,13 @@
 // Passes, all in one submission except the last: `bin_count` (each B box adds 1 to every
 // cell its extent covers), `scan` (exclusive prefix sum: cell starts), `bin_fill` (each B box
 // writes its index into those cells), `pair_count` (each A box counts its pairs), `scan` (row
-// starts), then `pair_write` (each A box writes its `(i, j, iou)` triples, global indices). A
-// pair is counted only in the cell of its reference point `(max(a.x1, b.x1), max(a.y1, b.y1))`,
-// which lies in both boxes' (padded) cell ranges whenever the boxes overlap: every pair once,
-// none lost. Within a row the order follows the atomic fill; the host sorts each row by `j`.
+// starts), then `pair_write` (each A box writes its `(j, iou)` pairs from its row start, global
+// indices) and `pair_sort` (each row of at most `SORT_MAX` pairs sorted by `j`); the host reads
+// the row starts beside the pairs, so the row index never crosses the bus, and sorts the rare
+// longer rows itself. A pair is counted only in the cell of its reference point
+// `(max(a.x1, b.x1), max(a.y1, b.y1))`, which lies in both boxes' (padded) cell ranges whenever
+// the boxes overlap: every pair once, none lost, so the columns of a row are distinct and the
+// sort leaves one order whatever order the atomic fill gave the cells' items.
 // IoU is `iou_pad` of `iou_common.wgsl` (prepended when built), as in `iou.wgsl`.
 // requires: iou_common.wgsl
 
@@ -56,7 +59,7 @@ struct ScanLen {
 @group(0) @binding(5) var<storage, read_write> items: array<u32>;
 @group(0) @binding(6) var<storage, read_write> row_count: array<u32>;
 @group(0) @binding(7) var<storage, read> row_start: array<u32>;
-// `(i, j, iou bits)` triples, three words each.
+// `(j, iou bits)` pairs, two words each, row `i`'s from `row_start[i]`.
 @group(0) @binding(8) var<storage, read_write> pairs: array<u32>;
 
 // The scan's own bindings (`counts` in, `starts` out: `len + 1` entries).
@@ -65,6 +68,21 @@ struct ScanLen {
 @group(0) @binding(11) var<storage, read_write> starts: array<u32>;
 // Segments in order of `a_lo` and `b_lo` (both non-decreasing).
 @group(0) @binding(12) var<storage, read> segs: array<Seg>;
+// Set (to 1) by a row whose search would take more than `VISIT_MAX` steps.
+@group(0) @binding(13) var<storage, read_write> overflow: array<atomic<u32>>;
+
+// llvmpipe leaves a loop silently once the loops of one shader run have iterated 65,535 times
+// in all, a run being the 8 or 16 invocations it executes side by side. A row may take at most
+// this many steps (cells and grid items visited), and a B box may cover at most this many
+// cells: with the loops over cell rows, at most twice as many iterations per invocation, and
+// 16 x 3,072 = 49,152 of them, plus the segment search, stay under the limit. A longer search
+// (a box over a thousand others) sets `overflow`, and the host searches that frame itself.
+const VISIT_MAX: u32 = 1536u;
+
+// The number of cells in the ranges `r` of `box_cells`.
+fn cell_count_of(r: array<vec2<i32>, 2>) -> u32 {
+    return u32(max(r[1].y - r[1].x + 1, 0) * max(r[0].y - r[0].x + 1, 0));
+}
 
 fn finite(b: vec4<f32>) -> bool {
     return all(abs(b) <= vec4<f32>(3.40282347e38));
@@ -137,6 +155,10 @@ fn bin(j: u32, fill: bool) {
     }
     let g = seg_of(j, false);
     let r = box_cells(boxes_b[j], g);
+    if (cell_count_of(r) > VISIT_MAX) {
+        atomicMax(&overflow[0], 1u);
+        return;
+    }
     for (var cy = r[1].x; cy <= r[1].y; cy++) {
         for (var cx = r[0].x; cx <= r[0].y; cx++) {
             let c = g.cell_base + u32(cy) * g.dim_x + u32(cx);
@@ -167,10 +189,20 @@ fn visit(i: u32, write: bool) -> u32 {
     }
     let g = seg_of(i, true);
     let r = box_cells(a, g);
+    var steps = cell_count_of(r);
+    if (steps > VISIT_MAX) {
+        atomicMax(&overflow[0], 1u);
+        return 0u;
+    }
     var k = 0u;
     for (var cy = r[1].x; cy <= r[1].y; cy++) {
         for (var cx = r[0].x; cx <= r[0].y; cx++) {
             let c = g.cell_base + u32(cy) * g.dim_x + u32(cx);
+            steps += cell_start[c + 1u] - cell_start[c];
+            if (steps > VISIT_MAX) {
+                atomicMax(&overflow[0], 1u);
+                return 0u;
+            }
             for (var s = cell_start[c]; s < cell_start[c + 1u]; s++) {
                 let j = items[s];
                 let b = boxes_b[j];
@@ -182,10 +214,9 @@ fn visit(i: u32, write: bool) -> u32 {
                 let v = iou(a, b);
                 if (v > 0.0) {
                     if (write) {
-                        let at = 3u * (row_start[i] + k);
-                        pairs[at] = i;
-                        pairs[at + 1u] = j;
-                        pairs[at + 2u] = bitcast<u32>(v);
+                        let at = 2u * (row_start[i] + k);
+                        pairs[at] = j;
+                        pairs[at + 1u] = bitcast<u32>(v);
                     }
                     k++;
                 }
@@ -208,6 +239,42 @@ fn pair_write(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgr
     let i = thread(gid, nwg);
     if (i < grid.n_a) {
         visit(i, true);
+    }
+}
+
+// The longest row sorted on the device (`DEVICE_SORT_MAX` in `src/compute/gpu/pairs.rs`). An
+// insertion sort of n pairs takes at most n (n + 1) / 2 loop iterations, here 2,080: 16 of
+// them stay well inside llvmpipe's loop limit (see `VISIT_MAX`), and a crowd's rows hold a
+// few pairs.
+const SORT_MAX: u32 = 64u;
+
+@compute @workgroup_size(64)
+fn pair_sort(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let i = thread(gid, nwg);
+    if (i < grid.n_a) {
+        let n = row_start[i + 1u] - row_start[i];
+        if (n <= SORT_MAX) {
+            sort_row(row_start[i], n);
+        }
+    }
+}
+
+// Insertion sort by column of the `n` pairs from pair `lo`.
+fn sort_row(lo: u32, n: u32) {
+    for (var x = 1u; x < n; x++) {
+        let j = pairs[2u * (lo + x)];
+        let v = pairs[2u * (lo + x) + 1u];
+        var y = x;
+        loop {
+            if (y == 0u || pairs[2u * (lo + y - 1u)] < j) {
+                break;
+            }
+            pairs[2u * (lo + y)] = pairs[2u * (lo + y - 1u)];
+            pairs[2u * (lo + y) + 1u] = pairs[2u * (lo + y - 1u) + 1u];
+            y--;
+        }
+        pairs[2u * (lo + y)] = j;
+        pairs[2u * (lo + y) + 1u] = v;
     }
 }
 

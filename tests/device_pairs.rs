@@ -4,7 +4,7 @@
 //! fuse a multiply-add; measured: at most 1 ULP), on seeded crowds and on degenerate boxes (zero and negative
 //! extents, reversed corners, NaN and infinite coordinates, boxes far away and boxes covering
 //! the whole scene), both IoU conventions, empty inputs and 10,000 x 10,000 boxes; and that
-//! only the pairs come back (the bytes read back are counted). Many streams
+//! only the pairs and the row starts come back (the bytes read back are counted). Many streams
 //! (`Backend::iou_pairs_many`) are searched together, in the round trips of one search.
 
 mod common;
@@ -79,13 +79,14 @@ fn check(g: &mut GpuBackend, a: &[[f32; 4]], b: &[[f32; 4]], plus_one: bool, wha
         );
     }
     if !a.is_empty() && b.iter().any(|r| r.iter().all(|v| v.is_finite())) {
-        // The pair count (4 bytes), then 12 bytes a pair when there are any: never a matrix.
+        // The pair count and the overflow flag (8 bytes), then, when there are any, the row starts (4 bytes a row,
+        // and one) and 8 bytes a pair: never a matrix, and no row index.
         let pairs_bytes = if want.is_empty() {
             0
         } else {
-            (want.len() as u64 * 12).next_multiple_of(4)
+            (a.len() as u64 + 1) * 4 + want.len() as u64 * 8
         };
-        assert_eq!(n.down_bytes, 4 + pairs_bytes, "{what}: bytes read back");
+        assert_eq!(n.down_bytes, 8 + pairs_bytes, "{what}: bytes read back");
         assert_eq!(n.readbacks, 1 + u64::from(!want.is_empty()), "{what}");
     }
 }
@@ -134,8 +135,9 @@ fn device_pairs_handle_empty_and_non_finite_sides() {
 fn device_pairs_equal_the_cpu_at_ten_thousand_boxes() {
     let Some(mut g) = gpu() else { return };
     let mut rng = Rng(3);
-    // About 10,000 people at crowd density: several overlaps per box.
-    let a = boxes(&mut rng, 10_000, 2500.0, true);
+    // About 10,000 people at crowd density: several overlaps per box. (No degenerate kinds: a
+    // box over the whole scene sends the frame to the host, see the test below.)
+    let a = boxes(&mut rng, 10_000, 2500.0, false);
     let b: Vec<[f32; 4]> = a
         .iter()
         .map(|r| [r[0] + 1.5, r[1] - 2.0, r[2] + 1.0, r[3] + 0.5])
@@ -150,7 +152,9 @@ fn many_streams_are_searched_together_each_on_its_own() {
     let mut rng = Rng(19);
     // All streams share one coordinate range, so that a box of one stream overlaps boxes of
     // the others: a pair across streams would be found if the segments leaked. Empty sides,
-    // a stream of non-finite detections and a one-box stream sit between the crowds.
+    // a stream of non-finite detections and a one-box stream sit between the crowds. (The
+    // largest has no degenerate rows: a row box over all of it would take more steps than a
+    // device search may, and send the whole search to the host.)
     let sizes = [
         (200, 180),
         (0, 40),
@@ -166,7 +170,7 @@ fn many_streams_are_searched_together_each_on_its_own() {
         .iter()
         .enumerate()
         .map(|(k, &(na, nb))| {
-            let a = boxes(&mut rng, na, 600.0, k % 2 == 0);
+            let a = boxes(&mut rng, na, 600.0, k % 2 == 0 && k != 8);
             let b = match k {
                 6 => vec![[f32::NAN; 4]; nb],
                 _ => boxes(&mut rng, nb, 600.0, k % 3 == 0),
@@ -200,7 +204,12 @@ fn many_streams_are_searched_together_each_on_its_own() {
         assert!(total > 1000, "the streams overlap: {total} pairs");
         // One pair search for all streams: the count, then the pairs.
         assert_eq!(n.readbacks, 2, "round trips for {} streams", sets.len());
-        assert_eq!(n.down_bytes, 4 + total * 12, "bytes read back");
+        let rows: u64 = sets.iter().map(|s| s.0.len() as u64).sum();
+        assert_eq!(
+            n.down_bytes,
+            8 + (rows + 1) * 4 + total * 8,
+            "bytes read back"
+        );
     }
 }
 
@@ -221,4 +230,61 @@ fn inputs_beyond_one_binding_are_searched_on_the_host_not_refused() {
     let mut got = Vec::new();
     g.iou_pairs(&a, &b, false, &mut got).expect("not refused");
     assert_eq!(got, iou_pairs(&a, &b, false), "the host's pairs, exactly");
+}
+
+#[test]
+fn rows_are_sorted_on_the_device_and_long_rows_on_the_host() {
+    let Some(mut g) = gpu() else { return };
+    // Row 0 is a box over all columns. The columns stand in a line, the first at the right,
+    // so that the grid's cells, visited from the left, give them in descending order: each
+    // row must be sorted to match the CPU. 64 pairs are the longest row sorted on the device
+    // (`SORT_MAX`); longer rows are sorted on the host. Rows 1 and 2 are short rows over
+    // several cells.
+    for n in [2usize, 40, 63, 64, 65, 66, 200] {
+        let b: Vec<[f32; 4]> = (0..n)
+            .map(|k| {
+                let x = (n - k) as f32 * 12.0;
+                [x, 0.0, x + 30.0, 60.0]
+            })
+            .collect();
+        let span = n as f32 * 12.0 + 40.0;
+        let a = [
+            [0.0, 0.0, span, 60.0],
+            [0.0, 10.0, 100.0, 50.0],
+            [span - 120.0, 5.0, span, 55.0],
+        ];
+        check(&mut g, &a, &b, false, &format!("a row over {n} columns"));
+        check(
+            &mut g,
+            &b,
+            &a,
+            true,
+            &format!("{n} rows over a wide column"),
+        );
+    }
+}
+
+#[test]
+fn a_row_over_more_candidates_than_a_device_loop_may_visit_is_searched_on_the_host() {
+    let Some(mut g) = gpu() else { return };
+    // A box over a crowd of 70,000: its search visits more grid items than llvmpipe lets one
+    // invocation's loops run (65,535), which would drop pairs silently. The device flags the
+    // row, and the backend searches the frame on the host: every pair, exactly the CPU's.
+    let mut rng = Rng(11);
+    let b = boxes(&mut rng, 70_000, 6000.0, false);
+    let a = [[0.0, 0.0, 6100.0, 6100.0], [100.0, 100.0, 140.0, 180.0]];
+    let mut got = Vec::new();
+    g.iou_pairs(&a, &b, false, &mut got).expect("not refused");
+    let want = iou_pairs(&a, &b, false);
+    assert!(want.len() > 65_535, "{} pairs", want.len());
+    assert_eq!(got.len(), want.len(), "number of pairs");
+    assert!(got == want, "the host's pairs, exactly");
+    // A column over the whole scene covers more grid cells than a device loop may visit.
+    let mut b = boxes(&mut rng, 20_000, 6000.0, false);
+    b.push([0.0, 0.0, 6100.0, 6100.0]);
+    let a = boxes(&mut rng, 500, 6000.0, false);
+    g.iou_pairs(&a, &b, false, &mut got).expect("not refused");
+    let want = iou_pairs(&a, &b, false);
+    assert!(want.iter().filter(|p| p.1 == 20_000).count() > 400);
+    assert!(got == want, "a wide column: the host's pairs, exactly");
 }

@@ -236,14 +236,28 @@ pub(crate) fn write(ctx: &GpuContext, buf: &wgpu::Buffer, offset: u64, data: &[u
 /// Without copies it only submits.
 pub(crate) fn submit_read(
     ctx: &GpuContext,
-    mut enc: wgpu::CommandEncoder,
+    enc: wgpu::CommandEncoder,
     staging: &mut DevBuf,
     copies: &[(&wgpu::Buffer, u64, u64)],
 ) -> Result<Vec<Vec<u8>>, GpuError> {
+    submit_read_with(ctx, enc, staging, copies, |views| {
+        views.iter().map(|v| v.to_vec()).collect()
+    })
+}
+
+/// [`submit_read`] that hands `read` the copied bytes in place, while `staging` is mapped
+/// (one slice per copy, a multiple of 4 bytes long), instead of copying them out.
+pub(crate) fn submit_read_with<R>(
+    ctx: &GpuContext,
+    mut enc: wgpu::CommandEncoder,
+    staging: &mut DevBuf,
+    copies: &[(&wgpu::Buffer, u64, u64)],
+    read: impl FnOnce(&[&[u8]]) -> R,
+) -> Result<R, GpuError> {
     ctx.traffic.submit();
     if copies.is_empty() {
         ctx.submit(enc);
-        return ctx.check().map(|()| Vec::new());
+        return ctx.check().map(|()| read(&[]));
     }
     let mut ranges = Vec::with_capacity(copies.len());
     let mut end = 0u64;
@@ -273,10 +287,11 @@ pub(crate) fn submit_read(
         let view = staging
             .get_mapped_range(..end)
             .map_err(|e| GpuError::Validation(format!("mapped range: {e}")))?;
-        ranges
+        let views: Vec<&[u8]> = ranges
             .iter()
-            .map(|&(at, bytes)| view[at as usize..(at + bytes) as usize].to_vec())
-            .collect()
+            .map(|&(at, bytes)| &view[at as usize..(at + bytes) as usize])
+            .collect();
+        read(&views)
     };
     staging.unmap();
     ctx.traffic.down(ranges.iter().map(|r| r.1).sum::<u64>());

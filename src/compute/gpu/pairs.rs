@@ -1,9 +1,10 @@
 //! Sparse IoU on the device (`shaders/iou_pairs.wgsl`): the candidate search of
 //! [`crate::geometry::BoxGrid`] as a counting sort into a uniform grid, the IoU of candidate
 //! pairs only, and compaction into a pair list, so that a frame moves its boxes up and only
-//! the `(i, j, iou)` triples with a positive IoU back (12 bytes a pair), never a
-//! `rows x cols` matrix. The result equals [`crate::association::cost::iou_pairs`] (same
-//! pairs, bit-equal IoU, sorted by row then column).
+//! the pairs with a positive IoU back, as each row's `(j, iou)` (8 bytes a pair, sorted by `j`
+//! on the device) beside the row starts (4 bytes a row), never a `rows x cols` matrix. The
+//! result equals [`crate::association::cost::iou_pairs`] (same pairs, bit-equal IoU, sorted by
+//! row then column).
 //!
 //! Several independent problems (the streams of [`crate::compute::MultiStream`]) run as
 //! segments of the same dispatches, each with its own grid in one shared cell table, so that
@@ -12,10 +13,16 @@
 //! reads back what it must.
 
 use super::context::GpuContext;
-use super::devbuf::{DevBuf, bind_group, check_binding, dispatch, submit_read, write};
+use super::devbuf::{
+    DevBuf, bind_group, check_binding, dispatch, submit_read, submit_read_with, write,
+};
 use super::le_words;
 use crate::GpuError;
 use crate::compute::BoxPair;
+
+mod readback;
+
+use readback::decode;
 
 /// The `Grid` uniform of `iou_pairs.wgsl`.
 #[repr(C)]
@@ -50,11 +57,12 @@ pub(crate) struct PairSearch {
     bin_fill: wgpu::ComputePipeline,
     pair_count: wgpu::ComputePipeline,
     pair_write: wgpu::ComputePipeline,
+    pair_sort: wgpu::ComputePipeline,
     scan: wgpu::ComputePipeline,
     grid_u: wgpu::Buffer,
     scan_cells_u: wgpu::Buffer,
     scan_rows_u: wgpu::Buffer,
-    bufs: [DevBuf; 9],
+    bufs: [DevBuf; 10],
     staging: DevBuf,
 }
 
@@ -68,6 +76,7 @@ const ROW_COUNT: usize = 5;
 const ROW_START: usize = 6;
 const PAIRS: usize = 7;
 const SEGS: usize = 8;
+const OVERFLOW: usize = 9;
 
 /// The uniform grid over the finite `b` boxes' spans `[lo, hi + pad]`: `(params, cells)`, with
 /// the mean box extent as cell size, enlarged while there would be more than
@@ -137,9 +146,17 @@ impl PairSearch {
     pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
         let src = super::pipelines::IOU_PAIRS_WGSL;
         let pipe = |e: &str| super::pipeline(&ctx.device, "iou_pairs", src, e);
-        let [bin_count, bin_fill, pair_count, pair_write, scan] =
+        let [bin_count, bin_fill, pair_count, pair_write, pair_sort, scan] =
             super::pipelines::scoped(&ctx.device, || {
-                ["bin_count", "bin_fill", "pair_count", "pair_write", "scan"].map(pipe)
+                [
+                    "bin_count",
+                    "bin_fill",
+                    "pair_count",
+                    "pair_write",
+                    "pair_sort",
+                    "scan",
+                ]
+                .map(pipe)
             })?;
         let uniform = |bytes: u64| {
             ctx.device.create_buffer(&wgpu::BufferDescriptor {
@@ -154,6 +171,7 @@ impl PairSearch {
             bin_fill,
             pair_count,
             pair_write,
+            pair_sort,
             scan,
             grid_u: uniform(std::mem::size_of::<GridParams>() as u64),
             scan_cells_u: uniform(16),
@@ -168,6 +186,7 @@ impl PairSearch {
                 DevBuf::storage("row starts"),
                 DevBuf::storage("pairs"),
                 DevBuf::storage("pair segments"),
+                DevBuf::storage("pair search overflow"),
             ],
             staging: DevBuf::readback("pairs read-back"),
         })
@@ -225,6 +244,7 @@ impl PairSearch {
             (a_all.len() as u64 + 1) * 4,
             16,
             segs.len() as u64 * 48,
+            4,
         ];
         let names = [
             "rows",
@@ -236,6 +256,7 @@ impl PairSearch {
             "rows",
             "pairs",
             "segments",
+            "overflow",
         ];
         for (s, name) in sizes.iter().zip(names) {
             check_binding(ctx, name, *s)?;
@@ -265,23 +286,11 @@ impl PairSearch {
         if total == 0 {
             return Ok(());
         }
-        check_binding(ctx, "pairs", total * 12)?;
-        self.bufs[PAIRS].fit(ctx, total * 12, None)?;
-        let words = self.write_pairs(ctx, u64::from(rows), total)?;
-        // Rows are contiguous and ascending, so are the segments; the atomic fill decides the
-        // order inside a row.
-        let mut k = 0;
-        for w in words.chunks_exact(3) {
-            while k + 1 < segs.len() && w[0] >= segs[k + 1].a_lo {
-                k += 1;
-            }
-            let (i, j) = (w[0] - segs[k].a_lo, w[1] - segs[k].b_lo);
-            out[k].push((i, j, f32::from_bits(w[2])));
-        }
-        for o in out.iter_mut() {
-            sort_rows(o);
-        }
-        Ok(())
+        check_binding(ctx, "pairs", total * 8)?;
+        self.bufs[PAIRS].fit(ctx, total * 8, None)?;
+        self.write_pairs(ctx, u64::from(rows), total, |starts, pairs| {
+            decode(&segs, starts, pairs, out);
+        })
     }
 
     /// The first submission: grid, row counts, row starts; returns the number of pairs.
@@ -295,11 +304,11 @@ impl PairSearch {
         let (a, b) = (buf(A)?, buf(B)?);
         let (cc, cs, it) = (buf(CELL_COUNT)?, buf(CELL_START)?, buf(ITEMS)?);
         let (rc, rs, pr) = (buf(ROW_COUNT)?, buf(ROW_START)?, buf(PAIRS)?);
-        let (g, sg) = (&self.grid_u, buf(SEGS)?);
+        let (g, sg, of) = (&self.grid_u, buf(SEGS)?, buf(OVERFLOW)?);
         let bin_count = bind_group(
             ctx,
             &self.bin_count,
-            &[(0, g), (2, b), (3, cc), (5, it), (12, sg)],
+            &[(0, g), (2, b), (3, cc), (5, it), (12, sg), (13, of)],
         );
         let scan_cells = bind_group(
             ctx,
@@ -309,7 +318,7 @@ impl PairSearch {
         let bin_fill = bind_group(
             ctx,
             &self.bin_fill,
-            &[(0, g), (2, b), (3, cc), (5, it), (12, sg)],
+            &[(0, g), (2, b), (3, cc), (5, it), (12, sg), (13, of)],
         );
         let pair_count = bind_group(
             ctx,
@@ -324,6 +333,7 @@ impl PairSearch {
                 (7, rs),
                 (8, pr),
                 (12, sg),
+                (13, of),
             ],
         );
         let scan_rows = bind_group(
@@ -333,6 +343,7 @@ impl PairSearch {
         );
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         enc.clear_buffer(cc, 0, Some(cells * 4));
+        enc.clear_buffer(of, 0, Some(4));
         dispatch(ctx, &mut enc, &self.bin_count, &bin_count, nb)?;
         dispatch_scan(&mut enc, &self.scan, &scan_cells);
         // The cell starts become the fill cursors.
@@ -340,20 +351,30 @@ impl PairSearch {
         dispatch(ctx, &mut enc, &self.bin_fill, &bin_fill, nb)?;
         dispatch(ctx, &mut enc, &self.pair_count, &pair_count, rows)?;
         dispatch_scan(&mut enc, &self.scan, &scan_rows);
-        let got = submit_read(ctx, enc, &mut self.staging, &[(rs, rows * 4, 4)])?;
-        Ok(got
-            .first()
-            .and_then(|w| le_words(w).next())
-            .map_or(0, u64::from))
+        let got = submit_read(
+            ctx,
+            enc,
+            &mut self.staging,
+            &[(rs, rows * 4, 4), (of, 0, 4)],
+        )?;
+        let word = |k: usize| got.get(k).and_then(|w| le_words(w).next()).unwrap_or(0);
+        if word(1) != 0 {
+            return Err(GpuError::Limits(
+                "a box's candidate search exceeds the device's steps per invocation".into(),
+            ));
+        }
+        Ok(u64::from(word(0)))
     }
 
-    /// The second submission: write the `total` pairs and read them back as words.
+    /// The second submission: write the `total` pairs, and hand `read` the row starts and the
+    /// pairs as they come back (`rows + 1` and `2 * total` little-endian words).
     fn write_pairs(
         &mut self,
         ctx: &GpuContext,
         rows: u64,
         total: u64,
-    ) -> Result<Vec<u32>, GpuError> {
+        read: impl FnOnce(&[u8], &[u8]),
+    ) -> Result<(), GpuError> {
         let buf = |k: usize| self.bufs[k].get();
         let group = bind_group(
             ctx,
@@ -367,28 +388,28 @@ impl PairSearch {
                 (7, buf(ROW_START)?),
                 (8, buf(PAIRS)?),
                 (12, buf(SEGS)?),
+                (13, buf(OVERFLOW)?),
             ],
         );
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         dispatch(ctx, &mut enc, &self.pair_write, &group, rows)?;
-        let pairs = self.bufs[PAIRS].get()?;
-        let got = submit_read(ctx, enc, &mut self.staging, &[(pairs, 0, total * 12)])?;
-        Ok(got
-            .first()
-            .map(|w| le_words(w).collect())
-            .unwrap_or_default())
-    }
-}
-
-/// Sorts each row's run of `(i, j, iou)` triples by `j` (the rows are already contiguous
-/// and ascending).
-fn sort_rows(out: &mut [(u32, u32, f32)]) {
-    let mut s = 0;
-    while s < out.len() {
-        let row = out[s].0;
-        let e = s + out[s..].iter().take_while(|p| p.0 == row).count();
-        out[s..e].sort_unstable_by_key(|p| p.1);
-        s = e;
+        let sort = bind_group(
+            ctx,
+            &self.pair_sort,
+            &[(0, &self.grid_u), (7, buf(ROW_START)?), (8, buf(PAIRS)?)],
+        );
+        dispatch(ctx, &mut enc, &self.pair_sort, &sort, rows)?;
+        let (starts, pairs) = (self.bufs[ROW_START].get()?, self.bufs[PAIRS].get()?);
+        let copies = [(starts, 0, (rows + 1) * 4), (pairs, 0, total * 8)];
+        submit_read_with(ctx, enc, &mut self.staging, &copies, |views| match views {
+            [starts, pairs] => {
+                read(starts, pairs);
+                Ok(())
+            }
+            _ => Err(GpuError::Validation(
+                "pairs read-back: two ranges expected".into(),
+            )),
+        })?
     }
 }
 
