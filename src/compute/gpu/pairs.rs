@@ -142,7 +142,7 @@ fn items_bound(b: &[[f32; 4]], g: &SegGrid, pad: f32, cells: u64) -> u64 {
 }
 
 impl PairSearch {
-    /// Compile the five entry points of `iou_pairs.wgsl`.
+    /// Compile the six entry points of `iou_pairs.wgsl`.
     pub fn new(ctx: &GpuContext) -> Result<Self, GpuError> {
         let src = super::pipelines::IOU_PAIRS_WGSL;
         let pipe = |e: &str| super::pipeline(&ctx.device, "iou_pairs", src, e);
