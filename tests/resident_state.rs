@@ -4,7 +4,8 @@
 //! `backend_parity.rs`), and the traffic is what the design promises: a predict reads back
 //! 32 bytes a track and uploads no track that the device already holds, an update reads back
 //! 32 bytes a match, moving tracks on the host uploads nothing but the slot map, and only new
-//! tracks go up whole (288 bytes).
+//! tracks go up whole (288 bytes; states the host wrote in many separate slots go up packed,
+//! 292 bytes each with their slot, and are scattered on the device).
 
 mod common;
 
@@ -179,6 +180,54 @@ fn moves_removals_and_new_tracks_stay_on_the_device() {
     assert!(got.cov_on_host(1) && got.cov_on_host(2) && !got.cov_on_host(0));
     assert_eq!(got.cov(1), want.cov(1));
     assert_same("after predict_slots", &mut g, &mut got, &want);
+}
+
+#[test]
+fn scattered_host_writes_go_up_packed_and_land_in_their_slots() {
+    let Some(mut g) = gpu() else { return };
+    let model = MotionModel::Xyah(XyahParams::default());
+    for moved in [false, true] {
+        let n = 300;
+        let mut got = start(model, n);
+        let mut want = got.clone();
+        g.predict(&mut got).expect("predict");
+        want.predict_all();
+        counts(&mut g);
+        g.predict(&mut got).expect("predict");
+        want.predict_all();
+        // What a predict uploads when nothing changed on the host: its parameters.
+        let params = counts(&mut g).up_bytes;
+        // OC-SORT's re-updates: whole states written on the host in many separate slots (and
+        // a move in the same frame, so that the device gathers before it scatters them in).
+        let edited: Vec<usize> = (0..n - 1).filter(|i| i % 7 == 2).collect();
+        for b in [&mut got, &mut want] {
+            if moved {
+                b.swap_remove(0);
+            }
+            for &i in &edited {
+                let (mut m, mut c) = (*b.mean(i), [0.0f32; 64]);
+                m[0] += 3.0;
+                for k in 0..8 {
+                    c[k * 9] = 1.0 + (i + k) as f32;
+                }
+                b.set_state(i, m, c);
+            }
+        }
+        counts(&mut g);
+        g.predict(&mut got).expect("predict after host writes");
+        want.predict_all();
+        let c = counts(&mut g);
+        let slots = edited.len() as u64;
+        // The packed states (slot, mean and covariance: 4 + 32 + 256 bytes each) and their
+        // 16-byte uniform, the slot map and its uniform when moved, the predict's parameters.
+        let map = if moved { got.len() as u64 * 4 + 16 } else { 0 };
+        assert_eq!(
+            c.up_bytes,
+            slots * 292 + 16 + map + params,
+            "moved {moved}: bytes uploaded for {slots} slots"
+        );
+        assert_same(&format!("moved {moved}"), &mut g, &mut got, &want);
+    }
 }
 
 #[test]

@@ -3,7 +3,8 @@
 //!
 //! * **sync** (in the call's own submission): slots the host moved (`TrackBatch::retain`,
 //!   `swap_remove`) are gathered on the device (`shaders/state_copy.wgsl`), slots the host wrote
-//!   (new tracks, host edits) are uploaded, nothing else;
+//!   (new tracks, host edits) are uploaded (packed and scattered on the device when they lie in
+//!   many separate runs), nothing else;
 //! * **predict**: all tracks in place (the `kalman_predict.wgsl` kernel on the device
 //!   buffers), only the means come back (32 bytes a track instead of 288);
 //! * **update**: the matched tracks are gathered, updated (`kalman_update.wgsl`) and scattered
@@ -29,6 +30,9 @@ mod slots;
 
 pub(crate) use slots::MatchInput;
 
+/// Host-written slots in more runs than this go up packed and are scattered on the device.
+const PACK_RUNS: usize = 8;
+
 /// One batch's device buffers and per-dispatch uniforms.
 struct DeviceState {
     token: Weak<()>,
@@ -42,6 +46,10 @@ struct DeviceState {
     /// Host-edited means (and their slots) scattered in after a sync's gather.
     patch: (DevBuf, DevBuf),
     u_patch: wgpu::Buffer,
+    /// Host-written whole states (slots, means, covariances) packed into one upload and
+    /// scattered in, when they lie in more than [`PACK_RUNS`] runs; and their uniform.
+    upload: [DevBuf; 3],
+    u_upload: wgpu::Buffer,
     /// Work buffers of the slot calls (`slots.rs`): index list, gathered means and
     /// covariances, measurements, confidences; and their copy uniform.
     work: [DevBuf; 5],
@@ -150,6 +158,12 @@ impl States {
                 DevBuf::storage("patched means"),
             ),
             u_patch: uniform(ctx, 16),
+            upload: [
+                DevBuf::storage("uploaded slots"),
+                DevBuf::storage("uploaded means"),
+                DevBuf::storage("uploaded covariances"),
+            ],
+            u_upload: uniform(ctx, 16),
             work: [
                 DevBuf::storage("resident index"),
                 DevBuf::storage("gathered means"),
@@ -219,6 +233,7 @@ impl States {
                 ctx.traffic.submit();
             }
         }
+        let mut runs = Vec::new();
         let mut i = 0;
         while i < n {
             if res.origin[i] != HOST {
@@ -229,19 +244,29 @@ impl States {
             while i < n && res.origin[i] == HOST {
                 i += 1;
             }
-            write(
-                ctx,
-                st.means.get()?,
-                s as u64 * 32,
-                bytemuck::cast_slice(&means[s..i]),
-            );
-            write(
-                ctx,
-                st.covs.get()?,
-                s as u64 * 256,
-                bytemuck::cast_slice(&covs[s..i]),
-            );
+            runs.push(s..i);
         }
+        if runs.len() > PACK_RUNS {
+            self.scatter_runs(ctx, k, &runs, (means, covs), enc)?;
+        } else {
+            let st = &self.list[k];
+            for r in runs {
+                let (m, c) = (&means[r.clone()], &covs[r.clone()]);
+                write(
+                    ctx,
+                    st.means.get()?,
+                    r.start as u64 * 32,
+                    bytemuck::cast_slice(m),
+                );
+                write(
+                    ctx,
+                    st.covs.get()?,
+                    r.start as u64 * 256,
+                    bytemuck::cast_slice(c),
+                );
+            }
+        }
+        let st = &mut self.list[k];
         for (i, o) in res.origin.iter_mut().enumerate() {
             *o = i as u32;
         }
@@ -276,6 +301,51 @@ impl States {
             res.patched.fill(false);
         }
         Ok(())
+    }
+
+    /// Uploads the host-written states of `runs` (slot ranges) packed, three writes in all,
+    /// and records their scatter into batch `k`'s buffers (`state_copy.wgsl`, `scatter`):
+    /// each `write_buffer` call stages its own buffer, which thousands of scattered slots
+    /// (OC-SORT's re-updated tracks) would pay one by one.
+    fn scatter_runs(
+        &mut self,
+        ctx: &GpuContext,
+        k: usize,
+        runs: &[std::ops::Range<usize>],
+        (means, covs): (&[[f32; 8]], &[[f32; 64]]),
+        enc: &mut wgpu::CommandEncoder,
+    ) -> Result<(), GpuError> {
+        let slots: Vec<u32> = runs
+            .iter()
+            .flat_map(|r| r.start as u32..r.end as u32)
+            .collect();
+        let pick = |i: &u32| *i as usize;
+        let m: Vec<[f32; 8]> = slots.iter().map(|i| means[pick(i)]).collect();
+        let c: Vec<[f32; 64]> = slots.iter().map(|i| covs[pick(i)]).collect();
+        let len = slots.len() as u64;
+        let st = &mut self.list[k];
+        for (buf, bytes) in st.upload.iter_mut().zip([len * 4, len * 32, len * 256]) {
+            buf.fit(ctx, bytes, None)?;
+        }
+        let [to, tm, tc] = &st.upload;
+        write(ctx, to.get()?, 0, bytemuck::cast_slice(&slots));
+        write(ctx, tm.get()?, 0, bytemuck::cast_slice(&m));
+        write(ctx, tc.get()?, 0, bytemuck::cast_slice(&c));
+        let params = [u32s(slots.len())?, 0, 0, 0];
+        write(ctx, &st.u_upload, 0, bytemuck::cast_slice(&params));
+        let group = bind_group(
+            ctx,
+            &self.scatter,
+            &[
+                (0, &st.u_upload),
+                (1, to.get()?),
+                (2, tm.get()?),
+                (3, tc.get()?),
+                (4, st.means.get()?),
+                (5, st.covs.get()?),
+            ],
+        );
+        dispatch(ctx, enc, &self.scatter, &group, len)
     }
 
     /// Kalman predict of every track of every batch, one submission; only means come back.
