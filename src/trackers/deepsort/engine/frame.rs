@@ -63,28 +63,8 @@ impl Engine {
             let taken: Vec<u32> = order.iter().map(|&o| kept[o] as u32).collect();
             self.rows_frame(emb, dim, &taken)?;
         } else {
-            // Every row is written below: the buffer keeps last frame's values instead of
-            // being zeroed first.
-            features.resize(order.len() * dim, 0.0);
-            // Gathered, and on the sparse path normalised (as the CPU backend does), over the
-            // cores in chunks of rows.
-            crate::parallel::for_each_rows_mut(
-                &mut features,
-                dim,
-                PARALLEL_MIN_ROWS,
-                |first, chunk| {
-                    // `dim` is 0 only when there is no detection.
-                    for (row, &o) in chunk.chunks_exact_mut(dim.max(1)).zip(&order[first..]) {
-                        row.copy_from_slice(&emb[kept[o] * dim..(kept[o] + 1) * dim]);
-                    }
-                    if sparse {
-                        l2_normalize(chunk, dim);
-                    }
-                },
-            );
-            if !sparse {
-                self.backend.call(|b| b.l2_normalize(&mut features, dim))?;
-            }
+            let taken: Vec<usize> = order.iter().map(|&o| kept[o]).collect();
+            self.gather_normalised(emb, dim, &taken, sparse, &mut features)?;
         }
         Ok(FrameDets {
             tlwh: order.iter().map(|&o| boxes[o]).collect(),
@@ -117,11 +97,36 @@ impl Engine {
         ds: impl Iterator<Item = usize>,
         out: &mut Vec<f32>,
     ) -> Result<()> {
-        out.clear();
-        for d in ds {
-            out.extend_from_slice(&dets.features[d * dets.dim..(d + 1) * dets.dim]);
+        let taken: Vec<usize> = ds.collect();
+        self.gather_normalised(&dets.features, dets.dim, &taken, dets.sparse, out)
+    }
+
+    /// `out` = the `dim`-long rows `taken` of `src`, L2-normalised: on the host on the sparse
+    /// path (as the CPU backend does, over the cores in chunks of rows), else by the backend.
+    fn gather_normalised(
+        &self,
+        src: &[f32],
+        dim: usize,
+        taken: &[usize],
+        sparse: bool,
+        out: &mut Vec<f32>,
+    ) -> Result<()> {
+        // Every row is written below: the buffer keeps earlier values instead of being zeroed.
+        out.resize(taken.len() * dim, 0.0);
+        crate::parallel::for_each_rows_mut(out, dim, PARALLEL_MIN_ROWS, |first, chunk| {
+            // `dim` is 0 only when there is no row.
+            for (row, &t) in chunk.chunks_exact_mut(dim.max(1)).zip(&taken[first..]) {
+                row.copy_from_slice(&src[t * dim..(t + 1) * dim]);
+            }
+            if sparse {
+                l2_normalize(chunk, dim);
+            }
+        });
+        if sparse {
+            Ok(())
+        } else {
+            self.backend.call(|b| b.l2_normalize(out, dim))
         }
-        self.appearance_call(dets.sparse, |b| b.l2_normalize(out, dets.dim))
     }
 
     /// Starts a tentative track per unmatched detection `unmatched[i]`, with the backend's row
