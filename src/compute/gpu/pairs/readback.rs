@@ -67,8 +67,9 @@ mod tests {
 
     #[test]
     fn rows_go_to_their_segments_in_their_own_indices_and_long_rows_are_sorted() {
-        // Two segments: rows 0-1 and columns 0-1, then rows 2-3 and columns from 2. Row 3 is
-        // longer than the device sorts, in descending order.
+        // Two segments: rows 0-1 and columns 0-1, then rows 2-4 and columns from 2. Row 3 is
+        // longer than the device sorts, in descending order; the short rows around it are out
+        // of order on purpose, to show that the host leaves short rows as they came.
         let segs = [
             SegGrid::default(),
             SegGrid {
@@ -79,15 +80,16 @@ mod tests {
         ];
         let long = DEVICE_SORT_MAX + 1;
         let v = 0.5f32.to_bits();
-        let mut pairs = vec![1, v, 0, v, 3, v];
+        let mut pairs = vec![1, v, 0, v, 4, v, 3, v];
         pairs.extend((0..long).rev().flat_map(|j| [j + 2, v]));
-        let starts = [0, 2, 2, 3, 3 + long];
+        pairs.extend([6, v, 5, v]);
+        let starts = [0, 2, 2, 4, 4 + long, 6 + long];
         let mut out = vec![Vec::new(), Vec::new()];
         decode(&segs, &bytes(&starts), &bytes(&pairs), &mut out);
-        // Short rows come as the device left them.
         assert_eq!(out[0], vec![(0, 1, 0.5), (0, 0, 0.5)]);
-        let mut want = vec![(0, 1, 0.5)];
+        let mut want = vec![(0, 2, 0.5), (0, 1, 0.5)];
         want.extend((0..long).map(|j| (1, j, 0.5)));
+        want.extend([(2, 4, 0.5), (2, 3, 0.5)]);
         assert_eq!(out[1], want);
     }
 }
