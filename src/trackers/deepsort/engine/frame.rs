@@ -94,11 +94,10 @@ impl Engine {
     pub(super) fn gathered(
         &self,
         dets: &FrameDets,
-        ds: impl Iterator<Item = usize>,
+        ds: &[usize],
         out: &mut Vec<f32>,
     ) -> Result<()> {
-        let taken: Vec<usize> = ds.collect();
-        self.gather_normalised(&dets.features, dets.dim, &taken, dets.sparse, out)
+        self.gather_normalised(&dets.features, dets.dim, ds, dets.sparse, out)
     }
 
     /// `out` = the `dim`-long rows `taken` of `src`, L2-normalised: on the host on the sparse
@@ -140,7 +139,7 @@ impl Engine {
     ) -> Result<()> {
         let mut new_feats = std::mem::take(&mut self.scratch[1]);
         if self.rows.is_none() {
-            self.gathered(dets, unmatched.iter().copied(), &mut new_feats)?;
+            self.gathered(dets, unmatched, &mut new_feats)?;
         }
         let (frame, kind) = (self.frame, self.params.gallery);
         let mut feats = rows(&new_feats, dets.dim);
@@ -226,7 +225,8 @@ impl Engine {
             });
             return Ok(());
         }
-        self.gathered(dets, matches.iter().map(|m| m.1), feats)?;
+        let ds: Vec<usize> = matches.iter().map(|m| m.1).collect();
+        self.gathered(dets, &ds, feats)?;
         match self.params.gallery {
             GalleryKind::Bank { .. } => {
                 for (&(k, _), f) in matches.iter().zip(rows(feats, dim)) {
