@@ -319,9 +319,16 @@ impl States {
             .iter()
             .flat_map(|r| r.start as u32..r.end as u32)
             .collect();
-        let pick = |i: &u32| *i as usize;
-        let m: Vec<[f32; 8]> = slots.iter().map(|i| means[pick(i)]).collect();
-        let c: Vec<[f32; 64]> = slots.iter().map(|i| covs[pick(i)]).collect();
+        let m: Vec<[f32; 8]> = runs
+            .iter()
+            .flat_map(|r| &means[r.clone()])
+            .copied()
+            .collect();
+        let c: Vec<[f32; 64]> = runs
+            .iter()
+            .flat_map(|r| &covs[r.clone()])
+            .copied()
+            .collect();
         let len = slots.len() as u64;
         let st = &mut self.list[k];
         for (buf, bytes) in st.upload.iter_mut().zip([len * 4, len * 32, len * 256]) {
