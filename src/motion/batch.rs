@@ -156,7 +156,7 @@ impl TrackBatch {
             }
             if w != start {
                 self.means.copy_within(start..r, w);
-                self.covs.copy_within(start..r, w);
+                self.move_host_covs(start..r, w);
                 self.res.origin.copy_within(start..r, w);
                 self.res.stale.copy_within(start..r, w);
                 self.res.patched.copy_within(start..r, w);
@@ -164,6 +164,26 @@ impl TrackBatch {
             w += r - start;
         }
         self.truncate(w);
+    }
+
+    /// Moves the covariances of the slots `from` down to start at slot `to` (`to <
+    /// from.start`), only those current on the host: a covariance the device holds newer is
+    /// never read on the host before a fetch overwrites it, so moving it would be wasted (on
+    /// a device-resident backend nearly every slot's is). Reads the stale marks at `from`,
+    /// so it runs before they move.
+    fn move_host_covs(&mut self, from: std::ops::Range<usize>, to: usize) {
+        let stale = &self.res.stale;
+        let mut a = from.start;
+        while a < from.end {
+            if stale[a] {
+                a += 1;
+                continue;
+            }
+            let run = stale[a..from.end].iter().position(|&s| s);
+            let b = a + run.unwrap_or(from.end - a);
+            self.covs.copy_within(a..b, to + (a - from.start));
+            a = b;
+        }
     }
 
     /// Replaces the whole state of slot `i` (in range) on the host, wherever it was.

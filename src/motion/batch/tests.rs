@@ -83,11 +83,11 @@ fn retain_moves_kept_runs_with_their_marks_and_set_state_takes_a_slot_back_to_th
     assert_eq!(b.len(), kept.len());
     let (origin, stale, patched) = marks(&mut b);
     for (w, &r) in kept.iter().enumerate() {
-        assert_eq!(
-            (*b.mean(w), b.covs[w]),
-            before[r],
-            "slot {w} holds slot {r}"
-        );
+        assert_eq!(*b.mean(w), before[r].0, "slot {w} holds slot {r}");
+        // A covariance the device holds newer stays behind: only the host's current ones move.
+        if r % 2 != 0 {
+            assert_eq!(b.covs[w], before[r].1, "covariance of slot {w} (was {r})");
+        }
         let want = (10 + r as u32, r % 2 == 0, r % 3 == 0);
         assert_eq!((origin[w], stale[w], patched[w]), want, "marks of slot {r}");
     }

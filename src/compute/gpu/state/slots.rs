@@ -5,17 +5,14 @@
 //! belong to each batch, so the calls of several batches (the streams of a
 //! `trackers::StreamGroup`) are recorded into one submission with one read-back.
 
-use super::super::devbuf::{bind_group, dispatch, submit_read, write};
+use super::super::devbuf::{bind_group, dispatch, submit_read, submit_read_with, write};
 use super::super::exec::Params;
-use super::super::{le_words, model_code};
+use super::super::model_code;
 use super::{GpuContext, GpuError, Kernels, States, predict_seg, u32s};
 use crate::motion::TrackBatch;
 
 /// An update's `(slot, detection)` matches with one measurement and confidence per match.
 pub(crate) type MatchInput<'a> = (&'a [(usize, usize)], &'a [[f32; 4]], &'a [f32]);
-
-/// Means and covariances read back for some slots.
-type Fetched = (Vec<[f32; 8]>, Vec<[f32; 64]>);
 
 /// A kernel run on gathered slots: its pipeline, its parameters per batch, and whether it is
 /// the predict (bindings of `kalman_predict.wgsl`) or the update.
@@ -48,9 +45,10 @@ impl States {
     }
 
     /// Gathers the tracks `slots[b]` (distinct) of each batch `b` into its work buffers,
-    /// runs `kernel` on them (when given) and scatters them back, all in one submission;
-    /// returns each batch's gathered means, and covariances when `with_covs` (no kernel: a
-    /// fetch). Batches without a slot are left alone.
+    /// runs `kernel` on them (when given) and scatters them back, all in one submission, and
+    /// reads their means back into the batch, straight from the mapped read-back: with their
+    /// covariances when `with_covs` (no kernel: a fetch; the host's are then current), else
+    /// marking the device's covariances newer. Batches without a slot are left alone.
     fn on_slots(
         &mut self,
         ctx: &GpuContext,
@@ -58,7 +56,7 @@ impl States {
         slots: &[Vec<usize>],
         kernel: Option<SlotKernel<'_>>,
         with_covs: bool,
-    ) -> Result<Vec<Fetched>, GpuError> {
+    ) -> Result<(), GpuError> {
         let mut enc = ctx.device.create_command_encoder(&Default::default());
         let mut ks = Vec::new();
         for (b, (batch, slots)) in batches.iter_mut().zip(slots).enumerate() {
@@ -110,7 +108,7 @@ impl States {
             ks.push((b, k, m));
         }
         if ks.is_empty() {
-            return Ok(vec![Fetched::default(); batches.len()]);
+            return Ok(());
         }
         let mut copies = Vec::new();
         for &(_, k, m) in &ks {
@@ -120,16 +118,23 @@ impl States {
                 copies.push((w[COVS].get()?, 0, m * 256));
             }
         }
-        let got = submit_read(ctx, enc, &mut self.staging, &copies)?;
-        let mut out = vec![Fetched::default(); batches.len()];
-        let mut got = got.iter();
-        for &(b, _, _) in &ks {
-            out[b].0 = got.next().map(|g| float_rows(g)).unwrap_or_default();
-            if with_covs {
-                out[b].1 = got.next().map(|g| float_rows(g)).unwrap_or_default();
+        submit_read_with(ctx, enc, &mut self.staging, &copies, |views| {
+            let mut views = views.iter();
+            for &(b, _, _) in &ks {
+                let (res, host_m, host_c) = batches[b].resident_parts();
+                let means = views.next().copied().unwrap_or_default();
+                for (&s, m) in slots[b].iter().zip(float_rows(means)) {
+                    host_m[s] = m;
+                    res.stale[s] = !with_covs;
+                }
+                if with_covs {
+                    let covs = views.next().copied().unwrap_or_default();
+                    for (&s, c) in slots[b].iter().zip(float_rows(covs)) {
+                        host_c[s] = c;
+                    }
+                }
             }
-        }
-        Ok(out)
+        })
     }
 
     /// Kalman update of each batch's matched `(slot, detection)` pairs on the device, all
@@ -203,15 +208,7 @@ impl States {
         slots: &[Vec<usize>],
         kernel: SlotKernel<'_>,
     ) -> Result<(), GpuError> {
-        let got = self.on_slots(ctx, batches, slots, Some(kernel), false)?;
-        for ((batch, slots), (means, _)) in batches.iter_mut().zip(slots).zip(got) {
-            let (res, host, _) = batch.resident_parts();
-            for (&s, m) in slots.iter().zip(means) {
-                host[s] = m;
-                res.stale[s] = true;
-            }
-        }
-        Ok(())
+        self.on_slots(ctx, batches, slots, Some(kernel), false)
     }
 
     /// Brings the covariances of the tracks `slots[b]` of each batch `b` back to the host
@@ -235,16 +232,7 @@ impl States {
         if want.iter().all(Vec::is_empty) {
             return Ok(());
         }
-        let got = self.on_slots(ctx, batches, &want, None, true)?;
-        for ((batch, want), (means, covs)) in batches.iter_mut().zip(&want).zip(got) {
-            let (res, host_m, host_c) = batch.resident_parts();
-            for (&s, (m, c)) in want.iter().zip(means.into_iter().zip(covs)) {
-                host_m[s] = m;
-                host_c[s] = c;
-                res.stale[s] = false;
-            }
-        }
-        Ok(())
+        self.on_slots(ctx, batches, &want, None, true)
     }
 
     /// The gates' Cholesky factors (10 lower entries each, `gate_factor.wgsl`) of the tracks
@@ -299,17 +287,19 @@ impl States {
             .collect::<Result<Vec<_>, GpuError>>()?;
         let got = submit_read(ctx, enc, &mut self.staging, &copies)?;
         for (&(b, _, _), bytes) in ks.iter().zip(&got) {
-            out[b] = float_rows(bytes);
+            out[b] = float_rows(bytes).collect();
         }
         Ok(out)
     }
 }
 
-/// Read-back bytes as rows of `N` floats (a means row, a covariance, a gate factor).
-fn float_rows<const N: usize>(bytes: &[u8]) -> Vec<[f32; N]> {
-    let floats: Vec<f32> = le_words(bytes).map(f32::from_bits).collect();
-    floats
-        .chunks_exact(N)
-        .map(|c| std::array::from_fn(|i| c[i]))
-        .collect()
+/// Read-back bytes (little-endian) as rows of `N` floats (a means row, a covariance, a gate
+/// factor), decoded in place.
+fn float_rows<const N: usize>(bytes: &[u8]) -> impl Iterator<Item = [f32; N]> + '_ {
+    bytes.chunks_exact(4 * N).map(|row| {
+        std::array::from_fn(|i| {
+            let w = &row[4 * i..4 * i + 4];
+            f32::from_le_bytes([w[0], w[1], w[2], w[3]])
+        })
+    })
 }
