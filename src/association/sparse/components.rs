@@ -39,6 +39,8 @@ pub struct Components<'a> {
     row_start: Vec<u32>,
     cols: Vec<u32>,
     col_start: Vec<u32>,
+    /// Per column, its position among its component's columns (for the sub-matrices).
+    col_pos: Vec<u32>,
 }
 
 /// One component of [`Components`]: its rows and columns (ascending) and its candidate
@@ -51,6 +53,7 @@ pub struct Component<'a> {
     pub cols: &'a [u32],
     entries: &'a [Entry],
     row_ptr: &'a [u32],
+    col_pos: &'a [u32],
 }
 
 impl<'a> Component<'a> {
@@ -82,7 +85,7 @@ impl<'a> Component<'a> {
     pub fn scatter_costs(&self, out: &mut [f64], stride: usize) {
         for i in 0..self.rows.len() {
             for e in self.row_entries(i) {
-                out[i * stride + self.cols.partition_point(|&c| c < e.col)] = e.cost;
+                out[i * stride + self.col_pos[e.col as usize] as usize] = e.cost;
             }
         }
     }
@@ -150,11 +153,12 @@ impl<'a> Components<'a> {
         let row_ids = (0..costs.rows)
             .filter(|&r| used[r])
             .map(|r| (id[r], r as u32));
-        let (rows, row_start) = bucket(count, row_ids);
+        let (rows, row_start) = bucket(count, row_ids, |_, _| ());
         let col_ids = (0..costs.cols as u32)
             .filter(|&c| used[col_node(c)])
             .map(|c| (id[col_node(c)], c));
-        let (cols, col_start) = bucket(count, col_ids);
+        let mut col_pos = vec![u32::MAX; costs.cols];
+        let (cols, col_start) = bucket(count, col_ids, |c, pos| col_pos[c as usize] = pos);
         Self {
             entries: &costs.entries,
             row_ptr,
@@ -162,6 +166,7 @@ impl<'a> Components<'a> {
             row_start,
             cols,
             col_start,
+            col_pos,
         }
     }
 
@@ -183,6 +188,7 @@ impl<'a> Components<'a> {
             cols: &self.cols[range(&self.col_start)],
             entries: self.entries,
             row_ptr: &self.row_ptr,
+            col_pos: &self.col_pos,
         }
     }
 
@@ -236,10 +242,12 @@ pub struct Scratch {
 }
 
 /// Counting sort of `(bucket, item)` into `buckets` contiguous runs (items keep their input
-/// order within a run): the items and the runs' starts (`buckets + 1` offsets).
+/// order within a run): the items and the runs' starts (`buckets + 1` offsets). `placed`
+/// learns each item's position within its run.
 fn bucket<T: Copy + Default>(
     buckets: usize,
     items: impl Iterator<Item = (u32, T)> + Clone,
+    mut placed: impl FnMut(T, u32),
 ) -> (Vec<T>, Vec<u32>) {
     let mut start = vec![0u32; buckets + 1];
     for (b, _) in items.clone() {
@@ -251,8 +259,10 @@ fn bucket<T: Copy + Default>(
     let mut at = start.clone();
     let mut out = vec![T::default(); start[buckets] as usize];
     for (b, item) in items {
-        out[at[b as usize] as usize] = item;
-        at[b as usize] += 1;
+        let b = b as usize;
+        out[at[b] as usize] = item;
+        placed(item, at[b] - start[b]);
+        at[b] += 1;
     }
     (out, start)
 }
