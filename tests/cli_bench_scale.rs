@@ -126,6 +126,14 @@ fn bench_scale_json_and_streams_that_change_no_output() {
             wait(g) > 0.0 && submit(g) > 0.0,
             "{t}: the group's waits: {g}"
         );
+        // A simulated crowd never exceeds the device's limits: nothing falls back to the host.
+        let fell_back = |r: &Value| r["transfers_per_frame"]["host_fallbacks"].as_f64();
+        assert_eq!(fell_back(s), Some(0.0), "{t}: host fallbacks: {s}");
+        assert_eq!(
+            fell_back(g),
+            Some(0.0),
+            "{t}: the group's host fallbacks: {g}"
+        );
         let trips = |r: &Value| r["transfers_per_frame"]["readbacks"].as_f64().unwrap();
         assert!(
             trips(g) < 2.0 * trips(s),

@@ -71,6 +71,7 @@ fn check(g: &mut GpuBackend, a: &[[f32; 4]], b: &[[f32; 4]], plus_one: bool, wha
     g.take_transfer_counts();
     g.iou_pairs(a, b, plus_one, &mut got).expect("device pairs");
     let n = g.take_transfer_counts().expect("GPU transfer counts");
+    assert_eq!(n.host_fallbacks, 0, "{what}: searched on the device");
     assert_eq!(got.len(), want.len(), "{what}: number of pairs");
     for (k, (x, y)) in got.iter().zip(&want).enumerate() {
         assert!(
@@ -228,8 +229,11 @@ fn inputs_beyond_one_binding_are_searched_on_the_host_not_refused() {
     let a = boxes(&mut rng, 600, 900.0, true);
     let b = boxes(&mut rng, 700, 900.0, true);
     let mut got = Vec::new();
+    g.take_transfer_counts();
     g.iou_pairs(&a, &b, false, &mut got).expect("not refused");
     assert_eq!(got, iou_pairs(&a, &b, false), "the host's pairs, exactly");
+    let fell_back = g.take_transfer_counts().map(|c| c.host_fallbacks);
+    assert_eq!(fell_back, Some(1), "the fallback is counted");
 }
 
 #[test]
@@ -274,7 +278,10 @@ fn a_row_over_more_candidates_than_a_device_loop_may_visit_is_searched_on_the_ho
     let b = boxes(&mut rng, 70_000, 6000.0, false);
     let a = [[0.0, 0.0, 6100.0, 6100.0], [100.0, 100.0, 140.0, 180.0]];
     let mut got = Vec::new();
+    g.take_transfer_counts();
     g.iou_pairs(&a, &b, false, &mut got).expect("not refused");
+    let fell_back = g.take_transfer_counts().map(|c| c.host_fallbacks);
+    assert_eq!(fell_back, Some(1), "the fallback is counted");
     let want = iou_pairs(&a, &b, false);
     assert!(want.len() > 65_535, "{} pairs", want.len());
     assert_eq!(got.len(), want.len(), "number of pairs");
@@ -284,6 +291,8 @@ fn a_row_over_more_candidates_than_a_device_loop_may_visit_is_searched_on_the_ho
     b.push([0.0, 0.0, 6100.0, 6100.0]);
     let a = boxes(&mut rng, 500, 6000.0, false);
     g.iou_pairs(&a, &b, false, &mut got).expect("not refused");
+    let fell_back = g.take_transfer_counts().map(|c| c.host_fallbacks);
+    assert_eq!(fell_back, Some(1), "the wide column's fallback is counted");
     let want = iou_pairs(&a, &b, false);
     assert!(want.iter().filter(|p| p.1 == 20_000).count() > 400);
     assert!(got == want, "a wide column: the host's pairs, exactly");

@@ -227,6 +227,7 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
             "readbacks": per_frame(t.readbacks),
             "wait_ms": per_frame(t.wait_ns) / 1e6,
             "submit_ms": per_frame(t.submit_ns) / 1e6,
+            "host_fallbacks": per_frame(t.host_fallbacks),
         })
     });
     let ms = |d: Duration| d.as_secs_f64() * 1000.0 / f64::from(timed_frames);

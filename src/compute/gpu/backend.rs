@@ -161,8 +161,9 @@ impl Backend for GpuBackend {
     ) -> Result<()> {
         if !self.host_pairs {
             match self.device_pairs(pairs, plus_one, out) {
-                // Inputs beyond one binding are searched on the host rather than refused.
-                Err(crate::GpuError::Limits(_)) => {}
+                // Inputs beyond one binding, or a search longer than a device loop may run,
+                // are searched on the host rather than refused (and counted).
+                Err(crate::GpuError::Limits(_)) => self.ctx.traffic.fell_back(),
                 r => return Ok(r?),
             }
         }

@@ -28,11 +28,15 @@ pub struct TransferCounts {
     /// Mesa lavapipe also the device's when it runs the commands within the submission. The
     /// rest of a call's time, outside waits and submissions, is host work.
     pub submit_ns: u64,
+    /// Calls answered on the host instead, exactly, because their input exceeded a limit of
+    /// the device (one binding's size, the steps a pair search may take per invocation): the
+    /// host's time and not the device's went into them.
+    pub host_fallbacks: u64,
 }
 
 /// Atomic [`TransferCounts`] of one device (kept in its context).
 #[derive(Debug, Default)]
-pub(crate) struct Traffic([AtomicU64; 6]);
+pub(crate) struct Traffic([AtomicU64; 7]);
 
 impl Traffic {
     fn add(&self, k: usize, v: u64) {
@@ -65,6 +69,11 @@ impl Traffic {
         self.add(5, u64::try_from(d.as_nanos()).unwrap_or(u64::MAX));
     }
 
+    /// A call answered on the host because its input exceeded a device limit.
+    pub fn fell_back(&self) {
+        self.add(6, 1);
+    }
+
     /// The counts so far, reset to zero.
     pub fn take(&self) -> TransferCounts {
         let t = |k: usize| self.0[k].swap(0, Ordering::Relaxed);
@@ -75,6 +84,7 @@ impl Traffic {
             readbacks: t(3),
             wait_ns: t(4),
             submit_ns: t(5),
+            host_fallbacks: t(6),
         }
     }
 }
