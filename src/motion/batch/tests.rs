@@ -91,6 +91,18 @@ fn retain_moves_kept_runs_with_their_marks_and_set_state_takes_a_slot_back_to_th
         let want = (10 + r as u32, r % 2 == 0, r % 3 == 0);
         assert_eq!((origin[w], stale[w], patched[w]), want, "marks of slot {r}");
     }
+    // Long runs of current covariances, after a device-held one and alone, move whole.
+    for held in [Some(2), None] {
+        let mut long = batch(9);
+        if let Some(i) = held {
+            place(&mut long, i, 5, true, false);
+        }
+        let before: Vec<_> = (0..9).map(|i| long.covs[i]).collect();
+        long.retain(&[false]);
+        for w in (0..8).filter(|&w| Some(w + 1) != held) {
+            assert_eq!(long.covs[w], before[w + 1], "covariance of slot {w}");
+        }
+    }
     b.retain(&[]);
     assert_eq!(b.len(), kept.len(), "no flags keep every slot");
     let (mean, cov) = ([1.0; 8], [2.0; 64]);
