@@ -5,9 +5,9 @@
 //! belong to each batch, so the calls of several batches (the streams of a
 //! `trackers::StreamGroup`) are recorded into one submission with one read-back.
 
-use super::super::devbuf::{bind_group, dispatch, submit_read, submit_read_with, write};
+use super::super::devbuf::{bind_group, dispatch, submit_read_with, write};
 use super::super::exec::Params;
-use super::super::model_code;
+use super::super::{le_words, model_code};
 use super::{GpuContext, GpuError, Kernels, States, predict_seg, u32s};
 use crate::motion::TrackBatch;
 
@@ -285,10 +285,11 @@ impl States {
             .iter()
             .map(|&(_, k, m)| Ok((self.list[k].work[MEAS].get()?, 0, m * 40)))
             .collect::<Result<Vec<_>, GpuError>>()?;
-        let got = submit_read(ctx, enc, &mut self.staging, &copies)?;
-        for (&(b, _, _), bytes) in ks.iter().zip(&got) {
-            out[b] = float_rows(bytes).collect();
-        }
+        submit_read_with(ctx, enc, &mut self.staging, &copies, |views| {
+            for (&(b, _, _), bytes) in ks.iter().zip(views) {
+                out[b] = float_rows(bytes).collect();
+            }
+        })?;
         Ok(out)
     }
 }
@@ -297,9 +298,8 @@ impl States {
 /// factor), decoded in place.
 fn float_rows<const N: usize>(bytes: &[u8]) -> impl Iterator<Item = [f32; N]> + '_ {
     bytes.chunks_exact(4 * N).map(|row| {
-        std::array::from_fn(|i| {
-            let w = &row[4 * i..4 * i + 4];
-            f32::from_le_bytes([w[0], w[1], w[2], w[3]])
-        })
+        // `from_fn` fills the row in index order, one word each.
+        let mut words = le_words(row);
+        std::array::from_fn(|_| f32::from_bits(words.next().unwrap_or(0)))
     })
 }
