@@ -1,9 +1,10 @@
 //! Criterion benchmarks of the sparse association stages on the CPU, on simulated crowds of
-//! 10,000 and 100,000 people (`crowdsort::synth`, default scene, no camera motion): the
-//! candidate search with its IoU (`candidates`: the grid over one frame's detections,
-//! queried with the next frame's), the connected components of those candidates
-//! (`components`) and the whole solve of every component (`solve`: components, then over
-//! the cores trivial ones matched directly and the others with the shared solver), with SORT's costs
+//! 10,000 and 100,000 people (`crowdsort::synth`, default scene, no camera motion) and of
+//! 20,000 at three times the default density (`x3-`, where one component holds most of the
+//! crowd): the candidate search with its IoU (`candidates`: the grid over one frame's
+//! detections, queried with the next frame's), the connected components of those candidates
+//! (`components`) and the whole solve of every component (`solve`: components, then over the
+//! cores trivial ones matched directly and the others on their pairs), with SORT's costs
 //! `-IoU`. These are the host's share of a tracker's frame at crowd scale on every backend
 //! but the candidate search, which a GPU runs on the device.
 
@@ -15,14 +16,18 @@ use crowdsort::association::cost::iou_pairs;
 use crowdsort::association::sparse::{Components, Entry, SparseCosts};
 use crowdsort::synth::{CameraMotion, Simulator, SynthConfig};
 
-/// `xyxy` boxes of two consecutive simulated frames of `objects` people.
-fn frames(objects: usize) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
-    let cfg = SynthConfig {
+/// `xyxy` boxes of two consecutive simulated frames of `objects` people, `density` times as
+/// many a pixel as the simulator's default scene holds.
+fn frames(objects: usize, density: f64) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
+    let mut cfg = SynthConfig {
         objects,
         frames: 2,
         camera: CameraMotion::None,
         ..SynthConfig::default()
     };
+    let (w, h) = cfg.scene_size().expect("the default scene");
+    let side = |v: u32| Some((f64::from(v) / density.sqrt()).round() as u32);
+    (cfg.width, cfg.height) = (side(w), side(h));
     let mut sim = Simulator::new(&cfg).expect("simulator");
     let mut boxes = || -> Vec<[f32; 4]> {
         let f = sim.next_frame().expect("a frame");
@@ -40,8 +45,10 @@ fn association(c: &mut Criterion) {
     g.sample_size(10)
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(3));
-    for n in [10_000, 100_000] {
-        let (dets, tracks) = frames(n);
+    // Three times the default density, where the overlap graph percolates: one component
+    // holds most of the crowd.
+    for (name, n, density) in [("", 10_000, 1.0), ("", 100_000, 1.0), ("x3-", 20_000, 3.0)] {
+        let (dets, tracks) = frames(n, density);
         let pairs = iou_pairs(&dets, &tracks, false);
         let mut costs = SparseCosts::new(dets.len(), tracks.len());
         costs.entries = pairs
@@ -52,14 +59,15 @@ fn association(c: &mut Criterion) {
                 cost: -f64::from(v),
             })
             .collect();
-        g.bench_function(BenchmarkId::new("candidates", n), |b| {
+        let id = |what: &str| BenchmarkId::new(format!("{name}{what}"), n);
+        g.bench_function(id("candidates"), |b| {
             b.iter(|| iou_pairs(&dets, &tracks, false))
         });
-        g.bench_function(BenchmarkId::new("components", n), |b| {
+        g.bench_function(id("components"), |b| {
             b.iter(|| Components::of(&costs).len())
         });
         let mut solver = Solver::new();
-        g.bench_function(BenchmarkId::new("solve", n), |b| {
+        g.bench_function(id("solve"), |b| {
             b.iter(|| costs.solve_components_at(0.0, &mut solver).expect("solve"))
         });
     }

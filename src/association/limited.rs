@@ -6,13 +6,14 @@
 //! cost is below leaving both sides unmatched. The optimum of that padded problem is the
 //! max-weight matching on the weights `limit - cost` of the pairs with `cost < limit`, and it
 //! splits over the connected components of the graph of those pairs: no other pair can lower
-//! the total. [`assign_with_limit`] therefore matches isolated pairs directly and solves the
-//! padded problem only per component that has a choice to make, instead of once on the whole
-//! `(rows + cols)` squared matrix (cubic in its size). [`assign_with_limit_sparse`] takes the
-//! candidate pairs alone (see [`super::sparse`]), so a dense crowd never builds the matrix.
+//! the total. [`assign_with_limit`] therefore matches isolated pairs directly and solves each
+//! component that has a choice to make on its pairs alone, leaving a row unmatched at the
+//! cost of the limit ([`super::sparse::Matcher`]: the padded problem's optimum, without its
+//! `(rows + cols)` squared matrix, cubic in its size). [`assign_with_limit_sparse`] takes the
+//! candidate pairs alone (see [`super::sparse`]), so a dense crowd never builds a matrix.
 
 use super::assignment::{Pairs, Solver, linear_sum_assignment};
-use super::sparse::{Component, Components, SparseCosts, unmatched};
+use super::sparse::{Components, SparseCosts, unmatched};
 use crate::{Error, Result};
 
 /// Matched pairs, unmatched rows and unmatched columns of a cost-limited assignment.
@@ -46,7 +47,8 @@ pub fn assign_with_limit(
 
 /// [`assign_with_limit`] on the candidate pairs of `costs` only: the pairs costing `limit`
 /// or more, and every pair not listed, can never be matched. Each connected component of
-/// the pairs below `limit` is solved as its own padded problem (isolated pairs directly).
+/// the pairs below `limit` is solved as its own padded problem would be (isolated pairs
+/// directly, the others on their pairs).
 /// A finite `limit` is required. Errors on bad entries (see [`SparseCosts::check`]).
 pub fn assign_with_limit_sparse(
     costs: &SparseCosts,
@@ -81,41 +83,15 @@ pub fn assign_with_limit_sparse(
             hard.push(k as u32);
         }
     }
-    out.extend(
-        comps.solve_each(&hard, solver, |comp, solver, scratch, out| {
-            extended(comp, limit, &mut scratch.sub);
-            let (k, m) = (comp.rows.len(), comp.cols.len());
-            solver.solve(&scratch.sub, k + m, k + m, &mut scratch.pairs)?;
-            out.extend(
-                scratch
-                    .pairs
-                    .iter()
-                    .filter(|&&(i, j)| i < k && j < m)
-                    .map(|&(i, j)| (comp.rows[i] as usize, comp.cols[j] as usize)),
-            );
-            Ok(())
-        })?,
-    );
+    // Every pair of the graph costs less than the finite limit, as the matcher needs.
+    out.extend(comps.solve_each(&hard, solver, |comp, _, scratch, out| {
+        let pair = |k: usize| (below.entries[k].row as usize, below.entries[k].col as usize);
+        out.extend(scratch.matcher.solve(&comp, limit)?.map(pair));
+        Ok(())
+    })?);
     out.sort_unstable();
     let (r, c) = unmatched(&out, costs.rows, costs.cols);
     Ok((out, r, c))
-}
-
-/// Writes into `out` lapjv's padded square matrix for one component: its candidate costs in
-/// the top-left block (`+inf`, never matched, where a pair is not a candidate), `limit / 2`
-/// in the off-diagonal blocks and `0` in the bottom-right one.
-fn extended(comp: Component<'_>, limit: f64, out: &mut Vec<f64>) {
-    let (k, m) = (comp.rows.len(), comp.cols.len());
-    let n = k + m;
-    out.clear();
-    out.resize(n * n, limit / 2.0);
-    for line in out.chunks_exact_mut(n).take(k) {
-        line[..m].fill(f64::INFINITY);
-    }
-    comp.scatter_costs(out, n);
-    for line in out.chunks_exact_mut(n).skip(k) {
-        line[m..].fill(0.0);
-    }
 }
 
 #[cfg(test)]

@@ -1,7 +1,8 @@
 //! Sparse association: the costs of candidate pairs only (found by spatial gating, see
 //! [`crate::geometry::BoxGrid`]), split into the connected components of the candidate
-//! graph, each component solved with the shared exact solver ([`Solver`], SciPy's
-//! `linear_sum_assignment`) on its own small dense sub-matrix.
+//! graph, each component solved on its candidate pairs alone ([`Matcher`]: the shortest
+//! augmenting paths of the shared exact solver, [`Solver`], over the pairs instead of a dense
+//! sub-matrix).
 //!
 //! Why the split is exact. Each stage of the SORT family fills the pairs that are not
 //! candidates with one constant and then drops every assigned pair that is not a candidate:
@@ -12,14 +13,19 @@
 //! an assignment can only gain from a candidate pair, and candidate pairs never cross
 //! components. Results therefore equal the dense path's whenever its optimum is unique (ties
 //! between equal-cost optima may be broken differently; with real-valued costs they do not
-//! occur), and memory and time follow the number of candidate pairs and the size of the
-//! largest component instead of `rows x cols`.
+//! occur), and memory and time follow the number of candidate pairs instead of `rows x cols`.
+//!
+//! Why not a dense sub-matrix per component. Above about three times the default density of
+//! [`crate::synth`] (900 people on a 1920x1080 frame) the overlap graph percolates: one
+//! component holds most of the crowd, whose sub-matrix grows as its rows times its columns
+//! and its dense solve as their cube, while its pairs stay a few per row (the README gives
+//! the figures).
 
 use super::assignment::Solver;
 use crate::{Error, Result};
 
 mod components;
-pub use components::{Component, Components, Scratch};
+pub use components::{Component, Components, Matcher, Scratch};
 
 /// In [`AssociationMode::Auto`], stages of more pairs than this take the sparse path on every
 /// backend, and a stage whose sparse form deviates from the official code (OC-SORT's first
@@ -167,11 +173,12 @@ impl SparseCosts {
         start
     }
 
-    /// Min-cost assignment of every connected component of the candidate graph on its dense
-    /// sub-matrix, the pairs that are not candidates costing `fill`; returns the assigned
-    /// candidate pairs (sorted by row) with their costs. Components of one row or one column
-    /// (an isolated pair included) are matched directly, the others solved; both over the
-    /// cores (see [`Components::solve_each`]).
+    /// Min-cost assignment of every connected component of the candidate graph as its dense
+    /// sub-matrix would give it, the pairs that are not candidates costing `fill`; returns the
+    /// assigned candidate pairs (sorted by row) with their costs. Components of one row or one
+    /// column (an isolated pair included) are matched directly, the others solved on their
+    /// pairs ([`Matcher`]) unless a candidate costs `fill` or more (then on the sub-matrix);
+    /// all over the cores (see [`Components::solve_each`]).
     pub fn solve_components(&self, fill: f64, solver: &mut Solver) -> Result<Vec<Entry>> {
         let at = self.solve_components_at(fill, solver)?;
         Ok(at.into_iter().map(|k| self.entries[k]).collect())
@@ -189,6 +196,10 @@ impl SparseCosts {
                 // The solver assigns such a component its cheapest pair; every pair of it is
                 // a candidate, so the fill value never competes.
                 out.extend(comp.cheapest_index());
+                return Ok(());
+            }
+            if comp.below(fill) {
+                out.extend(scratch.matcher.solve(&comp, fill)?);
                 return Ok(());
             }
             let (k, m) = (comp.rows.len(), comp.cols.len());

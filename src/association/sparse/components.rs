@@ -13,18 +13,20 @@ use super::{Entry, SparseCosts, find};
 use crate::Result;
 use crate::association::assignment::{Pairs, Solver};
 
+mod matching;
+pub use matching::Matcher;
+
 /// The least estimated work (see [`solve_weight`]) a thread takes at a time in
 /// [`Components::solve_each`]; less than twice as much in all stays on the calling thread.
 /// A thread costs about as much as a few hundred of the small solves (2 x 2 to 4 x 4) that
-/// most of a crowd's components need, each of weight 32 to 80.
+/// most of a crowd's components need, each of weight 24 to 64.
 const PARALLEL_MIN_WEIGHT: u64 = 8192;
 
-/// Estimated work of solving component `c`: its padded square side (`k + m`) squared, which
-/// grows with the sub-matrices of both the plain and the cost-limited solves, plus a fixed
-/// cost per solve.
+/// Estimated work of solving component `c` on its pairs ([`Matcher`]): a fixed cost per
+/// solve, plus its rows and columns, plus its pairs.
 fn solve_weight(c: &Component<'_>) -> u64 {
-    let side = (c.rows.len() + c.cols.len()) as u64;
-    16 + side * side
+    let pairs: usize = (0..c.rows.len()).map(|i| c.row_entries(i).len()).sum();
+    (16 + c.rows.len() + c.cols.len() + 4 * pairs) as u64
 }
 
 /// The connected components of a [`SparseCosts`] graph (rows and columns without a
@@ -90,6 +92,13 @@ impl<'a> Component<'a> {
         }
     }
 
+    /// Whether `fill` is finite and every candidate costs less, so that [`Matcher::solve`]
+    /// finds the optimum of the dense sub-matrix filled with it.
+    pub fn below(&self, fill: f64) -> bool {
+        fill.is_finite()
+            && (0..self.rows.len()).all(|i| self.row_entries(i).iter().all(|e| e.cost < fill))
+    }
+
     /// Whether the component has no choice to make beyond its cheapest pair: one row or one
     /// column (an isolated pair included).
     pub fn is_trivial(&self) -> bool {
@@ -137,17 +146,20 @@ impl<'a> Components<'a> {
                 }
             }
         }
-        // Numbering on first sight, in ascending node order, orders components by their
-        // smallest node whichever node is the root.
+        // Roots are only ever linked below a smaller root and paths halved towards them, so
+        // every node's parent is at most the node itself and each root is its component's
+        // smallest node. One ascending pass therefore numbers the components in the order of
+        // their smallest node, a node taking its parent's number, which is already final.
         let mut id = vec![u32::MAX; n];
         let mut count = 0u32;
         for node in (0..n).filter(|&v| used[v]) {
-            let root = find(&mut parent, node);
-            if id[root] == u32::MAX {
-                id[root] = count;
+            let p = parent[node] as usize;
+            id[node] = if p == node {
                 count += 1;
-            }
-            id[node] = id[root];
+                count - 1
+            } else {
+                id[p]
+            };
         }
         let count = count as usize;
         let row_ids = (0..costs.rows)
@@ -239,6 +251,8 @@ pub struct Scratch {
     pub sub: Vec<f64>,
     /// The solver's assigned positions in it.
     pub pairs: Pairs,
+    /// The buffers of the solves on the candidate pairs alone.
+    pub matcher: Matcher,
 }
 
 /// Counting sort of `(bucket, item)` into `buckets` contiguous runs (items keep their input

@@ -266,3 +266,89 @@ fn components_of_a_large_graph_equal_a_serial_union_find() {
     assert!(want.len() > 1000 && largest > Some(10) && across > 10);
     assert_eq!(got, want);
 }
+
+/// The dense reference of one component: its sub-matrix filled with `fill`, solved whole,
+/// the candidate pairs kept (as graph entries, ascending).
+fn dense_solve(comp: &Component<'_>, fill: f64, solver: &mut Solver) -> Vec<usize> {
+    let (k, m) = (comp.rows.len(), comp.cols.len());
+    let mut sub = vec![fill; k * m];
+    comp.scatter_costs(&mut sub, m);
+    let mut pairs = Vec::new();
+    solver.solve(&sub, k, m, &mut pairs).unwrap();
+    pairs
+        .iter()
+        .filter_map(|&(i, j)| comp.index_at(i, j))
+        .collect()
+}
+
+#[test]
+fn the_matcher_equals_the_dense_sub_matrix() {
+    // Random components of every shape (wide, tall, a single long chain), at two fill
+    // values above every cost: the pairs equal the dense solve's with distinct costs, and on
+    // coarse costs full of ties both totals are optimal and equal.
+    let (mut state, mut solver, mut matcher) = (3u64, Solver::new(), Matcher::default());
+    let mut solved = 0;
+    for case in 0..600 {
+        let rows = 2 + (rng(&mut state) * 30.0) as usize;
+        let cols = 2 + (rng(&mut state) * 30.0) as usize;
+        let mut s = random(&mut state, rows, cols, [0.06, 0.15, 0.5][case % 3]);
+        let ties = case % 4 == 3;
+        if ties {
+            s.entries
+                .iter_mut()
+                .for_each(|e| e.cost = (e.cost * 4.0).floor() / 4.0);
+        }
+        let fill = [0.0, 0.25][case % 2];
+        for comp in Components::of(&s).iter().filter(|c| !c.is_trivial()) {
+            assert!(comp.below(fill) && !comp.below(-1.5) && !comp.below(f64::INFINITY));
+            let want = dense_solve(&comp, fill, &mut solver);
+            let got: Vec<usize> = matcher.solve(&comp, fill).unwrap().collect();
+            let total =
+                |at: &[usize]| -> f64 { at.iter().map(|&k| s.entries[k].cost - fill).sum() };
+            if ties {
+                assert!((total(&got) - total(&want)).abs() < 1e-9, "case {case}");
+            } else {
+                assert_eq!(got, want, "case {case}");
+            }
+            solved += 1;
+        }
+    }
+    assert!(solved > 500, "{solved} components");
+    // One chain of 300 rows, each overlapping its own column and the next one.
+    let mut chain = SparseCosts::new(300, 301);
+    for r in 0..300u32 {
+        for col in [r, r + 1] {
+            let cost = rng(&mut state) - 1.0;
+            chain.entries.push(Entry { row: r, col, cost });
+        }
+    }
+    let comps = Components::of(&chain);
+    assert_eq!(comps.len(), 1);
+    let want = dense_solve(&comps.get(0), 0.0, &mut solver);
+    assert_eq!(
+        matcher
+            .solve(&comps.get(0), 0.0)
+            .unwrap()
+            .collect::<Vec<_>>(),
+        want
+    );
+    // Three rows on two columns with a fill no row can take: the last search finds no free
+    // column, an error rather than a hang or a panic.
+    let tall = random(&mut state, 3, 2, 1.0);
+    let comps = Components::of(&tall);
+    assert_eq!(matcher.solve(&comps.get(0), 0.0).unwrap().count(), 2);
+    assert!(matcher.solve(&comps.get(0), f64::INFINITY).is_err());
+}
+
+#[test]
+fn components_with_a_candidate_above_the_fill_are_solved_dense() {
+    // Every pair costs more than the fill 0: the matcher would leave both rows unmatched,
+    // the dense sub-matrix assigns both, the cheaper way round.
+    let mut s = SparseCosts::new(2, 2);
+    for (k, cost) in [0.5, 0.1, 0.2, 0.6].into_iter().enumerate() {
+        let (row, col) = ((k / 2) as u32, (k % 2) as u32);
+        s.entries.push(Entry { row, col, cost });
+    }
+    let got = s.solve_components_at(0.0, &mut Solver::new()).unwrap();
+    assert_eq!(got, vec![1, 2]);
+}

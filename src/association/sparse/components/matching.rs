@@ -1,0 +1,228 @@
+//! Min-cost matching of one component on its candidate pairs alone, without its dense
+//! sub-matrix: the shortest augmenting paths and dual updates of the shared solver
+//! ([`crate::association::assignment::Solver`], Crouse 2016, as SciPy implements it), with the
+//! search over the candidate pairs of the rows it reaches and a heap of the columns it has
+//! seen, instead of a scan of every column from every row it reaches.
+//!
+//! Every row also owns a private column costing the fill, which it keeps when it stays
+//! without a candidate, so a matching `M` of candidates totals `sum(cost - fill) + fill *
+//! rows` over `M`. The dense solve assigns `min(rows, cols)` pairs and totals `sum(cost -
+//! fill) + fill * min(rows, cols)` over its candidates; when every candidate costs less than
+//! the fill, the other pairs of any matching can be completed with fill-cost pairs or
+//! cheaper candidates, so both minimise the same sum and their pairs are equal whenever the
+//! optimum is unique (ties between equal-cost optima may be broken differently). Each search
+//! touches only the pairs of the rows it reaches, so a component whose overlap graph spans a
+//! whole crowd costs about its pairs, never its rows times its columns.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+use super::Component;
+use crate::{Error, Result};
+
+const NONE: u32 = u32::MAX;
+
+/// Per-column state; columns `m..m + k` are the rows' own (row `i`'s is `m + i`).
+#[derive(Debug, Clone, Copy)]
+struct Col {
+    /// Dual variable.
+    v: f64,
+    /// Shortest path cost found so far in the current search.
+    shortest: f64,
+    /// Predecessor row on that path.
+    path: u32,
+    /// The graph entry of the pair `(path, column)` (`NONE` for a row's own column).
+    via: u32,
+    /// Row matched to the column, or `NONE`.
+    row4col: u32,
+    /// Whether the current search has fixed the column's shortest path.
+    done: bool,
+}
+
+const FREE: Col = Col {
+    v: 0.0,
+    shortest: f64::INFINITY,
+    path: NONE,
+    via: NONE,
+    row4col: NONE,
+    done: false,
+};
+
+/// A column waiting in the search's heap: the nearest first and, among equally near ones, a
+/// free column first (as the dense search prefers one), then the lowest.
+#[derive(Debug, Clone, Copy)]
+struct Near {
+    dist: f64,
+    taken: bool,
+    col: u32,
+}
+
+impl PartialEq for Near {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+
+impl Eq for Near {}
+
+impl Ord for Near {
+    fn cmp(&self, other: &Self) -> Ordering {
+        // Reversed: `BinaryHeap` pops the greatest.
+        other
+            .dist
+            .total_cmp(&self.dist)
+            .then(other.taken.cmp(&self.taken))
+            .then(other.col.cmp(&self.col))
+    }
+}
+
+impl PartialOrd for Near {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// Reusable buffers of [`Matcher::solve`]; they grow to the largest component solved.
+#[derive(Debug, Default)]
+pub struct Matcher {
+    u: Vec<f64>,
+    /// Per row, the graph entry of its pair, or `NONE` while it keeps its own column.
+    entry4row: Vec<u32>,
+    col4row: Vec<u32>,
+    cols: Vec<Col>,
+    /// The component's candidate pairs, row by row: `(column position, cost, graph entry)`.
+    edges: Vec<(u32, f64, u32)>,
+    edge_start: Vec<u32>,
+    heap: BinaryHeap<Near>,
+    seen: Vec<u32>,
+    reached_rows: Vec<u32>,
+    reached_cols: Vec<u32>,
+}
+
+impl Matcher {
+    /// The graph entries (indices in [`super::SparseCosts::entries`]) of the min-cost
+    /// matching of `comp`'s candidate pairs, a row left without a pair costing `fill`, in row
+    /// order. Every candidate must cost less than `fill` (see the module docs;
+    /// [`Component::below`] tells); errors when a row's own column cannot be reached (a fill
+    /// that is not finite).
+    pub fn solve(
+        &mut self,
+        comp: &Component<'_>,
+        fill: f64,
+    ) -> Result<impl Iterator<Item = usize> + '_> {
+        let (k, m) = (comp.rows.len(), comp.cols.len());
+        self.u.clear();
+        self.u.resize(k, 0.0);
+        self.col4row.clear();
+        self.col4row.resize(k, NONE);
+        self.entry4row.clear();
+        self.entry4row.resize(k, NONE);
+        self.cols.clear();
+        self.cols.resize(m + k, FREE);
+        self.edges.clear();
+        self.edge_start.clear();
+        for i in 0..k {
+            self.edge_start.push(self.edges.len() as u32);
+            let first = comp.row_ptr[comp.rows[i] as usize] as usize;
+            let pairs = comp
+                .row_entries(i)
+                .iter()
+                .enumerate()
+                .map(|(n, e)| (comp.col_pos[e.col as usize], e.cost, (first + n) as u32));
+            self.edges.extend(pairs);
+            self.edges.push(((m + i) as u32, fill, NONE));
+        }
+        self.edge_start.push(self.edges.len() as u32);
+        for cur in 0..k {
+            let (sink, min_val) = self.augmenting_path(fill, cur)?;
+            self.u[cur] += min_val;
+            for &i in self.reached_rows.iter().filter(|&&i| i as usize != cur) {
+                let i = i as usize;
+                self.u[i] += min_val - self.cols[self.col4row[i] as usize].shortest;
+            }
+            for &j in &self.reached_cols {
+                let col = &mut self.cols[j as usize];
+                col.v -= min_val - col.shortest;
+            }
+            for &j in &self.seen {
+                let col = &mut self.cols[j as usize];
+                col.shortest = f64::INFINITY;
+                col.done = false;
+            }
+            let mut j = sink;
+            loop {
+                let col = &mut self.cols[j as usize];
+                let i = col.path;
+                col.row4col = i;
+                self.entry4row[i as usize] = col.via;
+                std::mem::swap(&mut self.col4row[i as usize], &mut j);
+                if i as usize == cur {
+                    break;
+                }
+            }
+        }
+        Ok(self
+            .entry4row
+            .iter()
+            .filter(|&&e| e != NONE)
+            .map(|&e| e as usize))
+    }
+
+    /// Dijkstra from row `start` over the candidate pairs of the rows reached and their own
+    /// columns, until a free column: returns it and the path's cost.
+    fn augmenting_path(&mut self, fill: f64, start: usize) -> Result<(u32, f64)> {
+        self.heap.clear();
+        self.seen.clear();
+        self.reached_rows.clear();
+        self.reached_cols.clear();
+        let mut min_val = 0.0;
+        let mut i = start;
+        loop {
+            self.reached_rows.push(i as u32);
+            let ui = self.u[i];
+            let row = self.edge_start[i] as usize..self.edge_start[i + 1] as usize;
+            for &(j, cost, via) in &self.edges[row] {
+                let col = &mut self.cols[j as usize];
+                if col.done {
+                    continue;
+                }
+                let r = min_val + cost - ui - col.v;
+                if r < col.shortest {
+                    if col.shortest == f64::INFINITY {
+                        self.seen.push(j);
+                    }
+                    col.shortest = r;
+                    col.path = i as u32;
+                    col.via = via;
+                    let taken = col.row4col != NONE;
+                    self.heap.push(Near {
+                        dist: r,
+                        taken,
+                        col: j,
+                    });
+                }
+            }
+            // The first row's own column is free and seen at a finite fill, so a free
+            // column is always reached then.
+            let j = loop {
+                let Some(near) = self.heap.pop() else {
+                    return Err(Error::Invalid(format!(
+                        "sparse matching: no free column reached (fill {fill})"
+                    )));
+                };
+                let col = &self.cols[near.col as usize];
+                if !col.done && near.dist == col.shortest {
+                    break near.col;
+                }
+            };
+            let col = &mut self.cols[j as usize];
+            col.done = true;
+            min_val = col.shortest;
+            self.reached_cols.push(j);
+            if col.row4col == NONE {
+                return Ok((j, min_val));
+            }
+            i = col.row4col as usize;
+        }
+    }
+}
