@@ -19,7 +19,7 @@ pub use matching::Matcher;
 /// The least estimated work (see [`solve_weight`]) a thread takes at a time in
 /// [`Components::solve_each`]; less than twice as much in all stays on the calling thread.
 /// A thread costs about as much as a few hundred of the small solves (2 x 2 to 4 x 4) that
-/// most of a crowd's components need, each of weight 24 to 64.
+/// most of a crowd's components need, each of weight 22 to about 64.
 const PARALLEL_MIN_WEIGHT: u64 = 8192;
 
 /// Estimated work of solving component `c` on its pairs ([`Matcher`]): a fixed cost per
