@@ -2,7 +2,7 @@
 //! tracker/backend/size, phases that add up to at most the frame time, transfers only on a
 //! device, with the host's waits for it and its submissions inside the frame time and their
 //! host share plotted),
-//! and `--streams`: three streams tracked as a `StreamGroup` report exactly the rows of
+//! `--density`, and `--streams`: three streams tracked as a `StreamGroup` report exactly the rows of
 //! the three single-stream runs of their seeds (the group changes no output), without a phase
 //! split, and on the GPU in fewer round trips per frame than the three streams alone.
 
@@ -80,6 +80,21 @@ fn bench_scale_json_and_streams_that_change_no_output() {
             .sum();
         assert_eq!(g["rows"].as_u64().unwrap(), alone, "{t}: rows of the group");
     }
+    // `--density` packs the same crowd into a smaller scene: other rows, and the JSON says
+    // so. A density that is not positive is refused by name.
+    let dense = scale(dir.path(), "dense", &["--seed", "4", "--density", "4"]);
+    for t in ["sort", "bytetrack"] {
+        let (d, r) = (result(&dense, t, "cpu"), result(&one, t, "cpu"));
+        let density = |v: &Value| v["density"].as_f64();
+        assert_eq!((density(d), density(r)), (Some(4.0), Some(1.0)), "{t}");
+        assert_ne!(
+            d["rows"], r["rows"],
+            "{t}: the denser scene gave the same rows"
+        );
+    }
+    let bad = crowdsort(&["bench", "scale", "--objects", "100", "--density", "0"]);
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success() && err.contains("--density"), "{err}");
     let adapter = crowdsort::compute::GpuBackend::new(&Default::default()).map(drop);
     if let Err(e) = adapter {
         return common::skip(&format!("no Vulkan adapter ({e})"));

@@ -83,10 +83,15 @@ pub fn assign_with_limit_sparse(
             hard.push(k as u32);
         }
     }
-    // Every pair of the graph costs less than the finite limit, as the matcher needs.
+    // Every pair of the graph costs less than the finite limit, so the matcher decides.
     out.extend(comps.solve_each(&hard, solver, |comp, _, scratch, out| {
         let pair = |k: usize| (below.entries[k].row as usize, below.entries[k].col as usize);
-        out.extend(scratch.matcher.solve(&comp, limit)?.map(pair));
+        let found = scratch.matcher.solve(&comp, limit).ok_or_else(|| {
+            Error::Invalid(format!(
+                "assignment: no sparse matching at the limit {limit}"
+            ))
+        })?;
+        out.extend(found.map(pair));
         Ok(())
     })?);
     out.sort_unstable();

@@ -177,8 +177,9 @@ impl SparseCosts {
     /// sub-matrix would give it, the pairs that are not candidates costing `fill`; returns the
     /// assigned candidate pairs (sorted by row) with their costs. Components of one row or one
     /// column (an isolated pair included) are matched directly, the others solved on their
-    /// pairs ([`Matcher`]) unless a candidate costs `fill` or more (then on the sub-matrix);
-    /// all over the cores (see [`Components::solve_each`]).
+    /// pairs ([`Matcher`]) unless it leaves them to the sub-matrix (a candidate costing more
+    /// than `fill` that the dense solve could be forced to take); all over the cores (see
+    /// [`Components::solve_each`]).
     pub fn solve_components(&self, fill: f64, solver: &mut Solver) -> Result<Vec<Entry>> {
         let at = self.solve_components_at(fill, solver)?;
         Ok(at.into_iter().map(|k| self.entries[k]).collect())
@@ -198,8 +199,8 @@ impl SparseCosts {
                 out.extend(comp.cheapest_index());
                 return Ok(());
             }
-            if comp.below(fill) {
-                out.extend(scratch.matcher.solve(&comp, fill)?);
+            if let Some(found) = scratch.matcher.solve(&comp, fill) {
+                out.extend(found);
                 return Ok(());
             }
             let (k, m) = (comp.rows.len(), comp.cols.len());

@@ -92,13 +92,6 @@ impl<'a> Component<'a> {
         }
     }
 
-    /// Whether `fill` is finite and every candidate costs less, so that [`Matcher::solve`]
-    /// finds the optimum of the dense sub-matrix filled with it.
-    pub fn below(&self, fill: f64) -> bool {
-        fill.is_finite()
-            && (0..self.rows.len()).all(|i| self.row_entries(i).iter().all(|e| e.cost < fill))
-    }
-
     /// Whether the component has no choice to make beyond its cheapest pair: one row or one
     /// column (an isolated pair included).
     pub fn is_trivial(&self) -> bool {

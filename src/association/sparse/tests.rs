@@ -283,12 +283,14 @@ fn dense_solve(comp: &Component<'_>, fill: f64, solver: &mut Solver) -> Vec<usiz
 
 #[test]
 fn the_matcher_equals_the_dense_sub_matrix() {
-    // Random components of every shape (wide, tall, a single long chain), at two fill
-    // values above every cost: the pairs equal the dense solve's with distinct costs, and on
-    // coarse costs full of ties both totals are optimal and equal.
+    // Random components of every shape (wide, tall, a single long chain), at fill values
+    // above every cost and below most: wherever the matcher answers, its pairs equal the
+    // dense solve's with distinct costs, and on coarse costs full of ties both totals are
+    // optimal and equal. Below most costs it still answers for most components (the rows
+    // left over complete at the fill) and leaves the others to the dense solve.
     let (mut state, mut solver, mut matcher) = (3u64, Solver::new(), Matcher::default());
-    let mut solved = 0;
-    for case in 0..600 {
+    let (mut answered, mut declined) = ([0; 3], [0; 3]);
+    for case in 0..900 {
         let rows = 2 + (rng(&mut state) * 30.0) as usize;
         let cols = 2 + (rng(&mut state) * 30.0) as usize;
         let mut s = random(&mut state, rows, cols, [0.06, 0.15, 0.5][case % 3]);
@@ -298,11 +300,15 @@ fn the_matcher_equals_the_dense_sub_matrix() {
                 .iter_mut()
                 .for_each(|e| e.cost = (e.cost * 4.0).floor() / 4.0);
         }
-        let fill = [0.0, 0.25][case % 2];
+        let f = case % 3;
+        let fill = [0.0, 0.25, -0.8][f];
         for comp in Components::of(&s).iter().filter(|c| !c.is_trivial()) {
-            assert!(comp.below(fill) && !comp.below(-1.5) && !comp.below(f64::INFINITY));
             let want = dense_solve(&comp, fill, &mut solver);
-            let got: Vec<usize> = matcher.solve(&comp, fill).unwrap().collect();
+            let Some(found) = matcher.solve(&comp, fill) else {
+                declined[f] += 1;
+                continue;
+            };
+            let got: Vec<usize> = found.collect();
             let total =
                 |at: &[usize]| -> f64 { at.iter().map(|&k| s.entries[k].cost - fill).sum() };
             if ties {
@@ -310,10 +316,16 @@ fn the_matcher_equals_the_dense_sub_matrix() {
             } else {
                 assert_eq!(got, want, "case {case}");
             }
-            solved += 1;
+            answered[f] += 1;
         }
     }
-    assert!(solved > 500, "{solved} components");
+    assert_eq!(
+        declined[..2],
+        [0, 0],
+        "a fill above every cost always answers"
+    );
+    assert!(answered.iter().all(|&n| n > 150), "{answered:?}");
+    assert!(declined[2] > 10, "{answered:?} {declined:?}");
     // One chain of 300 rows, each overlapping its own column and the next one.
     let mut chain = SparseCosts::new(300, 301);
     for r in 0..300u32 {
@@ -325,19 +337,10 @@ fn the_matcher_equals_the_dense_sub_matrix() {
     let comps = Components::of(&chain);
     assert_eq!(comps.len(), 1);
     let want = dense_solve(&comps.get(0), 0.0, &mut solver);
-    assert_eq!(
-        matcher
-            .solve(&comps.get(0), 0.0)
-            .unwrap()
-            .collect::<Vec<_>>(),
-        want
-    );
-    // Three rows on two columns with a fill no row can take: the last search finds no free
-    // column, an error rather than a hang or a panic.
-    let tall = random(&mut state, 3, 2, 1.0);
-    let comps = Components::of(&tall);
-    assert_eq!(matcher.solve(&comps.get(0), 0.0).unwrap().count(), 2);
-    assert!(matcher.solve(&comps.get(0), f64::INFINITY).is_err());
+    let got: Option<Vec<usize>> = matcher.solve(&comps.get(0), 0.0).map(Iterator::collect);
+    assert_eq!(got, Some(want));
+    // A fill that is not finite is left to the dense solve.
+    assert!(matcher.solve(&comps.get(0), f64::INFINITY).is_none());
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! `crowdsort bench scale`: tracker-only time per frame and peak memory against crowd size, on
-//! simulated scenes (`crowdsort::synth`, constant density: the scene grows with the crowd),
+//! simulated scenes (`crowdsort::synth`, constant density: the scene grows with the crowd;
+//! `--density` sets it),
 //! per tracker and compute backend, split into phases (predict, candidates + costs,
 //! assignment, update, the rest). Each configuration runs in a child process of this binary
 //! so that its peak resident memory is its own. Prints a table, the fitted scaling exponent
@@ -51,6 +52,11 @@ pub struct BenchScaleArgs {
     /// Seed of the simulated scenes.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// People per pixel, as a multiple of the simulator's default density (300 people on
+    /// 1920x1080): the scene's sides shrink by its square root. Above about 3 the overlap
+    /// graph percolates (one association component holds much of the crowd).
+    #[arg(long, default_value_t = 1.0)]
+    pub density: f64,
     /// Vulkan adapter name (substring) for the GPU backend.
     #[arg(long, value_name = "NAME")]
     pub adapter: Option<String>,
@@ -94,6 +100,9 @@ pub fn run(args: &BenchScaleArgs) -> Result<()> {
     if args.objects.is_empty() || args.objects.contains(&0) || args.streams == 0 {
         bail!("--objects needs positive sizes and --streams at least 1");
     }
+    if !(args.density.is_finite() && args.density > 0.0) {
+        bail!("--density must be a positive number, got {}", args.density);
+    }
     if args.backend.iter().any(|b| b.starts_with("gpu")) {
         // Fail before the first configuration when no adapter opens.
         let b = open_backend(BackendChoice::Gpu, args.adapter.as_deref())
@@ -122,7 +131,8 @@ pub fn run(args: &BenchScaleArgs) -> Result<()> {
             .args(["--frames", &frames_for(args, n).to_string()])
             .args(["--streams", &args.streams.to_string()])
             .args(["--embedding-dim", &args.embedding_dim.to_string()])
-            .args(["--seed", &args.seed.to_string()]);
+            .args(["--seed", &args.seed.to_string()])
+            .args(["--density", &args.density.to_string()]);
         if let Some(a) = &args.adapter {
             cmd.args(["--adapter", a]);
         }
@@ -170,13 +180,18 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
     let appearance = matches!(kind, TrackerKind::DeepSort | TrackerKind::StrongSort);
     let dim = if appearance { args.embedding_dim } else { 0 };
     // The streams' scenes differ only by their seed.
-    let scene = SynthConfig {
+    let mut scene = SynthConfig {
         objects,
         frames,
         camera: CameraMotion::None,
         embedding_dim: dim,
         ..SynthConfig::default()
     };
+    if args.density != 1.0 {
+        let (w, h) = scene.scene_size()?;
+        let side = |v: u32| Some((f64::from(v) / args.density.sqrt()).round().max(16.0) as u32);
+        (scene.width, scene.height) = (side(w), side(h));
+    }
     let mut sims = (0..args.streams)
         .map(|s| {
             Simulator::new(&SynthConfig {
@@ -238,6 +253,7 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
         "backend": b,
         "device": backend.name(),
         "objects": objects,
+        "density": args.density,
         "streams": args.streams,
         "frames": timed_frames,
         "fps": f64::from(timed_frames) / spent.as_secs_f64(),

@@ -126,8 +126,9 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
         })
         .collect();
     let title = format!(
-        "bench scale ({} stream(s), tracker only, ms per frame; {})",
+        "bench scale ({} stream(s), {}x the default density, tracker only, ms per frame; {})",
         args.streams,
+        args.density,
         devices.join(", ")
     );
     let header = [

@@ -7,18 +7,22 @@
 //! Every row also owns a private column costing the fill, which it keeps when it stays
 //! without a candidate, so a matching `M` of candidates totals `sum(cost - fill) + fill *
 //! rows` over `M`. The dense solve assigns `min(rows, cols)` pairs and totals `sum(cost -
-//! fill) + fill * min(rows, cols)` over its candidates; when every candidate costs less than
-//! the fill, the other pairs of any matching can be completed with fill-cost pairs or
-//! cheaper candidates, so both minimise the same sum and their pairs are equal whenever the
-//! optimum is unique (ties between equal-cost optima may be broken differently). Each search
-//! touches only the pairs of the rows it reaches, so a component whose overlap graph spans a
-//! whole crowd costs about its pairs, never its rows times its columns.
+//! fill) + fill * min(rows, cols)` over its candidates. A candidate costing more than the fill
+//! is never worth taking here (the row's own column costs less); the dense solve takes one
+//! only when the rows (or, on a tall component, the columns) left over cannot all be paired
+//! with left-over columns (rows) at the fill cost. So when every candidate costs less than the
+//! fill, or when the best matching of the others completes that way (checked greedily after
+//! the solve; a miss only hands the component to the dense solve), both minimise the same sum
+//! and their pairs are equal whenever the optimum is unique (ties between equal-cost optima
+//! may be broken differently). OC-SORT's direction term makes some low-IoU candidates cost
+//! more than the fill `0`; nearly every such component still completes. Each search touches
+//! only the pairs of the rows it reaches, so a component whose overlap graph spans a whole
+//! crowd costs about its pairs, never its rows times its columns.
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use super::Component;
-use crate::{Error, Result};
 
 const NONE: u32 = u32::MAX;
 
@@ -93,6 +97,8 @@ pub struct Matcher {
     /// The component's candidate pairs, row by row: `(column position, cost, graph entry)`.
     edges: Vec<(u32, f64, u32)>,
     edge_start: Vec<u32>,
+    /// The candidates above the fill, as `(position, position)` on the smaller side first.
+    above: Vec<(u32, u32)>,
     heap: BinaryHeap<Near>,
     seen: Vec<u32>,
     reached_rows: Vec<u32>,
@@ -101,15 +107,19 @@ pub struct Matcher {
 
 impl Matcher {
     /// The graph entries (indices in [`super::SparseCosts::entries`]) of the min-cost
-    /// matching of `comp`'s candidate pairs, a row left without a pair costing `fill`, in row
-    /// order. Every candidate must cost less than `fill` (see the module docs;
-    /// [`Component::below`] tells); errors when a row's own column cannot be reached (a fill
-    /// that is not finite).
+    /// matching of `comp`'s candidate pairs costing less than `fill`, a row left without a
+    /// pair costing `fill`, in row order, when that is also the optimum of the dense
+    /// sub-matrix filled with `fill` (see the module docs); `None` when a dense solve must
+    /// decide (a candidate costs more than `fill`, and the rows or columns left over cannot
+    /// be completed without one, or `fill` is not finite).
     pub fn solve(
         &mut self,
         comp: &Component<'_>,
         fill: f64,
-    ) -> Result<impl Iterator<Item = usize> + '_> {
+    ) -> Option<impl Iterator<Item = usize> + '_> {
+        if !fill.is_finite() {
+            return None;
+        }
         let (k, m) = (comp.rows.len(), comp.cols.len());
         self.u.clear();
         self.u.resize(k, 0.0);
@@ -121,20 +131,25 @@ impl Matcher {
         self.cols.resize(m + k, FREE);
         self.edges.clear();
         self.edge_start.clear();
+        self.above.clear();
         for i in 0..k {
             self.edge_start.push(self.edges.len() as u32);
             let first = comp.row_ptr[comp.rows[i] as usize] as usize;
-            let pairs = comp
-                .row_entries(i)
-                .iter()
-                .enumerate()
-                .map(|(n, e)| (comp.col_pos[e.col as usize], e.cost, (first + n) as u32));
-            self.edges.extend(pairs);
+            for (n, e) in comp.row_entries(i).iter().enumerate() {
+                let j = comp.col_pos[e.col as usize];
+                if e.cost < fill {
+                    self.edges.push((j, e.cost, (first + n) as u32));
+                } else if e.cost > fill {
+                    // Never worth taking: the row's own column costs less.
+                    self.above
+                        .push(if k <= m { (i as u32, j) } else { (j, i as u32) });
+                }
+            }
             self.edges.push(((m + i) as u32, fill, NONE));
         }
         self.edge_start.push(self.edges.len() as u32);
         for cur in 0..k {
-            let (sink, min_val) = self.augmenting_path(fill, cur)?;
+            let (sink, min_val) = self.augmenting_path(cur)?;
             self.u[cur] += min_val;
             for &i in self.reached_rows.iter().filter(|&&i| i as usize != cur) {
                 let i = i as usize;
@@ -161,16 +176,53 @@ impl Matcher {
                 }
             }
         }
-        Ok(self
-            .entry4row
-            .iter()
-            .filter(|&&e| e != NONE)
-            .map(|&e| e as usize))
+        if !self.completes(k, m) {
+            return None;
+        }
+        let pairs = self.entry4row.iter().filter(|&&e| e != NONE);
+        Some(pairs.map(|&e| e as usize))
+    }
+
+    /// Whether the dense solve's `min(k, m)` pairs can be completed from the matching without
+    /// a candidate above the fill: each row (or, on a tall component, each column) left
+    /// unmatched takes a distinct one of the other side's unmatched ones at the fill cost
+    /// (a greedy pass; a completion it misses only costs a dense solve). The left-over rows
+    /// and columns share no candidate below the fill, or the matching would take it.
+    fn completes(&mut self, k: usize, m: usize) -> bool {
+        if self.above.is_empty() {
+            return true;
+        }
+        self.above.sort_unstable();
+        let free_rows = (0..k as u32).filter(|&i| self.entry4row[i as usize] == NONE);
+        let free_cols = (0..m as u32).filter(|&j| self.cols[j as usize].row4col == NONE);
+        let (need, have): (Vec<u32>, Vec<u32>) = if k <= m {
+            (free_rows.collect(), free_cols.collect())
+        } else {
+            (free_cols.collect(), free_rows.collect())
+        };
+        let mut taken = vec![false; have.len()];
+        let mut head = 0;
+        for a in need {
+            let lo = self.above.partition_point(|p| p.0 < a);
+            let hi = self.above.partition_point(|p| p.0 <= a);
+            let bad = &self.above[lo..hi];
+            let pick = (head..have.len())
+                .find(|&p| !taken[p] && bad.binary_search_by(|q| q.1.cmp(&have[p])).is_err());
+            let Some(p) = pick else {
+                return false;
+            };
+            taken[p] = true;
+            while head < have.len() && taken[head] {
+                head += 1;
+            }
+        }
+        true
     }
 
     /// Dijkstra from row `start` over the candidate pairs of the rows reached and their own
-    /// columns, until a free column: returns it and the path's cost.
-    fn augmenting_path(&mut self, fill: f64, start: usize) -> Result<(u32, f64)> {
+    /// columns, until a free column: returns it and the path's cost. At a finite fill the
+    /// search always finds one (the first row's own column is free), so `None` never comes.
+    fn augmenting_path(&mut self, start: usize) -> Option<(u32, f64)> {
         self.heap.clear();
         self.seen.clear();
         self.reached_rows.clear();
@@ -202,14 +254,8 @@ impl Matcher {
                     });
                 }
             }
-            // The first row's own column is free and seen at a finite fill, so a free
-            // column is always reached then.
             let j = loop {
-                let Some(near) = self.heap.pop() else {
-                    return Err(Error::Invalid(format!(
-                        "sparse matching: no free column reached (fill {fill})"
-                    )));
-                };
+                let near = self.heap.pop()?;
                 let col = &self.cols[near.col as usize];
                 if !col.done && near.dist == col.shortest {
                     break near.col;
@@ -220,7 +266,7 @@ impl Matcher {
             min_val = col.shortest;
             self.reached_cols.push(j);
             if col.row4col == NONE {
-                return Ok((j, min_val));
+                return Some((j, min_val));
             }
             i = col.row4col as usize;
         }
