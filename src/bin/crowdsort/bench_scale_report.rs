@@ -207,7 +207,10 @@ pub fn report(args: &BenchScaleArgs, results: &[Value]) -> Result<()> {
         crowdsort::io::write_atomic(path, text.as_bytes())?;
         println!("wrote {}", path.display());
     }
-    let devices = devices.join(", ");
+    let mut devices = devices.join(", ");
+    if args.density != 1.0 {
+        devices = format!("{}x the default density; {devices}", args.density);
+    }
     let plot = |path: &std::path::Path, series: &[bench_scale_plot::Series], title, y, axis| {
         let svg = bench_scale_plot::svg(series, title, y, &devices, axis);
         crowdsort::io::write_atomic(path, svg.as_bytes())?;
