@@ -1,7 +1,7 @@
 //! Criterion benchmarks of the sparse association stages on the CPU, on simulated crowds of
 //! 10,000 and 100,000 people (`crowdsort::synth`, default scene, no camera motion) and of
-//! 20,000 at three times the default density (`x3-`, where one component holds most of the
-//! crowd): the candidate search with its IoU (`candidates`: the grid over one frame's
+//! 20,000 and 100,000 at three times the default density (`x3-`, where one component holds
+//! much of the crowd): the candidate search with its IoU (`candidates`: the grid over one frame's
 //! detections, queried with the next frame's), the connected components of those candidates
 //! (`components`) and the whole solve of every component (`solve`: components, then over the
 //! cores trivial ones matched directly and the others on their pairs), with SORT's costs
@@ -47,7 +47,13 @@ fn association(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(3));
     // Three times the default density, where the overlap graph percolates: one component
     // holds most of the crowd.
-    for (name, n, density) in [("", 10_000, 1.0), ("", 100_000, 1.0), ("x3-", 20_000, 3.0)] {
+    let sizes = [
+        ("", 10_000, 1.0),
+        ("", 100_000, 1.0),
+        ("x3-", 20_000, 3.0),
+        ("x3-", 100_000, 3.0),
+    ];
+    for (name, n, density) in sizes {
         let (dets, tracks) = frames(n, density);
         let pairs = iou_pairs(&dets, &tracks, false);
         let mut costs = SparseCosts::new(dets.len(), tracks.len());
