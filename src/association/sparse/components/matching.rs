@@ -19,7 +19,7 @@
 //! only the pairs of the rows it reaches, so a component whose overlap graph spans a whole
 //! crowd costs about its pairs, never its rows times its columns.
 
-use std::cmp::Ordering;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use super::Component;
@@ -52,38 +52,15 @@ const FREE: Col = Col {
     done: false,
 };
 
-/// A column waiting in the search's heap: the nearest first and, among equally near ones, a
-/// free column first (as the dense search prefers one), then the lowest.
-#[derive(Debug, Clone, Copy)]
-struct Near {
-    dist: f64,
-    taken: bool,
-    col: u32,
-}
+/// A column waiting in the search's heap: `(distance, taken, column)`, the distance as
+/// [`order_key`]. `Reverse` makes the heap pop the nearest first and, among equally near ones,
+/// a free column first (as the dense search prefers one), then the lowest.
+type Near = Reverse<(i64, bool, u32)>;
 
-impl PartialEq for Near {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-
-impl Eq for Near {}
-
-impl Ord for Near {
-    fn cmp(&self, other: &Self) -> Ordering {
-        // Reversed: `BinaryHeap` pops the greatest.
-        other
-            .dist
-            .total_cmp(&self.dist)
-            .then(other.taken.cmp(&self.taken))
-            .then(other.col.cmp(&self.col))
-    }
-}
-
-impl PartialOrd for Near {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
+/// The integer whose order is [`f64::total_cmp`]'s (the same transform of the bits).
+fn order_key(x: f64) -> i64 {
+    let bits = x.to_bits() as i64;
+    bits ^ ((((bits >> 63) as u64) >> 1) as i64)
 }
 
 /// Reusable buffers of [`Matcher::solve`]; they grow to the largest component solved.
@@ -247,18 +224,14 @@ impl Matcher {
                     col.path = i as u32;
                     col.via = via;
                     let taken = col.row4col != NONE;
-                    self.heap.push(Near {
-                        dist: r,
-                        taken,
-                        col: j,
-                    });
+                    self.heap.push(Reverse((order_key(r), taken, j)));
                 }
             }
             let j = loop {
-                let near = self.heap.pop()?;
-                let col = &self.cols[near.col as usize];
-                if !col.done && near.dist == col.shortest {
-                    break near.col;
+                let Reverse((dist, _, j)) = self.heap.pop()?;
+                let col = &self.cols[j as usize];
+                if !col.done && dist == order_key(col.shortest) {
+                    break j;
                 }
             };
             let col = &mut self.cols[j as usize];
@@ -269,6 +242,21 @@ impl Matcher {
                 return Some((j, min_val));
             }
             i = col.row4col as usize;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn order_keys_sort_as_total_cmp() {
+        let inf = f64::INFINITY;
+        let xs = [-inf, -3.5, -1e-300, -0.0, 0.0, 1e-300, 0.25, inf];
+        for a in xs {
+            for b in xs {
+                let (ka, kb) = (super::order_key(a), super::order_key(b));
+                assert_eq!(ka.cmp(&kb), a.total_cmp(&b), "{a} vs {b}");
+            }
         }
     }
 }
