@@ -17,7 +17,7 @@
 //!
 //! Why not a dense sub-matrix per component. Above about three times the default density of
 //! [`crate::synth`] (900 people on a 1920x1080 frame) the overlap graph percolates: one
-//! component holds most of the crowd, whose sub-matrix grows as its rows times its columns
+//! component holds much of the crowd, whose sub-matrix grows as its rows times its columns
 //! and its dense solve as their cube, while its pairs stay a few per row (the README gives
 //! the figures).
 

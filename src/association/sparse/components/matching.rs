@@ -15,7 +15,7 @@
 //! the solve; a miss only hands the component to the dense solve), both minimise the same sum
 //! and their pairs are equal whenever the optimum is unique (ties between equal-cost optima
 //! may be broken differently). OC-SORT's direction term makes some low-IoU candidates cost
-//! more than the fill `0`; nearly every such component still completes. Each search touches
+//! more than the fill `0`. Each search touches
 //! only the pairs of the rows it reaches, so a component whose overlap graph spans a whole
 //! crowd costs about its pairs, never its rows times its columns.
 
