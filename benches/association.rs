@@ -25,9 +25,7 @@ fn frames(objects: usize, density: f64) -> (Vec<[f32; 4]>, Vec<[f32; 4]>) {
         camera: CameraMotion::None,
         ..SynthConfig::default()
     };
-    let (w, h) = cfg.scene_size().expect("the default scene");
-    let side = |v: u32| Some((f64::from(v) / density.sqrt()).round() as u32);
-    (cfg.width, cfg.height) = (side(w), side(h));
+    cfg.pack(density).expect("a positive density");
     let mut sim = Simulator::new(&cfg).expect("simulator");
     let mut boxes = || -> Vec<[f32; 4]> {
         let f = sim.next_frame().expect("a frame");

@@ -602,3 +602,16 @@ fn rendered_frames_feed_track_source() {
         "{found} people found by YOLO on the rendered frame"
     );
 }
+
+#[test]
+fn packing_divides_the_scene_sides_by_the_root_of_the_density() {
+    // 1,200 people by the default rule: 3840 x 2160; four times as dense, half the sides.
+    let mut cfg = config(1200, 2, 0);
+    assert_eq!(cfg.scene_size().unwrap(), (3840, 2160));
+    cfg.pack(4.0).unwrap();
+    assert_eq!(cfg.scene_size().unwrap(), (1920, 1080));
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let err = config(1200, 2, 0).pack(bad).unwrap_err().to_string();
+        assert!(err.contains("density"), "{err}");
+    }
+}

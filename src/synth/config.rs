@@ -156,6 +156,21 @@ impl SynthConfig {
         }
     }
 
+    /// Packs `density` times as many people a pixel into the scene: its sides (the explicit
+    /// ones, or the default rule's) divided by `sqrt(density)`, at least 16 pixels. Errors on
+    /// a density that is not a positive number.
+    pub fn pack(&mut self, density: f64) -> Result<()> {
+        if !(density.is_finite() && density > 0.0) {
+            return Err(invalid(format!(
+                "density must be a positive number, got {density}"
+            )));
+        }
+        let (w, h) = self.scene_size()?;
+        let side = |v: u32| Some((f64::from(v) / density.sqrt()).round().max(16.0) as u32);
+        (self.width, self.height) = (side(w), side(h));
+        Ok(())
+    }
+
     /// Checks every field; the error names the first bad one.
     pub fn validate(&self) -> Result<()> {
         if self.frames == 0 {

@@ -188,9 +188,7 @@ fn run_one(args: &BenchScaleArgs, spec: &str) -> Result<String> {
         ..SynthConfig::default()
     };
     if args.density != 1.0 {
-        let (w, h) = scene.scene_size()?;
-        let side = |v: u32| Some((f64::from(v) / args.density.sqrt()).round().max(16.0) as u32);
-        (scene.width, scene.height) = (side(w), side(h));
+        scene.pack(args.density)?;
     }
     let mut sims = (0..args.streams)
         .map(|s| {
